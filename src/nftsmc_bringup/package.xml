@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>nftsmc_bringup</name>
+  <version>0.1.0</version>
+  <description>Entry points of the NFTSMC stack: the nftsmc command (simulate, compare, bench), and later launch files and parameter files.</description>
+  <maintainer email="maintainers@nftsmc.invalid">NFTSMC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>nftsmc_core</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

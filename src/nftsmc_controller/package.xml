@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>nftsmc_controller</name>
+  <version>0.1.0</version>
+  <description>NFTSMC controller node (Eqs. 26-27, corrected) and comparison laws of the NFTSMC stack.</description>
+  <maintainer email="maintainers@nftsmc.invalid">NFTSMC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>nftsmc_core</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

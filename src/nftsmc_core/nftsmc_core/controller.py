@@ -1,0 +1,177 @@
+"""Control laws on the state switching curve, and the discrete controller.
+
+Every law acts on the state surface of DESIGN §4 (not on the observer's s_o,
+which is where the printed paper puts it; see docs/theory.md):
+
+    s  = x3 + c1 x2 + c0 x1
+    ṡ  = f + b u + d̂_f + c1 x3 + c0 x2
+
+Laws that command u̇ (NFTSMC Eqs. 26-27 corrected, FTSMC Eqs. 20-21) are
+integrated by the controller, u_k = u_(k-1) + Ts u̇_k, so u is continuous.
+Laws that command u directly (pole placement Eqs. 4-6, classic sgn-SMC) set
+u_k and report u̇_k = (u_k - u_(k-1)) / Ts.  The command is clipped to
+±u_max; the clip is the anti-windup: the integrator state is u itself, so it
+is held at the limit while saturated.  A non-finite command is never output:
+the controller holds u_(k-1) and flags the sample.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .functions import sig, switch
+
+__all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_placement_u',
+           'smc_u', 'pole_placement_gains', 'state_surface']
+
+
+def state_surface(x, c1, c0):
+    """s = x3 + c1 x2 + c0 x1 (DESIGN §4); λ² + c1 λ + c0 Hurwitz for c1, c0 > 0."""
+    return x[2] + c1 * x[1] + c0 * x[0]
+
+
+def _reaching(sigma, p):
+    """κ sig(σ)^η + γ σ, the reaching law of Eqs. 21, 27 (sgn -> sat with Φ > 0, Eq. 32)."""
+    return p['kappa'] * np.abs(sigma) ** p['eta'] * switch(sigma, p['phi']) + p['gamma'] * sigma
+
+
+def nftsmc_udot(s, s_dot, s_ddot_free, b, p):
+    """u̇ of the corrected NFTSMC (Eqs. 26-27, DESIGN §4).
+
+    ``s_ddot_free`` is s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
+
+    σ = s + (1/μ) sig(w)^(1/η), w = ṡ + λ s                          (Eq. 26)
+    ẇ = -μ η max(|w|, w_min)^(1-1/η) (ṡ + κ sig(σ)^η + γ σ)         (Eq. 27 corrected)
+    b u̇ = ẇ - λ ṡ - (ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3)
+
+    which gives σ' = -κ sig(σ)^η - γ σ (Eq. 31) wherever |w| >= w_min.  The
+    floor w_min bounds the factor |w|^(1-1/η), singular at w = 0 for η < 1.
+
+    Returns (u̇, w, σ).
+    """
+    eta, mu = p['eta'], p['mu']
+    w = s_dot + p['lambda'] * s
+    sigma = s + sig(w, 1.0 / eta) / mu                                  # Eq. 26
+    factor = np.maximum(np.abs(w), p['w_min']) ** (1.0 - 1.0 / eta)     # bounded singular factor
+    w_dot = -mu * eta * factor * (s_dot + _reaching(sigma, p))
+    # s̈ = ẇ - λ ṡ = s_ddot_free + b u̇, solved for u̇
+    return (w_dot - p['lambda'] * s_dot - s_ddot_free) / b, w, sigma
+
+
+def ftsmc_udot(s, s_dot, s_ddot_free, b, p):
+    """u̇ of the FTSMC, Eqs. 20-21, on the state surface, unbounded as printed.
+
+    σ = ṡ + λ s + μ sig(s)^η                                          (Eq. 20)
+    s̈ = -κ sig(σ)^η - γ σ - (λ + μ η |s|^(η-1)) ṡ                    (Eq. 21)
+
+    |s|^(η-1) is infinite at s = 0: this is the singularity the NFTSMC removes.
+    Returns (u̇, w, σ) with w = ṡ + λ s for comparison.
+    """
+    eta = p['eta']
+    w = s_dot + p['lambda'] * s
+    sigma = w + p['mu'] * sig(s, eta)                                   # Eq. 20
+    with np.errstate(divide='ignore', invalid='ignore'):
+        singular = p['mu'] * eta * np.abs(s) ** (eta - 1.0)            # Eq. 21, unbounded
+        s_ddot = -_reaching(sigma, p) - (p['lambda'] + singular) * s_dot
+        return (s_ddot - s_ddot_free) / b, w, sigma
+
+
+def pole_placement_gains(poles):
+    """k̄ = (k̄0, k̄1, k̄2) with s³ + k̄2 s² + k̄1 s + k̄0 = Π (s - p_i) (Eq. 4)."""
+    coefficients = np.real(np.poly(poles))
+    return coefficients[3], coefficients[2], coefficients[1]
+
+
+def pole_placement_u(x, f, b, d_hat_f, p):
+    """u = b⁻¹ (-f - k̄ x - d̂_f), the paper's Section 2 law (Eqs. 4-6) with the estimate."""
+    k0, k1, k2 = pole_placement_gains(p['pp_poles'])
+    return (-f - k0 * x[0] - k1 * x[1] - k2 * x[2] - d_hat_f) / b
+
+
+def smc_u(x, s, f, b, d_hat_f, p):
+    """Classic SMC: u = b⁻¹ (-f - d̂_f - c1 x3 - c0 x2 - λ s - K sgn(s)); chatters by design."""
+    return (-f - d_hat_f - p['c1'] * x[2] - p['c0'] * x[1] - p['lambda'] * s
+            - p['smc_gain'] * switch(s, p['phi'])) / b
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """What the controller publishes for sample k."""
+
+    u: object
+    u_dot: object
+    s: object
+    s_dot: object
+    w: object
+    sigma: object
+    saturated: object
+    held: object
+
+
+class Controller:
+    """The discrete controller of DESIGN §5: explicit state (u_(k-1), f_(k-1), b_(k-1)).
+
+    ``plant`` supplies only the nominal f, b (and their gradients); ``params``
+    is a validated mapping, read once per step, replaceable between steps.
+    """
+
+    def __init__(self, plant, params):
+        self.plant = plant
+        self.params = params
+        self.u = None
+        self._previous = None   # (f, b) of the last sample, for Remark 3
+
+    def reset(self, shape=()):
+        """u(0^-) = 0 and no derivative history."""
+        self.u = np.zeros(shape)
+        self._previous = None
+
+    def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
+        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
+        if self.u is None:
+            self.reset(np.shape(x[0]))
+        p = self.params
+        if not p['use_observer']:
+            d_hat_f = d_hat_dot = 0.0
+        else:
+            d_hat_dot = d_hat_f_dot
+        u_prev = self.u
+        f = self.plant.f(x, t)
+        b = self.plant.b(x, t)
+        x3_dot = f + b * u_prev + d_hat_f                  # model of x3' with the estimate
+        s = state_surface(x, p['c1'], p['c0'])
+        s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
+        f_dot, b_dot = self._derivatives(t, x, f, b, x3_dot, dt)
+
+        with np.errstate(all='ignore'):
+            law = p['law']
+            if law in ('nftsmc', 'ftsmc'):
+                s_ddot_free = (f_dot + b_dot * u_prev + d_hat_dot
+                               + p['c1'] * x3_dot + p['c0'] * x[2])
+                udot_law = nftsmc_udot if law == 'nftsmc' else ftsmc_udot
+                u_dot, w, sigma = udot_law(s, s_dot, s_ddot_free, b, p)
+                u_raw = u_prev + dt * u_dot
+            else:
+                u_raw = (pole_placement_u(x, f, b, d_hat_f, p) if law == 'pole_placement'
+                         else smc_u(x, s, f, b, d_hat_f, p))
+                w = s_dot + p['lambda'] * s
+                sigma = s
+            held = ~np.isfinite(u_raw)
+            u_raw = np.where(held, u_prev, u_raw)
+            u = np.clip(u_raw, -p['u_max'], p['u_max'])
+            saturated = np.abs(u_raw) > p['u_max']
+            u_dot = (u - u_prev) / dt
+        self.u = u
+        return ControlOutput(u, u_dot, s, s_dot, w, sigma, saturated, held)
+
+    def _derivatives(self, t, x, f, b, x3_dot, dt):
+        """ḟ, ḃ: analytic along the model, or Remark 3's delayed difference (g(t) - g(t-h))/h."""
+        if self.params['derivative_mode'] == 'analytic':
+            f_dot = self.plant.time_derivative('f', x, t, x3_dot)
+            b_dot = self.plant.time_derivative('b', x, t, x3_dot)
+        elif self._previous is None:
+            f_dot = b_dot = 0.0 * f     # no history yet at the first sample
+        else:
+            f_dot = (f - self._previous[0]) / dt
+            b_dot = (b - self._previous[1]) / dt
+        self._previous = (f, b)
+        return f_dot, b_dot

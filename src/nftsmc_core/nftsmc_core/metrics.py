@@ -1,0 +1,58 @@
+"""Performance figures of a run, computed from a :class:`~nftsmc_core.sim.Trace`."""
+import numpy as np
+
+__all__ = ['SETTLE_THRESHOLD', 'settle_time', 'compute_metrics']
+
+SETTLE_THRESHOLD = 1e-2
+
+
+def settle_time(t, norm, threshold=SETTLE_THRESHOLD):
+    """First time after which ‖x‖ < threshold for the rest of the record, or None.
+
+    Works on batches: ``norm`` of shape (n, N) gives N values (NaN where not settled).
+    """
+    outside = norm >= threshold
+    if outside.ndim == 1:
+        if outside[-1]:
+            return None
+        last = np.flatnonzero(outside)
+        return float(t[last[-1] + 1]) if last.size else float(t[0])
+    last_outside = np.where(outside.any(axis=0),
+                            outside.shape[0] - 1 - np.argmax(outside[::-1], axis=0), -1)
+    times = t[np.minimum(last_outside + 1, t.size - 1)]
+    return np.where(outside[-1], np.nan, times)
+
+
+def _integral(t, y):
+    return float(np.trapezoid(y, t))
+
+
+def compute_metrics(trace, transient=1.0):
+    """The metrics.json figures of one run.
+
+    settle_time: time to ‖x‖ < 1e-2 and staying there (None if never);
+    x_final_norm: ‖x(T)‖; max_abs_u; ise_x = ∫‖x‖² dt; ise_u = ∫u² dt;
+    tv_u = Σ|u_k - u_(k-1)| (chattering index); rms observer errors of d̂_f and
+    raw d̂ against the true d after ``transient`` seconds.
+    """
+    t = trace.t
+    norm = np.linalg.norm(trace.x, axis=1)
+    u = trace['u']
+    after = t >= transient
+    error_f = trace['d_hat_f'][after] - trace['d'][after]
+    error_raw = trace['d_hat'][after] - trace['d'][after]
+    return {
+        'settle_time': settle_time(t, norm),
+        'settle_threshold': SETTLE_THRESHOLD,
+        'x_final_norm': float(norm[-1]),
+        'max_abs_u': float(np.max(np.abs(u))),
+        'ise_x': _integral(t, norm ** 2),
+        'ise_u': _integral(t, u ** 2),
+        'tv_u': float(np.sum(np.abs(np.diff(u)))),
+        'observer_transient': transient,
+        'rms_observer_error_filtered': float(np.sqrt(np.mean(error_f ** 2))),
+        'rms_observer_error_raw': float(np.sqrt(np.mean(error_raw ** 2))),
+        'saturated_samples': int(np.sum(trace['saturated'])) if 'saturated' in trace.signals else 0,
+        'held_samples': int(np.sum(trace['held'])) if 'held' in trace.signals else 0,
+        'samples': int(t.size),
+    }

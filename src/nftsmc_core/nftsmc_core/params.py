@@ -1,0 +1,231 @@
+"""One parameter schema for the core, the ROS nodes and the docs.
+
+Each :class:`ParamSpec` names a parameter once: type, default (Example 1 of the
+paper), the paper's symbol and equation, the admissible range and whether a
+change needs a restart.  The offline simulator validates overrides with
+:func:`validate`, the ROS nodes build their ParameterDescriptors and
+set-parameter validation from the same specs, and the README table is printed
+by :func:`markdown_table`.
+"""
+from dataclasses import dataclass
+import math
+from types import MappingProxyType
+
+__all__ = [
+    'ParamSpec', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES',
+    'defaults', 'for_example', 'validate', 'coerce', 'markdown_table', 'specs_for',
+]
+
+LAWS = ('nftsmc', 'ftsmc', 'pole_placement', 'smc')
+DERIVATIVE_MODES = ('analytic', 'delayed')
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Declaration of one tunable parameter.
+
+    ``low``/``high`` bound the value; ``low_open``/``high_open`` make a bound
+    strict.  ``length`` is set for fixed-length float arrays.  ``group`` says
+    which node owns the parameter (observer, controller or plant).
+    """
+
+    name: str
+    default: object
+    description: str
+    symbol: str = ''
+    equation: str = ''
+    group: str = 'controller'
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple = ()
+    length: int | None = None
+    read_only: bool = False
+
+    @property
+    def kind(self):
+        """Python type of the value: float, int, bool, str or tuple (float array)."""
+        return tuple if self.length else type(self.default)
+
+    def range_text(self):
+        """Human-readable admissible range, e.g. ``(0.5, 1)`` or ``> 0``."""
+        if self.choices:
+            return ' | '.join(self.choices)
+        if self.low is not None and self.high is not None:
+            return ('(' if self.low_open else '[') + f'{self.low:g}, {self.high:g}' + (
+                ')' if self.high_open else ']')
+        if self.low is not None:
+            return ('> ' if self.low_open else '>= ') + f'{self.low:g}'
+        if self.high is not None:
+            return ('< ' if self.high_open else '<= ') + f'{self.high:g}'
+        return 'any'
+
+    def check(self, value):
+        """Return ``None`` if ``value`` is admissible, else the reason it is not."""
+        if self.kind is bool:
+            return None
+        if self.kind is tuple:
+            if len(value) != self.length:
+                return f'{self.name} needs {self.length} values, got {len(value)}'
+            items = value
+        elif self.kind is str:
+            if value not in self.choices:
+                return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
+            return None
+        else:
+            items = (value,)
+        for v in items:
+            if not math.isfinite(v):
+                return f'{self.name} must be a finite number, got {v!r}'
+            if self.low is not None and (v <= self.low if self.low_open else v < self.low):
+                return f'{self.name} = {v:g} is outside {self.range_text()}'
+            if self.high is not None and (v >= self.high if self.high_open else v > self.high):
+                return f'{self.name} = {v:g} is outside {self.range_text()}'
+        return None
+
+
+def _gain(name, default, symbol, equation, description, group='controller', **kw):
+    """A strictly positive real gain."""
+    return ParamSpec(name, float(default), description, symbol, equation, group,
+                     low=0.0, low_open=True, **kw)
+
+
+SCHEMA = (
+    # --- TSM disturbance observer, Eqs. 13-15 -------------------------------
+    _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', 'observer'),
+    _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', 'observer'),
+    _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', 'observer'),
+    ParamSpec('p0', 3, 'observer terminal exponent numerator', 'p0', 'Eq. 14', 'observer',
+              low=1),
+    ParamSpec('q0', 5, 'observer terminal exponent denominator (p0 < q0)', 'q0', 'Eq. 14',
+              'observer', low=1),
+    _gain('tau_d', 0.01, 'τ_d', 'DESIGN §2', 'time constant of the low-pass filtered estimate',
+          'observer'),
+    ParamSpec('phi_o', 0.0, 'observer boundary layer: 0 = sgn, > 0 = sat(s_o/Φ_o)', 'Φ_o',
+              'Eq. 32', 'observer', low=0.0),
+    # --- controller --------------------------------------------------------
+    ParamSpec('law', 'nftsmc', 'control law', '', 'Eqs. 21, 27, §2', choices=LAWS),
+    ParamSpec('use_observer', True, 'feed the observer estimate d̂_f to the law (false: d̂ ≡ 0)',
+              'd̂_f', 'Eq. 15'),
+    _gain('c1', 4, 'c1', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1'),
+    _gain('c0', 4, 'c0', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1'),
+    _gain('lambda', 10, 'λ', 'Eqs. 20, 26', 'linear surface gain in w = ṡ + λ s'),
+    _gain('mu', 2, 'μ', 'Eqs. 20, 26', 'terminal surface gain'),
+    ParamSpec('eta', 0.6, 'terminal exponent, 1/2 < η < 1', 'η', 'Eqs. 20, 26, 27',
+              low=0.5, high=1.0, low_open=True, high_open=True),
+    _gain('kappa', 1, 'κ', 'Eqs. 21, 27', 'reaching-law power gain'),
+    _gain('gamma', 3, 'γ', 'Eqs. 21, 27', 'reaching-law linear gain'),
+    _gain('w_min', 1e-3, 'w_min', 'DESIGN §4',
+          'floor of |w| in the singular factor |w|^(1-1/η) (0 < w_min)'),
+    ParamSpec('phi', 0.0, 'controller boundary layer: 0 = sgn(σ), > 0 = sat(σ/Φ)', 'Φ',
+              'Eq. 32', low=0.0),
+    _gain('u_max', 100, 'u_max', 'DESIGN §4', 'actuator limit |u| <= u_max, integrator held'),
+    ParamSpec('derivative_mode', 'analytic', 'ḟ, ḃ analytic or delayed Euler difference',
+              'ḟ', 'Remark 3', choices=DERIVATIVE_MODES),
+    ParamSpec('pp_poles', (-2.0, -2.0, -2.0), 'closed-loop poles of the pole-placement law',
+              'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3),
+    _gain('smc_gain', 1.5, 'K', 'classic SMC', 'switching gain of the classic sgn-SMC'),
+)
+
+_BY_NAME = {spec.name: spec for spec in SCHEMA}
+
+# The paper's Section 4 values.  Example 2 does not give γ; we use γ = 3 (as in Example 1).
+EXAMPLE_PARAMS = MappingProxyType({
+    1: MappingProxyType({'k': 2.0, 'beta': 1.0, 'kappa': 1.0, 'lambda': 10.0, 'mu': 2.0,
+                         'gamma': 3.0, 'epsilon': 1.0, 'p0': 3, 'q0': 5, 'eta': 0.6}),
+    2: MappingProxyType({'k': 2.0, 'beta': 1.5, 'kappa': 2.0, 'lambda': 8.0, 'mu': 2.0,
+                         'gamma': 3.0, 'epsilon': 1.0, 'p0': 3, 'q0': 5, 'eta': 0.6}),
+})
+
+
+def specs_for(group):
+    """The specs a node of ``group`` ('observer' or 'controller') declares."""
+    return tuple(spec for spec in SCHEMA if spec.group == group)
+
+
+def defaults():
+    """All parameters at their schema defaults (Example 1)."""
+    return {spec.name: spec.default for spec in SCHEMA}
+
+
+def for_example(example):
+    """Defaults with the paper's values for ``example`` (1 or 2) applied."""
+    return validate({**defaults(), **EXAMPLE_PARAMS[example]})
+
+
+def coerce(name, value):
+    """Convert ``value`` (e.g. parsed from YAML or a CLI string) to the type of ``name``.
+
+    Raises ``KeyError`` for an unknown name and ``ValueError`` for a wrong type.
+    Integers are accepted for floats; nothing else is converted silently.
+    """
+    if name not in _BY_NAME:
+        raise KeyError(f'unknown parameter {name!r}')
+    spec = _BY_NAME[name]
+    kind = spec.kind
+    if kind is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f'{name} needs a list of {spec.length} numbers')
+        return tuple(_number(name, v, float) for v in value)
+    if kind is bool:
+        if isinstance(value, bool):
+            return value
+        raise ValueError(f'{name} must be true or false, got {value!r}')
+    if kind is str:
+        if isinstance(value, str):
+            return value
+        raise ValueError(f'{name} must be a string, got {value!r}')
+    return _number(name, value, kind)
+
+
+def _number(name, value, kind):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f'{name} must be a number, got {value!r}')
+    if kind is int:
+        if isinstance(value, float) and not value.is_integer():
+            raise ValueError(f'{name} must be an integer, got {value!r}')
+        return int(value)
+    return float(value)
+
+
+def validate(params):
+    """Check a complete parameter mapping; return it frozen, or raise ``ValueError``.
+
+    Checks every value against its spec, then the cross-field rules
+    (p0 < q0).  Unknown names are errors, never ignored.
+    """
+    unknown = sorted(set(params) - set(_BY_NAME))
+    if unknown:
+        raise ValueError(f'unknown parameter(s): {", ".join(unknown)}')
+    missing = sorted(set(_BY_NAME) - set(params))
+    if missing:
+        raise ValueError(f'missing parameter(s): {", ".join(missing)}')
+    checked = {}
+    for name, value in params.items():
+        value = coerce(name, value)
+        reason = _BY_NAME[name].check(value)
+        if reason:
+            raise ValueError(reason)
+        checked[name] = value
+    if checked['p0'] >= checked['q0']:
+        raise ValueError(f'p0 must be smaller than q0, got p0 = {checked["p0"]}, '
+                         f'q0 = {checked["q0"]}')
+    return MappingProxyType(checked)
+
+
+def markdown_table():
+    """The parameter table of the README, generated from :data:`SCHEMA`."""
+    rows = ['| name | node | meaning | paper | default | range |',
+            '|---|---|---|---|---|---|']
+    for spec in SCHEMA:
+        default = spec.default
+        if isinstance(default, tuple):
+            default = '[' + ', '.join(f'{v:g}' for v in default) + ']'
+        elif isinstance(default, bool):
+            default = str(default).lower()
+        paper = ' '.join(x for x in (spec.symbol, f'({spec.equation})' if spec.equation else '')
+                         if x)
+        rows.append(f'| `{spec.name}` | {spec.group} | {spec.description} | {paper} | '
+                    f'{default} | {spec.range_text()} |')
+    return '\n'.join(rows)

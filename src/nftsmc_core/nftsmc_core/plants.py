@@ -1,0 +1,164 @@
+"""Plant models of the class of Eq. 2 and the paper's two examples.
+
+    x1' = x2,   x2' = x3,   x3' = f(x, t) + b(x, t) u + d(x, t, u)
+
+``f`` and ``b`` are the nominal model, known to observer and controller; ``d``
+is the lumped uncertainty Δf + Δb u + d0, known only to the simulator.  All
+functions take ``x`` as a sequence (x1, x2, x3) whose items are scalars or
+equally shaped arrays (a batch of runs), so one definition serves both.
+
+A user-defined plant is a :class:`Plant` built from plain functions and loaded
+with ``load_plant('package.module:attribute')``.
+"""
+from dataclasses import dataclass, field
+import importlib
+from typing import Callable
+
+import numpy as np
+
+__all__ = ['Plant', 'example1', 'example2', 'EXAMPLES', 'load_plant']
+
+
+def _zero_gradient(x, t):
+    zero = np.zeros_like(np.asarray(x[0], dtype=float))
+    return zero, zero, zero, zero
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A third-order plant in the form of Eq. 2.
+
+    Parameters
+    ----------
+    name : str
+        Label used in traces and figures.
+    f, b : callable (x, t) -> value
+        Nominal drift and input gain (|b| >= δ > 0).
+    d : callable (x, t, u) -> value
+        Lumped uncertainty, seen only by the plant simulator.
+    x0 : tuple of 3 floats
+        Default initial state.
+    grad_f, grad_b : callable (x, t) -> (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t), optional
+        Analytic partial derivatives for the analytic ḟ, ḃ of the controller.
+        If omitted, central differences of ``f``/``b`` are used.
+    example : int or None
+        Paper example number (1 or 2), or None for a user plant.
+    """
+
+    name: str
+    f: Callable
+    b: Callable
+    d: Callable
+    x0: tuple
+    grad_f: Callable | None = None
+    grad_b: Callable | None = None
+    example: int | None = None
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if len(self.x0) != 3:
+            raise ValueError(f'x0 needs 3 values, got {len(self.x0)}')
+
+    def rhs(self, t, x, u):
+        """Time derivative of the true state (Eq. 2) with input ``u`` held."""
+        return (x[1], x[2], self.f(x, t) + self.b(x, t) * u + self.d(x, t, u))
+
+    def gradient(self, which, x, t):
+        """Partial derivatives of ``f`` or ``b`` (``which`` in 'f', 'b')."""
+        grad = self.grad_f if which == 'f' else self.grad_b
+        if grad is not None:
+            return grad(x, t)
+        return _central_difference(self.f if which == 'f' else self.b, x, t)
+
+    def time_derivative(self, which, x, t, x3_dot):
+        """Analytic d/dt of ``f`` or ``b`` along x' = (x2, x3, x3_dot)."""
+        g1, g2, g3, gt = self.gradient(which, x, t)
+        return g1 * x[1] + g2 * x[2] + g3 * x3_dot + gt
+
+
+def _central_difference(fun, x, t, h=1e-6):
+    """Numerical (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t); forward in t, since f may need t >= 0."""
+    x = [np.asarray(xi, dtype=float) for xi in x]
+    grads = []
+    for i in range(3):
+        hi, lo = list(x), list(x)
+        hi[i] = x[i] + h
+        lo[i] = x[i] - h
+        grads.append((fun(hi, t) - fun(lo, t)) / (2.0 * h))
+    grads.append((fun(x, t + h) - fun(x, t)) / h)
+    return tuple(grads)
+
+
+def example1(phase=0.0):
+    """Example 1, Eq. 33: a nonlinear third-order system with Δf and d0.
+
+    f = -3 x3 - 4 x2 - 2 x1 + x1 x2, b = 1,
+    Δf = 0.39 sin(x1 x2 + x3 √t), d0 = 0.6 sin(10 t + phase), x(0) = (-1, 1.5, 1).
+    ``phase`` (scalar or per-run array) shifts d0 for Monte-Carlo batches.
+    """
+    def f(x, t):
+        return -3.0 * x[2] - 4.0 * x[1] - 2.0 * x[0] + x[0] * x[1]
+
+    def grad_f(x, t):
+        ones = np.ones_like(np.asarray(x[0], dtype=float))
+        return -2.0 + x[1], -4.0 + x[0], -3.0 * ones, 0.0 * ones
+
+    def d(x, t, u):
+        return 0.39 * np.sin(x[0] * x[1] + x[2] * np.sqrt(t)) + 0.6 * np.sin(10.0 * t + phase)
+
+    return Plant('example1', f, _unit_gain, d, (-1.0, 1.5, 1.0), grad_f, _zero_gradient,
+                 example=1)
+
+
+LURE_P = 1.5
+
+
+def example2(phase=0.0):
+    """Example 2, Eqs. 34-35: the Lur'e-like chaotic system.
+
+    f = -6.8 x1 - 3.9 x2 - x3 + 12 X(x1), X(x1) = P x1 if |x1| < 1/P else sgn(x1),
+    P = 1.5, b = 1, d0 = -0.8 cos(5 t + phase), x(0) = (0.5, 1, 1).
+    """
+    def f(x, t):
+        # X(x1) of Eq. 35 is exactly clip(P x1, -1, 1).
+        return -6.8 * x[0] - 3.9 * x[1] - x[2] + 12.0 * np.clip(LURE_P * x[0], -1.0, 1.0)
+
+    def grad_f(x, t):
+        inside = np.abs(x[0]) < 1.0 / LURE_P
+        ones = np.ones_like(np.asarray(x[0], dtype=float))
+        return -6.8 + 12.0 * LURE_P * inside, -3.9 * ones, -1.0 * ones, 0.0 * ones
+
+    def d(x, t, u):
+        return -0.8 * np.cos(5.0 * t + phase) + 0.0 * x[0]
+
+    return Plant('example2', f, _unit_gain, d, (0.5, 1.0, 1.0), grad_f, _zero_gradient,
+                 example=2)
+
+
+def _unit_gain(x, t):
+    return 1.0 + 0.0 * np.asarray(x[0], dtype=float)
+
+
+EXAMPLES = {1: example1, 2: example2}
+
+
+def load_plant(spec):
+    """Resolve ``'example1'``, ``'example2'`` or ``'package.module:attribute'`` to a Plant.
+
+    The attribute may be a :class:`Plant` or a callable returning one.
+    Raises ``ValueError`` with the reason if the spec cannot be loaded.
+    """
+    for number, factory in EXAMPLES.items():
+        if spec in (f'example{number}', str(number)):
+            return factory()
+    module_name, sep, attribute = spec.partition(':')
+    if not sep or not module_name or not attribute:
+        raise ValueError(f"plant must be example1, example2 or 'module:attribute', got {spec!r}")
+    try:
+        target = getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f'cannot load plant {spec!r}: {exc}') from None
+    plant = target() if callable(target) and not isinstance(target, Plant) else target
+    if not isinstance(plant, Plant):
+        raise ValueError(f'{spec!r} is not a nftsmc_core.plants.Plant')
+    return plant

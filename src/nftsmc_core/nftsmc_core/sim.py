@@ -1,0 +1,118 @@
+"""Offline closed-loop simulator: plant + observer + controller, DESIGN §5 semantics.
+
+At t_k = k Ts the plant state x_k is sampled; the observer estimates
+(Eqs. 13, 15, filter), the controller computes u_k, the observer steps z with
+u_k (Eq. 14), and the plant integrates [t_k, t_(k+1)) with u_k held (ZOH) by
+RK4 substeps.  The same loop runs one scenario (scalars) or a batch (arrays of
+shape (N,) per state, e.g. Monte-Carlo initial states and phases).  The ROS
+lockstep mode drives the same classes in the same order, so it can match this
+simulator sample for sample.
+"""
+from dataclasses import dataclass, field
+import csv
+
+import numpy as np
+
+from .controller import Controller
+from .observer import TSMObserver
+
+__all__ = ['SIGNALS', 'Trace', 'rk4_zoh', 'simulate', 'closed_loop_step']
+
+SIGNALS = ('x1', 'x2', 'x3', 'u', 'udot', 'd', 'd_hat', 'd_hat_f', 'd_hat_f_dot', 's_o', 's',
+           's_dot', 'w', 'sigma', 'saturated', 'held')
+
+
+@dataclass
+class Trace:
+    """A sampled run: time ``t`` of shape (n,) and named signals of shape (n, ...)."""
+
+    t: np.ndarray
+    signals: dict
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float)
+        if self.t.ndim != 1:
+            raise ValueError(f't must be 1-D, got shape {self.t.shape}')
+        for name, values in self.signals.items():
+            if np.shape(values)[:1] != self.t.shape:
+                raise ValueError(f'signal {name!r} has {np.shape(values)[0]} samples, '
+                                 f't has {self.t.size}')
+
+    def __getitem__(self, name):
+        return self.signals[name]
+
+    @property
+    def x(self):
+        """State samples, shape (n, 3, ...)."""
+        return np.stack([self['x1'], self['x2'], self['x3']], axis=1)
+
+    def to_csv(self, path):
+        """Write t and every signal as columns with a header (one run only)."""
+        names = list(self.signals)
+        columns = [self.t] + [np.asarray(self.signals[n], dtype=float) for n in names]
+        if any(c.ndim != 1 for c in columns):
+            raise ValueError('to_csv writes one run; this trace is a batch')
+        with open(path, 'w', newline='') as stream:
+            writer = csv.writer(stream)
+            writer.writerow(['t'] + names)
+            writer.writerows(np.column_stack(columns).tolist())
+
+
+def rk4_zoh(plant, t, x, u, period, substeps):
+    """Integrate the plant over [t, t + period] with u held, by ``substeps`` RK4 steps."""
+    h = period / substeps
+    x = tuple(x)
+    for i in range(substeps):
+        ti = t + i * h
+        k1 = plant.rhs(ti, x, u)
+        k2 = plant.rhs(ti + h / 2, tuple(a + h / 2 * k for a, k in zip(x, k1)), u)
+        k3 = plant.rhs(ti + h / 2, tuple(a + h / 2 * k for a, k in zip(x, k2)), u)
+        k4 = plant.rhs(ti + h, tuple(a + h * k for a, k in zip(x, k3)), u)
+        x = tuple(a + h / 6 * (p + 2 * q + 2 * r + s)
+                  for a, p, q, r, s in zip(x, k1, k2, k3, k4))
+    return x
+
+
+def closed_loop_step(plant, observer, controller, t, x, period):
+    """The computations of sample k, in the order of DESIGN §5; returns the sample's signals."""
+    estimate = observer.estimate(t, x, period)
+    control = controller.step(t, x, estimate.d_hat_f, estimate.d_hat_f_dot, period)
+    observer.update(control.u, period)
+    return {
+        'x1': x[0], 'x2': x[1], 'x3': x[2], 'u': control.u, 'udot': control.u_dot,
+        'd': plant.d(x, t, control.u), 'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
+        'd_hat_f_dot': estimate.d_hat_f_dot, 's_o': estimate.s_o, 's': control.s,
+        's_dot': control.s_dot, 'w': control.w, 'sigma': control.sigma,
+        'saturated': control.saturated, 'held': control.held,
+    }
+
+
+def simulate(plant, params, rate_hz=1000.0, duration=10.0, substeps=10, x0=None,
+             record=SIGNALS):
+    """Run the closed loop for ``duration`` seconds at ``rate_hz``; return a :class:`Trace`.
+
+    ``x0`` defaults to the plant's; give an array of shape (3, N) for a batch of
+    N runs.  ``record`` selects the signals kept (all by default); samples are
+    k = 0 .. n with t_n = duration, so the trace ends at x(T).
+    """
+    if not rate_hz > 0 or not duration > 0 or int(substeps) < 1:
+        raise ValueError('rate_hz and duration must be > 0 and substeps >= 1')
+    period = 1.0 / rate_hz
+    n = int(round(duration * rate_hz))
+    x = tuple(np.asarray(v, dtype=float) for v in (plant.x0 if x0 is None else x0))
+    observer = TSMObserver(plant, params)
+    controller = Controller(plant, params)
+    observer.reset(x[2])
+    controller.reset(np.shape(x[0]))
+    buffers = {name: np.empty((n + 1,) + np.shape(x[0])) for name in record}
+    for k in range(n + 1):
+        t = k * period
+        sample = closed_loop_step(plant, observer, controller, t, x, period)
+        for name, buffer in buffers.items():
+            buffer[k] = sample[name]
+        if k < n:
+            x = rk4_zoh(plant, t, x, controller.u, period, int(substeps))
+    meta = {'plant': plant.name, 'example': plant.example, 'rate_hz': rate_hz,
+            'duration': duration, 'substeps': int(substeps), 'params': dict(params)}
+    return Trace(np.arange(n + 1) * period, buffers, meta)
