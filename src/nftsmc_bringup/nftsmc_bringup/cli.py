@@ -1,2 +1,172 @@
-def main():
-    print("stub")
+"""The ``nftsmc`` command: one entry point for every verb of the project.
+
+    nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
+                    [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
+    nftsmc compare  [--out DIR] [--doc FILE]
+    nftsmc bench    [--runs N] [--duration S]
+
+Bad input prints one line ``nftsmc: error: ...`` on stderr and exits with 2.
+"""
+import argparse
+import os
+import sys
+
+import yaml
+
+from nftsmc_core import params as schema
+from nftsmc_core.params import LAWS
+from nftsmc_core.plants import EXAMPLES, load_plant
+
+__all__ = ['CliError', 'main', 'resolve_params', 'parse_override', 'load_params_file']
+
+
+class CliError(Exception):
+    """A user error: reported in one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise CliError(message)
+
+
+def parse_override(text):
+    """``NAME=VALUE`` -> (name, value); VALUE is read as YAML (numbers, true/false, lists)."""
+    name, sep, raw = text.partition('=')
+    if not sep or not name.strip():
+        raise CliError(f'override {text!r} is not NAME=VALUE')
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else raw
+    except yaml.YAMLError:
+        raise CliError(f'override {text!r}: cannot read value {raw!r}') from None
+    return name.strip(), value
+
+
+def load_params_file(path):
+    """Read a parameter YAML: a flat mapping, or a ROS 2 params file (node: ros__parameters:)."""
+    try:
+        with open(path) as stream:
+            data = yaml.safe_load(stream)
+    except OSError as exc:
+        raise CliError(f'cannot read parameter file {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise CliError(f'parameter file {path} is not valid YAML: '
+                       f'{str(exc).splitlines()[0]}') from None
+    if not isinstance(data, dict):
+        raise CliError(f'parameter file {path} must hold a mapping')
+    if all(isinstance(v, dict) and 'ros__parameters' in v for v in data.values()) and data:
+        flat = {}
+        for node in data.values():
+            flat.update(node['ros__parameters'] or {})
+        return flat
+    return data
+
+
+def resolve_params(example=None, plant=None, params_file=None, law=None, rate=None,
+                   overrides=()):
+    """Build the validated parameter set of a run; later sources win.
+
+    Order: schema defaults, the paper's values of ``example``, ``params_file``,
+    ``law``/``rate``, then ``NAME=VALUE`` overrides.
+    """
+    values = schema.defaults()
+    if example is not None:
+        values.update(schema.EXAMPLE_PARAMS[example], model=f'example{example}')
+    if plant is not None:
+        values['model'] = plant
+    updates = dict(load_params_file(params_file)) if params_file else {}
+    if law is not None:
+        updates['law'] = law
+    if rate is not None:
+        updates['rate_hz'] = rate
+    updates.update(parse_override(text) for text in overrides)
+    for name, value in updates.items():
+        try:
+            values[name] = schema.coerce(name, value)
+        except KeyError:
+            raise CliError(f'unknown parameter {name!r}') from None
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+    try:
+        return schema.validate(values)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def _positive(kind):
+    def convert(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+        if not value > 0 or value != value or value == float('inf'):
+            raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
+        return value
+    return convert
+
+
+def _add_simulate(commands):
+    cmd = commands.add_parser('simulate', help='run the closed loop offline and write a report')
+    source = cmd.add_mutually_exclusive_group()
+    source.add_argument('--example', type=int, choices=sorted(EXAMPLES), default=None,
+                        help='paper example (plant and its gains); default 1')
+    source.add_argument('--plant', help="user plant as 'package.module:attribute'")
+    cmd.add_argument('--law', choices=LAWS, help='control law (default nftsmc)')
+    cmd.add_argument('--rate', type=_positive(float), help='sample rate in Hz (default 1000)')
+    cmd.add_argument('--duration', type=_positive(float), default=10.0,
+                     help='simulated seconds (default 10)')
+    cmd.add_argument('--params', metavar='FILE', help='parameter YAML (flat or ROS params file)')
+    cmd.add_argument('--out', metavar='DIR', help='output folder (default out/<model>_<law>)')
+    cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE', help='parameter overrides')
+    cmd.set_defaults(run=_simulate)
+
+
+def _simulate(args):
+    from nftsmc_core.sim import simulate
+    from .report import write_run
+    example = 1 if args.example is None and args.plant is None else args.example
+    params = resolve_params(example, args.plant, args.params, args.law, args.rate,
+                            args.overrides)
+    try:
+        plant = load_plant(params['model'])
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    out = args.out or os.path.join('out', f'{plant.name}_{params["law"]}')
+    trace = simulate(plant, params, duration=args.duration)
+    metrics = write_run(trace, out)
+    settle = metrics['settle_time']
+    print(f'{plant.name}, law {params["law"]}, {params["rate_hz"]:g} Hz, {args.duration:g} s')
+    print(f'  settle (|x| < {metrics["settle_threshold"]:g} and staying): '
+          + (f'{settle:.3f} s' if settle is not None else f'not within {args.duration:g} s'))
+    print(f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]:.3f}   '
+          f'observer RMS error after {metrics["observer_transient"]:g} s = '
+          f'{metrics["rms_observer_error_filtered"]:.4f}')
+    print(f'  wrote {out}/trace.csv, metrics.json and figures')
+    return 0
+
+
+def build_parser():
+    """The argument parser of ``nftsmc`` (every verb)."""
+    from . import bench, compare
+    parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
+    commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
+    _add_simulate(commands)
+    compare.add_parser(commands)
+    bench.add_parser(commands)
+    return parser
+
+
+def main(argv=None):
+    """Console entry point; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        return args.run(args)
+    except CliError as exc:
+        print(f'nftsmc: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('nftsmc: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -70,6 +70,8 @@ class ParamSpec:
                 return f'{self.name} needs {self.length} values, got {len(value)}'
             items = value
         elif self.kind is str:
+            if not self.choices:
+                return None if value else f'{self.name} must not be empty'
             if value not in self.choices:
                 return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
             return None
@@ -126,6 +128,13 @@ SCHEMA = (
     ParamSpec('pp_poles', (-2.0, -2.0, -2.0), 'closed-loop poles of the pole-placement law',
               'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3),
     _gain('smc_gain', 1.5, 'K', 'classic SMC', 'switching gain of the classic sgn-SMC'),
+    # --- plant simulator ---------------------------------------------------
+    ParamSpec('model', 'example1', "plant model: example1, example2 or 'module:attribute'", '',
+              'Eqs. 33-35', 'plant', read_only=True),
+    ParamSpec('rate_hz', 1000.0, 'sample rate of the loop', '1/Ts', 'DESIGN §5', 'plant',
+              low=0.0, low_open=True, high=100000.0, read_only=True),
+    ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', 'plant',
+              low=1, high=10000),
 )
 
 _BY_NAME = {spec.name: spec for spec in SCHEMA}
@@ -151,7 +160,7 @@ def defaults():
 
 def for_example(example):
     """Defaults with the paper's values for ``example`` (1 or 2) applied."""
-    return validate({**defaults(), **EXAMPLE_PARAMS[example]})
+    return validate({**defaults(), **EXAMPLE_PARAMS[example], 'model': f'example{example}'})
 
 
 def coerce(name, value):

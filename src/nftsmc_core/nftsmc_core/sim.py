@@ -88,16 +88,18 @@ def closed_loop_step(plant, observer, controller, t, x, period):
     }
 
 
-def simulate(plant, params, rate_hz=1000.0, duration=10.0, substeps=10, x0=None,
-             record=SIGNALS):
-    """Run the closed loop for ``duration`` seconds at ``rate_hz``; return a :class:`Trace`.
+def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS):
+    """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
-    ``x0`` defaults to the plant's; give an array of shape (3, N) for a batch of
-    N runs.  ``record`` selects the signals kept (all by default); samples are
-    k = 0 .. n with t_n = duration, so the trace ends at x(T).
+    The sample rate and the RK4 substeps are ``params['rate_hz']`` and
+    ``params['substeps']``.  ``x0`` defaults to the plant's; give an array of
+    shape (3, N) for a batch of N runs.  ``record`` selects the signals kept
+    (all by default); samples are k = 0 .. n with t_n = duration, so the trace
+    ends at x(T).
     """
-    if not rate_hz > 0 or not duration > 0 or int(substeps) < 1:
-        raise ValueError('rate_hz and duration must be > 0 and substeps >= 1')
+    if not duration > 0:
+        raise ValueError(f'duration must be > 0, got {duration}')
+    rate_hz, substeps = params['rate_hz'], params['substeps']
     period = 1.0 / rate_hz
     n = int(round(duration * rate_hz))
     x = tuple(np.asarray(v, dtype=float) for v in (plant.x0 if x0 is None else x0))
@@ -112,7 +114,7 @@ def simulate(plant, params, rate_hz=1000.0, duration=10.0, substeps=10, x0=None,
         for name, buffer in buffers.items():
             buffer[k] = sample[name]
         if k < n:
-            x = rk4_zoh(plant, t, x, controller.u, period, int(substeps))
-    meta = {'plant': plant.name, 'example': plant.example, 'rate_hz': rate_hz,
-            'duration': duration, 'substeps': int(substeps), 'params': dict(params)}
+            x = rk4_zoh(plant, t, x, controller.u, period, substeps)
+    meta = {'plant': plant.name, 'example': plant.example, 'duration': duration,
+            'params': dict(params)}
     return Trace(np.arange(n + 1) * period, buffers, meta)
