@@ -1,2 +1,258 @@
+"""The ``nftsmc bench`` verb: simulated seconds per wall second of the offline simulator.
+
+    nftsmc bench [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
+
+Three paths run on Example 1 in the same process, one after the other:
+
+single
+    One run of :func:`nftsmc_core.sim.simulate` (ZOH, RK4 substeps) from the
+    paper's x(0).
+batch
+    N Monte-Carlo runs at once (vectorised ``simulate``): each component of
+    x(0) is the paper's value plus U(-0.5, 0.5), and the phase of d0 is
+    U(0, 2π), both drawn from ``numpy.random.default_rng(seed)`` (x(0) first).
+solve_ivp
+    The same closed loop, the same observer and controller classes called in
+    the same order by :func:`~nftsmc_core.sim.closed_loop_step`, but the plant
+    is integrated between samples by ``scipy.integrate.solve_ivp`` (RK45,
+    rtol 1e-8, atol 1e-10) with u_k held.  It starts from the paper's x(0), so
+    its trajectory is also an accuracy cross-check of the single run.
+
+The output is a markdown block (table, cross-checks, machine) for
+docs/benchmarks.md.  Wall times are single measurements on whatever else the
+machine is doing; they are figures for the docs, not a timed test.
+"""
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+__all__ = ['add_parser', 'SPEEDUP_GOAL', 'IVP_OPTIONS', 'X0_SPREAD']
+
+SPEEDUP_GOAL = 100.0
+IVP_OPTIONS = {'method': 'RK45', 'rtol': 1e-8, 'atol': 1e-10}
+X0_SPREAD = 0.5   # half-width of the uniform box around the paper's x(0)
+EXAMPLE = 1
+
+
 def add_parser(commands):
-    pass
+    """Register ``bench`` on the CLI's subparsers object ``commands``."""
+    cmd = commands.add_parser(
+        'bench', help='simulated seconds per wall second: single, batch and solve_ivp paths')
+    cmd.add_argument('--runs', type=_positive_int, default=1000,
+                     help='Monte-Carlo runs of the batch path (default 1000)')
+    cmd.add_argument('--duration', type=_seconds, default=10.0,
+                     help='simulated seconds of the single and batch paths (default 10)')
+    cmd.add_argument('--seed', type=int, default=0,
+                     help='seed of the random x(0) and disturbance phases (default 0)')
+    cmd.add_argument('--ivp-duration', type=_seconds, default=None, metavar='S',
+                     help='simulated seconds of the solve_ivp path (default: --duration)')
+    cmd.set_defaults(run=_bench)
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be >= 1, got {text}')
+    return value
+
+
+def _seconds(text):
+    """A duration of at least one sample period (else there is nothing to time)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    period = 1.0 / _params()['rate_hz']
+    if not np.isfinite(value) or value < period:
+        raise argparse.ArgumentTypeError(
+            f'must be a finite number >= one sample period ({period:g} s), got {text}')
+    return value
+
+
+def _params():
+    from nftsmc_core.params import for_example
+    return for_example(EXAMPLE)
+
+
+def _bench(args):
+    """Run the three paths and print the markdown report; returns the exit status 0."""
+    from nftsmc_core.plants import example1
+    params = _params()
+    ivp_duration = args.duration if args.ivp_duration is None else args.ivp_duration
+    load = os.getloadavg()[0] if hasattr(os, 'getloadavg') else float('nan')
+
+    single, wall_single = _timed(_run_single, example1(), params, args.duration)
+    batch, wall_batch = _timed(_run_batch, params, args.duration, args.runs, args.seed)
+    ivp, wall_ivp = _timed(_run_ivp, example1(), params, ivp_duration)
+
+    rows = [
+        ('single: RK4 ZOH', 1, single['span'], wall_single),
+        ('batch: RK4 ZOH, vectorised', args.runs, args.runs * batch['span'], wall_batch),
+        ('solve_ivp: RK45 between samples', 1, ivp['span'], wall_ivp),
+    ]
+    rate_ivp = ivp['span'] / wall_ivp
+    speedup = (args.runs * batch['span'] / wall_batch) / rate_ivp
+    # The ZOH trajectories share the sample instants, so compare them sample by sample.
+    common = min(len(single['x']), len(ivp['x']))
+    deviation = float(np.max(np.abs(ivp['x'][:common] - single['x'][:common])))
+
+    print(_report(params, rows, rate_ivp, speedup, deviation, common, batch, ivp, args, load))
+    return 0
+
+
+def _timed(function, *args):
+    """``(function(*args), wall seconds)``, timed with :func:`time.perf_counter`."""
+    start = time.perf_counter()
+    result = function(*args)
+    return result, time.perf_counter() - start
+
+
+def _run_single(plant, params, duration):
+    """Path A: one ``simulate`` run; returns the simulated span and x of shape (n, 3)."""
+    from nftsmc_core.sim import simulate
+    trace = simulate(plant, params, duration=duration, record=('x1', 'x2', 'x3'))
+    return {'span': float(trace.t[-1]), 'x': trace.x}
+
+
+def _run_batch(params, duration, runs, seed):
+    """Path B: ``runs`` Monte-Carlo runs in one vectorised ``simulate``.
+
+    Returns the simulated span per run and the settle times (NaN: not settled).
+    """
+    from nftsmc_core.metrics import settle_time
+    from nftsmc_core.plants import example1
+    from nftsmc_core.sim import simulate
+    rng = np.random.default_rng(seed)
+    x0 = np.asarray(example1().x0)[:, None] + rng.uniform(-X0_SPREAD, X0_SPREAD, (3, runs))
+    phase = rng.uniform(0.0, 2.0 * np.pi, runs)
+    trace = simulate(example1(phase=phase), params, duration=duration, x0=x0,
+                     record=('x1', 'x2', 'x3'))
+    # ‖x‖ in the x1 buffer, in place: no (n, 3, N) copy on top of the three buffers.
+    norm = trace['x1']
+    norm *= norm
+    norm += trace['x2'] ** 2
+    norm += trace['x3'] ** 2
+    np.sqrt(norm, out=norm)
+    return {'span': float(trace.t[-1]), 'settle': settle_time(trace.t, norm)}
+
+
+def _run_ivp(plant, params, duration):
+    """Path C: the closed loop of ``simulate`` with the plant integrated by ``solve_ivp``.
+
+    The sampling, the object construction and resets, and the call order per
+    sample are those of :func:`nftsmc_core.sim.simulate`; only the integrator
+    between t_k and t_(k+1) differs.  Returns the span, x of shape (n, 3)
+    and the number of right-hand-side evaluations.
+    """
+    from scipy.integrate import solve_ivp
+    from nftsmc_core.controller import Controller
+    from nftsmc_core.observer import TSMObserver
+    from nftsmc_core.sim import closed_loop_step
+    period = 1.0 / params['rate_hz']
+    n = int(round(duration * params['rate_hz']))
+    x = tuple(np.asarray(v, dtype=float) for v in plant.x0)
+    observer = TSMObserver(plant, params)
+    controller = Controller(plant, params)
+    observer.reset(x[2])
+    controller.reset(np.shape(x[0]))
+    states = np.empty((n + 1, 3))
+    evaluations = 0
+    for k in range(n + 1):
+        t = k * period
+        closed_loop_step(plant, observer, controller, t, x, period)
+        states[k] = x
+        if k < n:
+            solution = solve_ivp(_plant_rhs, (t, t + period), states[k],
+                                 args=(plant, controller.u), **IVP_OPTIONS)
+            if not solution.success:
+                raise RuntimeError(f'solve_ivp failed at t = {t:g} s: {solution.message}')
+            evaluations += solution.nfev
+            x = tuple(solution.y[:, -1])
+    return {'span': n * period, 'x': states, 'nfev': evaluations}
+
+
+def _plant_rhs(t, y, plant, u):
+    # solve_ivp wants an array; Plant.rhs returns a tuple.
+    return np.array(plant.rhs(t, y, u), dtype=float)
+
+
+def _report(params, rows, rate_ivp, speedup, deviation, common, batch, ivp, args, load):
+    """The markdown block printed by ``bench``."""
+    from nftsmc_core.metrics import SETTLE_THRESHOLD
+    period = 1.0 / params['rate_hz']
+    settle = batch['settle']
+    settled = np.isfinite(settle)
+    max_settle = f'{np.max(settle[settled]):.3f} s' if settled.any() else 'n/a'
+    lines = [
+        f'### Example {EXAMPLE}, {params["rate_hz"]:g} Hz, ZOH, '
+        f'{params["substeps"]} RK4 substeps per sample, law {params["law"]}',
+        '',
+        '| path | runs | simulated s | wall s | sim-s per wall-s | ratio to solve_ivp |',
+        '|---|---:|---:|---:|---:|---:|',
+    ]
+    for name, runs, simulated, wall in rows:
+        rate = simulated / wall
+        lines.append(f'| {name} | {runs} | {simulated:g} | {wall:.3f} | {_figure(rate)} | '
+                     f'{_figure(rate / rate_ivp)}x |')
+    verdict = 'met' if speedup >= SPEEDUP_GOAL else 'NOT met'
+    lines += [
+        '',
+        f'Batch / solve_ivp: **{_figure(speedup)}x** in sim-s per wall-s '
+        f'(goal >= {SPEEDUP_GOAL:g}x: {verdict}).',
+        '',
+        'Cross-checks:',
+        '',
+        f'- solve_ivp ({IVP_OPTIONS["method"]}, rtol {_tolerance(IVP_OPTIONS["rtol"])}, '
+        f'atol {_tolerance(IVP_OPTIONS["atol"])}) vs single RK4 run, same closed loop: '
+        f'max |Δx| = {deviation:.2e} over {(common - 1) * period:g} s ({common} samples).',
+        # Explains the solve_ivp rate: RK4 ZOH costs 4 evaluations per substep.
+        f'- plant right-hand-side evaluations per sample: solve_ivp '
+        f'{ivp["nfev"] / max(len(ivp["x"]) - 1, 1):.1f}, RK4 ZOH {4 * params["substeps"]}.',
+        f'- batch: x(0) = paper x(0) + U(-{X0_SPREAD:g}, {X0_SPREAD:g}) per component, '
+        f'd0 phase U(0, 2π), seed {args.seed}; '
+        f'{int(settled.sum())}/{settle.size} runs settled (‖x‖ < {SETTLE_THRESHOLD:g} '
+        f'and staying) within {args.duration:g} s, max settle time {max_settle}.',
+        '',
+        'Machine: ' + _machine() + f'; load average (1 min) at start {load:.2f}.',
+    ]
+    return '\n'.join(lines)
+
+
+def _figure(value):
+    """A rate for the table: three significant figures, no exponent."""
+    if value >= 100:
+        return f'{value:,.0f}'
+    return f'{value:.3g}'
+
+
+def _tolerance(value):
+    """1e-08 -> '1e-8'."""
+    mantissa, exponent = f'{value:.0e}'.split('e')
+    return f'{mantissa}e{int(exponent)}'
+
+
+def _machine():
+    """Python, numpy, scipy, CPU count and model, in one line."""
+    import scipy
+    return (f'Python {platform.python_version()}, numpy {np.__version__}, '
+            f'scipy {scipy.__version__}, {os.cpu_count()} CPUs ({_cpu_model()}), '
+            f'{platform.system()} {platform.machine()}')
+
+
+def _cpu_model():
+    # platform.processor() is empty on most Linux systems; /proc/cpuinfo has the name.
+    try:
+        with open('/proc/cpuinfo') as stream:
+            for line in stream:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown CPU'
+

@@ -4,6 +4,7 @@
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
     nftsmc compare  [--out DIR] [--doc FILE]
     nftsmc bench    [--runs N] [--duration S]
+    nftsmc params   (the parameter table, markdown)
 
 Bad input prints one line ``nftsmc: error: ...`` on stderr and exits with 2.
 """
@@ -144,12 +145,18 @@ def _simulate(args):
     return 0
 
 
+def _add_params(commands):
+    cmd = commands.add_parser('params', help='print the parameter table (markdown)')
+    cmd.set_defaults(run=lambda args: print(schema.markdown_table()) or 0)
+
+
 def build_parser():
     """The argument parser of ``nftsmc`` (every verb)."""
     from . import bench, compare
     parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
     commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
     _add_simulate(commands)
+    _add_params(commands)
     compare.add_parser(commands)
     bench.add_parser(commands)
     return parser

@@ -20,12 +20,13 @@ _FIRST_FIGURE = {1: 1, 2: 4}
 
 
 def figure_names(example):
-    """File names of the states, control and surfaces figures (paper numbering if known)."""
+    """File names of the states, control, surfaces and observer figures (paper numbering if known)."""
     first = _FIRST_FIGURE.get(example)
     kinds = ('states', 'control', 'surfaces')
     if first is None:
-        return {kind: f'{kind}.png' for kind in kinds}
-    return {kind: f'fig{first + i}_{kind}.png' for i, kind in enumerate(kinds)}
+        return {kind: f'{kind}.png' for kind in kinds + ('observer',)}
+    names = {kind: f'fig{first + i}_{kind}.png' for i, kind in enumerate(kinds)}
+    return {**names, 'observer': f'observer_ex{example}.png'}
 
 
 def _title(trace, text, number):
@@ -84,7 +85,7 @@ def write_figures(trace, out_dir):
     for ax in (top, bottom):
         ax.grid(True, alpha=0.3)
     top.set_title(_title(trace, 'TSM disturbance observer', None))
-    paths.append(_save(fig, out_dir, 'observer.png'))
+    paths.append(_save(fig, out_dir, names['observer']))
     return paths
 
 

@@ -31,7 +31,7 @@ def compute_metrics(trace, transient=1.0):
     """The metrics.json figures of one run.
 
     settle_time: time to ‖x‖ < 1e-2 and staying there (None if never);
-    x_final_norm: ‖x(T)‖; max_abs_u; ise_x = ∫‖x‖² dt; ise_u = ∫u² dt;
+    x_final_norm: ‖x(T)‖; max_abs_u; max_abs_udot; ise_x = ∫‖x‖² dt; ise_u = ∫u² dt;
     tv_u = Σ|u_k - u_(k-1)| (chattering index); rms observer errors of d̂_f and
     raw d̂ against the true d after ``transient`` seconds.
     """
@@ -46,6 +46,7 @@ def compute_metrics(trace, transient=1.0):
         'settle_threshold': SETTLE_THRESHOLD,
         'x_final_norm': float(norm[-1]),
         'max_abs_u': float(np.max(np.abs(u))),
+        'max_abs_udot': float(np.max(np.abs(trace['udot']))),
         'ise_x': _integral(t, norm ** 2),
         'ise_u': _integral(t, u ** 2),
         'tv_u': float(np.sum(np.abs(np.diff(u)))),

@@ -51,7 +51,11 @@ class ParamSpec:
     def range_text(self):
         """Human-readable admissible range, e.g. ``(0.5, 1)`` or ``> 0``."""
         if self.choices:
-            return ' | '.join(self.choices)
+            return ', '.join(self.choices)
+        if self.kind is bool:
+            return 'true, false'
+        if self.kind is str:
+            return 'non-empty string'
         if self.low is not None and self.high is not None:
             return ('(' if self.low_open else '[') + f'{self.low:g}, {self.high:g}' + (
                 ')' if self.high_open else ']')
@@ -235,6 +239,7 @@ def markdown_table():
             default = str(default).lower()
         paper = ' '.join(x for x in (spec.symbol, f'({spec.equation})' if spec.equation else '')
                          if x)
-        rows.append(f'| `{spec.name}` | {spec.group} | {spec.description} | {paper} | '
-                    f'{default} | {spec.range_text()} |')
+        cells = (f'`{spec.name}`', spec.group, spec.description, paper, default,
+                 spec.range_text() + (' (read-only)' if spec.read_only else ''))
+        rows.append('| ' + ' | '.join(str(c).replace('|', '\\|') for c in cells) + ' |')
     return '\n'.join(rows)
