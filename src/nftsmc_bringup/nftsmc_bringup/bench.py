@@ -83,63 +83,72 @@ def _params():
 def _bench(args):
     """Run the three paths and print the markdown report; returns the exit status 0."""
     from nftsmc_core.plants import example1
+    from nftsmc_core.sim import simulate
+    import scipy.integrate  # noqa: F401  (imported before the clocks start: no path pays it)
     params = _params()
     ivp_duration = args.duration if args.ivp_duration is None else args.ivp_duration
     load = os.getloadavg()[0] if hasattr(os, 'getloadavg') else float('nan')
+    states = ('x1', 'x2', 'x3')
 
-    single, wall_single = _timed(_run_single, example1(), params, args.duration)
-    batch, wall_batch = _timed(_run_batch, params, args.duration, args.runs, args.seed)
+    # Only the simulations are timed: drawing the inputs and the settle times are not.
+    single, wall_single = _timed(simulate, example1(), params, duration=args.duration,
+                                 record=states)
+    plant, x0 = _monte_carlo(args.runs, args.seed)
+    batch, wall_batch = _timed(simulate, plant, params, duration=args.duration, x0=x0,
+                               record=states)
+    settle = _settle_times(batch)
+    del batch   # the largest buffers of the run; free them before path C
     ivp, wall_ivp = _timed(_run_ivp, example1(), params, ivp_duration)
 
+    span = float(single.t[-1])
     rows = [
-        ('single: RK4 ZOH', 1, single['span'], wall_single),
-        ('batch: RK4 ZOH, vectorised', args.runs, args.runs * batch['span'], wall_batch),
+        ('single: RK4 ZOH', 1, span, wall_single),
+        ('batch: RK4 ZOH, vectorised', args.runs, args.runs * span, wall_batch),
         ('solve_ivp: RK45 between samples', 1, ivp['span'], wall_ivp),
     ]
     rate_ivp = ivp['span'] / wall_ivp
-    speedup = (args.runs * batch['span'] / wall_batch) / rate_ivp
+    speedup = (args.runs * span / wall_batch) / rate_ivp
     # The ZOH trajectories share the sample instants, so compare them sample by sample.
-    common = min(len(single['x']), len(ivp['x']))
-    deviation = float(np.max(np.abs(ivp['x'][:common] - single['x'][:common])))
+    common = min(single.t.size, len(ivp['x']))
+    deviation = float(np.max(np.abs(ivp['x'][:common] - single.x[:common])))
 
-    print(_report(params, rows, rate_ivp, speedup, deviation, common, batch, ivp, args, load))
+    print(_report(params, rows, rate_ivp, speedup, deviation, common, settle, ivp, args, load))
     return 0
 
 
-def _timed(function, *args):
-    """``(function(*args), wall seconds)``, timed with :func:`time.perf_counter`."""
+def _timed(function, *args, **kwargs):
+    """``(function(*args, **kwargs), wall seconds)``, timed with :func:`time.perf_counter`."""
     start = time.perf_counter()
-    result = function(*args)
+    result = function(*args, **kwargs)
     return result, time.perf_counter() - start
 
 
-def _run_single(plant, params, duration):
-    """Path A: one ``simulate`` run; returns the simulated span and x of shape (n, 3)."""
-    from nftsmc_core.sim import simulate
-    trace = simulate(plant, params, duration=duration, record=('x1', 'x2', 'x3'))
-    return {'span': float(trace.t[-1]), 'x': trace.x}
+def _monte_carlo(runs, seed):
+    """The batch of path B: Example 1 with per-run d0 phases, and x(0) of shape (3, runs).
 
-
-def _run_batch(params, duration, runs, seed):
-    """Path B: ``runs`` Monte-Carlo runs in one vectorised ``simulate``.
-
-    Returns the simulated span per run and the settle times (NaN: not settled).
+    x(0) = paper x(0) + U(-X0_SPREAD, X0_SPREAD) per component, then the phases
+    U(0, 2π), drawn in that order from ``numpy.random.default_rng(seed)``.
     """
-    from nftsmc_core.metrics import settle_time
     from nftsmc_core.plants import example1
-    from nftsmc_core.sim import simulate
     rng = np.random.default_rng(seed)
     x0 = np.asarray(example1().x0)[:, None] + rng.uniform(-X0_SPREAD, X0_SPREAD, (3, runs))
     phase = rng.uniform(0.0, 2.0 * np.pi, runs)
-    trace = simulate(example1(phase=phase), params, duration=duration, x0=x0,
-                     record=('x1', 'x2', 'x3'))
-    # ‖x‖ in the x1 buffer, in place: no (n, 3, N) copy on top of the three buffers.
+    return example1(phase=phase), x0
+
+
+def _settle_times(trace):
+    """Settle time of each run of a batch trace (NaN: not settled).
+
+    ‖x‖ is built in the x1 buffer, in place, so no (n, 3, N) copy is made on
+    top of the three recorded buffers; the trace's x1 is overwritten.
+    """
+    from nftsmc_core.metrics import settle_time
     norm = trace['x1']
     norm *= norm
     norm += trace['x2'] ** 2
     norm += trace['x3'] ** 2
     np.sqrt(norm, out=norm)
-    return {'span': float(trace.t[-1]), 'settle': settle_time(trace.t, norm)}
+    return settle_time(trace.t, norm)
 
 
 def _run_ivp(plant, params, duration):
@@ -182,11 +191,10 @@ def _plant_rhs(t, y, plant, u):
     return np.array(plant.rhs(t, y, u), dtype=float)
 
 
-def _report(params, rows, rate_ivp, speedup, deviation, common, batch, ivp, args, load):
+def _report(params, rows, rate_ivp, speedup, deviation, common, settle, ivp, args, load):
     """The markdown block printed by ``bench``."""
     from nftsmc_core.metrics import SETTLE_THRESHOLD
     period = 1.0 / params['rate_hz']
-    settle = batch['settle']
     settled = np.isfinite(settle)
     max_settle = f'{np.max(settle[settled]):.3f} s' if settled.any() else 'n/a'
     lines = [
