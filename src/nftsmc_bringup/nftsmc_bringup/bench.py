@@ -13,7 +13,7 @@ batch
     U(0, 2π), both drawn from ``numpy.random.default_rng(seed)`` (x(0) first).
 solve_ivp
     The same closed loop, the same observer and controller classes called in
-    the same order by :func:`~nftsmc_core.sim.closed_loop_step`, but the plant
+    the same order (``simulate`` with the :class:`IvpZoh` integrator), but the plant
     is integrated between samples by ``scipy.integrate.solve_ivp`` (RK45,
     rtol 1e-8, atol 1e-10) with u_k held.  It starts from the paper's x(0), so
     its trajectory is also an accuracy cross-check of the single run.
@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-__all__ = ['add_parser', 'SPEEDUP_GOAL', 'IVP_OPTIONS', 'X0_SPREAD']
+__all__ = ['add_parser', 'IvpZoh', 'SPEEDUP_GOAL', 'IVP_OPTIONS', 'X0_SPREAD']
 
 SPEEDUP_GOAL = 100.0
 IVP_OPTIONS = {'method': 'RK45', 'rtol': 1e-8, 'atol': 1e-10}
@@ -98,21 +98,24 @@ def _bench(args):
                                record=states)
     settle = _settle_times(batch)
     del batch   # the largest buffers of the run; free them before path C
-    ivp, wall_ivp = _timed(_run_ivp, example1(), params, ivp_duration)
+    integrator = IvpZoh()
+    ivp, wall_ivp = _timed(simulate, example1(), params, duration=ivp_duration, record=states,
+                           integrator=integrator)
 
     span = float(single.t[-1])
     rows = [
         ('single: RK4 ZOH', 1, span, wall_single),
         ('batch: RK4 ZOH, vectorised', args.runs, args.runs * span, wall_batch),
-        ('solve_ivp: RK45 between samples', 1, ivp['span'], wall_ivp),
+        ('solve_ivp: RK45 between samples', 1, float(ivp.t[-1]), wall_ivp),
     ]
-    rate_ivp = ivp['span'] / wall_ivp
+    rate_ivp = float(ivp.t[-1]) / wall_ivp
     speedup = (args.runs * span / wall_batch) / rate_ivp
     # The ZOH trajectories share the sample instants, so compare them sample by sample.
-    common = min(single.t.size, len(ivp['x']))
-    deviation = float(np.max(np.abs(ivp['x'][:common] - single.x[:common])))
-
-    print(_report(params, rows, rate_ivp, speedup, deviation, common, settle, ivp, args, load))
+    common = min(single.t.size, ivp.t.size)
+    deviation = float(np.max(np.abs(ivp.x[:common] - single.x[:common])))
+    nfev_per_sample = integrator.nfev / max(ivp.t.size - 1, 1)
+    print(_report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per_sample,
+                  args, load))
     return 0
 
 
@@ -151,39 +154,27 @@ def _settle_times(trace):
     return settle_time(trace.t, norm)
 
 
-def _run_ivp(plant, params, duration):
-    """Path C: the closed loop of ``simulate`` with the plant integrated by ``solve_ivp``.
+class IvpZoh:
+    """An integrator for :func:`~nftsmc_core.sim.simulate`: ``solve_ivp`` over one sample.
 
-    The sampling, the object construction and resets, and the call order per
-    sample are those of :func:`nftsmc_core.sim.simulate`; only the integrator
-    between t_k and t_(k+1) differs.  Returns the span, x of shape (n, 3)
-    and the number of right-hand-side evaluations.
+    The closed loop, its objects and its call order stay those of ``simulate``;
+    only the plant's motion between t_k and t_(k+1) (u_k held) is computed by
+    ``scipy.integrate.solve_ivp`` with :data:`IVP_OPTIONS`.  ``nfev`` counts the
+    right-hand-side evaluations.
     """
-    from scipy.integrate import solve_ivp
-    from nftsmc_core.controller import Controller
-    from nftsmc_core.observer import TSMObserver
-    from nftsmc_core.sim import closed_loop_step
-    period = 1.0 / params['rate_hz']
-    n = int(round(duration * params['rate_hz']))
-    x = tuple(np.asarray(v, dtype=float) for v in plant.x0)
-    observer = TSMObserver(plant, params)
-    controller = Controller(plant, params)
-    observer.reset(x[2])
-    controller.reset(np.shape(x[0]))
-    states = np.empty((n + 1, 3))
-    evaluations = 0
-    for k in range(n + 1):
-        t = k * period
-        closed_loop_step(plant, observer, controller, t, x, period)
-        states[k] = x
-        if k < n:
-            solution = solve_ivp(_plant_rhs, (t, t + period), states[k],
-                                 args=(plant, controller.u), **IVP_OPTIONS)
-            if not solution.success:
-                raise RuntimeError(f'solve_ivp failed at t = {t:g} s: {solution.message}')
-            evaluations += solution.nfev
-            x = tuple(solution.y[:, -1])
-    return {'span': n * period, 'x': states, 'nfev': evaluations}
+
+    def __init__(self):
+        from scipy.integrate import solve_ivp
+        self._solve = solve_ivp
+        self.nfev = 0
+
+    def __call__(self, plant, t, x, u, period, substeps):
+        solution = self._solve(_plant_rhs, (t, t + period), np.asarray(x, dtype=float),
+                               args=(plant, u), **IVP_OPTIONS)
+        if not solution.success:
+            raise RuntimeError(f'solve_ivp failed at t = {t:g} s: {solution.message}')
+        self.nfev += solution.nfev
+        return tuple(solution.y[:, -1])
 
 
 def _plant_rhs(t, y, plant, u):
@@ -191,7 +182,8 @@ def _plant_rhs(t, y, plant, u):
     return np.array(plant.rhs(t, y, u), dtype=float)
 
 
-def _report(params, rows, rate_ivp, speedup, deviation, common, settle, ivp, args, load):
+def _report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per_sample, args,
+            load):
     """The markdown block printed by ``bench``."""
     from nftsmc_core.metrics import SETTLE_THRESHOLD
     period = 1.0 / params['rate_hz']
@@ -221,7 +213,7 @@ def _report(params, rows, rate_ivp, speedup, deviation, common, settle, ivp, arg
         f'max |Δx| = {deviation:.2e} over {(common - 1) * period:g} s ({common} samples).',
         # Explains the solve_ivp rate: RK4 ZOH costs 4 evaluations per substep.
         f'- plant right-hand-side evaluations per sample: solve_ivp '
-        f'{ivp["nfev"] / max(len(ivp["x"]) - 1, 1):.1f}, RK4 ZOH {4 * params["substeps"]}.',
+        f'{nfev_per_sample:.1f}, RK4 ZOH {4 * params["substeps"]}.',
         f'- batch: x(0) = paper x(0) + U(-{X0_SPREAD:g}, {X0_SPREAD:g}) per component, '
         f'd0 phase U(0, 2π), seed {args.seed}; '
         f'{int(settled.sum())}/{settle.size} runs settled (‖x‖ < {SETTLE_THRESHOLD:g} '

@@ -3,7 +3,7 @@
     nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
     nftsmc compare  [--out DIR] [--doc FILE]
-    nftsmc bench    [--runs N] [--duration S]
+    nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
     nftsmc params   (the parameter table, markdown)
 
 Bad input prints one line ``nftsmc: error: ...`` on stderr and exits with 2.
@@ -18,11 +18,9 @@ from nftsmc_core import params as schema
 from nftsmc_core.params import LAWS
 from nftsmc_core.plants import EXAMPLES, load_plant
 
+from .errors import CliError
+
 __all__ = ['CliError', 'main', 'resolve_params', 'parse_override', 'load_params_file']
-
-
-class CliError(Exception):
-    """A user error: reported in one line, exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):

@@ -161,7 +161,7 @@ def replace_section(text, section):
 
 
 def _compare(args):
-    from .cli import CliError
+    from .errors import CliError
     from .report import write_figures
     if not args.duration > 0:
         raise CliError(f'--duration must be > 0, got {args.duration}')

@@ -8,9 +8,15 @@ The raw d̂ switches with amplitude about β + |f| in sliding mode, so the
 observer also keeps a first-order low-pass d̂_f (time constant τ_d) and its
 rate d̂_f' = (d̂ - d̂_f) / τ_d, which is what the controller uses.
 
-Discrete time (one sample Ts, DESIGN §5): :meth:`TSMObserver.estimate` on
-x_k returns d̂_k, d̂_f,k, d̂_f',k and steps the filter; :meth:`TSMObserver.update`
-on the command u_k steps z_(k+1) = z_k + Ts z'_k.
+Discrete time (DESIGN §5): :meth:`TSMObserver.estimate` on sample x_k first
+completes the previous step with the interval dt = t_k - t_(k-1),
+
+    z_k = z_(k-1) + dt z'_(k-1),   d̂_f,k = d̂_f,(k-1) + dt (d̂_(k-1) - d̂_f,(k-1)) / τ_d,
+
+then returns d̂_k, d̂_f,k and d̂_f',k.  :meth:`TSMObserver.update` records the
+command u_k that z' of sample k uses.  With a fixed dt = Ts this is exactly
+z_(k+1) = z_k + Ts z'_k; with a measured dt (realtime ROS mode) it integrates
+over the interval that really passed.
 """
 from dataclasses import dataclass
 
@@ -54,32 +60,32 @@ class TSMObserver:
         self.params = params
         self.z = None
         self.d_hat_f = None
-        self._pending = None   # (s_o, d̂, f, b) of the last estimate, for update()
+        self._last = None   # (d̂, f, b, u) of the previous sample, completed by estimate()
 
     def reset(self, x3):
-        """z(0) = x3(0), d̂_f(0) = 0."""
+        """z(0) = x3(0), d̂_f(0) = 0, no previous sample."""
         self.z = np.array(x3, dtype=float)
         self.d_hat_f = np.zeros_like(self.z)
-        self._pending = None
+        self._last = None
 
     def estimate(self, t, x, dt):
-        """d̂_k from (z_k, x_k) (Eqs. 13, 15); then d̂_f,(k+1) = d̂_f,k + dt (d̂_k - d̂_f,k)/τ_d."""
+        """Advance (z, d̂_f) over ``dt`` from the previous sample, then estimate at x_k (Eqs. 13, 15)."""
         if self.z is None:
             self.reset(x[2])
         p = self.params
+        if self._last is not None:
+            d_hat, f, b, u = self._last
+            self.z = self.z + dt * (d_hat + f + b * u)                     # Eq. 14: z' = d̂ + f + b u
+            self.d_hat_f = self.d_hat_f + dt * (d_hat - self.d_hat_f) / p['tau_d']
         f = self.plant.f(x, t)
-        s_o = self.z - x[2]                                      # Eq. 13
-        d_hat = observer_injection(s_o, f, p) - f                # Eq. 15
-        d_hat_f = self.d_hat_f
-        d_hat_f_dot = (d_hat - d_hat_f) / p['tau_d']
-        self.d_hat_f = d_hat_f + dt * d_hat_f_dot
-        self._pending = (d_hat, f, self.plant.b(x, t))
-        return ObserverEstimate(s_o, d_hat, d_hat_f, d_hat_f_dot)
+        s_o = self.z - x[2]                                               # Eq. 13
+        d_hat = observer_injection(s_o, f, p) - f                         # Eq. 15
+        d_hat_f_dot = (d_hat - self.d_hat_f) / p['tau_d']
+        self._last = (d_hat, f, self.plant.b(x, t), 0.0 * d_hat)
+        return ObserverEstimate(s_o, d_hat, self.d_hat_f, d_hat_f_dot)
 
-    def update(self, u, dt):
-        """z_(k+1) = z_k + dt z'_k with z'_k = d̂_k + f_k + b_k u_k (Eq. 14 = Eq. 15 + f + b u)."""
-        if self._pending is None:
-            raise RuntimeError('update() needs an estimate() of the same sample first')
-        d_hat, f, b = self._pending
-        self.z = self.z + dt * (d_hat + f + b * u)
-        self._pending = None
+    def update(self, u):
+        """Record u_k, the command held after sample k, for z' of that sample (Eq. 14)."""
+        if self._last is None:
+            raise RuntimeError('update() needs an estimate() first')
+        self._last = self._last[:3] + (u,)

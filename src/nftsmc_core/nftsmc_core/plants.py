@@ -103,8 +103,12 @@ def example1(phase=0.0):
         ones = np.ones_like(np.asarray(x[0], dtype=float))
         return -2.0 + x[1], -4.0 + x[0], -3.0 * ones, 0.0 * ones
 
+    # sin(10t + φ) expanded, so a batch of phases costs no array sin per evaluation
+    a, b = 0.6 * np.cos(phase), 0.6 * np.sin(phase)
+
     def d(x, t, u):
-        return 0.39 * np.sin(x[0] * x[1] + x[2] * np.sqrt(t)) + 0.6 * np.sin(10.0 * t + phase)
+        return (0.39 * np.sin(x[0] * x[1] + x[2] * np.sqrt(t))
+                + (a * np.sin(10.0 * t) + b * np.cos(10.0 * t)))
 
     return Plant('example1', f, _unit_gain, d, (-1.0, 1.5, 1.0), grad_f, _zero_gradient,
                  example=1)
@@ -128,15 +132,17 @@ def example2(phase=0.0):
         ones = np.ones_like(np.asarray(x[0], dtype=float))
         return -6.8 + 12.0 * LURE_P * inside, -3.9 * ones, -1.0 * ones, 0.0 * ones
 
+    a, b = -0.8 * np.cos(phase), 0.8 * np.sin(phase)   # -0.8 cos(5t + φ), expanded
+
     def d(x, t, u):
-        return -0.8 * np.cos(5.0 * t + phase) + 0.0 * x[0]
+        return a * np.cos(5.0 * t) + b * np.sin(5.0 * t)
 
     return Plant('example2', f, _unit_gain, d, (0.5, 1.0, 1.0), grad_f, _zero_gradient,
                  example=2)
 
 
 def _unit_gain(x, t):
-    return 1.0 + 0.0 * np.asarray(x[0], dtype=float)
+    return 1.0   # broadcasts against a batch; no per-call array
 
 
 EXAMPLES = {1: example1, 2: example2}

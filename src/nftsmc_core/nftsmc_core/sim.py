@@ -60,25 +60,34 @@ class Trace:
 
 
 def rk4_zoh(plant, t, x, u, period, substeps):
-    """Integrate the plant over [t, t + period] with u held, by ``substeps`` RK4 steps."""
+    """Integrate the plant over [t, t + period] with u held, by ``substeps`` RK4 steps.
+
+    Written out per state: the chain x1' = x2, x2' = x3 is kept symbolic, so a
+    batch pays numpy calls only for what the states really need.
+    """
     h = period / substeps
-    x = tuple(x)
+    x1, x2, x3 = x
     for i in range(substeps):
         ti = t + i * h
-        k1 = plant.rhs(ti, x, u)
-        k2 = plant.rhs(ti + h / 2, tuple(a + h / 2 * k for a, k in zip(x, k1)), u)
-        k3 = plant.rhs(ti + h / 2, tuple(a + h / 2 * k for a, k in zip(x, k2)), u)
-        k4 = plant.rhs(ti + h, tuple(a + h * k for a, k in zip(x, k3)), u)
-        x = tuple(a + h / 6 * (p + 2 * q + 2 * r + s)
-                  for a, p, q, r, s in zip(x, k1, k2, k3, k4))
-    return x
+        _, _, a3 = plant.rhs(ti, (x1, x2, x3), u)
+        b1, b2 = x2 + h / 2 * x3, x3 + h / 2 * a3
+        _, _, b3 = plant.rhs(ti + h / 2, (x1 + h / 2 * x2, b1, b2), u)
+        c1, c2 = x2 + h / 2 * b2, x3 + h / 2 * b3
+        _, _, c3 = plant.rhs(ti + h / 2, (x1 + h / 2 * b1, c1, c2), u)
+        d1, d2 = x2 + h * c2, x3 + h * c3
+        _, _, d3 = plant.rhs(ti + h, (x1 + h * c1, d1, d2), u)
+        # k1..k4 of x1 are (x2, b1, c1, d1) and of x2 are (x3, b2, c2, d2)
+        x1, x2, x3 = (x1 + h / 6 * (x2 + 2 * b1 + 2 * c1 + d1),
+                      x2 + h / 6 * (x3 + 2 * b2 + 2 * c2 + d2),
+                      x3 + h / 6 * (a3 + 2 * b3 + 2 * c3 + d3))
+    return x1, x2, x3
 
 
 def closed_loop_step(plant, observer, controller, t, x, period):
     """The computations of sample k, in the order of DESIGN §5; returns the sample's signals."""
     estimate = observer.estimate(t, x, period)
     control = controller.step(t, x, estimate.d_hat_f, estimate.d_hat_f_dot, period)
-    observer.update(control.u, period)
+    observer.update(control.u)
     return {
         'x1': x[0], 'x2': x[1], 'x3': x[2], 'u': control.u, 'udot': control.u_dot,
         'd': plant.d(x, t, control.u), 'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
@@ -88,14 +97,15 @@ def closed_loop_step(plant, observer, controller, t, x, period):
     }
 
 
-def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS):
+def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=rk4_zoh):
     """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
     The sample rate and the RK4 substeps are ``params['rate_hz']`` and
     ``params['substeps']``.  ``x0`` defaults to the plant's; give an array of
     shape (3, N) for a batch of N runs.  ``record`` selects the signals kept
     (all by default); samples are k = 0 .. n with t_n = duration, so the trace
-    ends at x(T).
+    ends at x(T).  ``integrator(plant, t, x, u, period, substeps) -> x`` moves
+    the plant over one sample with u held (default :func:`rk4_zoh`).
     """
     if not duration > 0:
         raise ValueError(f'duration must be > 0, got {duration}')
@@ -114,7 +124,7 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS):
         for name, buffer in buffers.items():
             buffer[k] = sample[name]
         if k < n:
-            x = rk4_zoh(plant, t, x, controller.u, period, substeps)
+            x = integrator(plant, t, x, controller.u, period, substeps)
     meta = {'plant': plant.name, 'example': plant.example, 'duration': duration,
             'params': dict(params)}
     return Trace(np.arange(n + 1) * period, buffers, meta)
