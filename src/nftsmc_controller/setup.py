@@ -17,6 +17,8 @@ setup(
     description='The controller node of the NFTSMC stack.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'controller_node = nftsmc_controller.controller_node:main',
+        ],
     },
 )

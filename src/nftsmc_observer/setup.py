@@ -17,6 +17,8 @@ setup(
     description='The observer node of the NFTSMC stack.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'observer_node = nftsmc_observer.observer_node:main',
+        ],
     },
 )

@@ -17,6 +17,8 @@ setup(
     description='The plant node of the NFTSMC stack.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'plant_node = nftsmc_plant.plant_node:main',
+        ],
     },
 )

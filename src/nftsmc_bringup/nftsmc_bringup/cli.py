@@ -1,10 +1,11 @@
 """The ``nftsmc`` command: one entry point for every verb of the project.
 
+    nftsmc run      [--mode realtime|lockstep] [--duration S] + the options of simulate
     nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
     nftsmc compare  [--out DIR] [--doc FILE]
     nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
-    nftsmc params   (the parameter table, markdown)
+    nftsmc params   [--update README.md]   (the parameter table, markdown)
 
 Bad input prints one line ``nftsmc: error: ...`` on stderr and exits with 2.
 """
@@ -21,6 +22,10 @@ from nftsmc_core.plants import EXAMPLES, load_plant
 from .errors import CliError
 
 __all__ = ['CliError', 'main', 'resolve_params', 'parse_override', 'load_params_file']
+
+
+# Parameters every rclpy node has; a ROS params file may set them, the simulator has no use.
+ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service', 'qos_overrides')
 
 
 class _Parser(argparse.ArgumentParser):
@@ -56,7 +61,7 @@ def load_params_file(path):
         flat = {}
         for node in data.values():
             flat.update(node['ros__parameters'] or {})
-        return flat
+        return {k: v for k, v in flat.items() if k not in ROS_BUILTIN_PARAMETERS}
     return data
 
 
@@ -103,19 +108,24 @@ def _positive(kind):
     return convert
 
 
-def _add_simulate(commands):
-    cmd = commands.add_parser('simulate', help='run the closed loop offline and write a report')
+def add_scenario_arguments(cmd):
+    """Arguments shared by the verbs that run a scenario (simulate, run)."""
     source = cmd.add_mutually_exclusive_group()
     source.add_argument('--example', type=int, choices=sorted(EXAMPLES), default=None,
                         help='paper example (plant and its gains); default 1')
     source.add_argument('--plant', help="user plant as 'package.module:attribute'")
     cmd.add_argument('--law', choices=LAWS, help='control law (default nftsmc)')
     cmd.add_argument('--rate', type=_positive(float), help='sample rate in Hz (default 1000)')
+    cmd.add_argument('--params', metavar='FILE', help='parameter YAML (flat or ROS params file)')
+    cmd.add_argument('--out', metavar='DIR', help='output folder')
+    cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE', help='parameter overrides')
+
+
+def _add_simulate(commands):
+    cmd = commands.add_parser('simulate', help='run the closed loop offline and write a report')
+    add_scenario_arguments(cmd)
     cmd.add_argument('--duration', type=_positive(float), default=10.0,
                      help='simulated seconds (default 10)')
-    cmd.add_argument('--params', metavar='FILE', help='parameter YAML (flat or ROS params file)')
-    cmd.add_argument('--out', metavar='DIR', help='output folder (default out/<model>_<law>)')
-    cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE', help='parameter overrides')
     cmd.set_defaults(run=_simulate)
 
 
@@ -145,14 +155,26 @@ def _simulate(args):
 
 def _add_params(commands):
     cmd = commands.add_parser('params', help='print the parameter table (markdown)')
-    cmd.set_defaults(run=lambda args: print(schema.markdown_table()) or 0)
+    cmd.add_argument('--update', metavar='FILE',
+                     help="rewrite the table's section of FILE (e.g. README.md) instead")
+    cmd.set_defaults(run=_params)
+
+
+def _params(args):
+    from .markdown import update_file
+    if args.update:
+        update_file(args.update, 'params', schema.markdown_table(), 'Parameters')
+    else:
+        print(schema.markdown_table())
+    return 0
 
 
 def build_parser():
     """The argument parser of ``nftsmc`` (every verb)."""
-    from . import bench, compare
+    from . import bench, compare, run
     parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
     commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
+    run.add_parser(commands, add_scenario_arguments)
     _add_simulate(commands)
     _add_params(commands)
     compare.add_parser(commands)

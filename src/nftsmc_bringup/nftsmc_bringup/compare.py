@@ -1,8 +1,7 @@
 """``nftsmc compare``: every law on both examples, one metrics table and figures.
 
-The table is written into a markdown document between the markers
-``<!-- comparison:begin -->`` and ``<!-- comparison:end -->``, so the prose
-around it (docs/comparison.md) is kept when the table is regenerated.
+The table is written into the ``comparison`` section of a markdown document
+(:mod:`.markdown`), so the prose around it (docs/comparison.md) is kept.
 """
 import os
 
@@ -17,10 +16,10 @@ from nftsmc_core.params import for_example, validate  # noqa: E402
 from nftsmc_core.plants import EXAMPLES  # noqa: E402
 from nftsmc_core.sim import simulate  # noqa: E402
 
-__all__ = ['CONFIGURATIONS', 'add_parser', 'run_comparison', 'markdown', 'replace_section',
-           'singular_factor_sweep', 'write_singularity_figure', 'write_overlays']
+from .markdown import update_file  # noqa: E402
 
-BEGIN, END = '<!-- comparison:begin -->', '<!-- comparison:end -->'
+__all__ = ['CONFIGURATIONS', 'add_parser', 'run_comparison', 'markdown',
+           'singular_factor_sweep', 'write_singularity_figure', 'write_overlays']
 
 # (label, overrides of the example's paper parameters)
 CONFIGURATIONS = (
@@ -151,15 +150,6 @@ def write_singularity_figure(params, out_dir):
     plt.close(fig)
 
 
-def replace_section(text, section):
-    """Put ``section`` between the markers of ``text`` (appending them if absent)."""
-    block = f'{BEGIN}\n{section}\n{END}'
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        return head + block + rest.split(END, 1)[1]
-    return text.rstrip('\n') + '\n\n' + block + '\n'
-
-
 def _compare(args):
     from .errors import CliError
     from .report import write_figures
@@ -173,12 +163,7 @@ def _compare(args):
         trace, _ = results[example, CONFIGURATIONS[0][0]]
         write_figures(trace, args.figures)
     rel = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)) or '.')
-    try:
-        with open(args.doc) as stream:
-            text = stream.read()
-    except FileNotFoundError:
-        text = '# Comparison of control laws\n'
-    with open(args.doc, 'w') as stream:
-        stream.write(replace_section(text, markdown(results, args.duration, rel)))
+    update_file(args.doc, 'comparison', markdown(results, args.duration, rel),
+                'Comparison of control laws')
     print(f'wrote the comparison table to {args.doc} and figures to {args.figures}/')
     return 0

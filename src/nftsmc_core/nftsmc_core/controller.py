@@ -117,7 +117,7 @@ class Controller:
     def __init__(self, plant, params):
         self.plant = plant
         self.params = params
-        self.u = None
+        self.u = np.zeros(())   # u(0^-) = 0; broadcasts against a batch
         self._previous = None   # (f, b) of the last sample, for Remark 3
 
     def reset(self, shape=()):
@@ -127,22 +127,20 @@ class Controller:
 
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
         """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
-        if self.u is None:
-            self.reset(np.shape(x[0]))
         p = self.params
         if not p['use_observer']:
             d_hat_f = d_hat_dot = 0.0
         else:
             d_hat_dot = d_hat_f_dot
         u_prev = self.u
-        f = self.plant.f(x, t)
-        b = self.plant.b(x, t)
-        x3_dot = f + b * u_prev + d_hat_f                  # model of x3' with the estimate
-        s = state_surface(x, p['c1'], p['c0'])
-        s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
-        f_dot, b_dot = self._derivatives(t, x, f, b, x3_dot, dt)
-
+        # A wild input (NaN, 1e200) must end as a held command, never as an exception.
         with np.errstate(all='ignore'):
+            f = self.plant.f(x, t)
+            b = self.plant.b(x, t)
+            x3_dot = f + b * u_prev + d_hat_f              # model of x3' with the estimate
+            s = state_surface(x, p['c1'], p['c0'])
+            s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
+            f_dot, b_dot = self._derivatives(t, x, f, b, x3_dot, dt)
             law = p['law']
             if law in ('nftsmc', 'ftsmc'):
                 s_ddot_free = (f_dot + b_dot * u_prev + d_hat_dot
@@ -173,5 +171,8 @@ class Controller:
         else:
             f_dot = (f - self._previous[0]) / dt
             b_dot = (b - self._previous[1]) / dt
+            # keep the last finite history, so one bad sample costs one held command
+            f = np.where(np.isfinite(f), f, self._previous[0])
+            b = np.where(np.isfinite(b), b, self._previous[1])
         self._previous = (f, b)
         return f_dot, b_dot

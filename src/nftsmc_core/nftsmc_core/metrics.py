@@ -11,7 +11,7 @@ def settle_time(t, norm, threshold=SETTLE_THRESHOLD):
 
     Works on batches: ``norm`` of shape (n, N) gives N values (NaN where not settled).
     """
-    outside = norm >= threshold
+    outside = ~(norm < threshold)        # NaN (a lost or blown-up sample) is not settled
     if outside.ndim == 1:
         if outside[-1]:
             return None
@@ -37,23 +37,34 @@ def compute_metrics(trace, transient=1.0):
     """
     t = trace.t
     norm = np.linalg.norm(trace.x, axis=1)
-    u = trace['u']
-    after = t >= transient
+    u, udot = trace['u'], trace['udot']
+    # A trace rebuilt from recorded messages may lack some samples (NaN): skip them.
+    known = np.isfinite(u)
+    after = (t >= transient) & np.isfinite(trace['d_hat_f']) & np.isfinite(trace['d'])
     error_f = trace['d_hat_f'][after] - trace['d'][after]
     error_raw = trace['d_hat'][after] - trace['d'][after]
     return {
         'settle_time': settle_time(t, norm),
         'settle_threshold': SETTLE_THRESHOLD,
         'x_final_norm': float(norm[-1]),
-        'max_abs_u': float(np.max(np.abs(u))),
-        'max_abs_udot': float(np.max(np.abs(trace['udot']))),
+        'max_abs_u': _max_abs(u[known]),
+        'max_abs_udot': _max_abs(udot[np.isfinite(udot)]),
         'ise_x': _integral(t, norm ** 2),
-        'ise_u': _integral(t, u ** 2),
-        'tv_u': float(np.sum(np.abs(np.diff(u)))),
+        'ise_u': _integral(t[known], u[known] ** 2),
+        'tv_u': float(np.sum(np.abs(np.diff(u[known])))),
         'observer_transient': transient,
-        'rms_observer_error_filtered': float(np.sqrt(np.mean(error_f ** 2))),
-        'rms_observer_error_raw': float(np.sqrt(np.mean(error_raw ** 2))),
-        'saturated_samples': int(np.sum(trace['saturated'])) if 'saturated' in trace.signals else 0,
-        'held_samples': int(np.sum(trace['held'])) if 'held' in trace.signals else 0,
+        'rms_observer_error_filtered': _rms(error_f),
+        'rms_observer_error_raw': _rms(error_raw),
+        'saturated_samples': int(np.nansum(trace['saturated'])) if 'saturated' in trace.signals else 0,
+        'held_samples': int(np.nansum(trace['held'])) if 'held' in trace.signals else 0,
         'samples': int(t.size),
+        'samples_without_command': int(np.sum(~known)),
     }
+
+
+def _max_abs(values):
+    return float(np.max(np.abs(values))) if values.size else None
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(values ** 2))) if values.size else None

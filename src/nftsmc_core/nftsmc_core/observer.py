@@ -62,11 +62,17 @@ class TSMObserver:
         self.d_hat_f = None
         self._last = None   # (d̂, f, b, u) of the previous sample, completed by estimate()
 
-    def reset(self, x3):
-        """z(0) = x3(0), d̂_f(0) = 0, no previous sample."""
+    def reset(self, x3=None):
+        """Start a run: z(0) = x3(0), d̂_f(0) = 0, no previous sample.
+
+        With ``x3`` None, x3(0) is taken from the next sample's state.
+        """
+        self._last = None
+        if x3 is None:
+            self.z = self.d_hat_f = None
+            return
         self.z = np.array(x3, dtype=float)
         self.d_hat_f = np.zeros_like(self.z)
-        self._last = None
 
     def estimate(self, t, x, dt):
         """Advance (z, d̂_f) over ``dt`` from the previous sample, then estimate at x_k (Eqs. 13, 15)."""

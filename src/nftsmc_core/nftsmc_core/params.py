@@ -25,8 +25,8 @@ class ParamSpec:
     """Declaration of one tunable parameter.
 
     ``low``/``high`` bound the value; ``low_open``/``high_open`` make a bound
-    strict.  ``length`` is set for fixed-length float arrays.  ``group`` says
-    which node owns the parameter (observer, controller or plant).
+    strict.  ``length`` is set for fixed-length float arrays.  ``nodes`` names
+    the nodes that declare the parameter (plant, observer, controller).
     """
 
     name: str
@@ -34,7 +34,7 @@ class ParamSpec:
     description: str
     symbol: str = ''
     equation: str = ''
-    group: str = 'controller'
+    nodes: tuple = ('controller',)
     low: float | None = None
     high: float | None = None
     low_open: bool = False
@@ -42,6 +42,10 @@ class ParamSpec:
     choices: tuple = ()
     length: int | None = None
     read_only: bool = False
+
+    def __post_init__(self):
+        if not isinstance(self.nodes, tuple):
+            raise TypeError(f'{self.name}: nodes must be a tuple of node names')
 
     @property
     def kind(self):
@@ -91,25 +95,29 @@ class ParamSpec:
         return None
 
 
-def _gain(name, default, symbol, equation, description, group='controller', **kw):
+PLANT, OBSERVER, CONTROLLER = ('plant',), ('observer',), ('controller',)
+ALL_NODES = PLANT + OBSERVER + CONTROLLER
+
+
+def _gain(name, default, symbol, equation, description, nodes=('controller',), **kw):
     """A strictly positive real gain."""
-    return ParamSpec(name, float(default), description, symbol, equation, group,
+    return ParamSpec(name, float(default), description, symbol, equation, nodes,
                      low=0.0, low_open=True, **kw)
 
 
 SCHEMA = (
     # --- TSM disturbance observer, Eqs. 13-15 -------------------------------
-    _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', 'observer'),
-    _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', 'observer'),
-    _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', 'observer'),
-    ParamSpec('p0', 3, 'observer terminal exponent numerator', 'p0', 'Eq. 14', 'observer',
+    _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', OBSERVER),
+    _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', OBSERVER),
+    _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', OBSERVER),
+    ParamSpec('p0', 3, 'observer terminal exponent numerator', 'p0', 'Eq. 14', OBSERVER,
               low=1),
     ParamSpec('q0', 5, 'observer terminal exponent denominator (p0 < q0)', 'q0', 'Eq. 14',
-              'observer', low=1),
+              OBSERVER, low=1),
     _gain('tau_d', 0.01, 'τ_d', 'DESIGN §2', 'time constant of the low-pass filtered estimate',
-          'observer'),
+          OBSERVER),
     ParamSpec('phi_o', 0.0, 'observer boundary layer: 0 = sgn, > 0 = sat(s_o/Φ_o)', 'Φ_o',
-              'Eq. 32', 'observer', low=0.0),
+              'Eq. 32', OBSERVER, low=0.0),
     # --- controller --------------------------------------------------------
     ParamSpec('law', 'nftsmc', 'control law', '', 'Eqs. 21, 27, §2', choices=LAWS),
     ParamSpec('use_observer', True, 'feed the observer estimate d̂_f to the law (false: d̂ ≡ 0)',
@@ -133,12 +141,20 @@ SCHEMA = (
               'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3),
     _gain('smc_gain', 1.5, 'K', 'classic SMC', 'switching gain of the classic sgn-SMC'),
     # --- plant simulator ---------------------------------------------------
-    ParamSpec('model', 'example1', "plant model: example1, example2 or 'module:attribute'", '',
-              'Eqs. 33-35', 'plant', read_only=True),
-    ParamSpec('rate_hz', 1000.0, 'sample rate of the loop', '1/Ts', 'DESIGN §5', 'plant',
-              low=0.0, low_open=True, high=100000.0, read_only=True),
-    ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', 'plant',
+    ParamSpec('model', 'example1', "plant model (nominal f, b for observer and controller): "
+              "example1, example2 or 'module:attribute'", '', 'Eqs. 33-35', ALL_NODES,
+              read_only=True),
+    ParamSpec('rate_hz', 1000.0, 'sample rate of the loop (observer, controller: nominal dt of '
+              'the first sample)', '1/Ts', 'DESIGN §5', ALL_NODES, low=0.0, low_open=True,
+              high=100000.0, read_only=True),
+    ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', PLANT,
               low=1, high=10000),
+    ParamSpec('mode', 'realtime', 'realtime: wall-clock timer, measured dt; lockstep: the plant '
+              'drives /clock and waits for the command of each sample, nominal dt', '',
+              'DESIGN §5', ALL_NODES,
+              choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('duration', 0.0, 'stop after this many simulated seconds (0: run until stopped)',
+              'T', '', PLANT, low=0.0, read_only=True),
 )
 
 _BY_NAME = {spec.name: spec for spec in SCHEMA}
@@ -152,9 +168,9 @@ EXAMPLE_PARAMS = MappingProxyType({
 })
 
 
-def specs_for(group):
-    """The specs a node of ``group`` ('observer' or 'controller') declares."""
-    return tuple(spec for spec in SCHEMA if spec.group == group)
+def specs_for(node):
+    """The specs the ``node`` ('plant', 'observer' or 'controller') declares."""
+    return tuple(spec for spec in SCHEMA if node in spec.nodes)
 
 
 def defaults():
@@ -178,7 +194,7 @@ def coerce(name, value):
     spec = _BY_NAME[name]
     kind = spec.kind
     if kind is tuple:
-        if not isinstance(value, (list, tuple)):
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
             raise ValueError(f'{name} needs a list of {spec.length} numbers')
         return tuple(_number(name, v, float) for v in value)
     if kind is bool:
@@ -202,16 +218,18 @@ def _number(name, value, kind):
     return float(value)
 
 
-def validate(params):
+def validate(params, node=None):
     """Check a complete parameter mapping; return it frozen, or raise ``ValueError``.
 
-    Checks every value against its spec, then the cross-field rules
-    (p0 < q0).  Unknown names are errors, never ignored.
+    Complete means every parameter of the schema, or with ``node`` every
+    parameter that node declares.  Checks every value against its spec, then
+    the cross-field rule p0 < q0.  Unknown names are errors, never ignored.
     """
-    unknown = sorted(set(params) - set(_BY_NAME))
+    expected = {spec.name for spec in (specs_for(node) if node else SCHEMA)}
+    unknown = sorted(set(params) - expected)
     if unknown:
         raise ValueError(f'unknown parameter(s): {", ".join(unknown)}')
-    missing = sorted(set(_BY_NAME) - set(params))
+    missing = sorted(expected - set(params))
     if missing:
         raise ValueError(f'missing parameter(s): {", ".join(missing)}')
     checked = {}
@@ -221,7 +239,7 @@ def validate(params):
         if reason:
             raise ValueError(reason)
         checked[name] = value
-    if checked['p0'] >= checked['q0']:
+    if 'p0' in checked and checked['p0'] >= checked['q0']:
         raise ValueError(f'p0 must be smaller than q0, got p0 = {checked["p0"]}, '
                          f'q0 = {checked["q0"]}')
     return MappingProxyType(checked)
@@ -229,7 +247,7 @@ def validate(params):
 
 def markdown_table():
     """The parameter table of the README, generated from :data:`SCHEMA`."""
-    rows = ['| name | node | meaning | paper | default | range |',
+    rows = ['| name | nodes | meaning | paper | default | range |',
             '|---|---|---|---|---|---|']
     for spec in SCHEMA:
         default = spec.default
@@ -239,7 +257,7 @@ def markdown_table():
             default = str(default).lower()
         paper = ' '.join(x for x in (spec.symbol, f'({spec.equation})' if spec.equation else '')
                          if x)
-        cells = (f'`{spec.name}`', spec.group, spec.description, paper, default,
+        cells = (f'`{spec.name}`', ', '.join(spec.nodes), spec.description, paper, default,
                  spec.range_text() + (' (read-only)' if spec.read_only else ''))
         rows.append('| ' + ' | '.join(str(c).replace('|', '\\|') for c in cells) + ' |')
     return '\n'.join(rows)

@@ -84,13 +84,18 @@ def rk4_zoh(plant, t, x, u, period, substeps):
 
 
 def closed_loop_step(plant, observer, controller, t, x, period):
-    """The computations of sample k, in the order of DESIGN §5; returns the sample's signals."""
+    """The computations of sample k, in the order of DESIGN §5; returns the sample's signals.
+
+    d is the true lumped disturbance at the sampling instant, with the input then
+    held, u_(k-1) (the plant node publishes the same).
+    """
+    d = plant.d(x, t, controller.u)
     estimate = observer.estimate(t, x, period)
     control = controller.step(t, x, estimate.d_hat_f, estimate.d_hat_f_dot, period)
     observer.update(control.u)
     return {
         'x1': x[0], 'x2': x[1], 'x3': x[2], 'u': control.u, 'udot': control.u_dot,
-        'd': plant.d(x, t, control.u), 'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
+        'd': d, 'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
         'd_hat_f_dot': estimate.d_hat_f_dot, 's_o': estimate.s_o, 's': control.s,
         's_dot': control.s_dot, 'w': control.w, 'sigma': control.sigma,
         'saturated': control.saturated, 'held': control.held,

@@ -1,0 +1,120 @@
+"""The main job's monitor: an rclpy node that records the loop's stamped topics."""
+import os
+import threading
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from nftsmc_ros import interface as io
+
+from .alignment import loop_timing, trace_from_records
+
+__all__ = ['Monitor', 'monitor_run']
+
+
+class Monitor(Node):
+    """Keeps (stamp, receive time, values) of state, disturbance, estimate and diagnostics."""
+
+    def __init__(self, mode):
+        super().__init__('nftsmc_monitor')
+        qos = io.loop_qos(mode)
+        qos.depth = 10000     # a reader that falls behind a burst must not drop samples
+        self.records = {topic: [] for topic in ('state', 'disturbance', 'estimate',
+                                                'diagnostics')}
+        self._subscribe(io.Vector3Stamped, io.STATE,
+                        lambda m: (m.vector.x, m.vector.y, m.vector.z), qos)
+        self._subscribe(io.Vector3Stamped, io.DISTURBANCE, lambda m: (m.vector.x,), qos)
+        self._subscribe(io.TwistStamped, io.ESTIMATE,
+                        lambda m: (m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
+                                   m.twist.angular.x), qos)
+        self._subscribe(io.TwistStamped, io.DIAGNOSTICS,
+                        lambda m: (m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
+                                   m.twist.angular.x, m.twist.angular.y, m.twist.angular.z), qos)
+
+    def _subscribe(self, kind, topic, values, qos):
+        store = self.records[topic]
+
+        def callback(msg):
+            store.append((io.stamp_ns(msg), time.time_ns(), values(msg)))
+        self.create_subscription(kind, topic, callback, qos)
+
+    def publishers_ready(self):
+        return all(self.count_publishers(topic) > 0 for topic in (io.ESTIMATE, io.DIAGNOSTICS))
+
+
+def monitor_run(values, params_file, out, env, duration, start, stop, node_command):
+    """Start the nodes, record until the plant ends its run or Ctrl-C, stop all, report."""
+    from .report import write_run
+    from .run import NODES, write_summary
+    rclpy.init()
+    monitor = Monitor(values['mode'])
+    executor = SingleThreadedExecutor()
+    executor.add_node(monitor)
+    spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
+    spinner.start()
+    processes, logs = [], []
+    interrupted = False
+    started = None
+    try:
+        # observer and controller first, so the plant's first sample finds them
+        for package, executable, node in NODES[1:] + NODES[:1]:
+            if node == 'plant':
+                _wait_until(monitor.publishers_ready, 10.0)
+            process, log = start(node_command(package, executable, params_file), env,
+                                 os.path.join(out, f'{node}.log'))
+            processes.append(process)
+            logs.append(log)
+        started = time.monotonic()
+        plant = processes[-1]
+        limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
+        _wait_until(lambda: plant.poll() is not None, limit)
+        count = -1
+        while count != len(monitor.records['diagnostics']):   # take what is still in flight
+            count = len(monitor.records['diagnostics'])
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        elapsed = time.monotonic() - started if started else 0.0
+        codes = stop(processes)
+        for log in logs:
+            log.close()
+        executor.shutdown(timeout_sec=1.0)
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+    records = monitor.records
+    if not records['state']:
+        print(f'nftsmc: error: no state sample was received; see the node logs in {out}/')
+        return 1
+    trace = trace_from_records(records, values, {'plant': values['model'], 'example': _example(
+        values['model']), 'mode': values['mode'], 'params': dict(values)})
+    metrics = write_run(trace, out)
+    timing = loop_timing(records, values['rate_hz']) if values['mode'] == 'realtime' else {
+        'samples': len(records['state'])}
+    if values['mode'] == 'lockstep' and elapsed > 0:
+        steps = len(records['state'])
+        timing.update(steps_per_second=steps / elapsed,
+                      real_time_factor=steps / values['rate_hz'] / elapsed)
+    write_summary(out, metrics, timing, values, dict(zip((n for _, _, n in NODES[1:] +
+                                                            NODES[:1]), codes)))
+    return 130 if interrupted else 0
+
+
+def _spin(executor):
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+
+
+def _wait_until(condition, timeout, poll=0.05):
+    """Poll ``condition`` (a process or graph state, no message) until true or timeout."""
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(poll)
+
+
+def _example(model):
+    return {'example1': 1, 'example2': 2}.get(model)

@@ -1,0 +1,97 @@
+"""Controller node: the law chosen by parameter on state + estimate, publishes u.
+
+Pairs ``state`` and ``estimate`` by stamp — never a newer state with an older
+estimate — and computes u_k for the newest complete pair; older unpaired samples
+are dropped (realtime acts on the freshest inputs).  Publishes ``diagnostics``
+(stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
+"""
+from rclpy.node import Node
+
+from nftsmc_core.controller import Controller
+from nftsmc_core.plants import load_plant
+from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import run_node
+from nftsmc_ros.parameters import LiveParameters
+from nftsmc_ros.sampling import NEW, REPEAT, SampleClock
+
+
+class ControllerNode(Node):
+    def __init__(self):
+        super().__init__('controller')
+        self.params = LiveParameters(self, 'controller')
+        p = self.params.values
+        self.qos = io.loop_qos(p['mode'])
+        self.controller = Controller(load_plant(p['model']), p)
+        self.params.on_change(self.on_parameters)
+        self.clock = SampleClock(p['mode'], p['rate_hz'])
+        self.state = None            # (stamp, x) of the newest state not yet used
+        self.estimates = {}          # stamp -> Estimate, only stamps >= the newest state's
+        self.last_output = None      # (stamp, diagnostics, command) for re-sent samples
+        self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
+                                                     self.qos)
+        self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.qos)
+        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
+        self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
+
+    def on_parameters(self, values):
+        self.controller.params = values
+
+    def on_state(self, msg):
+        x = io.read_state(msg)
+        if x is None or msg.header.frame_id != io.FRAME_ID:
+            self.get_logger().warning('ignoring a state sample with non-finite values or frame '
+                                      f'{msg.header.frame_id!r}; holding the command',
+                                      throttle_duration_sec=1.0)
+            return
+        ns = io.stamp_ns(msg)
+        kind = self.clock.classify(ns)
+        if kind == REPEAT:
+            if self.last_output and self.last_output[0] == ns:
+                self.diagnostics_pub.publish(self.last_output[1])
+                self.command_pub.publish(self.last_output[2])
+            return
+        if kind != NEW:
+            self.get_logger().info('state stamps went back: new plant run, controller reset')
+            self.controller.reset()
+            self.clock.reset()
+            self.estimates.clear()
+            self.last_output = None
+        self.state = (ns, x)
+        self.estimates = {s: e for s, e in self.estimates.items() if s >= ns}
+        self.try_compute()
+
+    def on_estimate(self, msg):
+        estimate = io.read_estimate(msg)
+        if estimate is None:
+            self.get_logger().warning('ignoring a non-finite estimate', throttle_duration_sec=1.0)
+            return
+        ns = io.stamp_ns(msg)
+        if self.clock.last_ns is not None and ns <= self.clock.last_ns:
+            return                                   # older than what was already used
+        self.estimates[ns] = estimate
+        self.try_compute()
+
+    def try_compute(self):
+        if self.state is None:
+            return
+        ns, x = self.state
+        use_observer = self.controller.params['use_observer']
+        estimate = self.estimates.pop(ns, None)
+        if use_observer and estimate is None:
+            return                                    # wait for the estimate of this sample
+        self.state = None
+        t, dt = self.clock.advance(ns)
+        d_hat_f, d_hat_f_dot = (estimate.d_hat_f, estimate.d_hat_f_dot) if estimate else (0., 0.)
+        control = self.controller.step(t, x, d_hat_f, d_hat_f_dot, dt)
+        flags = ((io.FLAG_SATURATED if control.saturated else 0)
+                 | (io.FLAG_HELD if control.held else 0)
+                 | (0 if use_observer else io.FLAG_NO_ESTIMATE))
+        diagnostics = io.diagnostics_message(ns, control, flags)
+        command = io.command_message(control.u)
+        self.last_output = (ns, diagnostics, command)
+        self.diagnostics_pub.publish(diagnostics)
+        self.command_pub.publish(command)
+
+
+def main(args=None):
+    return run_node(ControllerNode, args)

@@ -1,0 +1,96 @@
+"""TSM disturbance observer node: Eqs. 13-15 on each state sample.
+
+Subscribes to ``state`` and to the controller's stamped ``diagnostics`` (for the
+command u_k that Eq. 14 integrates); publishes ``estimate`` with the stamp of the
+state sample it was computed from.  In lockstep it waits, for sample k, until the
+command of sample k-1 is known, so it reproduces the offline simulator exactly; in
+realtime it uses the latest command and the measured interval between stamps.
+"""
+from rclpy.node import Node
+
+from nftsmc_core.observer import TSMObserver
+from nftsmc_core.plants import load_plant
+from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import run_node
+from nftsmc_ros.parameters import LiveParameters
+from nftsmc_ros.sampling import REPEAT, RESTART, SampleClock
+
+_KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
+
+
+class ObserverNode(Node):
+    def __init__(self):
+        super().__init__('observer')
+        self.params = LiveParameters(self, 'observer')
+        p = self.params.values
+        self.qos = io.loop_qos(p['mode'])
+        self.observer = TSMObserver(load_plant(p['model']), p)
+        self.params.on_change(self.on_parameters)
+        self.clock = SampleClock(p['mode'], p['rate_hz'])
+        self.commands = {}          # stamp -> u_k from diagnostics
+        self.latest_u = 0.0
+        self.waiting = None         # lockstep: (stamp, x) until the previous command is known
+        self.last_output = None     # (stamp, message) for re-sent samples
+        self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.qos)
+        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
+        self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
+                                 self.qos)
+
+    def on_parameters(self, values):
+        self.observer.params = values
+
+    def on_state(self, msg):
+        x = io.read_state(msg)
+        if x is None or msg.header.frame_id != io.FRAME_ID:
+            self.get_logger().warning('ignoring a state sample with non-finite values or frame '
+                                      f'{msg.header.frame_id!r}', throttle_duration_sec=1.0)
+            return
+        ns = io.stamp_ns(msg)
+        kind = self.clock.classify(ns)
+        if kind == REPEAT:
+            if self.last_output and self.last_output[0] == ns:
+                self.pub.publish(self.last_output[1])
+            return
+        if kind == RESTART:
+            self.get_logger().info('state stamps went back: new plant run, observer reset')
+            self.reset()
+        previous = self.clock.last_ns
+        if self.clock.lockstep and previous is not None and previous not in self.commands:
+            self.waiting = (ns, x)
+            return
+        self.process(ns, x)
+
+    def on_diagnostics(self, msg):
+        diagnostics = io.read_diagnostics(msg)
+        if diagnostics is None:
+            return
+        ns = io.stamp_ns(msg)
+        self.commands[ns] = diagnostics.u
+        self.latest_u = diagnostics.u
+        if len(self.commands) > _KEEP:
+            self.commands.pop(next(iter(self.commands)))
+        if self.waiting is not None and ns == self.clock.last_ns:
+            waiting, self.waiting = self.waiting, None
+            self.process(*waiting)
+
+    def process(self, ns, x):
+        previous = self.clock.last_ns
+        if previous is not None:
+            self.observer.update(self.commands.pop(previous, self.latest_u))
+        t, dt = self.clock.advance(ns)
+        estimate = self.observer.estimate(t, x, dt)
+        msg = io.estimate_message(ns, estimate, self.observer.z)
+        self.last_output = (ns, msg)
+        self.pub.publish(msg)
+
+    def reset(self):
+        self.observer.reset()           # z(0) = x3(0) of the new run's first sample
+        self.clock.reset()
+        self.commands.clear()
+        self.latest_u = 0.0
+        self.waiting = None
+        self.last_output = None
+
+
+def main(args=None):
+    return run_node(ObserverNode, args)

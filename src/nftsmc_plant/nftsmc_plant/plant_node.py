@@ -1,0 +1,137 @@
+"""Plant simulator node: integrates the model (RK4 substeps, ZOH input), publishes the state.
+
+Publishes ``state`` (x at each sample), ``disturbance`` (the true lumped d, for judging
+the estimate) and, in lockstep, ``/clock``.  Consumes ``command`` (std_msgs/Float64) in
+realtime: u is applied the moment it arrives and held (ZOH).  In lockstep it waits for
+the command of sample k before stepping; that command is taken from the stamped
+``diagnostics`` of sample k, since a Float64 cannot say which sample it answers.
+"""
+import math
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMessage
+
+from nftsmc_core.plants import load_plant
+from nftsmc_core.sim import rk4_zoh
+from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import run_node
+from nftsmc_ros.parameters import LiveParameters
+
+RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-sending a sample
+
+
+class PlantNode(Node):
+    def __init__(self):
+        super().__init__('plant')
+        self.params = LiveParameters(self, 'plant')
+        p = self.params.values
+        self.qos = io.loop_qos(p['mode'])
+        self.model = load_plant(p['model'])
+        self.rate_hz = p['rate_hz']
+        self.period = 1.0 / self.rate_hz
+        self.lockstep = p['mode'] == 'lockstep'
+        self.x = tuple(float(v) for v in self.model.x0)
+        self.u = 0.0
+        self.k = 0                 # lockstep sample index
+        self.t = 0.0               # model time of self.x
+        self.start_ns = None       # realtime: wall time of t = 0
+        self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, self.qos)
+        self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
+                                                     self.qos)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
+        if self.lockstep:
+            self.clock_pub = self.create_publisher(ClockMessage, '/clock', self.qos)
+            self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_lockstep_command,
+                                     self.qos)
+            self.last_sent = None
+            self.create_timer(0.01, self.lockstep_watchdog, clock=self.steady)
+        else:
+            self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
+            self.create_timer(self.period, self.on_tick)
+        self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
+                               f'{p["substeps"]} RK4 substeps')
+
+    # --- realtime ---------------------------------------------------------------
+    def advance_to(self, t):
+        """Integrate with the held u up to model time t (substeps scaled to the span)."""
+        span = t - self.t
+        if span > 0.0:
+            substeps = max(1, math.ceil(self.params.values['substeps'] * span * self.rate_hz))
+            self.x = rk4_zoh(self.model, self.t, self.x, self.u, span, substeps)
+            self.t = t
+
+    def model_time(self):
+        now = self.get_clock().now().nanoseconds
+        if self.start_ns is None:
+            self.start_ns = now
+        return now, (now - self.start_ns) / 1e9
+
+    def on_tick(self):
+        now, t = self.model_time()
+        self.advance_to(t)
+        self.publish_sample(now)
+        duration = self.params.values['duration']
+        if duration and t >= duration:
+            raise SystemExit(0)
+
+    def on_command(self, msg):
+        if not math.isfinite(msg.data):
+            self.get_logger().warning(f'ignoring non-finite command {msg.data}; holding '
+                                      f'u = {self.u:g}', throttle_duration_sec=1.0)
+            return
+        if self.start_ns is not None:
+            self.advance_to(self.model_time()[1])   # the old u acted until now
+        self.u = msg.data
+
+    # --- lockstep ---------------------------------------------------------------
+    def sample_ns(self, k):
+        return round(k * 1e9 / self.rate_hz)
+
+    def lockstep_watchdog(self):
+        """Send sample k once someone listens; re-send it if its command does not come."""
+        now = self.steady.now().nanoseconds
+        if self.last_sent is None:
+            if self.count_subscribers(io.STATE) == 0:
+                return
+        elif now - self.last_sent < RESEND_AFTER * 1e9:
+            return
+        self.last_sent = now
+        self.publish_lockstep_sample()
+
+    def publish_lockstep_sample(self):
+        ns = self.sample_ns(self.k)
+        clock = ClockMessage()
+        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
+        self.clock_pub.publish(clock)
+        self.publish_sample(ns)
+
+    def on_lockstep_command(self, msg):
+        if self.last_sent is None or io.stamp_ns(msg) != self.sample_ns(self.k):
+            return                              # not the command of the awaited sample
+        diagnostics = io.read_diagnostics(msg)
+        if diagnostics is None:
+            self.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
+            return
+        self.u = diagnostics.u
+        duration = self.params.values['duration']
+        if duration and self.k * self.period >= duration - 0.5 * self.period:
+            self.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')
+            raise SystemExit(0)
+        p = self.params.values
+        self.x = rk4_zoh(self.model, self.k * self.period, self.x, self.u, self.period,
+                         p['substeps'])
+        self.k += 1
+        self.t = self.k * self.period
+        self.last_sent = self.steady.now().nanoseconds
+        self.publish_lockstep_sample()
+
+    # --- both -------------------------------------------------------------------
+    def publish_sample(self, ns):
+        self.state_pub.publish(io.state_message(ns, self.x))
+        d = self.model.d(self.x, self.t, self.u)
+        self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u))
+
+
+def main(args=None):
+    return run_node(PlantNode, args)

@@ -1,0 +1,53 @@
+"""The ``main`` every node executable shares (Jazzy's shutdown handling)."""
+import os
+import sys
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+
+__all__ = ['run_node']
+
+
+EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
+
+
+def make_executor():
+    """The executor named by NFTSMC_EXECUTOR: 'single' (default) or 'events' (experimental).
+
+    rclpy.experimental.EventsExecutor of the Jazzy wheels stalled this loop here
+    (timers on a steady clock, a few samples, then busy-waiting), so it is opt-in.
+    """
+    name = os.environ.get('NFTSMC_EXECUTOR', 'single')
+    if name not in EXECUTORS:
+        raise ValueError(f'NFTSMC_EXECUTOR must be one of {", ".join(EXECUTORS)}, got {name!r}')
+    return EXECUTORS[name]()
+
+
+def run_node(node_class, args=None):
+    """Create ``node_class()``, spin it until Ctrl-C, SIGTERM or its own shutdown; clean up.
+
+    A node that cannot start with its parameters prints one line and exits 2; a node
+    that ends its own run (``raise SystemExit(status)`` in a callback) exits with status.
+    """
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = node_class()
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        status = exc.code or 0
+    except (ValueError, ParameterException) as exc:
+        print(f'{node_class.__name__}: error: {exc}', file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

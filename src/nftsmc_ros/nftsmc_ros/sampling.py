@@ -1,0 +1,48 @@
+"""Model time and sample interval of each state sample, recovered from its stamp.
+
+Observer and controller see the plant only through stamped state samples.
+:class:`SampleClock` turns a stamp into (t, dt) for the core objects:
+
+* lockstep: the stamp is sample k of the plant's sim time, k = stamp · rate;
+  t = k Ts and dt = Ts exactly, as in the offline simulator;
+* realtime: t is the time since the run's first stamp and dt the measured
+  interval since the previous sample used (not the nominal Ts).
+
+It also classifies a stamp: a repeat of the last one (the plant re-sent a
+sample), an older one (the plant restarted: reset the state), or new.
+"""
+
+__all__ = ['SampleClock', 'NEW', 'REPEAT', 'RESTART']
+
+NEW, REPEAT, RESTART = 'new', 'repeat', 'restart'
+
+
+class SampleClock:
+    def __init__(self, mode, rate_hz):
+        self.lockstep = mode == 'lockstep'
+        self.rate_hz = rate_hz
+        self.period = 1.0 / rate_hz
+        self.reset()
+
+    def reset(self):
+        """Forget the run: the next stamp is a first sample."""
+        self.last_ns = None
+        self.origin_ns = None
+
+    def classify(self, ns):
+        """NEW, REPEAT (same stamp as the last sample used) or RESTART (older stamp)."""
+        if self.last_ns is None or ns > self.last_ns:
+            return NEW
+        return REPEAT if ns == self.last_ns else RESTART
+
+    def advance(self, ns):
+        """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""
+        if self.lockstep:
+            t, dt = round(ns * self.rate_hz / 1e9) * self.period, self.period
+        else:
+            if self.origin_ns is None:
+                self.origin_ns = ns
+            t = (ns - self.origin_ns) / 1e9
+            dt = self.period if self.last_ns is None else (ns - self.last_ns) / 1e9
+        self.last_ns = ns
+        return t, dt
