@@ -6,6 +6,7 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from nftsmc_ros import interface as io
 
@@ -14,31 +15,48 @@ from .alignment import loop_timing, trace_from_records
 __all__ = ['Monitor', 'monitor_run']
 
 
+# topic -> (message type, the values a trace needs from it)
+_TOPICS = {
+    io.STATE: (io.Vector3Stamped, lambda m: (m.vector.x, m.vector.y, m.vector.z)),
+    io.DISTURBANCE: (io.Vector3Stamped, lambda m: (m.vector.x,)),
+    io.ESTIMATE: (io.TwistStamped, lambda m: (m.twist.linear.x, m.twist.linear.y,
+                                              m.twist.linear.z, m.twist.angular.x)),
+    io.DIAGNOSTICS: (io.TwistStamped, lambda m: (m.twist.linear.x, m.twist.linear.y,
+                                                 m.twist.linear.z, m.twist.angular.x,
+                                                 m.twist.angular.y, m.twist.angular.z)),
+}
+
+
 class Monitor(Node):
-    """Keeps (stamp, receive time, values) of state, disturbance, estimate and diagnostics."""
+    """Keeps every serialized message of the loop's stamped topics with its arrival time.
+
+    Raw subscriptions: a callback only appends bytes, so watching costs the loop
+    little CPU; :meth:`records` decodes after the run.
+    """
 
     def __init__(self, mode):
         super().__init__('nftsmc_monitor')
         qos = io.loop_qos(mode)
         qos.depth = 10000     # a reader that falls behind a burst must not drop samples
-        self.records = {topic: [] for topic in ('state', 'disturbance', 'estimate',
-                                                'diagnostics')}
-        self._subscribe(io.Vector3Stamped, io.STATE,
-                        lambda m: (m.vector.x, m.vector.y, m.vector.z), qos)
-        self._subscribe(io.Vector3Stamped, io.DISTURBANCE, lambda m: (m.vector.x,), qos)
-        self._subscribe(io.TwistStamped, io.ESTIMATE,
-                        lambda m: (m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
-                                   m.twist.angular.x), qos)
-        self._subscribe(io.TwistStamped, io.DIAGNOSTICS,
-                        lambda m: (m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
-                                   m.twist.angular.x, m.twist.angular.y, m.twist.angular.z), qos)
+        self.raw = {topic: [] for topic in _TOPICS}
+        for topic, (kind, _) in _TOPICS.items():
+            store = self.raw[topic]
+            self.create_subscription(kind, topic,
+                                     lambda data, store=store: store.append((time.time_ns(), data)),
+                                     qos, raw=True)
 
-    def _subscribe(self, kind, topic, values, qos):
-        store = self.records[topic]
+    def count(self, topic):
+        return len(self.raw[topic])
 
-        def callback(msg):
-            store.append((io.stamp_ns(msg), time.time_ns(), values(msg)))
-        self.create_subscription(kind, topic, callback, qos)
+    def records(self):
+        """{topic: [(stamp_ns, received_ns, values), ...]} decoded from the raw messages."""
+        decoded = {}
+        for topic, (kind, values) in _TOPICS.items():
+            rows = decoded[topic] = []
+            for received, data in self.raw[topic]:
+                msg = deserialize_message(data, kind)
+                rows.append((io.stamp_ns(msg), received, values(msg)))
+        return decoded
 
     def publishers_ready(self):
         return all(self.count_publishers(topic) > 0 for topic in (io.ESTIMATE, io.DIAGNOSTICS))
@@ -71,8 +89,8 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: plant.poll() is not None, limit)
         count = -1
-        while count != len(monitor.records['diagnostics']):   # take what is still in flight
-            count = len(monitor.records['diagnostics'])
+        while count != monitor.count(io.DIAGNOSTICS):   # take what is still in flight
+            count = monitor.count(io.DIAGNOSTICS)
             time.sleep(0.1)
     except KeyboardInterrupt:
         interrupted = True
@@ -84,7 +102,7 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         executor.shutdown(timeout_sec=1.0)
         monitor.destroy_node()
         rclpy.try_shutdown()
-    records = monitor.records
+    records = monitor.records()
     if not records['state']:
         print(f'nftsmc: error: no state sample was received; see the node logs in {out}/')
         return 1

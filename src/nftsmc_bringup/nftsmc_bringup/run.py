@@ -104,6 +104,7 @@ def _run(args):
     if args.mode:
         overrides.append(f'mode={args.mode}')
     overrides.append(f'duration={args.duration!r}')
+    overrides.append('wait_for_subscribers=3')      # observer, controller and the monitor
     example = 1 if args.example is None and args.plant is None else args.example
     values = resolve_params(example, args.plant, args.params, args.law, args.rate, overrides)
     out = args.out or os.path.join('out', time.strftime('run-%Y%m%d-%H%M%S'))

@@ -23,7 +23,7 @@ class ControllerNode(Node):
         self.qos = io.loop_qos(p['mode'])
         self.controller = Controller(load_plant(p['model']), p)
         self.params.on_change(self.on_parameters)
-        self.clock = SampleClock(p['mode'], p['rate_hz'])
+        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'])
         self.state = None            # (stamp, x) of the newest state not yet used
         self.estimates = {}          # stamp -> Estimate, only stamps >= the newest state's
         self.last_output = None      # (stamp, diagnostics, command) for re-sent samples
@@ -35,6 +35,7 @@ class ControllerNode(Node):
 
     def on_parameters(self, values):
         self.controller.params = values
+        self.clock.max_interval = values['max_interval']
 
     def on_state(self, msg):
         x = io.read_state(msg)

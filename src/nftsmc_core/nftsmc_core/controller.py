@@ -118,11 +118,13 @@ class Controller:
         self.plant = plant
         self.params = params
         self.u = np.zeros(())   # u(0^-) = 0; broadcasts against a batch
+        self.v = None           # integrator of the smooth part of u̇ (see step)
         self._previous = None   # (f, b) of the last sample, for Remark 3
 
     def reset(self, shape=()):
         """u(0^-) = 0 and no derivative history."""
         self.u = np.zeros(shape)
+        self.v = None
         self._previous = None
 
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
@@ -141,13 +143,19 @@ class Controller:
             s = state_surface(x, p['c1'], p['c0'])
             s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
             f_dot, b_dot = self._derivatives(t, x, f, b, x3_dot, dt)
+            # The estimate's share of u̇, -d̂_f'/b, is applied as its integral -d̂_f/b
+            # (predicted one sample ahead) instead of being integrated: identical to
+            # u_k = u_(k-1) + dt u̇_k for a uniform dt, and free of the random walk that
+            # jittered, measured intervals would otherwise integrate (docs/theory.md §5).
+            compensation = (d_hat_f + dt * d_hat_dot) / b
+            v_prev = u_prev + d_hat_f / b if self.v is None else self.v
             law = p['law']
             if law in ('nftsmc', 'ftsmc'):
-                s_ddot_free = (f_dot + b_dot * u_prev + d_hat_dot
-                               + p['c1'] * x3_dot + p['c0'] * x[2])
+                s_ddot_free = f_dot + b_dot * u_prev + p['c1'] * x3_dot + p['c0'] * x[2]
                 udot_law = nftsmc_udot if law == 'nftsmc' else ftsmc_udot
-                u_dot, w, sigma = udot_law(s, s_dot, s_ddot_free, b, p)
-                u_raw = u_prev + dt * u_dot
+                v_dot, w, sigma = udot_law(s, s_dot, s_ddot_free, b, p)
+                # d/dt(d̂_f/b) = d̂_f'/b - d̂_f ḃ/b²: the part of -d̂_f'/b that is not in the integral
+                u_raw = v_prev + dt * (v_dot - d_hat_f * b_dot / b ** 2) - compensation
             else:
                 u_raw = (pole_placement_u(x, f, b, d_hat_f, p) if law == 'pole_placement'
                          else smc_u(x, s, f, b, d_hat_f, p))
@@ -158,6 +166,8 @@ class Controller:
             u = np.clip(u_raw, -p['u_max'], p['u_max'])
             saturated = np.abs(u_raw) > p['u_max']
             u_dot = (u - u_prev) / dt
+            # back-calculated integrator: held at the limit while saturated (no windup)
+            self.v = np.where(held | ~np.isfinite(compensation), v_prev, u + compensation)
         self.u = u
         return ControlOutput(u, u_dot, s, s_dot, w, sigma, saturated, held)
 

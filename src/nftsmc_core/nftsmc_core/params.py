@@ -147,12 +147,18 @@ SCHEMA = (
     ParamSpec('rate_hz', 1000.0, 'sample rate of the loop (observer, controller: nominal dt of '
               'the first sample)', '1/Ts', 'DESIGN §5', ALL_NODES, low=0.0, low_open=True,
               high=100000.0, read_only=True),
+    ParamSpec('max_interval', 3.0, 'realtime: longest sample interval integrated, in nominal '
+              'periods; a longer gap (lost samples, a stall) counts as this long', '',
+              'DESIGN §5', OBSERVER + CONTROLLER, low=1.0, high=1000.0),
     ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', PLANT,
               low=1, high=10000),
     ParamSpec('mode', 'realtime', 'realtime: wall-clock timer, measured dt; lockstep: the plant '
               'drives /clock and waits for the command of each sample, nominal dt', '',
               'DESIGN §5', ALL_NODES,
               choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('wait_for_subscribers', 2, 'the run starts once the state topic has this many '
+              'subscribers (observer + controller)', '', '', PLANT, low=0, high=1000,
+              read_only=True),
     ParamSpec('duration', 0.0, 'stop after this many simulated seconds (0: run until stopped)',
               'T', '', PLANT, low=0.0, read_only=True),
 )

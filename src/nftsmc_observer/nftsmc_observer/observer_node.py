@@ -1,11 +1,14 @@
 """TSM disturbance observer node: Eqs. 13-15 on each state sample.
 
-Subscribes to ``state`` and to the controller's stamped ``diagnostics`` (for the
-command u_k that Eq. 14 integrates); publishes ``estimate`` with the stamp of the
-state sample it was computed from.  In lockstep it waits, for sample k, until the
-command of sample k-1 is known, so it reproduces the offline simulator exactly; in
-realtime it uses the latest command and the measured interval between stamps.
+Subscribes to ``state`` and to the command u that Eq. 14 integrates; publishes
+``estimate`` with the stamp of the state sample it was computed from.  In lockstep
+it reads u_k from the controller's stamped ``diagnostics`` and waits, for sample
+k, until the command of sample k-1 is known, so it reproduces the offline
+simulator exactly; in realtime it uses the latest ``command`` and the measured
+interval between stamps.
 """
+import math
+
 from rclpy.node import Node
 
 from nftsmc_core.observer import TSMObserver
@@ -26,18 +29,22 @@ class ObserverNode(Node):
         self.qos = io.loop_qos(p['mode'])
         self.observer = TSMObserver(load_plant(p['model']), p)
         self.params.on_change(self.on_parameters)
-        self.clock = SampleClock(p['mode'], p['rate_hz'])
+        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'])
         self.commands = {}          # stamp -> u_k from diagnostics
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
         self.last_output = None     # (stamp, message) for re-sent samples
         self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.qos)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
-        self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
-                                 self.qos)
+        if self.clock.lockstep:   # the command of each sample, identified by its stamp
+            self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
+                                     self.qos)
+        else:                     # the latest command is all realtime can use
+            self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
 
     def on_parameters(self, values):
         self.observer.params = values
+        self.clock.max_interval = values['max_interval']
 
     def on_state(self, msg):
         x = io.read_state(msg)
@@ -59,6 +66,10 @@ class ObserverNode(Node):
             self.waiting = (ns, x)
             return
         self.process(ns, x)
+
+    def on_command(self, msg):
+        if math.isfinite(msg.data):
+            self.latest_u = msg.data
 
     def on_diagnostics(self, msg):
         diagnostics = io.read_diagnostics(msg)

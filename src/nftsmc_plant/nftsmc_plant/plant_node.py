@@ -49,6 +49,7 @@ class PlantNode(Node):
         else:
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
             self.create_timer(self.period, self.on_tick)
+        self.started = False
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
 
@@ -67,7 +68,19 @@ class PlantNode(Node):
             self.start_ns = now
         return now, (now - self.start_ns) / 1e9
 
+    def loop_connected(self):
+        """True once the run may start: enough subscribers on ``state``."""
+        if not self.started:
+            wanted = self.params.values['wait_for_subscribers']
+            self.started = self.count_subscribers(io.STATE) >= wanted
+            if self.started:
+                self.get_logger().info(f'{self.count_subscribers(io.STATE)} state subscribers: '
+                                       'run starts')
+        return self.started
+
     def on_tick(self):
+        if not self.loop_connected():
+            return
         now, t = self.model_time()
         self.advance_to(t)
         self.publish_sample(now)
@@ -92,7 +105,7 @@ class PlantNode(Node):
         """Send sample k once someone listens; re-send it if its command does not come."""
         now = self.steady.now().nanoseconds
         if self.last_sent is None:
-            if self.count_subscribers(io.STATE) == 0:
+            if not self.loop_connected():
                 return
         elif now - self.last_sent < RESEND_AFTER * 1e9:
             return

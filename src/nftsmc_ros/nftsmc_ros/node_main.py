@@ -14,12 +14,13 @@ EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
 
 
 def make_executor():
-    """The executor named by NFTSMC_EXECUTOR: 'single' (default) or 'events' (experimental).
+    """The executor named by NFTSMC_EXECUTOR: 'events' (default) or 'single'.
 
-    rclpy.experimental.EventsExecutor of the Jazzy wheels stalled this loop here
-    (timers on a steady clock, a few samples, then busy-waiting), so it is opt-in.
+    rclpy.experimental.EventsExecutor dispatches each event without rebuilding a
+    wait set: measured here, half the CPU of SingleThreadedExecutor for the same
+    1 kHz timer and publisher, which is what lets three Python nodes share two cores.
     """
-    name = os.environ.get('NFTSMC_EXECUTOR', 'single')
+    name = os.environ.get('NFTSMC_EXECUTOR', 'events')
     if name not in EXECUTORS:
         raise ValueError(f'NFTSMC_EXECUTOR must be one of {", ".join(EXECUTORS)}, got {name!r}')
     return EXECUTORS[name]()
@@ -38,7 +39,9 @@ def run_node(node_class, args=None):
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        # spin_once in a loop: EventsExecutor.spin() of the Jazzy wheels starves timers
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -6,7 +6,10 @@ Observer and controller see the plant only through stamped state samples.
 * lockstep: the stamp is sample k of the plant's sim time, k = stamp · rate;
   t = k Ts and dt = Ts exactly, as in the offline simulator;
 * realtime: t is the time since the run's first stamp and dt the measured
-  interval since the previous sample used (not the nominal Ts).
+  interval since the previous sample used (not the nominal Ts), at most
+  ``max_interval`` nominal periods: integrating one sample's rate over a long
+  stall would kick the loop (measured here: a 43 ms stall of the plant process
+  turned into a 23-unit jump of u), while the samples of the gap are lost anyway.
 
 It also classifies a stamp: a repeat of the last one (the plant re-sent a
 sample), an older one (the plant restarted: reset the state), or new.
@@ -18,10 +21,11 @@ NEW, REPEAT, RESTART = 'new', 'repeat', 'restart'
 
 
 class SampleClock:
-    def __init__(self, mode, rate_hz):
+    def __init__(self, mode, rate_hz, max_interval=3.0):
         self.lockstep = mode == 'lockstep'
         self.rate_hz = rate_hz
         self.period = 1.0 / rate_hz
+        self.max_interval = max_interval     # in nominal periods; may be changed live
         self.reset()
 
     def reset(self):
@@ -43,6 +47,7 @@ class SampleClock:
             if self.origin_ns is None:
                 self.origin_ns = ns
             t = (ns - self.origin_ns) / 1e9
-            dt = self.period if self.last_ns is None else (ns - self.last_ns) / 1e9
+            dt = self.period if self.last_ns is None else min(
+                (ns - self.last_ns) / 1e9, self.max_interval * self.period)
         self.last_ns = ns
         return t, dt
