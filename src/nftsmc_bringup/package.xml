@@ -3,11 +3,19 @@
 <package format="3">
   <name>nftsmc_bringup</name>
   <version>0.1.0</version>
-  <description>Entry points of the NFTSMC stack: the nftsmc command (simulate, compare, bench), and later launch files and parameter files.</description>
+  <description>Entry points of the NFTSMC stack: the nftsmc command (run, simulate, compare, bench, param), the launch file and the parameter files of Examples 1 and 2.</description>
   <maintainer email="maintainers@nftsmc.invalid">NFTSMC maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>nftsmc_core</exec_depend>
+  <exec_depend>nftsmc_ros</exec_depend>
+  <exec_depend>nftsmc_plant</exec_depend>
+  <exec_depend>nftsmc_observer</exec_depend>
+  <exec_depend>nftsmc_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -6,6 +6,7 @@
     nftsmc compare  [--out DIR] [--doc FILE]
     nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
     nftsmc params   [--update README.md]   (the parameter table, markdown)
+    nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
 
 Bad input prints one line ``nftsmc: error: ...`` on stderr and exits with 2.
 """
@@ -171,7 +172,7 @@ def _params(args):
 
 def build_parser():
     """The argument parser of ``nftsmc`` (every verb)."""
-    from . import bench, compare, run
+    from . import bench, compare, run, tune
     parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
     commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
     run.add_parser(commands, add_scenario_arguments)
@@ -179,6 +180,7 @@ def build_parser():
     _add_params(commands)
     compare.add_parser(commands)
     bench.add_parser(commands)
+    tune.add_parser(commands)
     return parser
 
 

@@ -1,5 +1,7 @@
 """The main job's monitor: an rclpy node that records the loop's stamped topics."""
 import os
+import signal
+import sys
 import threading
 import time
 
@@ -7,6 +9,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 
 from nftsmc_ros import interface as io
 
@@ -34,8 +37,8 @@ class Monitor(Node):
     little CPU; :meth:`records` decodes after the run.
     """
 
-    def __init__(self, mode):
-        super().__init__('nftsmc_monitor')
+    def __init__(self, mode, context=None):
+        super().__init__('nftsmc_monitor', context=context)
         qos = io.loop_qos(mode)
         qos.depth = 10000     # a reader that falls behind a burst must not drop samples
         self.raw = {topic: [] for topic in _TOPICS}
@@ -66,7 +69,11 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
     """Start the nodes, record until the plant ends its run or Ctrl-C, stop all, report."""
     from .report import write_run
     from .run import NODES, write_summary
-    rclpy.init()
+    # This process handles SIGINT/SIGTERM itself (stop the nodes, then report), so rclpy
+    # must not shut the context down under the monitor's feet.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    previous = {number: signal.signal(number, _interrupt)       # even where SIGINT was
+                for number in (signal.SIGINT, signal.SIGTERM)}      # ignored (a `&` job)
     monitor = Monitor(values['mode'])
     executor = SingleThreadedExecutor()
     executor.add_node(monitor)
@@ -100,11 +107,15 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         for log in logs:
             log.close()
         executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=2.0)
         monitor.destroy_node()
         rclpy.try_shutdown()
+        for number, handler in previous.items():
+            signal.signal(number, handler)
     records = monitor.records()
     if not records['state']:
-        print(f'nftsmc: error: no state sample was received; see the node logs in {out}/')
+        print(f'nftsmc: error: no state sample was received; see the node logs in {out}/',
+              file=sys.stderr)
         return 1
     trace = trace_from_records(records, values, {'plant': values['model'], 'example': _example(
         values['model']), 'mode': values['mode'], 'params': dict(values)})
@@ -118,6 +129,10 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
     write_summary(out, metrics, timing, values, dict(zip((n for _, _, n in NODES[1:] +
                                                             NODES[:1]), codes)))
     return 130 if interrupted else 0
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _spin(executor):

@@ -76,7 +76,8 @@ def write_figures(trace, out_dir):
     top.plot(t, trace['d_hat'], color='0.75', lw=0.5, label=r'raw $\hat d$ (Eq. 15)')
     top.plot(t, trace['d'], 'C0', label='true lumped $d$')
     top.plot(t, trace['d_hat_f'], 'C3--', label=r'filtered $\hat d_f$')
-    spread = np.max(np.abs(trace['d'])) * 2 + 0.5
+    peak = np.nanmax(np.abs(trace['d'])) if np.isfinite(trace['d']).any() else 1.0
+    spread = 2 * peak + 0.5          # raw d̂ switches far wider than d: keep d readable
     top.set(ylabel='disturbance', ylim=(-spread, spread))
     top.legend(loc='upper right')
     bottom.plot(t, trace['s_o'], 'C2', label='$s_o = z - x_3$ (Eq. 13)')

@@ -19,7 +19,8 @@ from nftsmc_core import params as schema
 
 from .errors import CliError
 
-__all__ = ['add_parser', 'NODES', 'node_command', 'write_node_params', 'ros_environment']
+__all__ = ['add_parser', 'NODES', 'node_command', 'write_node_params', 'example_config_header',
+           'ros_environment', 'stop_processes']
 
 NODES = (('nftsmc_plant', 'plant_node', 'plant'),
          ('nftsmc_observer', 'observer_node', 'observer'),
@@ -49,7 +50,7 @@ def node_command(package, executable, params_file, extra=()):
     return [sys.executable, path, '--ros-args', '--params-file', params_file, *extra]
 
 
-def write_node_params(values, path):
+def write_node_params(values, path, header=''):
     """A ROS 2 parameter file with each node's section of the validated ``values``."""
     document = {}
     for _, _, node in NODES:
@@ -59,8 +60,18 @@ def write_node_params(values, path):
             section[spec.name] = list(value) if isinstance(value, tuple) else value
         document[node] = {'ros__parameters': section}
     with open(path, 'w') as stream:
+        stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
         yaml.safe_dump(document, stream, sort_keys=False)
     return path
+
+
+def example_config_header(example):
+    """The comment on top of config/exampleN.yaml."""
+    return (f'Example {example} of the paper with its gains (Section 4); load with\n'
+            f'  ros2 run <pkg> <node> --ros-args --params-file example{example}.yaml\n'
+            'Generated from the schema in nftsmc_core.params (tests keep it in sync).'
+            + ('\nThe paper gives no gamma for Example 2: gamma = 3 as in Example 1.'
+               if example == 2 else ''))
 
 
 def ros_environment(environ=None):

@@ -18,6 +18,7 @@ from nftsmc_ros.sampling import NEW, REPEAT, SampleClock
 class ControllerNode(Node):
     def __init__(self):
         super().__init__('controller')
+        self.exit_status = None    # runs until stopped (see node_main)
         self.params = LiveParameters(self, 'controller')
         p = self.params.values
         self.qos = io.loop_qos(p['mode'])

@@ -15,6 +15,7 @@ import numpy as np
 
 from .controller import Controller
 from .observer import TSMObserver
+from .params import validate
 
 __all__ = ['SIGNALS', 'Trace', 'rk4_zoh', 'simulate', 'closed_loop_step']
 
@@ -102,7 +103,8 @@ def closed_loop_step(plant, observer, controller, t, x, period):
     }
 
 
-def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=rk4_zoh):
+def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=rk4_zoh,
+             schedule=None):
     """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
     The sample rate and the RK4 substeps are ``params['rate_hz']`` and
@@ -111,6 +113,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     (all by default); samples are k = 0 .. n with t_n = duration, so the trace
     ends at x(T).  ``integrator(plant, t, x, u, period, substeps) -> x`` moves
     the plant over one sample with u held (default :func:`rk4_zoh`).
+    ``schedule`` maps a sample index k to parameter overrides that take effect,
+    all together, from sample k on (a live re-tuning, replayed offline).
     """
     if not duration > 0:
         raise ValueError(f'duration must be > 0, got {duration}')
@@ -123,7 +127,11 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     observer.reset(x[2])
     controller.reset(np.shape(x[0]))
     buffers = {name: np.empty((n + 1,) + np.shape(x[0])) for name in record}
+    schedule = dict(schedule or {})
     for k in range(n + 1):
+        if k in schedule:
+            params = validate({**params, **schedule[k]})
+            observer.params = controller.params = params
         t = k * period
         sample = closed_loop_step(plant, observer, controller, t, x, period)
         for name, buffer in buffers.items():

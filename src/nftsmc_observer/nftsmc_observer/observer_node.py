@@ -24,6 +24,7 @@ _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 class ObserverNode(Node):
     def __init__(self):
         super().__init__('observer')
+        self.exit_status = None    # runs until stopped (see node_main)
         self.params = LiveParameters(self, 'observer')
         p = self.params.values
         self.qos = io.loop_qos(p['mode'])

@@ -24,6 +24,7 @@ RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-se
 class PlantNode(Node):
     def __init__(self):
         super().__init__('plant')
+        self.exit_status = None    # set when the run of `duration` is done (see node_main)
         self.params = LiveParameters(self, 'plant')
         p = self.params.values
         self.qos = io.loop_qos(p['mode'])
@@ -79,16 +80,19 @@ class PlantNode(Node):
         return self.started
 
     def on_tick(self):
-        if not self.loop_connected():
+        if self.exit_status is not None or not self.loop_connected():
             return
         now, t = self.model_time()
         self.advance_to(t)
         self.publish_sample(now)
         duration = self.params.values['duration']
         if duration and t >= duration:
-            raise SystemExit(0)
+            self.get_logger().info(f'realtime run of {duration:g} s done')
+            self.exit_status = 0
 
     def on_command(self, msg):
+        if self.exit_status is not None:
+            return
         if not math.isfinite(msg.data):
             self.get_logger().warning(f'ignoring non-finite command {msg.data}; holding '
                                       f'u = {self.u:g}', throttle_duration_sec=1.0)
@@ -120,7 +124,8 @@ class PlantNode(Node):
         self.publish_sample(ns)
 
     def on_lockstep_command(self, msg):
-        if self.last_sent is None or io.stamp_ns(msg) != self.sample_ns(self.k):
+        if self.exit_status is not None or self.last_sent is None \
+                or io.stamp_ns(msg) != self.sample_ns(self.k):
             return                              # not the command of the awaited sample
         diagnostics = io.read_diagnostics(msg)
         if diagnostics is None:
@@ -130,7 +135,8 @@ class PlantNode(Node):
         duration = self.params.values['duration']
         if duration and self.k * self.period >= duration - 0.5 * self.period:
             self.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')
-            raise SystemExit(0)
+            self.exit_status = 0
+            return
         p = self.params.values
         self.x = rk4_zoh(self.model, self.k * self.period, self.x, self.u, self.period,
                          p['substeps'])

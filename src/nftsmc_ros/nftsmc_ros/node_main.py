@@ -30,7 +30,8 @@ def run_node(node_class, args=None):
     """Create ``node_class()``, spin it until Ctrl-C, SIGTERM or its own shutdown; clean up.
 
     A node that cannot start with its parameters prints one line and exits 2; a node
-    that ends its own run (``raise SystemExit(status)`` in a callback) exits with status.
+    ends its own run by setting ``node.exit_status`` (a callback must not raise: the
+    events executor turns an exception in a callback into an abort).
     """
     rclpy.init(args=args)
     node = None
@@ -40,12 +41,11 @@ def run_node(node_class, args=None):
         executor = make_executor()
         executor.add_node(node)
         # spin_once in a loop: EventsExecutor.spin() of the Jazzy wheels starves timers
-        while rclpy.ok():
+        while rclpy.ok() and node.exit_status is None:
             executor.spin_once(timeout_sec=0.5)
+        status = node.exit_status or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SystemExit as exc:
-        status = exc.code or 0
     except (ValueError, ParameterException) as exc:
         print(f'{node_class.__name__}: error: {exc}', file=sys.stderr)
         status = 2

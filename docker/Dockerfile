@@ -1,0 +1,26 @@
+# The NFTSMC stack on the official ROS 2 Jazzy base image.
+#
+#   docker build -f docker/Dockerfile -t nftsmc .          (from the repository root)
+#   docker run --rm -it nftsmc                              (Example 1, realtime, ros2 launch)
+#   docker run --rm -it nftsmc ros2 launch nftsmc_bringup nftsmc.launch.py example:=2
+#   docker run --rm -it -v "$PWD/out:/out" nftsmc ros2 run nftsmc_bringup nftsmc run --out /out/run
+#
+# Not built here: the development machine has no Docker engine (see docs/docker.md).
+FROM ros:jazzy-ros-base
+
+# The Python dependencies of package.xml, as Ubuntu packages (what rosdep would install).
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends \
+       python3-numpy python3-scipy python3-matplotlib python3-yaml \
+    && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /ws
+COPY src/ src/
+RUN . /opt/ros/jazzy/setup.sh && colcon build --event-handlers console_cohesion-
+
+# Discovery stays inside the container unless the user opts out (compose does, on its
+# own internal network).
+ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+COPY docker/entrypoint.sh /entrypoint.sh
+ENTRYPOINT ["/entrypoint.sh"]
+CMD ["ros2", "launch", "nftsmc_bringup", "nftsmc.launch.py"]

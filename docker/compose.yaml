@@ -1,0 +1,43 @@
+# One service per node, on a private network with no route out.
+#
+#   docker compose -f docker/compose.yaml up --build
+#   docker compose -f docker/compose.yaml run --rm tune param set controller kappa=2
+#
+# EXAMPLE=2 docker compose -f docker/compose.yaml up   loads config/example2.yaml.
+# Not run here: the development machine has no Docker engine (see docs/docker.md).
+x-node: &node
+  image: nftsmc
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  environment:
+    ROS_DOMAIN_ID: "${ROS_DOMAIN_ID:-0}"
+    # containers are separate hosts: discover on the (internal) subnet only
+    ROS_AUTOMATIC_DISCOVERY_RANGE: SUBNET
+  networks: [loop]
+  init: true
+  stop_signal: SIGINT
+  stop_grace_period: 2s
+
+x-params: &params /ws/install/nftsmc_bringup/share/nftsmc_bringup/config/example${EXAMPLE:-1}.yaml
+
+services:
+  observer:
+    <<: *node
+    command: [ros2, run, nftsmc_observer, observer_node, --ros-args, --params-file, *params]
+  controller:
+    <<: *node
+    command: [ros2, run, nftsmc_controller, controller_node, --ros-args, --params-file, *params]
+  plant:
+    <<: *node
+    depends_on: [observer, controller]
+    command: [ros2, run, nftsmc_plant, plant_node, --ros-args, --params-file, *params]
+  tune:
+    <<: *node
+    profiles: [tools]
+    entrypoint: [/entrypoint.sh, ros2, run, nftsmc_bringup, nftsmc]
+    command: [param, list, controller]
+
+networks:
+  loop:
+    internal: true

@@ -1,0 +1,49 @@
+# Example 2 of the paper with its gains (Section 4); load with
+#   ros2 run <pkg> <node> --ros-args --params-file example2.yaml
+# Generated from the schema in nftsmc_core.params (tests keep it in sync).
+# The paper gives no gamma for Example 2: gamma = 3 as in Example 1.
+plant:
+  ros__parameters:
+    model: example2
+    rate_hz: 1000.0
+    substeps: 10
+    mode: realtime
+    wait_for_subscribers: 2
+    duration: 0.0
+observer:
+  ros__parameters:
+    k: 2.0
+    beta: 1.5
+    epsilon: 1.0
+    p0: 3
+    q0: 5
+    tau_d: 0.01
+    phi_o: 0.0
+    model: example2
+    rate_hz: 1000.0
+    max_interval: 3.0
+    mode: realtime
+controller:
+  ros__parameters:
+    law: nftsmc
+    use_observer: true
+    c1: 4.0
+    c0: 4.0
+    lambda: 8.0
+    mu: 2.0
+    eta: 0.6
+    kappa: 2.0
+    gamma: 3.0
+    w_min: 0.001
+    phi: 0.0
+    u_max: 100.0
+    derivative_mode: analytic
+    pp_poles:
+    - -2.0
+    - -2.0
+    - -2.0
+    smc_gain: 1.5
+    model: example2
+    rate_hz: 1000.0
+    max_interval: 3.0
+    mode: realtime

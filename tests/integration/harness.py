@@ -1,0 +1,141 @@
+"""Real processes for the integration tests: isolated domains, a monitor, clean teardown.
+
+Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
+parallel runs never see each other; every process a test starts is killed at
+its end (and dies with the test process through PR_SET_PDEATHSIG).
+"""
+import itertools
+import os
+import pathlib
+import signal
+import subprocess
+import threading
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from nftsmc_bringup.monitor import Monitor
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+INSTALL = ROOT / 'ros2_ws' / 'install'
+_domains = itertools.count()
+
+
+def sourced_environment():
+    """os.environ plus what ros2_ws/install/setup.sh exports (the colcon overlay)."""
+    setup = INSTALL / 'setup.sh'
+    if not setup.is_file():
+        raise RuntimeError(f'{setup} is missing: run scripts/bootstrap.sh (scripts/test.sh does)')
+    out = subprocess.run(['sh', '-c', f'. "{setup}" && env -0'], capture_output=True,
+                         check=True).stdout.decode()
+    return dict(item.split('=', 1) for item in out.split('\0') if '=' in item)
+
+
+def job_environment():
+    """Environment for a main-job process: the overlay, a fresh domain, localhost only."""
+    return {**sourced_environment(), 'ROS_DOMAIN_ID': str(new_domain()),
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
+
+
+def main_job(*args):
+    """argv of the product's main-job command from the colcon install."""
+    return [executable('nftsmc_bringup', 'nftsmc'), *args]
+
+
+def new_domain():
+    """A domain id no other test of this session (or a parallel session, by pid) uses."""
+    return 1 + (os.getpid() * 17 + next(_domains)) % 200
+
+
+def executable(package, name):
+    return str(INSTALL / package / 'lib' / package / name)
+
+
+class Loop:
+    """Processes of one test, in one ROS domain, with a monitor node in this process."""
+
+    def __init__(self, tmp_path, mode='realtime'):
+        self.domain = new_domain()
+        self.env = {**sourced_environment(), 'ROS_DOMAIN_ID': str(self.domain),
+                    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
+        self.tmp = tmp_path
+        self.processes = []
+        # this process's participant must use the same discovery range as the nodes
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain)
+        self.monitor = Monitor(mode, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor)
+        self._spinner = threading.Thread(target=self._spin, daemon=True)
+        self._spinner.start()
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def start(self, argv, name):
+        log = open(self.tmp / f'{name}.log', 'w')
+        process = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                   stdin=subprocess.DEVNULL, start_new_session=True,
+                                   preexec_fn=_die_with_parent)
+        self.processes.append(process)
+        return process
+
+    def start_node(self, node, *ros_args):
+        argv = [executable(f'nftsmc_{node}', f'{node}_node')]
+        if ros_args:
+            argv += ['--ros-args', *ros_args]
+        return self.start(argv, node)
+
+    def start_loop(self, *ros_args):
+        """Observer and controller first; the plant once the monitor sees both.
+
+        The plant is told that this process's monitor is the third subscriber of its
+        loop, so its run starts only once the monitor is matched too (discovery of a
+        late participant can otherwise take one 3 s announcement period here).
+        """
+        self.start_node('observer', *ros_args)
+        self.start_node('controller', *ros_args)
+        wait_for(self.monitor.publishers_ready, 30, 'observer and controller publishers')
+        self.start_node('plant', *ros_args, '-p', 'wait_for_subscribers:=3')
+
+    def log(self, name):
+        return (self.tmp / f'{name}.log').read_text()
+
+    def close(self):
+        stop(self.processes)
+        self.executor.shutdown(timeout_sec=2.0)
+        self._spinner.join(timeout=5.0)
+        self.monitor.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def _die_with_parent():
+    import ctypes
+    ctypes.CDLL('libc.so.6').prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+
+
+def stop(processes, timeout=5.0):
+    for process in processes:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for process in processes:
+        try:
+            process.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+
+
+def wait_for(condition, timeout, what):
+    """Poll ``condition`` until true; fail the test with ``what`` after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
+        time.sleep(0.02)

@@ -1,0 +1,237 @@
+"""The three nodes as real processes: realtime convergence, lockstep = offline, live tuning,
+bad input, shutdown.  Each test runs in its own ROS domain and kills what it starts."""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from std_msgs.msg import Float64
+
+from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_bringup.tune import ParameterTool
+from nftsmc_core.metrics import compute_metrics, settle_time
+from nftsmc_core.params import for_example, validate
+from nftsmc_core.plants import EXAMPLES
+from nftsmc_core.sim import SIGNALS, simulate
+from nftsmc_ros import interface as io
+
+from .harness import ROOT, job_environment, main_job, wait_for
+
+pytestmark = pytest.mark.integration
+
+CONFIG = ROOT / 'src' / 'nftsmc_bringup' / 'config'
+
+
+def recorded_trace(loop, values):
+    return trace_from_records(loop.monitor.records(), values)
+
+
+def norm(trace):
+    return np.linalg.norm(trace.x, axis=1)
+
+
+@pytest.mark.parametrize('rate', [500.0, 1000.0])
+def test_bare_nodes_converge_in_realtime_within_6_s(loop, rate):
+    # bare: defaults (Example 1), only the rate for 500 Hz, and the plant's
+    # wait_for_subscribers = 3 so that the test's monitor sees the run from its start
+    args = () if rate == 1000.0 else ('-p', f'rate_hz:={rate}')
+    loop.start_loop(*args)
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 8 * rate, 60, '8 s of state samples')
+    trace = recorded_trace(loop, validate({**for_example(1), 'rate_hz': rate}))
+    settle = settle_time(trace.t, norm(trace))
+    assert settle is not None and settle < 6.0, (settle, loop.log('plant'))
+    assert norm(trace)[-1] < 1e-2
+
+
+def test_example2_parameter_file_converges_in_realtime(loop):
+    loop.start_loop('--params-file', str(CONFIG / 'example2.yaml'))
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 8000, 60, '8 s of state samples')
+    trace = recorded_trace(loop, for_example(2))
+    settle = settle_time(trace.t, norm(trace))
+    assert settle is not None and settle < 6.0
+    assert norm(trace)[-1] < 1e-2
+
+
+def run_main_job(tmp_path, *args, timeout=300):
+    out = tmp_path / 'out'
+    result = subprocess.run(main_job('run', '--out', str(out), *args), env=job_environment(),
+                            capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, result.stderr + result.stdout
+    return out, result.stdout
+
+
+def read_trace_csv(path):
+    with open(path) as stream:
+        header = stream.readline().strip().split(',')
+    return header, np.loadtxt(path, delimiter=',', skiprows=1)
+
+
+@pytest.mark.parametrize('example', sorted(EXAMPLES))
+def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example):
+    out, stdout = run_main_job(tmp_path, '--mode', 'lockstep', '--example', str(example),
+                               '--duration', '10')
+    header, data = read_trace_csv(out / 'trace.csv')
+    reference = simulate(EXAMPLES[example](), for_example(example), duration=10.0)
+    assert data.shape == (reference.t.size, len(SIGNALS) + 1)
+    for j, name in enumerate(header):
+        expected = reference.t if name == 't' else reference[name]
+        np.testing.assert_allclose(data[:, j], expected, rtol=0, atol=1e-9, err_msg=name)
+    assert 'lockstep' in stdout
+
+
+def first_difference(trace, reference, names=('u', 'x1', 'x2', 'x3'), atol=1e-9):
+    """Index of the first sample where ``trace`` and ``reference`` differ beyond atol."""
+    differs = np.zeros(trace.t.size, dtype=bool)
+    for name in names:
+        differs |= ~(np.abs(trace[name] - reference[name][:trace.t.size]) <= atol)
+    return int(np.argmax(differs)) if differs.any() else None
+
+
+@pytest.mark.parametrize('change', [{'kappa': 3.0}, {'lambda': 4.0},
+                                    {'kappa': 3.0, 'lambda': 4.0}],
+                         ids=['kappa', 'lambda', 'kappa+lambda atomically'])
+def test_live_change_applies_from_the_next_samples_all_at_once(make_loop, change):
+    loop = make_loop('lockstep')
+    duration = 3.0
+    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}')
+    wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 300, 60, '300 lockstep samples')
+    tool = ParameterTool('controller', context=loop.context)
+    before = loop.monitor.count(io.DIAGNOSTICS)
+    successful, reason = tool.set(change)
+    after = loop.monitor.count(io.DIAGNOSTICS)
+    tool.close()
+    assert successful, reason
+    plant = loop.processes[-1]
+    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
+    values = validate({**for_example(1), 'mode': 'lockstep'})
+    trace = recorded_trace(loop, values)
+    unchanged = simulate(EXAMPLES[1](), values, duration=duration)
+    k = first_difference(trace, unchanged)
+    # the change shows from a sample after the request, around its reply (the monitor's
+    # count lags the loop by the samples in flight, a few at lockstep speed) ...
+    assert k is not None and before - 1 <= k <= after + 25, (before, k, after)
+    assert np.max(np.abs(trace['u'][k:] - unchanged['u'][k:trace.t.size])) > 1e-3
+    # ... and the run is exactly the offline run with every change made at that one sample
+    replay = simulate(EXAMPLES[1](), values, duration=duration, schedule={k: change})
+    for name in ('x1', 'x2', 'x3', 'u', 'sigma', 'd_hat_f'):
+        np.testing.assert_allclose(trace[name], replay[name], rtol=0, atol=1e-9, err_msg=name)
+
+
+REJECTED = [({'eta': 1.2}, 'eta'), ({'gamma': -1.0}, 'gamma'), ({'kappa': 'abc'}, 'type'),
+            ({'p0': 7}, None), ({'eta': 0.5}, 'eta'), ({'law': 'pid'}, 'law'),
+            ({'kappa': 2.0, 'eta': 1.5}, 'eta'), ({'model': 'example2'}, 'read-only'),
+            ({'no_such_gain': 1.0}, 'undeclared')]
+
+
+def test_rejected_values_come_back_with_a_reason_and_change_nothing(loop):
+    loop.start_loop()
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 500, 60, 'the loop to run')
+    node = {'p0': 'observer'}
+    tools = {name: ParameterTool(name, context=loop.context) for name in ('controller',
+                                                                          'observer')}
+    try:
+        names = ['eta', 'gamma', 'kappa', 'law', 'model']
+        old = tools['controller'].get(names)
+        for change, word in REJECTED:
+            tool = tools[node.get(next(iter(change)), 'controller')]
+            successful, reason = tool.set(change)
+            assert not successful, change
+            assert reason and (word is None or word in reason), (change, reason)
+        assert tools['controller'].get(names) == old
+        assert tools['observer'].get(['p0', 'q0']) == {'p0': 3, 'q0': 5}
+        count = loop.monitor.count(io.DIAGNOSTICS)
+        wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) > count + 500, 30,
+                 'the loop to keep running')
+    finally:
+        for tool in tools.values():
+            tool.close()
+    trace = recorded_trace(loop, for_example(1))
+    assert np.all(np.isfinite(trace['u'][np.isfinite(trace['u'])]))
+
+
+def test_malformed_state_and_command_never_reach_the_actuator(loop):
+    loop.start_loop()
+    node = rclpy.create_node('foreign', context=loop.context)
+    commands = []
+    node.create_subscription(Float64, io.COMMAND, lambda m: commands.append(m.data), 100)
+    loop.executor.add_node(node)
+    state_pub = node.create_publisher(Vector3Stamped, io.STATE, 10)
+    command_pub = node.create_publisher(Float64, io.COMMAND, 10)
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 2000, 60, '2 s of loop')
+    bad = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf)]
+    for i in range(300):
+        msg = io.state_message(node.get_clock().now().nanoseconds, bad[i % 3])
+        state_pub.publish(msg)
+        wrong_frame = io.state_message(node.get_clock().now().nanoseconds, (5.0, 5.0, 5.0))
+        wrong_frame.header.frame_id = 'someone_else'
+        state_pub.publish(wrong_frame)
+        command_pub.publish(Float64(data=(math.nan, math.inf, -math.inf)[i % 3]))
+        time.sleep(0.002)
+    # 8 s of the plant, plus the foreign samples
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 8000 + 600, 60, '8 s of loop')
+    ours = [u for u in commands if math.isfinite(u)]
+    assert len(ours) > 3000
+    trace = recorded_trace(loop, for_example(1))
+    answered = np.isfinite(trace['u'])     # the plant's samples; the foreign ones got no u
+    u = trace['u'][answered]
+    assert u.size > 3000 and np.all(np.abs(u) <= for_example(1)['u_max'])
+    assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
+    assert np.linalg.norm(trace.x[answered][-1]) < 1e-2, 'the loop did not converge'
+    assert 'ignoring a state sample' in loop.log('controller')
+    assert 'ignoring non-finite command' in loop.log('plant')
+
+
+def children_of(pid):
+    """Pids whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/stat') as stream:
+                    fields = stream.read().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry))
+    return found
+
+
+def alive(pid):
+    try:
+        with open(f'/proc/{pid}/stat') as stream:
+            return stream.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+def test_ctrl_c_stops_all_three_nodes_within_2_s_and_leaves_nothing(tmp_path):
+    out = tmp_path / 'out'
+    job = subprocess.Popen(main_job('run', '--duration', '60', '--out', str(out)),
+                           env=job_environment(), stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        wait_for(lambda: (out / 'plant.log').exists() and 'run starts' in
+                 (out / 'plant.log').read_text(), 60, 'the plant to start its run')
+        nodes = [pid for pid in children_of(job.pid)]
+        assert len(nodes) == 3
+        job.send_signal(signal.SIGINT)           # the job alone, not its process group
+        start = time.monotonic()
+        wait_for(lambda: not any(alive(pid) for pid in nodes), 2.0, 'the nodes to stop')
+        stopped = time.monotonic() - start
+        stdout, stderr = job.communicate(timeout=120)
+    finally:
+        if job.poll() is None:
+            os.killpg(job.pid, signal.SIGKILL)
+    assert stopped <= 2.0
+    assert job.returncode == 130, stderr
+    assert 'wrote' in stdout and (out / 'metrics.json').is_file()
+    assert not any(alive(pid) for pid in nodes)
+    codes = json.loads((out / 'metrics.json').read_text())['node_exit_codes']
+    assert set(codes) == {'plant', 'observer', 'controller'}
