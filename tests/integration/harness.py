@@ -2,20 +2,20 @@
 
 Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
 parallel runs never see each other; every process a test starts is killed at
-its end (and dies with the test process through PR_SET_PDEATHSIG).
+its end (and dies with the test process through PR_SET_PDEATHSIG).  Nodes start
+as ``nftsmc run`` starts them (prepare_node_process: niceness -10 where permitted).
 """
 import itertools
 import os
 import pathlib
 import signal
 import subprocess
-import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from nftsmc_bringup.monitor import Monitor
+from nftsmc_bringup.monitor import Monitor, Spinner
+from nftsmc_bringup.run import prepare_node_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'
@@ -66,22 +66,13 @@ class Loop:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain)
         self.monitor = Monitor(mode, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.monitor)
-        self._spinner = threading.Thread(target=self._spin, daemon=True)
-        self._spinner.start()
-
-    def _spin(self):
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
+        self.spinner = Spinner(self.monitor)
 
     def start(self, argv, name):
         log = open(self.tmp / f'{name}.log', 'w')
         process = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, start_new_session=True,
-                                   preexec_fn=_die_with_parent)
+                                   preexec_fn=prepare_node_process)
         self.processes.append(process)
         return process
 
@@ -108,15 +99,9 @@ class Loop:
 
     def close(self):
         stop(self.processes)
-        self.executor.shutdown(timeout_sec=2.0)
-        self._spinner.join(timeout=5.0)
+        self.spinner.stop()
         self.monitor.destroy_node()
         rclpy.try_shutdown(context=self.context)
-
-
-def _die_with_parent():
-    import ctypes
-    ctypes.CDLL('libc.so.6').prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
 
 
 def stop(processes, timeout=5.0):

@@ -15,6 +15,7 @@ from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Float64
 
 from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_bringup.monitor import Spinner
 from nftsmc_bringup.tune import ParameterTool
 from nftsmc_core.metrics import compute_metrics, settle_time
 from nftsmc_core.params import for_example, validate
@@ -161,7 +162,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     node = rclpy.create_node('foreign', context=loop.context)
     commands = []
     node.create_subscription(Float64, io.COMMAND, lambda m: commands.append(m.data), 100)
-    loop.executor.add_node(node)
+    spinner = Spinner(node)
     state_pub = node.create_publisher(Vector3Stamped, io.STATE, 10)
     command_pub = node.create_publisher(Float64, io.COMMAND, 10)
     wait_for(lambda: loop.monitor.count(io.STATE) >= 2000, 60, '2 s of loop')
@@ -184,6 +185,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     assert u.size > 3000 and np.all(np.abs(u) <= for_example(1)['u_max'])
     assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
     assert np.linalg.norm(trace.x[answered][-1]) < 1e-2, 'the loop did not converge'
+    spinner.stop()
     assert 'ignoring a state sample' in loop.log('controller')
     assert 'ignoring non-finite command' in loop.log('plant')
 

@@ -6,16 +6,16 @@ import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import make_executor, spin
 
 from .alignment import loop_timing, trace_from_records
 
-__all__ = ['Monitor', 'monitor_run']
+__all__ = ['Monitor', 'Spinner', 'monitor_run']
 
 
 # topic -> (message type, the values a trace needs from it)
@@ -75,10 +75,7 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
     previous = {number: signal.signal(number, _interrupt)       # even where SIGINT was
                 for number in (signal.SIGINT, signal.SIGTERM)}      # ignored (a `&` job)
     monitor = Monitor(values['mode'])
-    executor = SingleThreadedExecutor()
-    executor.add_node(monitor)
-    spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-    spinner.start()
+    spinner = Spinner(monitor)
     processes, logs = [], []
     interrupted = False
     started = None
@@ -106,8 +103,7 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         codes = stop(processes)
         for log in logs:
             log.close()
-        executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=2.0)
+        spinner.stop()
         monitor.destroy_node()
         rclpy.try_shutdown()
         for number, handler in previous.items():
@@ -135,11 +131,24 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def _spin(executor):
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
+class Spinner:
+    """Dispatches a node's callbacks in a background thread until :meth:`stop`."""
+
+    def __init__(self, node):
+        self.executor = make_executor(node.context)
+        self.executor.add_node(node)
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=spin, daemon=True, args=(
+            self.executor, node.context, lambda: not self._stopping.is_set()))
+        self._thread.start()
+
+    def add_node(self, node):
+        self.executor.add_node(node)
+
+    def stop(self):
+        self._stopping.set()
+        self._thread.join(timeout=5.0)
+        self.executor.shutdown()
 
 
 def _wait_until(condition, timeout, poll=0.05):

@@ -20,7 +20,7 @@ from nftsmc_core import params as schema
 from .errors import CliError
 
 __all__ = ['add_parser', 'NODES', 'node_command', 'write_node_params', 'example_config_header',
-           'ros_environment', 'stop_processes']
+           'ros_environment', 'stop_processes', 'prepare_node_process']
 
 NODES = (('nftsmc_plant', 'plant_node', 'plant'),
          ('nftsmc_observer', 'observer_node', 'observer'),
@@ -81,15 +81,27 @@ def ros_environment(environ=None):
     return env
 
 
-def _die_with_parent():
-    # Children get SIGTERM if this process dies, even by SIGKILL: nothing is left behind.
+NODE_NICENESS = -10   # where permitted: the loop before the monitor and everything else
+
+
+def prepare_node_process():
+    """In a node's child process, before exec: die with the parent, run at higher priority.
+
+    PR_SET_PDEATHSIG: the child gets SIGTERM if this process dies, even by SIGKILL, so
+    nothing is left behind.  A lower niceness keeps the loop from being starved by the
+    recorder or other work on a small machine (2 cores here); unprivileged users keep 0.
+    """
     ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    try:
+        os.nice(NODE_NICENESS)
+    except PermissionError:
+        pass
 
 
 def _start(argv, env, log_path):
     log = open(log_path, 'w')
     return subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent), log
+                            stdin=subprocess.DEVNULL, preexec_fn=prepare_node_process), log
 
 
 def stop_processes(processes, timeout=STOP_TIMEOUT):

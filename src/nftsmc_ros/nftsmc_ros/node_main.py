@@ -7,13 +7,13 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
-__all__ = ['run_node']
+__all__ = ['run_node', 'make_executor', 'spin']
 
 
 EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
 
 
-def make_executor():
+def make_executor(context=None):
     """The executor named by NFTSMC_EXECUTOR: 'events' (default) or 'single'.
 
     rclpy.experimental.EventsExecutor dispatches each event without rebuilding a
@@ -23,7 +23,16 @@ def make_executor():
     name = os.environ.get('NFTSMC_EXECUTOR', 'events')
     if name not in EXECUTORS:
         raise ValueError(f'NFTSMC_EXECUTOR must be one of {", ".join(EXECUTORS)}, got {name!r}')
-    return EXECUTORS[name]()
+    return EXECUTORS[name](context=context)
+
+
+def spin(executor, context, keep_going=lambda: True):
+    """Dispatch until the context shuts down or ``keep_going()`` is false.
+
+    spin_once in a loop: EventsExecutor.spin() of the Jazzy wheels starves timers.
+    """
+    while context.ok() and keep_going():
+        executor.spin_once(timeout_sec=0.1)
 
 
 def run_node(node_class, args=None):
@@ -40,9 +49,7 @@ def run_node(node_class, args=None):
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        # spin_once in a loop: EventsExecutor.spin() of the Jazzy wheels starves timers
-        while rclpy.ok() and node.exit_status is None:
-            executor.spin_once(timeout_sec=0.5)
+        spin(executor, node.context, lambda: node.exit_status is None)
         status = node.exit_status or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
