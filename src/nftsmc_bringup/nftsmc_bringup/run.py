@@ -58,6 +58,8 @@ def write_node_params(values, path, header=''):
         for spec in schema.specs_for(node):
             value = values[spec.name]
             section[spec.name] = list(value) if isinstance(value, tuple) else value
+        if values['mode'] == 'lockstep':
+            section['use_sim_time'] = True      # the plant's /clock is the time of the run
         document[node] = {'ros__parameters': section}
     with open(path, 'w') as stream:
         stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
