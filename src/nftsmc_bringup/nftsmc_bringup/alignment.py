@@ -7,20 +7,16 @@ diagnostics or disturbance is missing gets NaN there, never a neighbour's value.
 import numpy as np
 
 from nftsmc_core.sim import SIGNALS, Trace
+from nftsmc_ros.interface import FIELDS
 
-__all__ = ['FIELDS', 'trace_from_records', 'loop_timing']
+__all__ = ['trace_from_records', 'loop_timing']
 
-# topic -> the trace signals carried by the tuple of values recorded for it
-FIELDS = {
-    'state': ('x1', 'x2', 'x3'),
-    'disturbance': ('d',),
-    'estimate': ('d_hat_f', 'd_hat_f_dot', 'd_hat', 's_o'),
-    'diagnostics': ('u', 'udot', 's', 'sigma', 'w', 'flags'),
-}
 
 
 def trace_from_records(records, params, meta=None):
     """Build a Trace from ``records[topic] = [(stamp_ns, received_ns, values), ...]``.
+
+    ``values`` are in the order of :data:`nftsmc_ros.interface.FIELDS`.
 
     ``params`` gives λ (for ṡ = w - λ s) and the mode: in lockstep t is the
     stamp (sim time from 0), in realtime the time since the first state stamp.
@@ -31,14 +27,15 @@ def trace_from_records(records, params, meta=None):
     stamps = np.array(sorted({stamp for stamp, _, _ in states}), dtype=np.int64)
     index = {stamp: i for i, stamp in enumerate(stamps)}
     columns = {}
-    for topic, names in FIELDS.items():
+    for topic, (_, names) in FIELDS.items():
         table = np.full((stamps.size, len(names)), np.nan)
         for stamp, _, values in records.get(topic, []):
             i = index.get(stamp)
             if i is not None:
                 table[i] = values
         for j, name in enumerate(names):
-            columns[name] = table[:, j]
+            if name:
+                columns[name] = table[:, j]
     flags = columns.pop('flags')
     columns['s_dot'] = columns['w'] - params['lambda'] * columns['s']
     known = np.isfinite(flags)

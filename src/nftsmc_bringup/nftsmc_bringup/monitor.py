@@ -18,18 +18,6 @@ from .alignment import loop_timing, trace_from_records
 __all__ = ['Monitor', 'Spinner', 'monitor_run']
 
 
-# topic -> (message type, the values a trace needs from it)
-_TOPICS = {
-    io.STATE: (io.Vector3Stamped, lambda m: (m.vector.x, m.vector.y, m.vector.z)),
-    io.DISTURBANCE: (io.Vector3Stamped, lambda m: (m.vector.x,)),
-    io.ESTIMATE: (io.TwistStamped, lambda m: (m.twist.linear.x, m.twist.linear.y,
-                                              m.twist.linear.z, m.twist.angular.x)),
-    io.DIAGNOSTICS: (io.TwistStamped, lambda m: (m.twist.linear.x, m.twist.linear.y,
-                                                 m.twist.linear.z, m.twist.angular.x,
-                                                 m.twist.angular.y, m.twist.angular.z)),
-}
-
-
 class Monitor(Node):
     """Keeps every serialized message of the loop's stamped topics with its arrival time.
 
@@ -41,8 +29,8 @@ class Monitor(Node):
         super().__init__('nftsmc_monitor', context=context)
         qos = io.loop_qos(mode)
         qos.depth = 10000     # a reader that falls behind a burst must not drop samples
-        self.raw = {topic: [] for topic in _TOPICS}
-        for topic, (kind, _) in _TOPICS.items():
+        self.raw = {topic: [] for topic in io.FIELDS}
+        for topic, (kind, _) in io.FIELDS.items():
             store = self.raw[topic]
             self.create_subscription(kind, topic,
                                      lambda data, store=store: store.append((time.time_ns(), data)),
@@ -54,11 +42,11 @@ class Monitor(Node):
     def records(self):
         """{topic: [(stamp_ns, received_ns, values), ...]} decoded from the raw messages."""
         decoded = {}
-        for topic, (kind, values) in _TOPICS.items():
+        for topic, (kind, _) in io.FIELDS.items():
             rows = decoded[topic] = []
             for received, data in self.raw[topic]:
                 msg = deserialize_message(data, kind)
-                rows.append((io.stamp_ns(msg), received, values(msg)))
+                rows.append((io.stamp_ns(msg), received, io.unpack(msg)))
         return decoded
 
     def publishers_ready(self):

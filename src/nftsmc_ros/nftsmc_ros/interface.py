@@ -15,18 +15,18 @@ computed from.
 | `diagnostics` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
 |               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
 """
-from dataclasses import dataclass
+from collections import namedtuple
 import math
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
-__all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'FRAME_ID', 'loop_qos',
-           'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE', 'stamp_ns', 'set_stamp',
-           'state_message', 'read_state', 'disturbance_message', 'estimate_message',
-           'read_estimate', 'diagnostics_message', 'read_diagnostics', 'command_message',
-           'Estimate', 'Diagnostics']
+__all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'FRAME_ID', 'FIELDS',
+           'loop_qos', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE', 'stamp_ns',
+           'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
+           'estimate_message', 'read_estimate', 'diagnostics_message', 'read_diagnostics',
+           'command_message', 'Estimate', 'Diagnostics']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, DIAGNOSTICS = 'command', 'diagnostics'
@@ -67,83 +67,80 @@ def set_stamp(msg, ns):
     return msg
 
 
+# The one field mapping of the stamped topics: topic -> (type, the value carried by each
+# field in order: Vector3 x, y, z or Twist linear x, y, z, angular x, y, z; None = unused).
+FIELDS = {
+    STATE: (Vector3Stamped, ('x1', 'x2', 'x3')),
+    DISTURBANCE: (Vector3Stamped, ('d', 'u_held', None)),
+    ESTIMATE: (TwistStamped, ('d_hat_f', 'd_hat_f_dot', 'd_hat', 's_o', 'z', None)),
+    DIAGNOSTICS: (TwistStamped, ('u', 'udot', 's', 'sigma', 'w', 'flags')),
+}
+Estimate = namedtuple('Estimate', [n for n in FIELDS[ESTIMATE][1] if n])
+Diagnostics = namedtuple('Diagnostics', FIELDS[DIAGNOSTICS][1])
+
+
+def pack(topic, ns, values):
+    """The message of ``topic`` stamped ``ns`` carrying ``values`` in FIELDS order."""
+    kind, names = FIELDS[topic]
+    values = [float(v) for v in values] + [0.0] * (len(names) - len(values))
+    msg = set_stamp(kind(), ns)
+    if kind is Vector3Stamped:
+        msg.vector.x, msg.vector.y, msg.vector.z = values
+    else:
+        (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z,
+         msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = values
+    return msg
+
+
+def unpack(msg):
+    """The values of a stamped loop message in FIELDS order (3 or 6 floats)."""
+    if isinstance(msg, Vector3Stamped):
+        return (msg.vector.x, msg.vector.y, msg.vector.z)
+    lin, ang = msg.twist.linear, msg.twist.angular
+    return (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+
+
 def _finite(*values):
     return all(math.isfinite(v) for v in values)
 
 
 def state_message(ns, x):
-    msg = set_stamp(Vector3Stamped(), ns)
-    msg.vector.x, msg.vector.y, msg.vector.z = (float(v) for v in x)
-    return msg
+    return pack(STATE, ns, x)
 
 
 def read_state(msg):
     """(x1, x2, x3) of a state message, or None if any value is NaN/Inf."""
-    x = (msg.vector.x, msg.vector.y, msg.vector.z)
+    x = unpack(msg)
     return x if _finite(*x) else None
 
 
 def disturbance_message(ns, d, u):
-    msg = set_stamp(Vector3Stamped(), ns)
-    msg.vector.x, msg.vector.y = float(d), float(u)
-    return msg
-
-
-@dataclass(frozen=True)
-class Estimate:
-    d_hat_f: float
-    d_hat_f_dot: float
-    d_hat: float
-    s_o: float
-    z: float
+    return pack(DISTURBANCE, ns, (d, u))
 
 
 def estimate_message(ns, estimate, z):
-    msg = set_stamp(TwistStamped(), ns)
-    msg.twist.linear.x = float(estimate.d_hat_f)
-    msg.twist.linear.y = float(estimate.d_hat_f_dot)
-    msg.twist.linear.z = float(estimate.d_hat)
-    msg.twist.angular.x = float(estimate.s_o)
-    msg.twist.angular.y = float(z)
-    return msg
+    return pack(ESTIMATE, ns, (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat,
+                               estimate.s_o, z))
 
 
 def read_estimate(msg):
     """:class:`Estimate` of an estimate message, or None if d̂_f or d̂_f' is NaN/Inf."""
-    lin, ang = msg.twist.linear, msg.twist.angular
-    if not _finite(lin.x, lin.y):
-        return None
-    return Estimate(lin.x, lin.y, lin.z, ang.x, ang.y)
-
-
-@dataclass(frozen=True)
-class Diagnostics:
-    u: float
-    u_dot: float
-    s: float
-    sigma: float
-    w: float
-    flags: int
+    values = unpack(msg)[:len(Estimate._fields)]
+    return Estimate(*values) if _finite(*values[:2]) else None
 
 
 def diagnostics_message(ns, control, flags):
-    msg = set_stamp(TwistStamped(), ns)
-    msg.twist.linear.x = float(control.u)
-    msg.twist.linear.y = float(control.u_dot)
-    msg.twist.linear.z = float(control.s)
-    msg.twist.angular.x = float(control.sigma)
-    msg.twist.angular.y = float(control.w)
-    msg.twist.angular.z = float(flags)
-    return msg
+    return pack(DIAGNOSTICS, ns, (control.u, control.u_dot, control.s, control.sigma,
+                                  control.w, flags))
 
 
 def read_diagnostics(msg):
     """:class:`Diagnostics` of a diagnostics message, or None if u is NaN/Inf."""
-    lin, ang = msg.twist.linear, msg.twist.angular
-    if not _finite(lin.x):
+    values = unpack(msg)
+    if not math.isfinite(values[0]):
         return None
-    return Diagnostics(lin.x, lin.y, lin.z, ang.x, ang.y,
-                       int(ang.z) if math.isfinite(ang.z) else 0)
+    flags = int(values[5]) if math.isfinite(values[5]) else 0
+    return Diagnostics(*values[:5], flags)
 
 
 def command_message(u):
