@@ -36,7 +36,11 @@ ws="$root/ros2_ws"
 src_hash=$( (cd "$root" && find src -type f -not -path '*/__pycache__/*' -print0 | sort -z \
   | xargs -0 sha256sum; echo "$req_hash") | sha256sum | cut -d' ' -f1)
 build_stamp="$ws/install/.nftsmc-src.sha256"
-if [ ! -f "$ws/install/setup.sh" ] || [ "$(cat "$build_stamp" 2>/dev/null)" != "$src_hash" ]; then
+pyver=$("$venv/bin/python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+# an install made by another Python (a system colcon build) is rebuilt, not trusted
+if [ ! -f "$ws/install/setup.sh" ] || [ "$(cat "$build_stamp" 2>/dev/null)" != "$src_hash" ] \
+   || [ ! -d "$ws/install/nftsmc_core/lib/python$pyver/site-packages" ] \
+   || ! head -1 "$ws/install/nftsmc_bringup/lib/nftsmc_bringup/nftsmc" 2>/dev/null | grep -q "$venv/bin/python"; then
   say "building the workspace with colcon"
   (cd "$ws" && "$venv/bin/colcon" --log-base log build --event-handlers console_cohesion- \
      summary+ >"$ws/colcon-build.log" 2>&1) || { cat "$ws/colcon-build.log" >&2; say "colcon build failed"; exit 1; }

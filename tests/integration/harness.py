@@ -2,8 +2,7 @@
 
 Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
 parallel runs never see each other; every process a test starts is killed at
-its end (and dies with the test process through PR_SET_PDEATHSIG).  Nodes start
-as ``nftsmc run`` starts them (prepare_node_process: niceness -10 where permitted).
+its end (and dies with the test process through PR_SET_PDEATHSIG).
 """
 import itertools
 import os

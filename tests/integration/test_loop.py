@@ -126,35 +126,43 @@ def test_live_change_applies_from_the_next_samples_all_at_once(make_loop, change
 
 
 REJECTED = [({'eta': 1.2}, 'eta'), ({'gamma': -1.0}, 'gamma'), ({'kappa': 'abc'}, 'type'),
-            ({'p0': 7}, None), ({'eta': 0.5}, 'eta'), ({'law': 'pid'}, 'law'),
+            ({'p0': 7}, 'p0'), ({'eta': 0.5}, 'eta'), ({'law': 'pid'}, 'law'),
             ({'kappa': 2.0, 'eta': 1.5}, 'eta'), ({'model': 'example2'}, 'read-only'),
             ({'no_such_gain': 1.0}, 'undeclared')]
 
 
-def test_rejected_values_come_back_with_a_reason_and_change_nothing(loop):
-    loop.start_loop()
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 500, 60, 'the loop to run')
-    node = {'p0': 'observer'}
+def test_rejected_values_come_back_with_a_reason_and_change_nothing(make_loop):
+    loop = make_loop('lockstep')
+    duration = 3.0
+    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}')
+    wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 300, 60, '300 lockstep samples')
     tools = {name: ParameterTool(name, context=loop.context) for name in ('controller',
                                                                           'observer')}
     try:
         names = ['eta', 'gamma', 'kappa', 'law', 'model']
         old = tools['controller'].get(names)
         for change, word in REJECTED:
-            tool = tools[node.get(next(iter(change)), 'controller')]
+            tool = tools['observer' if 'p0' in change else 'controller']
             successful, reason = tool.set(change)
             assert not successful, change
-            assert reason and (word is None or word in reason), (change, reason)
+            assert reason and word in reason, (change, reason)
         assert tools['controller'].get(names) == old
         assert tools['observer'].get(['p0', 'q0']) == {'p0': 3, 'q0': 5}
-        count = loop.monitor.count(io.DIAGNOSTICS)
-        wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) > count + 500, 30,
-                 'the loop to keep running')
+        during = loop.monitor.count(io.DIAGNOSTICS)
     finally:
         for tool in tools.values():
             tool.close()
-    trace = recorded_trace(loop, for_example(1))
-    assert np.all(np.isfinite(trace['u'][np.isfinite(trace['u'])]))
+    plant = loop.processes[-1]
+    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
+    assert during < duration * 1000, 'the rejections were not made while the loop ran'
+    # the loop ran on, exactly as if nothing had been asked
+    values = validate({**for_example(1), 'mode': 'lockstep'})
+    trace = recorded_trace(loop, values)
+    reference = simulate(EXAMPLES[1](), values, duration=duration)
+    assert trace.t.size == reference.t.size
+    for name in ('x1', 'x2', 'x3', 'u', 'sigma', 'd_hat_f'):
+        np.testing.assert_allclose(trace[name], reference[name], rtol=0, atol=1e-9,
+                                   err_msg=name)
 
 
 def test_malformed_state_and_command_never_reach_the_actuator(loop):
@@ -174,6 +182,8 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
         wrong_frame.header.frame_id = 'someone_else'
         state_pub.publish(wrong_frame)
         command_pub.publish(Float64(data=(math.nan, math.inf, -math.inf)[i % 3]))
+        stale = io.state_message(0, (3.0, -3.0, 3.0))     # finite, our frame, stamp 0
+        state_pub.publish(stale)
         time.sleep(0.002)
     # 8 s of the plant, plus the foreign samples
     wait_for(lambda: loop.monitor.count(io.STATE) >= 8000 + 600, 60, '8 s of loop')
@@ -186,7 +196,9 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
     assert np.linalg.norm(trace.x[answered][-1]) < 1e-2, 'the loop did not converge'
     spinner.stop()
-    assert 'ignoring a state sample' in loop.log('controller')
+    assert 'ignoring a state sample with non-finite' in loop.log('controller')
+    assert 'older than the last one used' in loop.log('controller')
+    assert 'reset' not in loop.log('controller') + loop.log('observer')
     assert 'ignoring non-finite command' in loop.log('plant')
 
 

@@ -9,6 +9,8 @@ plant:
     substeps: 10
     mode: realtime
     wait_for_subscribers: 2
+    u_limit: 100.0
+    niceness: -10
     duration: 0.0
 observer:
   ros__parameters:
@@ -23,6 +25,7 @@ observer:
     rate_hz: 1000.0
     max_interval: 3.0
     mode: realtime
+    niceness: -10
 controller:
   ros__parameters:
     law: nftsmc
@@ -47,3 +50,4 @@ controller:
     rate_hz: 1000.0
     max_interval: 3.0
     mode: realtime
+    niceness: -10

@@ -12,6 +12,7 @@ Bad input prints one line ``nftsmc: error: ...`` on stderr and exits with 2.
 """
 import argparse
 import os
+import re
 import sys
 
 import yaml
@@ -23,6 +24,20 @@ from nftsmc_core.plants import EXAMPLES, load_plant
 from .errors import CliError
 
 __all__ = ['CliError', 'main', 'resolve_params', 'parse_override', 'load_params_file']
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads 1e-6 as a float (YAML 1.2, and ROS's own parser, do)."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$'), list('-+0123456789'))
+
+
+def read_yaml(text_or_stream):
+    """yaml.safe_load with YAML 1.2 exponent floats."""
+    return yaml.load(text_or_stream, Loader=_Loader)
 
 
 # Parameters every rclpy node has; a ROS params file may set them, the simulator has no use.
@@ -40,7 +55,7 @@ def parse_override(text):
     if not sep or not name.strip():
         raise CliError(f'override {text!r} is not NAME=VALUE')
     try:
-        value = yaml.safe_load(raw) if raw.strip() else raw
+        value = read_yaml(raw) if raw.strip() else raw
     except yaml.YAMLError:
         raise CliError(f'override {text!r}: cannot read value {raw!r}') from None
     return name.strip(), value
@@ -50,7 +65,7 @@ def load_params_file(path):
     """Read a parameter YAML: a flat mapping, or a ROS 2 params file (node: ros__parameters:)."""
     try:
         with open(path) as stream:
-            data = yaml.safe_load(stream)
+            data = read_yaml(stream)
     except OSError as exc:
         raise CliError(f'cannot read parameter file {path}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
@@ -149,7 +164,7 @@ def _simulate(args):
           + (f'{settle:.3f} s' if settle is not None else f'not within {args.duration:g} s'))
     print(f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]:.3f}   '
           f'observer RMS error after {metrics["observer_transient"]:g} s = '
-          f'{metrics["rms_observer_error_filtered"]:.4f}')
+          + _number(metrics['rms_observer_error_filtered'], '.4f'))
     print(f'  wrote {out}/trace.csv, metrics.json and figures')
     return 0
 
@@ -168,6 +183,10 @@ def _params(args):
     else:
         print(schema.markdown_table())
     return 0
+
+
+def _number(value, spec):
+    return 'n/a' if value is None else format(value, spec)
 
 
 def build_parser():

@@ -71,15 +71,14 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         # observer and controller first, so the plant's first sample finds them
         for package, executable, node in NODES[1:] + NODES[:1]:
             if node == 'plant':
-                _wait_until(monitor.publishers_ready, 10.0)
+                _wait_until(lambda: monitor.publishers_ready() or _any_ended(processes), 30.0)
             process, log = start(node_command(package, executable, params_file), env,
                                  os.path.join(out, f'{node}.log'))
             processes.append(process)
             logs.append(log)
         started = time.monotonic()
-        plant = processes[-1]
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
-        _wait_until(lambda: plant.poll() is not None, limit)
+        _wait_until(lambda: _any_ended(processes), limit)   # the plant ends a good run
         count = -1
         while count != monitor.count(io.DIAGNOSTICS):   # take what is still in flight
             count = monitor.count(io.DIAGNOSTICS)
@@ -96,6 +95,12 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         rclpy.try_shutdown()
         for number, handler in previous.items():
             signal.signal(number, handler)
+    names = [n for _, _, n in NODES[1:] + NODES[:1]]
+    failed = [f'{name} (exit {code})' for name, code in zip(names, codes)
+              if code != 0 and not interrupted]
+    if failed:
+        print(f'nftsmc: error: {", ".join(failed)} ended the run; see the node logs in {out}/',
+              file=sys.stderr)
     records = monitor.records()
     if not records['state']:
         print(f'nftsmc: error: no state sample was received; see the node logs in {out}/',
@@ -110,9 +115,8 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         steps = len(records['state'])
         timing.update(steps_per_second=steps / elapsed,
                       real_time_factor=steps / values['rate_hz'] / elapsed)
-    write_summary(out, metrics, timing, values, dict(zip((n for _, _, n in NODES[1:] +
-                                                            NODES[:1]), codes)))
-    return 130 if interrupted else 0
+    write_summary(out, metrics, timing, values, dict(zip(names, codes)))
+    return 130 if interrupted else (1 if failed else 0)
 
 
 def _interrupt(signum, frame):
@@ -137,6 +141,10 @@ class Spinner:
         self._stopping.set()
         self._thread.join(timeout=5.0)
         self.executor.shutdown()
+
+
+def _any_ended(processes):
+    return any(process.poll() is not None for process in processes)
 
 
 def _wait_until(condition, timeout, poll=0.05):

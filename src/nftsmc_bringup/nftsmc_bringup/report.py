@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 
 from nftsmc_core.metrics import compute_metrics  # noqa: E402
 
-__all__ = ['figure_names', 'write_figures', 'write_run']
+__all__ = ['figure_names', 'write_figures', 'write_run', 'write_json']
 
 _FIRST_FIGURE = {1: 1, 2: 4}
 
@@ -106,9 +106,24 @@ def write_run(trace, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     trace.to_csv(os.path.join(out_dir, 'trace.csv'))
     metrics = compute_metrics(trace)
-    with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
-        json.dump({'metrics': metrics, 'run': trace.meta}, stream, indent=2)
-        stream.write('\n')
+    write_json(os.path.join(out_dir, 'metrics.json'), {'metrics': metrics, 'run': trace.meta})
     write_figures(trace, out_dir)
     return metrics
+
+
+def write_json(path, document):
+    """Strict JSON: a non-finite number (a diverged run) is written as null."""
+    with open(path, 'w') as stream:
+        json.dump(_finite_or_none(document), stream, indent=2, allow_nan=False)
+        stream.write('\n')
+
+
+def _finite_or_none(value):
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 

@@ -83,21 +83,13 @@ def ros_environment(environ=None):
     return env
 
 
-NODE_NICENESS = -10   # where permitted: the loop before the monitor and everything else
-
-
 def prepare_node_process():
-    """In a node's child process, before exec: die with the parent, run at higher priority.
+    """In a node's child process, before exec: die with the parent.
 
     PR_SET_PDEATHSIG: the child gets SIGTERM if this process dies, even by SIGKILL, so
-    nothing is left behind.  A lower niceness keeps the loop from being starved by the
-    recorder or other work on a small machine (2 cores here); unprivileged users keep 0.
+    nothing is left behind.  (Each node raises its own priority: parameter ``niceness``.)
     """
     ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
-    try:
-        os.nice(NODE_NICENESS)
-    except PermissionError:
-        pass
 
 
 def _start(argv, env, log_path):
@@ -144,14 +136,13 @@ def _run(args):
 
 def write_summary(out, metrics, timing, values, status):
     """metrics.json gets the loop timing; the summary lines go to stdout."""
+    from .report import write_json
     path = os.path.join(out, 'metrics.json')
     with open(path) as stream:
         document = json.load(stream)
     document['loop'] = timing
     document['node_exit_codes'] = status
-    with open(path, 'w') as stream:
-        json.dump(document, stream, indent=2)
-        stream.write('\n')
+    write_json(path, document)
     settle = metrics['settle_time']
     lines = [f'{values["model"]}, law {values["law"]}, {values["mode"]}, '
              f'{values["rate_hz"]:g} Hz: {timing["samples"]} samples',

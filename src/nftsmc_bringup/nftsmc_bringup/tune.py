@@ -50,6 +50,8 @@ class ParameterTool:
         self._rclpy = rclpy
         self._own_context = context is None
         if self._own_context:
+            from nftsmc_ros.node_main import limit_discovery
+            limit_discovery()
             rclpy.init()
         from rclpy.executors import SingleThreadedExecutor
         self.remote = remote if remote.startswith('/') else '/' + remote

@@ -12,7 +12,7 @@ from nftsmc_core.plants import load_plant
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters
-from nftsmc_ros.sampling import NEW, REPEAT, SampleClock
+from nftsmc_ros.sampling import REPEAT, RESTART, STALE, SampleClock
 
 
 class ControllerNode(Node):
@@ -52,12 +52,18 @@ class ControllerNode(Node):
                 self.diagnostics_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
             return
-        if kind != NEW:
-            self.get_logger().info('state stamps went back: new plant run, controller reset')
+        if kind == STALE:
+            self.get_logger().warning('ignoring a state sample older than the last one used',
+                                      throttle_duration_sec=1.0)
+            return
+        if kind == RESTART:
+            self.get_logger().info('lockstep sample 0 again: new plant run, controller reset')
             self.controller.reset()
             self.clock.reset()
             self.estimates.clear()
             self.last_output = None
+        if self.state is not None and ns < self.state[0]:
+            return                                   # overtaken by a newer sample
         self.state = (ns, x)
         self.estimates = {s: e for s, e in self.estimates.items() if s >= ns}
         self.try_compute()

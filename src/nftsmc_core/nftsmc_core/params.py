@@ -110,12 +110,13 @@ SCHEMA = (
     _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', OBSERVER),
     _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', OBSERVER),
     _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', OBSERVER),
-    ParamSpec('p0', 3, 'observer terminal exponent numerator', 'p0', 'Eq. 14', OBSERVER,
+    ParamSpec('p0', 3, 'observer terminal exponent numerator (any positive integer: sig() '
+              'needs no odd p0, q0)', 'p0', 'Eq. 14', OBSERVER,
               low=1),
     ParamSpec('q0', 5, 'observer terminal exponent denominator (p0 < q0)', 'q0', 'Eq. 14',
               OBSERVER, low=1),
-    _gain('tau_d', 0.01, 'τ_d', 'DESIGN §2', 'time constant of the low-pass filtered estimate',
-          OBSERVER),
+    _gain('tau_d', 0.01, 'τ_d', 'DESIGN §2', 'time constant of the low-pass filtered estimate '
+          '(at least one sample period: the filter is explicit Euler)', OBSERVER),
     ParamSpec('phi_o', 0.0, 'observer boundary layer: 0 = sgn, > 0 = sat(s_o/Φ_o)', 'Φ_o',
               'Eq. 32', OBSERVER, low=0.0),
     # --- controller --------------------------------------------------------
@@ -159,6 +160,11 @@ SCHEMA = (
     ParamSpec('wait_for_subscribers', 2, 'the run starts once the state topic has this many '
               'subscribers (observer + controller)', '', '', PLANT, low=0, high=1000,
               read_only=True),
+    ParamSpec('u_limit', 100.0, 'actuator range of the simulated plant: a command beyond '
+              '±u_limit is applied clipped', '', '', PLANT, low=0.0, low_open=True),
+    ParamSpec('niceness', -10, 'process priority the node asks for at start where permitted '
+              '(like ros2_control\'s realtime priority); 0 leaves it', '', '', ALL_NODES,
+              low=-20, high=19, read_only=True),
     ParamSpec('duration', 0.0, 'stop after this many simulated seconds (0: run until stopped)',
               'T', '', PLANT, low=0.0, read_only=True),
 )
@@ -229,7 +235,7 @@ def validate(params, node=None):
 
     Complete means every parameter of the schema, or with ``node`` every
     parameter that node declares.  Checks every value against its spec, then
-    the cross-field rule p0 < q0.  Unknown names are errors, never ignored.
+    the cross-field rules p0 < q0 and τ_d >= Ts.  Unknown names are errors, never ignored.
     """
     expected = {spec.name for spec in (specs_for(node) if node else SCHEMA)}
     unknown = sorted(set(params) - expected)
@@ -248,6 +254,10 @@ def validate(params, node=None):
     if 'p0' in checked and checked['p0'] >= checked['q0']:
         raise ValueError(f'p0 must be smaller than q0, got p0 = {checked["p0"]}, '
                          f'q0 = {checked["q0"]}')
+    if 'tau_d' in checked and checked['tau_d'] * checked['rate_hz'] < 1.0:
+        # explicit Euler of the filter: Ts/τ_d > 2 diverges, > 1 overshoots
+        raise ValueError(f'tau_d = {checked["tau_d"]:g} s is shorter than one sample period '
+                         f'({1 / checked["rate_hz"]:g} s at {checked["rate_hz"]:g} Hz)')
     return MappingProxyType(checked)
 
 

@@ -16,7 +16,7 @@ from nftsmc_core.plants import load_plant
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters
-from nftsmc_ros.sampling import REPEAT, RESTART, SampleClock
+from nftsmc_ros.sampling import REPEAT, RESTART, STALE, SampleClock
 
 _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 
@@ -59,8 +59,12 @@ class ObserverNode(Node):
             if self.last_output and self.last_output[0] == ns:
                 self.pub.publish(self.last_output[1])
             return
+        if kind == STALE:
+            self.get_logger().warning('ignoring a state sample older than the last one used',
+                                      throttle_duration_sec=1.0)
+            return
         if kind == RESTART:
-            self.get_logger().info('state stamps went back: new plant run, observer reset')
+            self.get_logger().info('lockstep sample 0 again: new plant run, observer reset')
             self.reset()
         previous = self.clock.last_ns
         if self.clock.lockstep and previous is not None and previous not in self.commands:

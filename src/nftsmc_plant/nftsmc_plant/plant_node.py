@@ -99,7 +99,12 @@ class PlantNode(Node):
             return
         if self.start_ns is not None:
             self.advance_to(self.model_time()[1])   # the old u acted until now
-        self.u = msg.data
+        self.u = self.actuator(msg.data)
+
+    def actuator(self, u):
+        """The actuator's range: a command beyond ±u_limit is applied clipped."""
+        limit = self.params.values['u_limit']
+        return min(max(u, -limit), limit)
 
     # --- lockstep ---------------------------------------------------------------
     def sample_ns(self, k):
@@ -131,7 +136,7 @@ class PlantNode(Node):
         if diagnostics is None:
             self.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
             return
-        self.u = diagnostics.u
+        self.u = self.actuator(diagnostics.u)
         duration = self.params.values['duration']
         if duration and self.k * self.period >= duration - 0.5 * self.period:
             self.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')

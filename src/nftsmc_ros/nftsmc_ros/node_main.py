@@ -7,7 +7,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
-__all__ = ['run_node', 'make_executor', 'spin']
+__all__ = ['run_node', 'make_executor', 'spin', 'limit_discovery', 'raise_priority']
 
 
 EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
@@ -35,6 +35,29 @@ def spin(executor, context, keep_going=lambda: True):
         executor.spin_once(timeout_sec=0.1)
 
 
+def limit_discovery():
+    """Keep DDS discovery on this host unless the user chose a range (before rclpy.init)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def raise_priority(node, niceness):
+    """Set ``niceness`` (negative: more CPU under contention) on every thread of the process.
+
+    Linux keeps a niceness per thread, and the DDS threads exist by now (they were made
+    with the participant), so each thread of /proc/self/task is set, not just this one.
+    Where not permitted the node logs it and keeps its niceness.
+    """
+    if niceness == 0:
+        return
+    try:
+        for tid in os.listdir('/proc/self/task'):
+            os.setpriority(os.PRIO_PROCESS, int(tid), niceness)
+    except PermissionError:
+        node.get_logger().info(f'niceness {niceness} not permitted; running at {os.nice(0)}')
+    except (FileNotFoundError, ProcessLookupError):
+        pass     # a thread ended meanwhile, or no /proc: the rest keep what they have
+
+
 def run_node(node_class, args=None):
     """Create ``node_class()``, spin it until Ctrl-C, SIGTERM or its own shutdown; clean up.
 
@@ -42,11 +65,13 @@ def run_node(node_class, args=None):
     ends its own run by setting ``node.exit_status`` (a callback must not raise: the
     events executor turns an exception in a callback into an abort).
     """
+    limit_discovery()
     rclpy.init(args=args)
     node = None
     status = 0
     try:
         node = node_class()
+        raise_priority(node, node.params.values['niceness'])
         executor = make_executor()
         executor.add_node(node)
         spin(executor, node.context, lambda: node.exit_status is None)

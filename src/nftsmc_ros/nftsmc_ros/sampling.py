@@ -11,13 +11,15 @@ Observer and controller see the plant only through stamped state samples.
   stall would kick the loop (measured here: a 43 ms stall of the plant process
   turned into a 23-unit jump of u), while the samples of the gap are lost anyway.
 
-It also classifies a stamp: a repeat of the last one (the plant re-sent a
-sample), an older one (the plant restarted: reset the state), or new.
+It also classifies a stamp: new; a repeat of the last one (the plant re-sent
+a sample); a restart (lockstep only: sample 0 again, a new plant run: reset
+the state); or stale (any other stamp not newer than the last one used: a
+foreign or delayed message, ignored).
 """
 
-__all__ = ['SampleClock', 'NEW', 'REPEAT', 'RESTART']
+__all__ = ['SampleClock', 'NEW', 'REPEAT', 'RESTART', 'STALE']
 
-NEW, REPEAT, RESTART = 'new', 'repeat', 'restart'
+NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
 
 
 class SampleClock:
@@ -34,10 +36,12 @@ class SampleClock:
         self.origin_ns = None
 
     def classify(self, ns):
-        """NEW, REPEAT (same stamp as the last sample used) or RESTART (older stamp)."""
+        """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0) or STALE."""
         if self.last_ns is None or ns > self.last_ns:
             return NEW
-        return REPEAT if ns == self.last_ns else RESTART
+        if ns == self.last_ns:
+            return REPEAT
+        return RESTART if self.lockstep and ns == 0 else STALE
 
     def advance(self, ns):
         """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""
