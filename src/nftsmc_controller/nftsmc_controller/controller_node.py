@@ -12,7 +12,7 @@ from nftsmc_core.plants import load_plant
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters
-from nftsmc_ros.sampling import REPEAT, RESTART, STALE, SampleClock
+from nftsmc_ros.sampling import REPEAT, RESTART, SampleClock, admit_state
 
 
 class ControllerNode(Node):
@@ -39,22 +39,14 @@ class ControllerNode(Node):
         self.clock.max_interval = values['max_interval']
 
     def on_state(self, msg):
-        x = io.read_state(msg)
-        if x is None or msg.header.frame_id != io.FRAME_ID:
-            self.get_logger().warning('ignoring a state sample with non-finite values or frame '
-                                      f'{msg.header.frame_id!r}; holding the command',
-                                      throttle_duration_sec=1.0)
-            return
-        ns = io.stamp_ns(msg)
-        kind = self.clock.classify(ns)
+        sample = admit_state(self, self.clock, msg)
+        if sample is None:
+            return                                   # the command stays as it was
+        ns, x, kind = sample
         if kind == REPEAT:
             if self.last_output and self.last_output[0] == ns:
                 self.diagnostics_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
-            return
-        if kind == STALE:
-            self.get_logger().warning('ignoring a state sample older than the last one used',
-                                      throttle_duration_sec=1.0)
             return
         if kind == RESTART:
             self.get_logger().info('lockstep sample 0 again: new plant run, controller reset')

@@ -16,7 +16,7 @@ from nftsmc_core.plants import load_plant
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters
-from nftsmc_ros.sampling import REPEAT, RESTART, STALE, SampleClock
+from nftsmc_ros.sampling import REPEAT, RESTART, SampleClock, admit_state
 
 _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 
@@ -48,20 +48,13 @@ class ObserverNode(Node):
         self.clock.max_interval = values['max_interval']
 
     def on_state(self, msg):
-        x = io.read_state(msg)
-        if x is None or msg.header.frame_id != io.FRAME_ID:
-            self.get_logger().warning('ignoring a state sample with non-finite values or frame '
-                                      f'{msg.header.frame_id!r}', throttle_duration_sec=1.0)
+        sample = admit_state(self, self.clock, msg)
+        if sample is None:
             return
-        ns = io.stamp_ns(msg)
-        kind = self.clock.classify(ns)
+        ns, x, kind = sample
         if kind == REPEAT:
             if self.last_output and self.last_output[0] == ns:
                 self.pub.publish(self.last_output[1])
-            return
-        if kind == STALE:
-            self.get_logger().warning('ignoring a state sample older than the last one used',
-                                      throttle_duration_sec=1.0)
             return
         if kind == RESTART:
             self.get_logger().info('lockstep sample 0 again: new plant run, observer reset')

@@ -17,9 +17,31 @@ the state); or stale (any other stamp not newer than the last one used: a
 foreign or delayed message, ignored).
 """
 
-__all__ = ['SampleClock', 'NEW', 'REPEAT', 'RESTART', 'STALE']
+from . import interface as io
+
+__all__ = ['SampleClock', 'admit_state', 'NEW', 'REPEAT', 'RESTART', 'STALE']
 
 NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
+
+
+def admit_state(node, clock, msg):
+    """The gate of a state sample into the observer or the controller.
+
+    Returns (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a sample
+    with non-finite values, a foreign frame or a stale stamp (logged, throttled).
+    """
+    x = io.read_state(msg)
+    if x is None or msg.header.frame_id != io.FRAME_ID:
+        node.get_logger().warning('ignoring a state sample with non-finite values or frame '
+                                  f'{msg.header.frame_id!r}', throttle_duration_sec=1.0)
+        return None
+    ns = io.stamp_ns(msg)
+    kind = clock.classify(ns)
+    if kind == STALE:
+        node.get_logger().warning('ignoring a state sample older than the last one used',
+                                  throttle_duration_sec=1.0)
+        return None
+    return ns, x, kind
 
 
 class SampleClock:
