@@ -1,11 +1,14 @@
 """The ``main`` every node executable shares (Jazzy's shutdown handling)."""
 import os
+import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['run_node', 'make_executor', 'spin', 'limit_discovery', 'raise_priority']
 
@@ -59,22 +62,27 @@ def raise_priority(node, niceness):
 
 
 def run_node(node_class, args=None):
-    """Create ``node_class()``, spin it until Ctrl-C, SIGTERM or its own shutdown; clean up.
+    """Create ``node_class()``, spin it until Ctrl-C, SIGTERM or its own end; clean up.
 
+    SIGINT/SIGTERM only set a flag that the spin loop checks every 0.1 s: nothing is
+    raised inside a callback (the events executor turns an exception in a callback
+    into an abort, and an interrupt arriving mid-dispatch left a node hanging here).
     A node that cannot start with its parameters prints one line and exits 2; a node
-    ends its own run by setting ``node.exit_status`` (a callback must not raise: the
-    events executor turns an exception in a callback into an abort).
+    ends its own run by setting ``node.exit_status``.
     """
     limit_discovery()
-    rclpy.init(args=args)
-    node = None
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda signum, frame: stop.set())
+    node = executor = None
     status = 0
     try:
         node = node_class()
         raise_priority(node, node.params.values['niceness'])
         executor = make_executor()
         executor.add_node(node)
-        spin(executor, node.context, lambda: node.exit_status is None)
+        spin(executor, node.context, lambda: node.exit_status is None and not stop.is_set())
         status = node.exit_status or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -82,6 +90,8 @@ def run_node(node_class, args=None):
         print(f'{node_class.__name__}: error: {exc}', file=sys.stderr)
         status = 2
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
