@@ -30,6 +30,18 @@ pytestmark = pytest.mark.integration
 CONFIG = ROOT / 'src' / 'nftsmc_bringup' / 'config'
 
 
+def run_realtime(loop, *ros_args, duration=8.0):
+    """A realtime run of ``duration`` s that the plant ends itself; returns when it has."""
+    loop.start_loop(*ros_args, '-p', f'duration:={duration}')
+    plant = loop.processes[-1]
+    wait_for(lambda: plant.poll() is not None, duration + 60, 'the realtime run to end')
+    assert plant.returncode == 0, loop.log('plant')
+    count = -1
+    while count != loop.monitor.count(io.DIAGNOSTICS):     # what is still in flight
+        count = loop.monitor.count(io.DIAGNOSTICS)
+        time.sleep(0.1)
+
+
 def recorded_trace(loop, values):
     return trace_from_records(loop.monitor.records(), values)
 
@@ -43,20 +55,20 @@ def test_bare_nodes_converge_in_realtime_within_6_s(loop, rate):
     # bare: defaults (Example 1), only the rate for 500 Hz, and the plant's
     # wait_for_subscribers = 3 so that the test's monitor sees the run from its start
     args = () if rate == 1000.0 else ('-p', f'rate_hz:={rate}')
-    loop.start_loop(*args)
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 8 * rate, 60, '8 s of state samples')
+    run_realtime(loop, *args)
     trace = recorded_trace(loop, validate({**for_example(1), 'rate_hz': rate}))
     settle = settle_time(trace.t, norm(trace))
     assert settle is not None and settle < 6.0, (settle, loop.log('plant'))
     assert norm(trace)[-1] < 1e-2
 
 
-def test_example2_parameter_file_converges_in_realtime(loop):
-    loop.start_loop('--params-file', str(CONFIG / 'example2.yaml'))
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 8000, 60, '8 s of state samples')
+def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
+    run_realtime(loop, '--params-file', str(CONFIG / 'example2.yaml'))
     trace = recorded_trace(loop, for_example(2))
+    trace.to_csv(tmp_path / 'trace.csv')        # kept by pytest for a failure's post-mortem
     settle = settle_time(trace.t, norm(trace))
-    assert settle is not None and settle < 6.0
+    late = trace.t[(trace.t > 6.0) & (norm(trace) >= 1e-2)]
+    assert settle is not None and settle < 6.0, (settle, late[:5], late[-5:])
     assert norm(trace)[-1] < 1e-2
 
 

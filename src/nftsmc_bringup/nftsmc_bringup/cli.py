@@ -3,7 +3,7 @@
     nftsmc run      [--mode realtime|lockstep] [--duration S] + the options of simulate
     nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
-    nftsmc compare  [--out DIR] [--doc FILE]
+    nftsmc compare  [--doc FILE] [--figures DIR] [--duration S]
     nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
     nftsmc params   [--update README.md]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)

@@ -41,10 +41,11 @@ class Monitor(Node):
 
     def records(self):
         """{topic: [(stamp_ns, received_ns, values), ...]} decoded from the raw messages."""
+        snapshot = {topic: list(items) for topic, items in self.raw.items()}   # one instant
         decoded = {}
         for topic, (kind, _) in io.FIELDS.items():
             rows = decoded[topic] = []
-            for received, data in self.raw[topic]:
+            for received, data in snapshot[topic]:
                 msg = deserialize_message(data, kind)
                 rows.append((io.stamp_ns(msg), received, io.unpack(msg)))
         return decoded
