@@ -19,7 +19,7 @@ def trace_from_records(records, params, meta=None):
     ``values`` are in the order of :data:`nftsmc_ros.interface.FIELDS`.
 
     ``params`` gives λ (for ṡ = w - λ s) and the mode: in lockstep t is the
-    stamp (sim time from 0), in realtime the time since the first state stamp.
+    stamp (sim time from 0), in realtime the time since the plant's run start.
     """
     states = records.get('state', [])
     if not states:
@@ -42,9 +42,18 @@ def trace_from_records(records, params, meta=None):
     flag_bits = np.where(known, flags, 0).astype(int)
     columns['saturated'] = np.where(known, (flag_bits & 1) != 0, np.nan)
     columns['held'] = np.where(known, (flag_bits & 2) != 0, np.nan)
-    origin = 0 if params['mode'] == 'lockstep' else stamps[0]
-    t = (stamps - origin) / 1e9
+    t = (stamps - _run_start(records, stamps, params)) / 1e9
     return Trace(t, {name: columns[name] for name in SIGNALS}, dict(meta or {}))
+
+
+def _run_start(records, stamps, params):
+    """Stamp of the plant's t = 0: sim time 0 in lockstep; in realtime the plant's own
+    model time (disturbance.z) says it, even if a late recorder missed the first samples."""
+    if params['mode'] == 'lockstep':
+        return 0
+    starts = [stamp - round(values[2] * 1e9) for stamp, _, values in
+              records.get('disturbance', []) if np.isfinite(values[2])]
+    return int(np.median(starts)) if starts else int(stamps[0])
 
 
 def loop_timing(records, rate_hz):

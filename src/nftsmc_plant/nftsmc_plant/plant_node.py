@@ -154,7 +154,7 @@ class PlantNode(Node):
     def publish_sample(self, ns):
         self.state_pub.publish(io.state_message(ns, self.x))
         d = self.model.d(self.x, self.t, self.u)
-        self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u))
+        self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u, self.t))
 
 
 def main(args=None):

@@ -8,7 +8,7 @@ computed from.
 | topic         | type                         | fields                                                   |
 |---------------|------------------------------|----------------------------------------------------------|
 | `state`       | geometry_msgs/Vector3Stamped | vector.x, .y, .z = x1, x2, x3                            |
-| `disturbance` | geometry_msgs/Vector3Stamped | vector.x = true lumped d, .y = u held at the sample      |
+| `disturbance` | geometry_msgs/Vector3Stamped | vector.x = true lumped d, .y = u held, .z = model time t |
 | `estimate`    | geometry_msgs/TwistStamped   | linear.x = d̂_f, linear.y = d̂_f', linear.z = d̂ (raw),   |
 |               |                              | angular.x = s_o, angular.y = z                           |
 | `command`     | std_msgs/Float64             | data = u                                                 |
@@ -71,7 +71,7 @@ def set_stamp(msg, ns):
 # field in order: Vector3 x, y, z or Twist linear x, y, z, angular x, y, z; None = unused).
 FIELDS = {
     STATE: (Vector3Stamped, ('x1', 'x2', 'x3')),
-    DISTURBANCE: (Vector3Stamped, ('d', 'u_held', None)),
+    DISTURBANCE: (Vector3Stamped, ('d', 'u_held', 't_model')),
     ESTIMATE: (TwistStamped, ('d_hat_f', 'd_hat_f_dot', 'd_hat', 's_o', 'z', None)),
     DIAGNOSTICS: (TwistStamped, ('u', 'udot', 's', 'sigma', 'w', 'flags')),
 }
@@ -114,8 +114,9 @@ def read_state(msg):
     return x if _finite(*x) else None
 
 
-def disturbance_message(ns, d, u):
-    return pack(DISTURBANCE, ns, (d, u))
+def disturbance_message(ns, d, u, t):
+    """The true disturbance of the sample stamped ``ns``, taken at model time ``t``."""
+    return pack(DISTURBANCE, ns, (d, u, t))
 
 
 def estimate_message(ns, estimate, z):
