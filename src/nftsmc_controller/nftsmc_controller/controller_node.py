@@ -52,6 +52,7 @@ class ControllerNode(Node):
             self.get_logger().info('lockstep sample 0 again: new plant run, controller reset')
             self.controller.reset()
             self.clock.reset()
+            self.state = None                        # a sample of the old run waits no more
             self.estimates.clear()
             self.last_output = None
         if self.state is not None and ns < self.state[0]:
