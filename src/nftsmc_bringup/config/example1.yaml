@@ -1,16 +1,6 @@
 # Example 1 of the paper with its gains (Section 4); load with
 #   ros2 run <pkg> <node> --ros-args --params-file example1.yaml
 # Generated from the schema in nftsmc_core.params (tests keep it in sync).
-plant:
-  ros__parameters:
-    model: example1
-    rate_hz: 1000.0
-    substeps: 10
-    mode: realtime
-    wait_for_subscribers: 2
-    u_limit: 100.0
-    niceness: -10
-    duration: 0.0
 observer:
   ros__parameters:
     k: 2.0
@@ -50,3 +40,13 @@ controller:
     max_interval: 3.0
     mode: realtime
     niceness: -10
+plant:
+  ros__parameters:
+    model: example1
+    rate_hz: 1000.0
+    substeps: 10
+    mode: realtime
+    wait_for_subscribers: 2
+    u_limit: 100.0
+    niceness: -10
+    duration: 0.0

@@ -2,16 +2,6 @@
 #   ros2 run <pkg> <node> --ros-args --params-file example2.yaml
 # Generated from the schema in nftsmc_core.params (tests keep it in sync).
 # The paper gives no gamma for Example 2: gamma = 3 as in Example 1.
-plant:
-  ros__parameters:
-    model: example2
-    rate_hz: 1000.0
-    substeps: 10
-    mode: realtime
-    wait_for_subscribers: 2
-    u_limit: 100.0
-    niceness: -10
-    duration: 0.0
 observer:
   ros__parameters:
     k: 2.0
@@ -51,3 +41,13 @@ controller:
     max_interval: 3.0
     mode: realtime
     niceness: -10
+plant:
+  ros__parameters:
+    model: example2
+    rate_hz: 1000.0
+    substeps: 10
+    mode: realtime
+    wait_for_subscribers: 2
+    u_limit: 100.0
+    niceness: -10
+    duration: 0.0

@@ -10,6 +10,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
+from nftsmc_core.plants import EXAMPLES
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import make_executor, spin
 
@@ -69,8 +70,7 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
     interrupted = False
     started = None
     try:
-        # observer and controller first, so the plant's first sample finds them
-        for package, executable, node in NODES[1:] + NODES[:1]:
+        for package, executable, node in NODES:
             if node == 'plant':
                 _wait_until(lambda: monitor.publishers_ready() or _any_ended(processes), 30.0)
             process, log = start(node_command(package, executable, params_file), env,
@@ -96,7 +96,7 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         rclpy.try_shutdown()
         for number, handler in previous.items():
             signal.signal(number, handler)
-    names = [n for _, _, n in NODES[1:] + NODES[:1]]
+    names = [n for _, _, n in NODES]
     failed = [f'{name} (exit {code})' for name, code in zip(names, codes)
               if code != 0 and not interrupted]
     if failed:
@@ -107,8 +107,9 @@ def monitor_run(values, params_file, out, env, duration, start, stop, node_comma
         print(f'nftsmc: error: no state sample was received; see the node logs in {out}/',
               file=sys.stderr)
         return 1
-    trace = trace_from_records(records, values, {'plant': values['model'], 'example': _example(
-        values['model']), 'mode': values['mode'], 'params': dict(values)})
+    example = {f'example{n}': n for n in EXAMPLES}.get(values['model'])
+    trace = trace_from_records(records, values, {'plant': values['model'], 'example': example,
+                                                 'mode': values['mode'], 'params': dict(values)})
     metrics = write_run(trace, out)
     timing = loop_timing(records, values['rate_hz']) if values['mode'] == 'realtime' else {
         'samples': len(records['state'])}
@@ -135,9 +136,6 @@ class Spinner:
             self.executor, node.context, lambda: not self._stopping.is_set()))
         self._thread.start()
 
-    def add_node(self, node):
-        self.executor.add_node(node)
-
     def stop(self):
         self._stopping.set()
         self._thread.join(timeout=5.0)
@@ -153,7 +151,3 @@ def _wait_until(condition, timeout, poll=0.05):
     deadline = time.monotonic() + timeout
     while not condition() and time.monotonic() < deadline:
         time.sleep(poll)
-
-
-def _example(model):
-    return {'example1': 1, 'example2': 2}.get(model)

@@ -22,9 +22,11 @@ from .errors import CliError
 __all__ = ['add_parser', 'NODES', 'node_command', 'write_node_params', 'example_config_header',
            'ros_environment', 'stop_processes', 'prepare_node_process']
 
-NODES = (('nftsmc_plant', 'plant_node', 'plant'),
-         ('nftsmc_observer', 'observer_node', 'observer'),
-         ('nftsmc_controller', 'controller_node', 'controller'))
+# (package, executable, node) in start order: observer and controller listen before the
+# plant's first sample
+NODES = (('nftsmc_observer', 'observer_node', 'observer'),
+         ('nftsmc_controller', 'controller_node', 'controller'),
+         ('nftsmc_plant', 'plant_node', 'plant'))
 STOP_TIMEOUT = 2.0
 
 
