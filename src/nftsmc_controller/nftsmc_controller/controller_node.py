@@ -5,26 +5,17 @@ estimate — and computes u_k for the newest complete pair; older unpaired sampl
 are dropped (realtime acts on the freshest inputs).  Publishes ``diagnostics``
 (stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
 """
-from rclpy.node import Node
 
 from nftsmc_core.controller import Controller
-from nftsmc_core.plants import load_plant
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
-from nftsmc_ros.parameters import LiveParameters
-from nftsmc_ros.sampling import REPEAT, RESTART, SampleClock, admit_state
+from nftsmc_ros.sampled_node import SampledNode
+from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
 
 
-class ControllerNode(Node):
+class ControllerNode(SampledNode):
     def __init__(self):
-        super().__init__('controller')
-        self.exit_status = None    # runs until stopped (see node_main)
-        self.params = LiveParameters(self, 'controller')
-        p = self.params.values
-        self.qos = io.loop_qos(p['mode'])
-        self.controller = Controller(load_plant(p['model']), p)
-        self.params.on_change(self.on_parameters)
-        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'])
+        super().__init__('controller', Controller)
         self.state = None            # (stamp, x) of the newest state not yet used
         self.estimates = {}          # stamp -> Estimate, only stamps >= the newest state's
         self.last_output = None      # (stamp, diagnostics, command) for re-sent samples
@@ -33,10 +24,6 @@ class ControllerNode(Node):
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.qos)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
         self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
-
-    def on_parameters(self, values):
-        self.controller.params = values
-        self.clock.max_interval = values['max_interval']
 
     def on_state(self, msg):
         sample = admit_state(self, self.clock, msg)
@@ -50,7 +37,7 @@ class ControllerNode(Node):
             return
         if kind == RESTART:
             self.get_logger().info('lockstep sample 0 again: new plant run, controller reset')
-            self.controller.reset()
+            self.core.reset()
             self.clock.reset()
             self.state = None                        # a sample of the old run waits no more
             self.estimates.clear()
@@ -76,14 +63,14 @@ class ControllerNode(Node):
         if self.state is None:
             return
         ns, x = self.state
-        use_observer = self.controller.params['use_observer']
+        use_observer = self.core.params['use_observer']
         estimate = self.estimates.pop(ns, None)
         if use_observer and estimate is None:
             return                                    # wait for the estimate of this sample
         self.state = None
         t, dt = self.clock.advance(ns)
         d_hat_f, d_hat_f_dot = (estimate.d_hat_f, estimate.d_hat_f_dot) if estimate else (0., 0.)
-        control = self.controller.step(t, x, d_hat_f, d_hat_f_dot, dt)
+        control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
         flags = ((io.FLAG_SATURATED if control.saturated else 0)
                  | (io.FLAG_HELD if control.held else 0)
                  | (0 if use_observer else io.FLAG_NO_ESTIMATE))

@@ -9,28 +9,18 @@ interval between stamps.
 """
 import math
 
-from rclpy.node import Node
-
 from nftsmc_core.observer import TSMObserver
-from nftsmc_core.plants import load_plant
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
-from nftsmc_ros.parameters import LiveParameters
-from nftsmc_ros.sampling import REPEAT, RESTART, SampleClock, admit_state
+from nftsmc_ros.sampled_node import SampledNode
+from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
 
 _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 
 
-class ObserverNode(Node):
+class ObserverNode(SampledNode):
     def __init__(self):
-        super().__init__('observer')
-        self.exit_status = None    # runs until stopped (see node_main)
-        self.params = LiveParameters(self, 'observer')
-        p = self.params.values
-        self.qos = io.loop_qos(p['mode'])
-        self.observer = TSMObserver(load_plant(p['model']), p)
-        self.params.on_change(self.on_parameters)
-        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'])
+        super().__init__('observer', TSMObserver)
         self.commands = {}          # stamp -> u_k from diagnostics
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
@@ -42,10 +32,6 @@ class ObserverNode(Node):
                                      self.qos)
         else:                     # the latest command is all realtime can use
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
-
-    def on_parameters(self, values):
-        self.observer.params = values
-        self.clock.max_interval = values['max_interval']
 
     def on_state(self, msg):
         sample = admit_state(self, self.clock, msg)
@@ -85,15 +71,15 @@ class ObserverNode(Node):
     def process(self, ns, x):
         previous = self.clock.last_ns
         if previous is not None:
-            self.observer.update(self.commands.pop(previous, self.latest_u))
+            self.core.update(self.commands.pop(previous, self.latest_u))
         t, dt = self.clock.advance(ns)
-        estimate = self.observer.estimate(t, x, dt)
-        msg = io.estimate_message(ns, estimate, self.observer.z)
+        estimate = self.core.estimate(t, x, dt)
+        msg = io.estimate_message(ns, estimate, self.core.z)
         self.last_output = (ns, msg)
         self.pub.publish(msg)
 
     def reset(self):
-        self.observer.reset()           # z(0) = x3(0) of the new run's first sample
+        self.core.reset()           # z(0) = x3(0) of the new run's first sample
         self.clock.reset()
         self.commands.clear()
         self.latest_u = 0.0

@@ -1,0 +1,33 @@
+"""Base of the observer and controller nodes: what both do with a stream of state samples."""
+from rclpy.node import Node
+
+from nftsmc_core.plants import load_plant
+
+from . import interface as io
+from .parameters import LiveParameters
+from .sampling import SampleClock
+
+__all__ = ['SampledNode']
+
+
+class SampledNode(Node):
+    """Schema parameters, loop QoS, nominal model, sample clock and the core object.
+
+    ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
+    Controller) as ``self.core``; accepted parameter changes reach it, and the clock,
+    from the next sample on.  ``exit_status`` stays None: the node runs until stopped.
+    """
+
+    def __init__(self, kind, core_class):
+        super().__init__(kind)
+        self.exit_status = None
+        self.params = LiveParameters(self, kind)
+        p = self.params.values
+        self.qos = io.loop_qos(p['mode'])
+        self.core = core_class(load_plant(p['model']), p)
+        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'])
+        self.params.on_change(self._apply_parameters)
+
+    def _apply_parameters(self, values):
+        self.core.params = values
+        self.clock.max_interval = values['max_interval']
