@@ -14,22 +14,29 @@ computed from.
 | `command`     | std_msgs/Float64             | data = u                                                 |
 | `diagnostics` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
 |               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
+| `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value}}         |
+
+``config`` is transient-local, one message per node: every node publishes its whole
+parameter set at start and after each accepted change, so a recording that starts
+late (``ros2 bag record`` too) still knows the scenario of the run.
 """
 from collections import namedtuple
+import json
 import math
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
-__all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'FRAME_ID', 'FIELDS',
-           'loop_qos', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE', 'stamp_ns',
+__all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'CONFIG', 'FRAME_ID',
+           'FIELDS', 'loop_qos', 'CONFIG_QOS', 'config_message', 'read_config', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE', 'stamp_ns',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'estimate_message', 'read_estimate', 'diagnostics_message', 'read_diagnostics',
            'command_message', 'Estimate', 'Diagnostics']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, DIAGNOSTICS = 'command', 'diagnostics'
+CONFIG = 'config'
 FRAME_ID = 'nftsmc_state'     # header.frame_id of every stamped output
 
 # Diagnostics flags (angular.z, a small integer stored as a double).
@@ -53,6 +60,27 @@ def loop_qos(mode):
     return QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+# latched: a late reader gets each node's last config
+CONFIG_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def config_message(node, values):
+    """The ``config`` message of ``node`` with its parameter ``values``."""
+    parameters = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+    return String(data=json.dumps({'node': node, 'parameters': parameters}))
+
+
+def read_config(text):
+    """(node, {name: value}) of a ``config`` message's data; ValueError if malformed."""
+    document = json.loads(text)
+    if not (isinstance(document, dict) and isinstance(document.get('node'), str)
+            and isinstance(document.get('parameters'), dict)):
+        raise ValueError('config message is not {"node": ..., "parameters": {...}}')
+    return document['node'], document['parameters']
 
 
 def stamp_ns(msg):

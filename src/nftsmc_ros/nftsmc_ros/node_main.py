@@ -79,7 +79,8 @@ def run_node(node_class, args=None):
     status = 0
     try:
         node = node_class()
-        raise_priority(node, node.params.values['niceness'])
+        params = getattr(node, 'params', None)    # the recorder has no schema parameters
+        raise_priority(node, params.values['niceness'] if params else 0)
         executor = make_executor()
         executor.add_node(node)
         spin(executor, node.context, lambda: node.exit_status is None and not stop.is_set())
@@ -91,6 +92,8 @@ def run_node(node_class, args=None):
         status = 2
     finally:
         if executor is not None:
+            if node is not None and hasattr(node, 'drain'):
+                node.drain(executor)       # e.g. the recorder takes what is still in DDS
             executor.shutdown()
         if node is not None:
             node.destroy_node()

@@ -7,12 +7,14 @@ read-only).  A set request — one parameter, several, or
 node's whole candidate set, so cross-field rules (p0 < q0) and open bounds
 (1/2 < η < 1) hold; a rejected request returns its reason and changes nothing.
 Accepted values become the node's new frozen mapping, read by the mathematics
-from the next sample on.
+from the next sample on, and the whole set is published on ``config``.
 """
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 
 from nftsmc_core import params as schema
+
+from . import interface as io
 
 __all__ = ['LiveParameters', 'descriptor_for']
 
@@ -71,6 +73,8 @@ class LiveParameters:
             raise ValueError(f'invalid startup parameters: {exc}') from None
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
+        self._config = node.create_publisher(io.String, io.CONFIG, io.CONFIG_QOS)
+        self._config.publish(io.config_message(node_kind, self.values))
 
     def on_change(self, callback):
         """Register ``callback(values)``, called after each accepted change."""
@@ -96,5 +100,6 @@ class LiveParameters:
                             if p.name in self.values)
         if changed:
             self._node.get_logger().info(f'parameters changed: {changed}')
+        self._config.publish(io.config_message(self._kind, self.values))
         for callback in self._callbacks:
             callback(self.values)

@@ -1,0 +1,218 @@
+"""The recorder node: the loop's topics into a rosbag2 bag, like ``ros2 bag record``.
+
+    ros2 run nftsmc_recorder recorder_node [-o BAG] [--ros-args -p flush_period:=0.25]
+
+Subscribes to each recorded topic once a publisher of it shows in the graph, with
+the QoS its publishers offer (reliable / transient-local only if all of them are,
+as rosbag2 adapts), raw: messages are kept as the serialized CDR that arrived,
+never decoded.  The subscription callback only appends to a queue; a writer
+thread empties it into the bag and makes the bag durable every ``flush_period``
+seconds (:mod:`nftsmc_recorder.bag`).  A slow disk therefore shows as a backlog
+(counted, logged, and in the bag's custom_data), never in the loop's timing; past
+``max_backlog`` queued messages new ones are dropped and counted.  SIGINT/SIGTERM
+write what is queued and close the bag with complete metadata.
+"""
+import argparse
+import collections
+import datetime
+import importlib
+import os
+import sys
+import threading
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+
+from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import run_node
+
+from .bag import BagError, BagWriter, default_bag_name
+
+__all__ = ['Recorder', 'RECORDED_TOPICS', 'main']
+
+# The loop's topics, /clock (lockstep) and /parameter_events (tuning), resolved names.
+RECORDED_TOPICS = tuple('/' + t for t in (io.STATE, io.DISTURBANCE, io.ESTIMATE, io.COMMAND,
+                                          io.DIAGNOSTICS, io.CONFIG)) + (
+    '/clock', '/parameter_events')
+SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
+
+
+class Recorder(Node):
+    def __init__(self, output=None):
+        super().__init__('nftsmc_recorder')
+        self.exit_status = None
+        output = self.declare_parameter('output', output or '', ParameterDescriptor(
+            description="bag folder to create ('' = rosbag2_<date>-<time> in the current "
+                        'directory)', read_only=True)).value
+        self.flush_period = self.declare_parameter('flush_period', 0.25, ParameterDescriptor(
+            description='s between flushes to disk: the most a crash can lose',
+            read_only=True)).value
+        self.max_backlog = self.declare_parameter('max_backlog', 1_000_000, ParameterDescriptor(
+            description='messages queued for the disk before new ones are dropped',
+            read_only=True)).value
+        topics = self.declare_parameter('topics', list(RECORDED_TOPICS), ParameterDescriptor(
+            description='topics to record', read_only=True)).value
+        if not self.flush_period > 0 or self.max_backlog < 1:
+            raise ValueError('flush_period must be > 0 and max_backlog >= 1')
+        path = output or default_bag_name(datetime.datetime.now())
+        try:
+            self.bag = BagWriter(path)
+        except BagError as exc:
+            raise ValueError(str(exc)) from None
+        self.wanted = list(topics)
+        self.subscriptions_by_topic = {}
+        # (topic, received_ns, data) of a message, or (topic, type, qos, hash) of a new topic
+        self.queue = collections.deque()
+        self.received = self.written = self.dropped = self.peak_backlog = 0
+        self._stopping = threading.Event()
+        self.failure = None
+        self._writer = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
+        self._writer.start()
+        self.create_timer(0.1, self.discover)
+        self.discover()
+        self.get_logger().info(f'recording to {os.path.abspath(path)}')
+
+    # --- callback thread: subscribe and queue, nothing else ------------------------
+    def discover(self):
+        for topic in self.wanted:
+            if topic in self.subscriptions_by_topic:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if publishers:
+                self._subscribe(topic, publishers)
+
+    def _subscribe(self, topic, publishers):
+        msgtype = publishers[0].topic_type
+        try:
+            kind = message_class(msgtype)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f'not recording {topic}: type {msgtype} not importable')
+            self.subscriptions_by_topic[topic] = None
+            return
+        offered = [info.qos_profile for info in publishers]
+        qos = QoSProfile(
+            depth=SUBSCRIPTION_DEPTH, history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE if all(
+                q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+            else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if all(
+                q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+            else DurabilityPolicy.VOLATILE)
+        type_hash = str(publishers[0].topic_type_hash)
+        self.queue.append((topic, msgtype, [rosbags_qos(q) for q in offered],
+                           type_hash if type_hash.startswith('RIHS01_') else None))
+        queue, limit = self.queue, self.max_backlog
+
+        def keep(data, _topic=topic):
+            self.received += 1
+            if len(queue) >= limit:
+                self.dropped += 1
+            else:
+                queue.append((_topic, time.time_ns(), data))
+        self.subscriptions_by_topic[topic] = self.create_subscription(kind, topic, keep, qos,
+                                                                      raw=True)
+
+    # --- writer thread ---------------------------------------------------------------
+    def _write_loop(self):
+        try:
+            self._drain_until_stopped()
+        except (OSError, BagError) as exc:     # disk full, file gone: end the node, say why
+            self.failure = exc
+            self.get_logger().error(f'cannot write the bag: {exc}')
+            self.exit_status = 1
+
+    def _drain_until_stopped(self):
+        next_flush = time.monotonic() + self.flush_period
+        warned_at = 0
+        while True:
+            stopping = self._stopping.is_set()
+            self.peak_backlog = max(self.peak_backlog, len(self.queue))
+            while self.queue:
+                item = self.queue.popleft()
+                if len(item) == 4:
+                    self.bag.add_topic(*item)
+                else:
+                    self.bag.write(*item)
+                    self.written += 1
+            if time.monotonic() >= next_flush or stopping:
+                self.bag.flush()
+                next_flush = time.monotonic() + self.flush_period
+                if self.peak_backlog > max(warned_at * 2, 10_000):
+                    warned_at = self.peak_backlog
+                    self.get_logger().warning(f'disk is slow: backlog peaked at '
+                                              f'{self.peak_backlog} messages')
+            if stopping:
+                return
+            time.sleep(0.005)
+
+    def drain(self, executor, quiet=0.2, limit=2.0):
+        """Take the messages DDS still holds for us: dispatch until ``quiet`` s pass
+        without one (at most ``limit`` s), so a stop right after the loop's last
+        sample still records it."""
+        deadline = time.monotonic() + limit
+        last, quiet_since = self.received, time.monotonic()
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < quiet:
+            executor.spin_once(timeout_sec=0.02)
+            if self.received != last:
+                last, quiet_since = self.received, time.monotonic()
+
+    def close_bag(self):
+        """Write everything queued, close the bag with complete metadata, say so."""
+        if self._stopping.is_set():
+            return
+        for subscription in self.subscriptions_by_topic.values():
+            if subscription is not None:
+                self.destroy_subscription(subscription)
+        self._stopping.set()
+        self._writer.join()
+        if self.failure is not None:
+            return
+        stats = {'nftsmc.recorder.received': self.received, 'nftsmc.recorder.written':
+                 self.written, 'nftsmc.recorder.dropped': self.dropped,
+                 'nftsmc.recorder.peak_backlog': self.peak_backlog}
+        self.bag.close(stats)
+        self.get_logger().info(f'bag closed: {self.bag.path} ({self.written} messages, '
+                               f'{self.dropped} dropped, peak backlog {self.peak_backlog})')
+
+    def destroy_node(self):
+        self.close_bag()
+        super().destroy_node()
+
+
+def message_class(msgtype):
+    """The Python class of 'pkg/msg/Name' (what rosidl_runtime_py.get_message does)."""
+    package, middle, name = msgtype.split('/')
+    if middle != 'msg':
+        raise ValueError(msgtype)
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def rosbags_qos(profile):
+    """A rclpy QoSProfile as rosbags' Qos (the same enum values as rmw's)."""
+    def duration(d):
+        return QosTime(*divmod(d.nanoseconds, 1_000_000_000))
+    return Qos(QosHistory(int(profile.history)), profile.depth,
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               duration(profile.deadline), duration(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), duration(profile.liveliness_lease_duration),
+               profile.avoid_ros_namespace_conventions)
+
+
+def main(args=None):
+    parser = argparse.ArgumentParser(prog='recorder_node', description=__doc__.splitlines()[0])
+    parser.add_argument('-o', '--output', help='bag folder to create (default: '
+                        'rosbag2_<date>-<time> here)')
+    options = parser.parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
+
+    def recorder():
+        return Recorder(options.output)
+    return run_node(recorder, args=args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
