@@ -12,6 +12,9 @@
   <exec_depend>nftsmc_plant</exec_depend>
   <exec_depend>nftsmc_observer</exec_depend>
   <exec_depend>nftsmc_controller</exec_depend>
+  <exec_depend>nftsmc_recorder</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>

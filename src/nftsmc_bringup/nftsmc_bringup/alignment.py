@@ -5,11 +5,12 @@ topic is joined to the state of the same stamp.  A sample whose estimate,
 diagnostics or disturbance is missing gets NaN there, never a neighbour's value.
 """
 import numpy as np
+from rclpy.serialization import deserialize_message
 
 from nftsmc_core.sim import SIGNALS, Trace
-from nftsmc_ros.interface import FIELDS
+from nftsmc_ros.interface import FIELDS, stamp_ns, unpack
 
-__all__ = ['trace_from_records', 'loop_timing']
+__all__ = ['decode_records', 'trace_from_records', 'timing_series', 'loop_timing']
 
 
 
@@ -56,37 +57,54 @@ def _run_start(records, stamps, params):
     return int(np.median(starts)) if starts else int(stamps[0])
 
 
-def loop_timing(records, rate_hz):
-    """Loop statistics from receive times: period jitter, state-to-command latency, misses.
+def decode_records(raw):
+    """``raw[topic] = [(received_ns, cdr_bytes), ...]`` of the stamped loop topics ->
+    ``{topic: [(stamp_ns, received_ns, values), ...]}`` (values in FIELDS order)."""
+    decoded = {}
+    for topic, (kind, _) in FIELDS.items():
+        rows = decoded[topic] = []
+        for received, data in raw.get(topic, ()):
+            msg = deserialize_message(data, kind)
+            rows.append((stamp_ns(msg), received, unpack(msg)))
+    return decoded
+
+
+def timing_series(records):
+    """Per state sample: stamp (ns), period to the previous stamp and state-to-command
+    latency (ms, NaN where no diagnostics came), and whether the command was late.
 
     Latency is the diagnostics' arrival (where the records were taken) minus the
     stamp of its state sample; a command is late if it arrived after the next
-    state's stamp.  All times in milliseconds.
+    state's stamp.
     """
-    states = sorted(records.get('state', []))
-    stamps = np.array([stamp for stamp, _, _ in states], dtype=np.int64)
+    stamps = np.array(sorted({stamp for stamp, _, _ in records.get('state', [])}),
+                      dtype=np.int64)
+    arrival = {stamp: received for stamp, received, _ in records.get('diagnostics', [])}
+    received = np.array([arrival.get(stamp, -1) for stamp in stamps], dtype=np.int64)
+    answered = received >= 0
+    latency = np.where(answered, (received - stamps) / 1e6, np.nan)
+    period = np.concatenate(([np.nan], np.diff(stamps) / 1e6))
+    late = np.zeros(stamps.size, dtype=bool)
+    late[:-1] = answered[:-1] & (received[:-1] > stamps[1:])
+    return stamps, period, latency, late
+
+
+def loop_timing(records, rate_hz):
+    """Loop statistics from receive times: period jitter, state-to-command latency, misses
+    (see :func:`timing_series`).  All times in milliseconds."""
+    stamps, period, latency, late = timing_series(records)
     result = {'samples': int(stamps.size), 'nominal_period_ms': 1e3 / rate_hz}
     if stamps.size < 2:
         return result
-    periods = np.diff(stamps) / 1e6
+    periods = period[1:]
     result.update(period_mean_ms=float(periods.mean()), period_std_ms=float(periods.std()),
                   period_max_ms=float(periods.max()))
-    arrival = {stamp: received for stamp, received, _ in records.get('diagnostics', [])}
-    latencies, late = [], 0
-    next_stamp = dict(zip(stamps[:-1], stamps[1:]))
-    for stamp in stamps:
-        received = arrival.get(stamp)
-        if received is None:
-            continue
-        latencies.append((received - stamp) / 1e6)
-        if stamp in next_stamp and received > next_stamp[stamp]:
-            late += 1
-    result['commands'] = len(latencies)
-    result['missing_commands'] = int(stamps.size - len(latencies))
-    if latencies:
-        latency = np.array(latencies)
-        result.update(latency_p50_ms=float(np.percentile(latency, 50)),
-                      latency_p99_ms=float(np.percentile(latency, 99)),
-                      latency_max_ms=float(latency.max()),
-                      late_commands=late, late_fraction=late / stamps.size)
+    answered = latency[np.isfinite(latency)]
+    result['commands'] = int(answered.size)
+    result['missing_commands'] = int(stamps.size - answered.size)
+    if answered.size:
+        result.update(latency_p50_ms=float(np.percentile(answered, 50)),
+                      latency_p99_ms=float(np.percentile(answered, 99)),
+                      latency_max_ms=float(answered.max()),
+                      late_commands=int(late.sum()), late_fraction=float(late.sum()) / stamps.size)
     return result

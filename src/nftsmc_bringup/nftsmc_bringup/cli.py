@@ -3,7 +3,11 @@
     nftsmc run      [--mode realtime|lockstep] [--duration S] + the options of simulate
     nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
-    nftsmc compare  [--doc FILE] [--figures DIR] [--duration S]
+    nftsmc analyze  BAG [--out DIR] [--example N] [--no-reference]   (a recorded run)
+    nftsmc compare  BAG [BAG ...] [--out DIR]     (recorded runs side by side)
+    nftsmc record   [-o BAG]                      (the recorder node alone)
+    nftsmc reindex  BAG                           (rebuild a killed recorder's bag)
+    nftsmc compare-laws [--doc FILE] [--figures DIR] [--duration S]
     nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
     nftsmc params   [--update README.md]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
@@ -191,13 +195,14 @@ def _number(value, spec):
 
 def build_parser():
     """The argument parser of ``nftsmc`` (every verb)."""
-    from . import bench, compare, run, tune
+    from . import bench, compare, recordings, run, tune
     parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
     commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
     run.add_parser(commands, add_scenario_arguments)
     _add_simulate(commands)
     _add_params(commands)
     compare.add_parser(commands)
+    recordings.add_parsers(commands)
     bench.add_parser(commands)
     tune.add_parser(commands)
     return parser

@@ -2,7 +2,9 @@
 
 The figures follow the paper's Figures 1-6: for Example 1, Figure 1 (states),
 Figure 2 (control u) and Figure 3 (s and σ); for Example 2, Figures 4-6.
-A fourth figure shows the observer: true d, raw d̂ and filtered d̂_f.
+A fourth figure shows the observer: true d, raw d̂ and filtered d̂_f.  A recorded
+run (``nftsmc analyze``) adds the offline reference (dashed), its tuning changes
+(vertical lines) and a loop-timing figure.
 """
 import json
 import os
@@ -14,7 +16,7 @@ import numpy as np  # noqa: E402
 
 from nftsmc_core.metrics import compute_metrics  # noqa: E402
 
-__all__ = ['figure_names', 'write_figures', 'write_run', 'write_json']
+__all__ = ['figure_names', 'write_figures', 'write_run', 'write_json', 'write_comparison']
 
 _FIRST_FIGURE = {1: 1, 2: 4}
 
@@ -37,8 +39,25 @@ def _title(trace, text, number):
     return f'{head}{text} — {where}, {law}'
 
 
-def write_figures(trace, out_dir):
-    """Write the states, control, surfaces and observer figures; return their paths."""
+def _mark(axes, marks):
+    """Vertical lines at the tuning changes ``marks`` = [(t, label), ...]."""
+    for ax in axes:
+        for t, label in marks:
+            ax.axvline(t, color='0.3', ls=':', lw=1)
+    if marks:
+        top = axes[0]
+        for t, label in marks:
+            top.annotate(label, (t, 1.0), xycoords=('data', 'axes fraction'), rotation=90,
+                         va='top', ha='right', fontsize=7, color='0.3')
+
+
+def write_figures(trace, out_dir, reference=None, marks=(), timing=None):
+    """Write the states, control, surfaces and observer figures; return their paths.
+
+    ``reference`` (a Trace) is overlaid dashed on states and u; ``marks`` are
+    [(t, label)] tuning changes; ``timing`` = (stamps, period, latency, late) of
+    :func:`~.alignment.timing_series` adds the loop-timing figure.
+    """
     example = trace.meta.get('example')
     names = figure_names(example)
     first = _FIRST_FIGURE.get(example)
@@ -48,16 +67,23 @@ def write_figures(trace, out_dir):
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for i, colour in zip((1, 2, 3), ('C0', 'C1', 'C2')):
         ax.plot(t, trace[f'x{i}'], colour, label=f'$x_{i}$')
+        if reference is not None:
+            ax.plot(reference.t, reference[f'x{i}'], colour, ls='--', lw=0.8, alpha=0.7,
+                    label=f'$x_{i}$ offline')
     ax.set(xlabel='time t [s]', ylabel='state', title=_title(trace, 'state trajectories', first))
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    _mark([ax], marks)
+    ax.legend(ncol=2 if reference is not None else 1)
     paths.append(_save(fig, out_dir, names['states']))
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
     ax.plot(t, trace['u'], 'C3', label='$u$')
+    if reference is not None:
+        ax.plot(reference.t, reference['u'], 'k--', lw=0.8, alpha=0.7, label='$u$ offline')
     ax.set(xlabel='time t [s]', ylabel='control u',
            title=_title(trace, 'control input u', first and first + 1))
     ax.grid(True, alpha=0.3)
+    _mark([ax], marks)
     ax.legend()
     paths.append(_save(fig, out_dir, names['control']))
 
@@ -69,6 +95,7 @@ def write_figures(trace, out_dir):
     for ax in (top, bottom):
         ax.grid(True, alpha=0.3)
         ax.legend(loc='upper right')
+    _mark([top, bottom], marks)
     top.set_title(_title(trace, r'sliding surfaces s and $\sigma$', first and first + 2))
     paths.append(_save(fig, out_dir, names['surfaces']))
 
@@ -85,9 +112,29 @@ def write_figures(trace, out_dir):
     bottom.legend(loc='upper right')
     for ax in (top, bottom):
         ax.grid(True, alpha=0.3)
+    _mark([top, bottom], marks)
     top.set_title(_title(trace, 'TSM disturbance observer', None))
     paths.append(_save(fig, out_dir, names['observer']))
+    if timing is not None:
+        paths.append(_timing_figure(trace, timing, out_dir, marks))
     return paths
+
+
+def _timing_figure(trace, timing, out_dir, marks):
+    stamps, period, latency, late = timing
+    t = trace.t[:stamps.size]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    top.plot(t, period, 'C0', lw=0.6, label='inter-sample period')
+    top.set(ylabel='period [ms]')
+    bottom.plot(t, latency, 'C1', lw=0.6, label='state-to-command latency')
+    bottom.plot(t[late], latency[late], 'r.', ms=3, label=f'late ({int(late.sum())})')
+    bottom.set(xlabel='time t [s]', ylabel='latency [ms]', yscale='log')
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='upper right')
+    _mark([top, bottom], marks)
+    top.set_title(_title(trace, 'loop timing', None))
+    return _save(fig, out_dir, 'loop_timing.png')
 
 
 def _save(fig, out_dir, name):
@@ -98,17 +145,51 @@ def _save(fig, out_dir, name):
     return path
 
 
-def write_run(trace, out_dir):
+def write_run(trace, out_dir, reference=None, marks=(), extra=None, timing=None):
     """Write trace.csv, metrics.json and the figures of one run into ``out_dir``.
 
+    ``extra`` adds keys to metrics.json; the rest goes to :func:`write_figures`.
     Returns the metrics dict (the content of metrics.json's ``metrics`` key).
     """
     os.makedirs(out_dir, exist_ok=True)
     trace.to_csv(os.path.join(out_dir, 'trace.csv'))
     metrics = compute_metrics(trace)
-    write_json(os.path.join(out_dir, 'metrics.json'), {'metrics': metrics, 'run': trace.meta})
-    write_figures(trace, out_dir)
+    write_json(os.path.join(out_dir, 'metrics.json'),
+               {'metrics': metrics, 'run': trace.meta, **(extra or {})})
+    write_figures(trace, out_dir, reference, marks, timing)
     return metrics
+
+
+def write_comparison(runs, rows, out_dir):
+    """compare.md / compare.json of recorded runs and one overlay figure; returns the table."""
+    os.makedirs(out_dir, exist_ok=True)
+    columns = [('bag', '{}'), ('law', '{}'), ('mode', '{}'), ('changes', '{}'),
+               ('settle_time', '{:.3f}'), ('x_final_norm', '{:.3e}'), ('max_abs_u', '{:.3f}'),
+               ('rms_observer_error_filtered', '{:.4f}'), ('latency_p99_ms', '{:.3f}'),
+               ('late_fraction', '{:.4f}')]
+    lines = ['| ' + ' | '.join(name for name, _ in columns) + ' |',
+             '|' + '---|' * len(columns)]
+    for row in rows:
+        cells = ['—' if row[name] is None else spec.format(row[name]) for name, spec in columns]
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    table = '\n'.join(lines)
+    with open(os.path.join(out_dir, 'compare.md'), 'w') as stream:
+        stream.write(table + '\n')
+    write_json(os.path.join(out_dir, 'compare.json'), {'runs': rows})
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, run in enumerate(runs):
+        trace = run.trace
+        norm = np.sqrt(trace['x1'] ** 2 + trace['x2'] ** 2 + trace['x3'] ** 2)
+        label = os.path.basename(os.path.normpath(run.path))
+        top.semilogy(trace.t, norm, f'C{i % 10}', label=label)
+        bottom.plot(trace.t, trace['u'], f'C{i % 10}', lw=0.8, label=label)
+    top.set(ylabel=r'$\|x\|$', title='recorded runs side by side')
+    bottom.set(xlabel='time t [s]', ylabel='control u')
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='upper right', fontsize=8)
+    _save(fig, out_dir, 'compare_states.png')
+    return table
 
 
 def write_json(path, document):

@@ -1,9 +1,10 @@
 """``nftsmc run``: the main job — plant, observer and controller as three processes.
 
-Starts the three node executables from the colcon install with one validated
-parameter file, watches the loop with a monitor node in this process, stops
-the nodes after the run (or on Ctrl-C: every child gets SIGINT, then SIGKILL
-after 2 s), and writes the same report as ``simulate`` plus loop timing.
+Starts the recorder and the three node executables from the colcon install with
+one validated parameter file, waits for the plant to end its run (a monitor node
+in this process sees the last answers arrive), stops the nodes (on Ctrl-C too:
+every child gets SIGINT, then SIGKILL after 2 s; the recorder gets 15 s to close
+its bag), and analyses the bag (``nftsmc analyze``) into the same output folder.
 """
 import ctypes
 import json
@@ -19,7 +20,7 @@ from nftsmc_core import params as schema
 
 from .errors import CliError
 
-__all__ = ['add_parser', 'NODES', 'node_command', 'write_node_params', 'example_config_header',
+__all__ = ['add_parser', 'NODES', 'RECORDER', 'main_job', 'summary_lines', 'executable_argv', 'node_command', 'write_node_params', 'example_config_header',
            'ros_environment', 'stop_processes', 'prepare_node_process']
 
 # (package, executable, node) in start order: observer and controller listen before the
@@ -27,7 +28,9 @@ __all__ = ['add_parser', 'NODES', 'node_command', 'write_node_params', 'example_
 NODES = (('nftsmc_observer', 'observer_node', 'observer'),
          ('nftsmc_controller', 'controller_node', 'controller'),
          ('nftsmc_plant', 'plant_node', 'plant'))
+RECORDER = ('nftsmc_recorder', 'recorder_node', 'recorder')   # started first, stopped last
 STOP_TIMEOUT = 2.0
+RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
 
 
 def add_parser(commands, add_scenario_arguments):
@@ -40,16 +43,21 @@ def add_parser(commands, add_scenario_arguments):
     cmd.set_defaults(run=_run)
 
 
-def node_command(package, executable, params_file, extra=()):
-    """argv of one node executable of the colcon install, with the parameter file."""
+def executable_argv(package, executable):
+    """argv of an executable of the colcon install, run by this Python."""
     from ament_index_python.packages import PackageNotFoundError, get_package_prefix
     try:
         prefix = get_package_prefix(package)
     except PackageNotFoundError:
         raise CliError(f'package {package} is not installed: build and source the workspace '
                        '(scripts/bootstrap.sh)') from None
-    path = os.path.join(prefix, 'lib', package, executable)
-    return [sys.executable, path, '--ros-args', '--params-file', params_file, *extra]
+    return [sys.executable, os.path.join(prefix, 'lib', package, executable)]
+
+
+def node_command(package, executable, params_file, extra=()):
+    """argv of one node executable of the colcon install, with the parameter file."""
+    return [*executable_argv(package, executable), '--ros-args', '--params-file', params_file,
+            *extra]
 
 
 def write_node_params(values, path, header=''):
@@ -123,34 +131,142 @@ def _run(args):
     if args.mode:
         overrides.append(f'mode={args.mode}')
     overrides.append(f'duration={args.duration!r}')
-    overrides.append('wait_for_subscribers=3')      # observer, controller and the monitor
+    overrides.append('wait_for_subscribers=3')      # observer, controller and the recorder
     example = 1 if args.example is None and args.plant is None else args.example
     values = resolve_params(example, args.plant, args.params, args.law, args.rate, overrides)
     out = args.out or os.path.join('out', time.strftime('run-%Y%m%d-%H%M%S'))
     os.makedirs(out, exist_ok=True)
+    if os.path.exists(os.path.join(out, 'bag')):
+        raise CliError(f'{out}/bag exists already: choose another --out')
     params_file = write_node_params(values, os.path.join(out, 'params.yaml'))
     env = ros_environment()
     os.environ.update(env)                 # the monitor in this process discovers alike
-    from .monitor import monitor_run
-    return monitor_run(values, params_file, out, env, args.duration, _start, stop_processes,
-                       node_command)
+    return main_job(values, params_file, out, env, args.duration)
 
 
-def write_summary(out, metrics, timing, values, status):
-    """metrics.json gets the loop timing; the summary lines go to stdout."""
-    from .report import write_json
+def main_job(values, params_file, out, env, duration):
+    """Start recorder and nodes, wait for the plant to end its run (or Ctrl-C), stop all,
+    then analyse the bag into ``out``.  Returns the exit status."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from nftsmc_ros import interface as io
+    from .monitor import Monitor, Spinner
+    # This process handles SIGINT/SIGTERM itself (stop the nodes, then report), so rclpy
+    # must not shut the context down under the monitor's feet.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    previous = {number: signal.signal(number, _interrupt)       # even where SIGINT was
+                for number in (signal.SIGINT, signal.SIGTERM)}      # ignored (a `&` job)
+    monitor = Monitor(values['mode'], topics=(io.DIAGNOSTICS,))  # to see the run's end
+    spinner = Spinner(monitor)
+    bag = os.path.join(out, 'bag')
+    recorder, loop, logs = [], [], []
+    interrupted = False
+    try:
+        package, executable, name = RECORDER
+        process, log = _start(node_command(package, executable, params_file,
+                                           ('-p', f'output:={bag}')),
+                              env, os.path.join(out, f'{name}.log'))
+        recorder.append(process)
+        logs.append(log)
+        for package, executable, node in NODES:
+            if node == 'plant':
+                _wait_until(lambda: _ready_to_record(monitor) or _any_ended(loop + recorder),
+                            30.0)
+            process, log = _start(node_command(package, executable, params_file), env,
+                                  os.path.join(out, f'{node}.log'))
+            loop.append(process)
+            logs.append(log)
+        limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
+        _wait_until(lambda: _any_ended(loop), limit)   # the plant ends a good run
+        count = -1
+        while count != monitor.count(io.DIAGNOSTICS):   # let what is in flight arrive
+            count = monitor.count(io.DIAGNOSTICS)
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        codes = stop_processes(loop)
+        codes += stop_processes(recorder, RECORDER_STOP_TIMEOUT)  # last: it drains, closes
+        for log in logs:
+            log.close()
+        spinner.stop()
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+    names = [n for _, _, n in NODES] + [RECORDER[2]][:len(recorder)]
+    status = dict(zip(names, codes))
+    failed = [f'{name} (exit {code})' for name, code in status.items()
+              if code != 0 and not interrupted]
+    if failed:
+        print(f'nftsmc: error: {", ".join(failed)} ended the run; see the node logs in {out}/',
+              file=sys.stderr)
+    try:
+        notes = _complete_bag(bag)
+        from .analysis import load_run, write_analysis
+        run = load_run(bag)
+        metrics, timing, _ = write_analysis(run, out)
+    except CliError as exc:
+        print(f'nftsmc: error: {exc}; see the node logs in {out}/', file=sys.stderr)
+        return 1
     path = os.path.join(out, 'metrics.json')
     with open(path) as stream:
         document = json.load(stream)
-    document['loop'] = timing
     document['node_exit_codes'] = status
+    from .report import write_json
     write_json(path, document)
+    print('\n'.join(summary_lines(metrics, timing, values)))
+    for note in notes + run.notes:
+        print(f'  note: {note}')
+    print(f'  wrote {out}/: bag/ (rosbag2, MCAP), trace.csv, metrics.json, figures, node logs, '
+          'params.yaml')
+    return 130 if interrupted else (1 if failed else 0)
+
+
+def _complete_bag(bag):
+    """A recorder that could not close its bag (killed) leaves no metadata.yaml: rebuild."""
+    from nftsmc_recorder.bag import BagError, reindex
+    if os.path.isfile(os.path.join(bag, 'metadata.yaml')) or not os.path.isdir(bag):
+        return []
+    try:
+        kept = reindex(bag)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    return [f'the recorder did not close the bag; rebuilt it ({kept["messages"]} messages)']
+
+
+def _ready_to_record(monitor):
+    """Observer and controller are up, and the recorder subscribed to their outputs."""
+    from nftsmc_ros import interface as io
+    return (monitor.publishers_ready()
+            and monitor.count_subscribers(io.ESTIMATE) >= 2        # controller, recorder
+            and monitor.count_subscribers(io.DIAGNOSTICS) >= 2     # monitor, recorder
+            and monitor.count_subscribers(io.COMMAND) >= 1)        # recorder
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _any_ended(processes):
+    return any(process.poll() is not None for process in processes)
+
+
+def _wait_until(condition, timeout, poll=0.05):
+    """Poll ``condition`` (a process or graph state, no message) until true or timeout."""
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(poll)
+
+
+def summary_lines(metrics, timing, values):
+    """The lines ``run`` and ``analyze`` print about a run."""
     settle = metrics['settle_time']
     lines = [f'{values["model"]}, law {values["law"]}, {values["mode"]}, '
              f'{values["rate_hz"]:g} Hz: {timing["samples"]} samples',
              '  settle (|x| < 1e-2 and staying): '
              + (f'{settle:.3f} s' if settle is not None else 'not settled'),
-             f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]}']
+             f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]:.4f}']
     if 'latency_p50_ms' in timing:
         lines.append(f'  period {timing["period_mean_ms"]:.3f} ± {timing["period_std_ms"]:.3f} ms'
                      f'   state->command latency p50 {timing["latency_p50_ms"]:.3f} / p99 '
@@ -159,5 +275,4 @@ def write_summary(out, metrics, timing, values, status):
     if 'steps_per_second' in timing:
         lines.append(f'  lockstep: {timing["steps_per_second"]:.0f} steps/s '
                      f'({timing["real_time_factor"]:.2f}x real time)')
-    lines.append(f'  wrote {out}/ (trace.csv, metrics.json, figures, node logs, params.yaml)')
-    print('\n'.join(lines))
+    return lines

@@ -1,0 +1,205 @@
+"""A recorded run, reported like the simulator (``nftsmc analyze`` / ``compare``).
+
+A bag (ours or ``ros2 bag record``'s) is read with rosbags; the stamped loop
+topics are decoded and joined by stamp exactly as the main job's monitor does
+(:mod:`.alignment`).  The scenario comes from the nodes' latched ``/config``
+messages, the tuning changes from ``/parameter_events``; each change is placed
+at the first state sample recorded after it.  The offline simulator then runs the
+same scenario with the same changes at the same samples, as the reference overlay.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.parameter import parameter_value_to_python
+from rclpy.serialization import deserialize_message
+from rosbags.rosbag2 import ReaderError
+from std_msgs.msg import String
+
+from nftsmc_core import params as schema
+from nftsmc_core.metrics import compute_metrics
+from nftsmc_core.plants import EXAMPLES, load_plant
+from nftsmc_core.sim import simulate
+from nftsmc_recorder.bag import REINDEX_HINT, BagError, open_bag
+from nftsmc_ros import interface as io
+
+from .alignment import decode_records, loop_timing, timing_series, trace_from_records
+from .errors import CliError
+
+__all__ = ['RecordedRun', 'load_run', 'write_analysis', 'reference_trace', 'run_timing',
+           'EXPECTED_TOPICS']
+
+LOOP_NODES = ('plant', 'observer', 'controller')
+# what a complete recording holds, and what is lost without each
+EXPECTED_TOPICS = {
+    io.STATE: 'nothing can be analysed',
+    io.DISTURBANCE: 'the true d and the observer error are unknown',
+    io.ESTIMATE: 'the observer signals are empty',
+    io.DIAGNOSTICS: 'u, s, sigma and the loop timing are empty',
+    io.COMMAND: 'the command stream is not in the record',
+    io.CONFIG: 'the scenario is assumed (schema defaults of the example)',
+    'parameter_events': 'tuning changes are not marked',
+}
+
+
+@dataclass
+class RecordedRun:
+    path: str
+    params: dict
+    records: dict
+    changes: list            # [{'t', 'k', 'node', 'parameters'}], in time order
+    counts: dict             # topic -> messages in the bag
+    missing: list            # expected topics with no message
+    notes: list = field(default_factory=list)
+    custom_data: dict = field(default_factory=dict)
+    trace: object = None
+
+    @property
+    def example(self):
+        return {f'example{n}': n for n in EXAMPLES}.get(self.params['model'])
+
+
+def load_run(path, example=None):
+    """Read the bag at ``path`` into a :class:`RecordedRun`; CliError on a bad bag."""
+    try:
+        reader = open_bag(path)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    raw = {topic: [] for topic in io.FIELDS}
+    configs, events, counts = [], [], {}
+    try:
+        custom = dict(reader.storage.metadata.custom or {})
+        recorded = {connection.topic.lstrip('/') for connection in reader.connections}
+        for connection, received, data in reader.messages():
+            topic = connection.topic.lstrip('/')
+            counts[topic] = counts.get(topic, 0) + 1
+            if topic in raw:
+                raw[topic].append((received, bytes(data)))
+            elif topic == io.CONFIG:
+                configs.append((received, deserialize_message(bytes(data), String).data))
+            elif topic == 'parameter_events':
+                events.append((received, deserialize_message(bytes(data), ParameterEvent)))
+    except (ReaderError, OSError, ValueError, KeyError) as exc:
+        raise CliError(f'{path}: the storage file is damaged ({str(exc).splitlines()[0]}); '
+                       + REINDEX_HINT.format(path=path)) from None
+    finally:
+        reader.close()
+    # /parameter_events may be silent (no change made); the others carry every run's data
+    missing = [topic for topic in EXPECTED_TOPICS
+               if topic not in recorded or (topic != 'parameter_events' and not counts.get(topic))]
+    if io.STATE in missing:
+        raise CliError(f'{path} holds no /state message: nothing to analyse '
+                       f'(topics: {", ".join(sorted(counts)) or "none"})')
+    notes = [f'no /{topic} in the bag: {EXPECTED_TOPICS[topic]}' for topic in missing]
+    params = _scenario(configs, example, notes)
+    records = decode_records(raw)
+    run = RecordedRun(str(path), params, records, [], counts, missing, notes, custom)
+    run.trace = trace_from_records(records, params, {
+        'plant': params['model'], 'example': run.example, 'mode': params['mode'],
+        'params': dict(params), 'bag': str(path)})
+    run.changes = _changes(events, records[io.STATE], run.trace, params['rate_hz'])
+    return run
+
+
+def _scenario(configs, example, notes):
+    """The run's parameters: the first /config of each loop node over the schema defaults."""
+    values = schema.defaults()
+    first = {}
+    for _, text in configs:
+        try:
+            node, parameters = io.read_config(text)
+        except ValueError:
+            notes.append('a /config message could not be read; ignored')
+            continue
+        first.setdefault(node, parameters)
+    if not first:
+        chosen = example or 1
+        values.update(schema.EXAMPLE_PARAMS[chosen], model=f'example{chosen}')
+        notes.append(f'scenario assumed: Example {chosen} with the paper\'s gains')
+    elif example is not None:
+        notes.append('--example ignored: the bag says its scenario')
+    for node in LOOP_NODES:
+        for name, value in first.get(node, {}).items():
+            if name in values:
+                values[name] = schema.coerce(name, value)
+    absent = [node for node in LOOP_NODES if node not in first]
+    if first and absent:
+        notes.append(f'no /config of {", ".join(absent)}: its parameters are the defaults')
+    try:
+        return schema.validate(values)
+    except ValueError as exc:
+        raise CliError(f'the scenario in the bag is not valid: {exc}') from None
+
+
+def _changes(events, states, trace, rate_hz):
+    """Tuning changes of the loop nodes, each at the first state recorded after it.
+
+    ``states`` are the decoded state records (stamp, received, values); the change
+    is put at the sample the loop worked on next, give or take the one in flight.
+    """
+    names = {spec.name for spec in schema.SCHEMA}
+    by_arrival = sorted(states, key=lambda row: row[1])
+    arrival = np.array([received for _, received, _ in by_arrival], dtype=np.int64)
+    t_of = dict(zip(sorted({stamp for stamp, _, _ in states}), trace.t))
+    changes = []
+    for received, event in sorted(events, key=lambda item: item[0]):
+        node = event.node.rsplit('/', 1)[-1]
+        parameters = {p.name: parameter_value_to_python(p.value)
+                      for p in event.changed_parameters if p.name in names}
+        i = int(np.searchsorted(arrival, received))
+        if node not in LOOP_NODES or not parameters or i >= arrival.size:
+            continue                 # not ours, nothing of the schema, or after the run
+        t = float(t_of[by_arrival[i][0]])
+        changes.append({'t': t, 'k': int(round(t * rate_hz)), 'node': node,
+                        'parameters': {k: list(v) if isinstance(v, (list, tuple)) else v
+                                       for k, v in parameters.items()}})
+    return changes
+
+
+def reference_trace(run):
+    """The offline simulator on the run's scenario, with its changes at the same samples."""
+    plant = load_plant(run.params['model'])
+    duration = max(run.trace.t[-1], 1.0 / run.params['rate_hz'])
+    schedule = {}
+    for change in run.changes:
+        schedule.setdefault(change['k'], {}).update(
+            {k: tuple(v) if isinstance(v, list) else v for k, v in change['parameters'].items()})
+    return simulate(plant, run.params, duration=duration, schedule=schedule)
+
+
+def write_analysis(run, out, reference=True):
+    """trace.csv, metrics.json and the figures of a recorded run into ``out``."""
+    from .report import write_run
+    ref = reference_trace(run) if reference else None
+    marks = [(c['t'], ', '.join(f'{k}={v}' for k, v in c['parameters'].items()))
+             for c in run.changes]
+    timing = run_timing(run)
+    extra = {'bag': {'path': run.path, 'messages': run.counts, 'missing_topics':
+                     ['/' + t for t in run.missing], 'notes': run.notes,
+                     'recorder': run.custom_data},
+             'parameter_changes': run.changes, 'loop': timing}
+    if ref is not None:
+        n = min(ref.t.size, run.trace.t.size)
+        deviation = np.sqrt(sum((run.trace[f'x{i}'][:n] - ref[f'x{i}'][:n]) ** 2
+                                for i in (1, 2, 3)))
+        extra['reference'] = {'metrics': compute_metrics(ref),
+                              'max_state_deviation': float(np.nanmax(deviation))}
+    series = timing_series(run.records) if run.params['mode'] == 'realtime' else None
+    metrics = write_run(run.trace, out, reference=ref, marks=marks, extra=extra,
+                        timing=series)
+    return metrics, timing, extra
+
+
+def run_timing(run):
+    if run.params['mode'] == 'realtime':
+        return loop_timing(run.records, run.params['rate_hz'])
+    states = run.records[io.STATE]
+    timing = {'samples': len(states)}
+    if len(states) > 1:
+        received = [r for _, r, _ in states]
+        wall = (max(received) - min(received)) / 1e9
+        if wall > 0:
+            steps = len(states) - 1
+            timing.update(steps_per_second=steps / wall,
+                          real_time_factor=steps / run.params['rate_hz'] / wall)
+    return timing
