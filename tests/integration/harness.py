@@ -67,11 +67,11 @@ class Loop:
         self.monitor = Monitor(mode, context=self.context)
         self.spinner = Spinner(self.monitor)
 
-    def start(self, argv, name):
+    def start(self, argv, name, cwd=None):
         log = open(self.tmp / f'{name}.log', 'w')
         process = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, start_new_session=True,
-                                   preexec_fn=prepare_node_process)
+                                   preexec_fn=prepare_node_process, cwd=cwd)
         self.processes.append(process)
         return process
 
@@ -81,17 +81,17 @@ class Loop:
             argv += ['--ros-args', *ros_args]
         return self.start(argv, node)
 
-    def start_loop(self, *ros_args):
+    def start_loop(self, *ros_args, subscribers=3):
         """Observer and controller first; the plant once the monitor sees both.
 
         The plant is told that this process's monitor is the third subscriber of its
-        loop, so its run starts only once the monitor is matched too (discovery of a
-        late participant can otherwise take one 3 s announcement period here).
+        loop (a recorder the fourth), so its run starts only once they are matched too
+        (discovery of a late participant can otherwise take one 3 s announcement period).
         """
         self.start_node('observer', *ros_args)
         self.start_node('controller', *ros_args)
         wait_for(self.monitor.publishers_ready, 30, 'observer and controller publishers')
-        self.start_node('plant', *ros_args, '-p', 'wait_for_subscribers:=3')
+        self.start_node('plant', *ros_args, '-p', f'wait_for_subscribers:={subscribers}')
 
     def log(self, name):
         return (self.tmp / f'{name}.log').read_text()

@@ -97,6 +97,8 @@ def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example
         expected = reference.t if name == 't' else reference[name]
         np.testing.assert_allclose(data[:, j], expected, rtol=0, atol=1e-9, err_msg=name)
     assert 'lockstep' in stdout
+    # the trace came from the bag the main job recorded, and is next to it
+    assert (out / 'bag' / 'metadata.yaml').is_file() and 'bag/ (rosbag2, MCAP)' in stdout
 
 
 def first_difference(trace, reference, names=('u', 'x1', 'x2', 'x3'), atol=1e-9):
@@ -229,6 +231,14 @@ def children_of(pid):
     return found
 
 
+def cmdline(pid):
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as stream:
+            return stream.read().decode(errors='replace')
+    except OSError:
+        return ''
+
+
 def alive(pid):
     try:
         with open(f'/proc/{pid}/stat') as stream:
@@ -245,8 +255,10 @@ def test_ctrl_c_stops_all_three_nodes_within_2_s_and_leaves_nothing(tmp_path):
     try:
         wait_for(lambda: (out / 'plant.log').exists() and 'run starts' in
                  (out / 'plant.log').read_text(), 60, 'the plant to start its run')
-        nodes = [pid for pid in children_of(job.pid)]
-        assert len(nodes) == 3
+        children = children_of(job.pid)
+        recorder = [pid for pid in children if 'recorder_node' in cmdline(pid)]
+        nodes = [pid for pid in children if pid not in recorder]
+        assert len(nodes) == 3 and len(recorder) == 1
         job.send_signal(signal.SIGINT)           # the job alone, not its process group
         start = time.monotonic()
         wait_for(lambda: not any(alive(pid) for pid in nodes), 2.0, 'the nodes to stop')
@@ -258,6 +270,8 @@ def test_ctrl_c_stops_all_three_nodes_within_2_s_and_leaves_nothing(tmp_path):
     assert stopped <= 2.0
     assert job.returncode == 130, stderr
     assert 'wrote' in stdout and (out / 'metrics.json').is_file()
-    assert not any(alive(pid) for pid in nodes)
+    assert not any(alive(pid) for pid in children)
     codes = json.loads((out / 'metrics.json').read_text())['node_exit_codes']
-    assert set(codes) == {'plant', 'observer', 'controller'}
+    assert codes == {'plant': 0, 'observer': 0, 'controller': 0, 'recorder': 0}
+    # the interrupted run's bag was closed with its metadata, and analysed
+    assert (out / 'bag' / 'metadata.yaml').is_file() and (out / 'trace.csv').is_file()

@@ -1,0 +1,218 @@
+"""``nftsmc analyze`` / ``compare`` / ``reindex`` on bags written here without ROS processes:
+an offline run encoded as the loop's messages must come back as the same trace; bad
+paths give one line and exit 2; a bag missing a topic is analysed with what it has."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from nftsmc_bringup import cli
+from nftsmc_bringup.analysis import load_run
+from nftsmc_core.params import for_example, validate
+from nftsmc_core.plants import EXAMPLES
+from nftsmc_core.sim import simulate
+from nftsmc_recorder.bag import TYPESTORE, BagWriter
+from nftsmc_ros import interface as io
+
+T = TYPESTORE.types
+START = 1_800_000_000 * 10 ** 9          # wall-clock log times of the synthetic recording
+
+
+def header(ns):
+    return T['std_msgs/msg/Header'](
+        stamp=T['builtin_interfaces/msg/Time'](sec=ns // 10 ** 9, nanosec=ns % 10 ** 9),
+        frame_id=io.FRAME_ID)
+
+
+def vector3(ns, values):
+    return T['geometry_msgs/msg/Vector3Stamped'](
+        header=header(ns), vector=T['geometry_msgs/msg/Vector3'](*values))
+
+
+def twist(ns, values):
+    v3 = T['geometry_msgs/msg/Vector3']
+    return T['geometry_msgs/msg/TwistStamped'](
+        header=header(ns), twist=T['geometry_msgs/msg/Twist'](v3(*values[:3]), v3(*values[3:])))
+
+
+def serialize(message):
+    return TYPESTORE.serialize_cdr(message, message.__msgtype__)
+
+
+def write_bag(path, trace, values, skip=(), change=None):
+    """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time)."""
+    bag = BagWriter(path)
+    types = {io.STATE: 'geometry_msgs/msg/Vector3Stamped',
+             io.DISTURBANCE: 'geometry_msgs/msg/Vector3Stamped',
+             io.ESTIMATE: 'geometry_msgs/msg/TwistStamped',
+             io.DIAGNOSTICS: 'geometry_msgs/msg/TwistStamped',
+             io.COMMAND: 'std_msgs/msg/Float64', io.CONFIG: 'std_msgs/msg/String',
+             'parameter_events': 'rcl_interfaces/msg/ParameterEvent'}
+    for topic, msgtype in types.items():
+        if topic not in skip:
+            bag.add_topic('/' + topic, msgtype)
+    if io.CONFIG not in skip:
+        for node in ('plant', 'observer', 'controller'):
+            bag.write('/config', START, serialize(T['std_msgs/msg/String'](
+                io.config_message(node, values).data)))
+    for k, t in enumerate(trace.t):
+        ns, log = int(round(t * 1e9)), START + k * 1_000_000 + 1000
+        flags = float(trace['saturated'][k]) + 2.0 * float(trace['held'][k])
+        messages = {
+            io.STATE: vector3(ns, (trace['x1'][k], trace['x2'][k], trace['x3'][k])),
+            io.DISTURBANCE: vector3(ns, (trace['d'][k], 0.0, t)),
+            io.ESTIMATE: twist(ns, (trace['d_hat_f'][k], trace['d_hat_f_dot'][k],
+                                    trace['d_hat'][k], trace['s_o'][k], 0.0, 0.0)),
+            io.DIAGNOSTICS: twist(ns, (trace['u'][k], trace['udot'][k], trace['s'][k],
+                                       trace['sigma'][k], trace['w'][k], flags)),
+            io.COMMAND: T['std_msgs/msg/Float64'](trace['u'][k])}
+        for i, (topic, message) in enumerate(messages.items()):
+            if topic not in skip:
+                bag.write('/' + topic, log + i * 10, serialize(message))
+        if k % 250 == 249:
+            bag.flush()                            # as the recorder does, every 0.25 s
+        if change and k == change[0] - 1:         # set between samples k-1 and k
+            bag.write('/parameter_events', log + 100, serialize(parameter_event(change[1])))
+    bag.close()
+    return path
+
+
+def parameter_event(changes):
+    value = T['rcl_interfaces/msg/ParameterValue']
+    parameters = [T['rcl_interfaces/msg/Parameter'](name, value(
+        type=3, bool_value=False, integer_value=0, double_value=v, string_value='',
+        byte_array_value=np.array([], dtype=np.uint8),
+        bool_array_value=np.array([], dtype=bool),
+        integer_array_value=np.array([], dtype=np.int64),
+        double_array_value=np.array([], dtype=np.float64), string_array_value=[]))
+        for name, v in changes.items()]
+    return T['rcl_interfaces/msg/ParameterEvent'](
+        stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0), node='/controller',
+        new_parameters=[], changed_parameters=parameters, deleted_parameters=[])
+
+
+@pytest.fixture(scope='module')
+def lockstep():
+    values = validate({**for_example(1), 'mode': 'lockstep'})
+    return values, simulate(EXAMPLES[1](), values, duration=2.0)
+
+
+def test_a_bag_of_an_offline_run_analyses_back_to_that_run(tmp_path, lockstep):
+    values, trace = lockstep
+    run = load_run(write_bag(tmp_path / 'bag', trace, values))
+    assert run.missing == [] and run.notes == [] and run.changes == []
+    assert dict(run.params) == dict(values)
+    np.testing.assert_allclose(run.trace.t, trace.t, rtol=0, atol=1e-15)   # stamps are ns
+    for name in ('x1', 'x2', 'x3', 'u', 'd', 'd_hat_f', 's', 'sigma', 'saturated'):
+        np.testing.assert_array_equal(run.trace[name], trace[name], err_msg=name)
+    # ṡ is not sent; the analysis derives it as w - λ s
+    np.testing.assert_allclose(run.trace['s_dot'], trace['s_dot'], rtol=0, atol=1e-12)
+
+
+def test_analyze_writes_the_simulator_outputs_and_marks_a_change(tmp_path, lockstep, capsys):
+    values, _ = lockstep
+    change = {'kappa': 3.0}
+    replay = simulate(EXAMPLES[1](), values, duration=2.0, schedule={700: change})
+    bag = write_bag(tmp_path / 'bag', replay, values, change=(700, change))
+    out = tmp_path / 'analysis'
+    assert cli.main(['analyze', str(bag), '--out', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert 't = 0.700 s: controller kappa = 3.0' in printed
+    assert 'max |x - x_ref| = 0.000e+00' in printed        # the reference replays the change
+    document = json.loads((out / 'metrics.json').read_text())
+    assert document['parameter_changes'] == [
+        {'t': 0.7, 'k': 700, 'node': 'controller', 'parameters': change}]
+    assert document['reference']['max_state_deviation'] == 0.0
+    names = {p.name for p in out.iterdir()}
+    assert {'trace.csv', 'metrics.json', 'fig1_states.png', 'fig2_control.png',
+            'fig3_surfaces.png', 'observer_ex1.png'} <= names
+    header = (out / 'trace.csv').read_text().splitlines()[0].split(',')
+    simulated = tmp_path / 'sim'
+    assert cli.main(['simulate', '--duration', '0.01', '--out', str(simulated)]) == 0
+    assert header == (simulated / 'trace.csv').read_text().splitlines()[0].split(',')
+
+
+def test_a_bag_missing_a_topic_is_analysed_with_what_it_has(tmp_path, lockstep, capsys):
+    values, trace = lockstep
+    bag = write_bag(tmp_path / 'bag', trace, values, skip=(io.ESTIMATE, io.CONFIG))
+    assert cli.main(['analyze', str(bag), '--out', str(tmp_path / 'a')]) == 0
+    printed = capsys.readouterr().out
+    assert 'no /estimate in the bag: the observer signals are empty' in printed
+    assert 'no /config in the bag' in printed and 'Example 1' in printed
+    run = load_run(bag)
+    assert np.all(np.isnan(run.trace['d_hat_f']))
+    np.testing.assert_array_equal(run.trace['u'], trace['u'])
+    document = json.loads((tmp_path / 'a' / 'metrics.json').read_text())
+    assert set(document['bag']['missing_topics']) == {'/estimate', '/config'}
+
+
+def test_compare_puts_two_tunings_side_by_side(tmp_path, lockstep, capsys):
+    values, trace = lockstep
+    other = validate({**values, 'kappa': 3.0})
+    first = write_bag(tmp_path / 'kappa2', trace, values)
+    second = write_bag(tmp_path / 'kappa3', simulate(EXAMPLES[1](), other, duration=2.0), other)
+    out = tmp_path / 'cmp'
+    assert cli.main(['compare', str(first), str(second), '--out', str(out)]) == 0
+    rows = json.loads((out / 'compare.json').read_text())['runs']
+    assert [row['bag'] for row in rows] == [str(first), str(second)]
+    assert rows[0]['max_abs_u'] != rows[1]['max_abs_u']
+    assert (out / 'compare_states.png').read_bytes()[:4] == b'\x89PNG'
+    assert 'kappa3' in capsys.readouterr().out
+
+
+def bad_bags(root, lockstep):
+    values, trace = lockstep
+    (root / 'empty').mkdir()
+    (root / 'file.txt').write_text('not a bag\n')
+    (root / 'junk').mkdir()
+    (root / 'junk' / 'notes.txt').write_text('hello\n')
+    good = write_bag(root / 'truncated', trace, values)
+    (mcap,) = good.glob('*.mcap')
+    mcap.write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])
+    killed = write_bag(root / 'killed', trace, values)
+    (killed / 'metadata.yaml').unlink()
+    (root / 'badmeta').mkdir()
+    (root / 'badmeta' / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2\n')
+    return {'missing': (root / 'nope', 'no such bag'),
+            'empty folder': (root / 'empty', 'is not a bag'),
+            'a file': (root / 'file.txt', 'is not a bag'),
+            'not a bag': (root / 'junk', 'is not a bag'),
+            'truncated': (root / 'truncated', 'nftsmc reindex'),
+            'killed': (root / 'killed', 'did not end cleanly'),
+            'bad metadata': (root / 'badmeta', 'cannot be read')}
+
+
+@pytest.mark.parametrize('case', ['missing', 'empty folder', 'a file', 'not a bag', 'truncated',
+                                  'killed', 'bad metadata'])
+def test_bad_bag_gives_one_line_and_exit_2(tmp_path, lockstep, case):
+    path, words = bad_bags(tmp_path, lockstep)[case]
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
+    result = subprocess.run([sys.executable, '-m', 'nftsmc_bringup.cli', 'analyze', str(path)],
+                            env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('nftsmc: error: '), result.stderr
+    assert words in lines[0], lines[0]
+    assert result.stdout == ''
+
+
+def test_reindex_rebuilds_a_truncated_bag_that_then_analyses(tmp_path, lockstep, capsys):
+    values, trace = lockstep
+    bag = write_bag(tmp_path / 'bag', trace, values)
+    (mcap,) = bag.glob('*.mcap')
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:int(len(data) * 0.8)])     # into the summary or the last chunk
+    (bag / 'metadata.yaml').unlink()
+    assert cli.main(['reindex', str(bag)]) == 0
+    assert 'rebuilt' in capsys.readouterr().out
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['relative_file_paths'] == ['bag_0.mcap']
+    run = load_run(bag)
+    n = run.trace.t.size
+    assert 0 < n <= trace.t.size
+    np.testing.assert_array_equal(run.trace['x1'], trace['x1'][:n])
+    assert cli.main(['reindex', str(tmp_path / 'nope')]) == 2

@@ -1,0 +1,175 @@
+"""The recorder as a real process next to the loop: complete bags, two readers, kill -9 and
+recovery, a live change in the analysis.  Each test runs in its own ROS domain."""
+import os
+import pathlib
+import signal
+import time
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader
+
+from nftsmc_bringup.analysis import load_run
+from nftsmc_bringup.tune import ParameterTool
+from nftsmc_core.params import for_example, validate
+from nftsmc_core.plants import EXAMPLES
+from nftsmc_core.sim import simulate
+from nftsmc_recorder.bag import TYPESTORE, reindex
+from nftsmc_ros import interface as io
+
+from .harness import executable, stop, wait_for
+from .test_loop import first_difference
+
+pytestmark = pytest.mark.integration
+
+STAMPED = tuple(io.FIELDS)          # state, disturbance, estimate, diagnostics
+
+
+def start_recorder(loop, *args, cwd=None):
+    process = loop.start([executable('nftsmc_recorder', 'recorder_node'), *args], 'recorder',
+                         cwd=cwd)
+    wait_for(lambda: 'recording to' in loop.log('recorder'), 30, 'the recorder to start')
+    return process
+
+
+def lockstep_run(loop, duration):
+    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
+    plant = loop.processes[-1]
+    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
+    assert plant.returncode == 0, loop.log('plant')
+    return plant
+
+
+def finish(loop, recorder):
+    """SIGINT the recorder (after the loop nodes) and wait until it has closed the bag."""
+    stop([p for p in loop.processes if p is not recorder])
+    stop([recorder], timeout=30)
+    assert recorder.returncode == 0, loop.log('recorder')
+
+
+def messages_rosbags(bag):
+    """{topic: [(log_time, decoded message)]} read with rosbags."""
+    found = {}
+    with Reader(bag) as reader:
+        for connection, log_time, data in reader.messages():
+            found.setdefault(connection.topic.lstrip('/'), []).append(
+                (log_time, TYPESTORE.deserialize_cdr(data, connection.msgtype)))
+    return found
+
+
+def messages_mcap(bag):
+    """{topic: [(log_time, decoded message)]} read with mcap + mcap-ros2-support."""
+    found = {}
+    (path,) = pathlib.Path(bag).glob('*.mcap')
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages():
+            found.setdefault(channel.topic.lstrip('/'), []).append((message.log_time, decoded))
+    return found
+
+
+def stamped_values(message):
+    """(stamp_ns, values) of a decoded stamped loop message (either reader's objects)."""
+    stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+    if hasattr(message, 'vector'):
+        v = message.vector
+        return stamp, (v.x, v.y, v.z)
+    lin, ang = message.twist.linear, message.twist.angular
+    return stamp, (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+
+
+def test_lockstep_bag_holds_every_published_message_and_two_readers_agree(make_loop, tmp_path):
+    loop = make_loop('lockstep')
+    recorder = start_recorder(loop, cwd=tmp_path)          # no arguments: like ros2 bag record
+    duration = 2.0
+    lockstep_run(loop, duration)
+    finish(loop, recorder)
+    (bag,) = tmp_path.glob('rosbag2_*')
+    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', f'{bag.name}_0.mcap']
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    published = {topic: loop.monitor.count(topic) for topic in STAMPED}
+    samples = int(duration * 1000) + 1
+    assert published == dict.fromkeys(STAMPED, samples)
+    for topic in STAMPED + (io.COMMAND, 'clock'):
+        assert counts['/' + topic] == samples, topic
+    assert counts['/config'] == 3                           # one per loop node
+    for topic in info['topics_with_message_count']:
+        meta = topic['topic_metadata']
+        assert meta['type_description_hash'] == TYPESTORE.hash_rihs01(meta['type'])
+        if meta['name'] in ('/state', '/config'):     # the plant's; each node's config
+            assert 1 <= len(meta['offered_qos_profiles']) <= 3
+            for qos in meta['offered_qos_profiles']:
+                assert qos['reliability'] == 'reliable'
+                assert qos['durability'] == 'transient_local'
+    by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
+    monitor = loop.monitor.records()
+    for topic in STAMPED:
+        sent = sorted((stamp, tuple(values)) for stamp, _, values in monitor[topic])
+        for found in (by_rosbags, by_mcap):
+            got = sorted(stamped_values(message) for _, message in found[topic])
+            assert got == sent, topic            # the same floats, bit for bit
+    for found in (by_rosbags, by_mcap):
+        commands = [message.data for _, message in found[io.COMMAND]]
+        assert sorted(commands) == sorted(v[0] for _, _, v in monitor[io.DIAGNOSTICS])
+        assert [t for t, _ in found['state']] == sorted(t for t, _ in found['state'])
+    assert [t for t, _ in by_rosbags['state']] == [t for t, _ in by_mcap['state']]
+
+
+def test_kill_9_loses_at_most_the_last_second_and_reindex_recovers(loop, tmp_path):
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(loop, '-o', str(bag))
+    loop.start_loop('-p', 'duration:=8.0', subscribers=4)
+    plant = loop.processes[-1]
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 4000, 60, '4 s of loop')
+    os.killpg(recorder.pid, signal.SIGKILL)
+    killed_at = time.time_ns()
+    recorder.wait()
+    wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
+    assert not (bag / 'metadata.yaml').exists()
+    kept = reindex(bag)
+    assert kept['messages'] > 0 and (bag / 'metadata.yaml').is_file()
+    by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
+    for topic in STAMPED:
+        wanted = {stamp for stamp, received, _ in loop.monitor.records()[topic]
+                  if received <= killed_at - 1_000_000_000}
+        assert len(wanted) > 2000, topic
+        for found in (by_rosbags, by_mcap):
+            stamps = {stamped_values(message)[0] for _, message in found[topic]}
+            assert wanted <= stamps, (topic, len(wanted - stamps))
+    assert len(by_rosbags['state']) == len(by_mcap['state']) == kept['topics']['/state']
+
+
+def test_a_live_kappa_change_shows_in_the_analysis_at_its_sample(make_loop, tmp_path):
+    loop = make_loop('lockstep')
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(loop, '-o', str(bag))
+    duration = 3.0
+    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
+    wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 1000, 60, '1000 lockstep samples')
+    tool = ParameterTool('controller', context=loop.context)
+    successful, reason = tool.set({'kappa': 3.0})
+    tool.close()
+    assert successful, reason
+    plant = loop.processes[-1]
+    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
+    finish(loop, recorder)
+    run = load_run(bag)
+    (change,) = run.changes
+    assert change['node'] == 'controller' and change['parameters'] == {'kappa': 3.0}
+    values = validate({**for_example(1), 'mode': 'lockstep'})
+    unchanged = simulate(EXAMPLES[1](), values, duration=duration)
+    k = first_difference(run.trace, unchanged)
+    assert k is not None and k >= 1000
+    # the mark is the first state recorded after the event: the sample the controller
+    # worked on next, or the one in flight
+    assert abs(change['k'] - k) <= 2, (change['k'], k)
+    assert change['t'] == pytest.approx(run.trace.t[change['k']])
+    replay = simulate(EXAMPLES[1](), values, duration=duration, schedule={k: {'kappa': 3.0}})
+    np.testing.assert_allclose(run.trace['u'], replay['u'], rtol=0, atol=1e-9)
+    assert run.params['kappa'] == for_example(1)['kappa']      # the scenario at the start

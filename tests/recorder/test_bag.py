@@ -1,0 +1,128 @@
+"""The bag format side of recording, without ROS: rosbag2 layout and metadata, two readers,
+and why the writer flushes: a SIGKILLed writer's bag is rebuilt by reindex."""
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader
+
+from nftsmc_recorder.bag import TYPESTORE, BagError, BagWriter, reindex
+
+FLOAT64 = 'std_msgs/msg/Float64'
+
+
+def float64(value):
+    return TYPESTORE.serialize_cdr(TYPESTORE.types[FLOAT64](data=value), FLOAT64)
+
+
+def read_both(bag):
+    """[(topic, log_time, value)] from rosbags and from mcap + mcap-ros2-support."""
+    with Reader(bag) as reader:
+        by_rosbags = [(c.topic, t, TYPESTORE.deserialize_cdr(d, c.msgtype).data)
+                      for c, t, d in reader.messages()]
+    (path,) = pathlib.Path(bag).glob('*.mcap')
+    with open(path, 'rb') as stream:
+        by_mcap = [(channel.topic, message.log_time, decoded.data) for _, channel, message, decoded
+                   in make_reader(stream, decoder_factories=[DecoderFactory()])
+                   .iter_decoded_messages()]
+    return by_rosbags, by_mcap
+
+
+def test_layout_metadata_and_channel_metadata_are_rosbag2_s(tmp_path):
+    bag = BagWriter(tmp_path / 'run')
+    bag.add_topic('/command', FLOAT64)
+    sent = [('/command', 10 ** 18 + i, float(i) / 3) for i in range(100)]
+    for topic, t, value in sent:
+        bag.write(topic, t, float64(value))
+    bag.close({'note': 'x'})
+    assert sorted(p.name for p in (tmp_path / 'run').iterdir()) == ['metadata.yaml',
+                                                                  'run_0.mcap']
+    info = yaml.safe_load((tmp_path / 'run' / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    assert info['relative_file_paths'] == ['run_0.mcap'] and info['message_count'] == 100
+    assert info['custom_data'] == {'note': 'x'}
+    (topic,) = info['topics_with_message_count']
+    assert topic['topic_metadata']['type_description_hash'] == TYPESTORE.hash_rihs01(FLOAT64)
+    by_rosbags, by_mcap = read_both(tmp_path / 'run')
+    assert by_rosbags == by_mcap == sent
+    with open(tmp_path / 'run' / 'run_0.mcap', 'rb') as stream:
+        channel, = make_reader(stream).get_summary().channels.values()
+    assert set(channel.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
+    assert channel.metadata['topic_type_hash'] == TYPESTORE.hash_rihs01(FLOAT64)
+    with pytest.raises(BagError, match='exists already'):
+        BagWriter(tmp_path / 'run')
+
+
+WRITER = textwrap.dedent('''
+    import sys, time
+    from nftsmc_recorder.bag import TYPESTORE, BagWriter
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    path, flushing = sys.argv[1], sys.argv[2] == 'flush'
+    data = lambda v: TYPESTORE.serialize_cdr(TYPESTORE.types['std_msgs/msg/Float64'](data=v),
+                                             'std_msgs/msg/Float64')
+    if flushing:
+        bag = BagWriter(path)
+        bag.add_topic('/command', 'std_msgs/msg/Float64')
+        write, flush = (lambda t, d: bag.write('/command', t, d)), bag.flush
+    else:                                   # rosbags' own writer, as it comes
+        bag = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        bag.open()
+        connection = bag.add_connection('/command', 'std_msgs/msg/Float64',
+                                        typestore=TYPESTORE)
+        write, flush = (lambda t, d: bag.write(connection, t, d)), (lambda: None)
+    next_flush = time.monotonic() + 0.25
+    i = 0
+    print('writing', flush=True)
+    while True:                             # 2 kHz of 8-byte commands until killed
+        write(time.time_ns(), data(float(i)))
+        i += 1
+        if time.monotonic() >= next_flush:
+            flush()
+            next_flush += 0.25
+        time.sleep(0.0005)
+''')
+
+
+def kill_writer_after(tmp_path, mode, seconds):
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
+    process = subprocess.Popen([sys.executable, '-c', WRITER, str(tmp_path / mode), mode],
+                               env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout.readline().strip() == 'writing'
+        time.sleep(seconds)                 # let it write for a while: the run to lose
+    finally:
+        process.send_signal(signal.SIGKILL)
+        killed_at = time.time_ns()
+        process.wait()
+    return tmp_path / mode, killed_at
+
+
+def test_sigkill_of_the_flushing_writer_loses_at_most_the_last_second(tmp_path):
+    bag, killed_at = kill_writer_after(tmp_path, 'flush', 3.0)
+    assert not (bag / 'metadata.yaml').exists()
+    kept = reindex(bag)
+    assert kept['damaged']                    # the open chunk was cut off
+    by_rosbags, by_mcap = read_both(bag)
+    assert by_rosbags == by_mcap
+    times = [t for _, t, _ in by_rosbags]
+    values = [v for _, _, v in by_rosbags]
+    assert values == [float(i) for i in range(len(values))]     # a gapless prefix
+    assert killed_at - times[-1] <= 1_000_000_000, (killed_at - times[-1]) / 1e9
+    assert len(values) > 1000
+    assert list((bag).glob('*.damaged')), 'the original file is kept'
+
+
+def test_rosbags_writer_as_it_comes_loses_everything_on_sigkill(tmp_path):
+    """Why BagWriter flushes: the same kill leaves rosbags' own writer with nothing."""
+    bag, _ = kill_writer_after(tmp_path, 'plain', 1.5)
+    kept = reindex(bag)
+    assert kept['messages'] == 0
