@@ -28,10 +28,18 @@ services:
   controller:
     <<: *node
     command: [ros2, run, nftsmc_controller, controller_node, --ros-args, --params-file, *params]
+  recorder:
+    <<: *node
+    # bags land in docker/bags/ on the host, one rosbag2_<date>-<time> folder a run
+    working_dir: /bags
+    volumes: ["./bags:/bags"]
+    command: [ros2, run, nftsmc_recorder, recorder_node]
+    stop_grace_period: 15s      # it writes what is queued and closes the bag
   plant:
     <<: *node
-    depends_on: [observer, controller]
-    command: [ros2, run, nftsmc_plant, plant_node, --ros-args, --params-file, *params]
+    depends_on: [observer, controller, recorder]
+    command: [ros2, run, nftsmc_plant, plant_node, --ros-args, --params-file, *params,
+              -p, wait_for_subscribers:=3]
   tune:
     <<: *node
     profiles: [tools]

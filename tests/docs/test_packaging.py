@@ -63,6 +63,25 @@ def test_compose_services_run_installed_executables_and_config():
         config = params.split('/share/nftsmc_bringup/')[1].replace('${EXAMPLE:-1}', '1')
         assert (SRC / 'nftsmc_bringup' / config).is_file()
     assert compose['networks']['loop']['internal'] is True
+    recorder = services['recorder']['command']
+    assert recorder[:4] == ['ros2', 'run', 'nftsmc_recorder', 'recorder_node']
+    assert 'recorder_node' in console_scripts('nftsmc_recorder')
+    assert 'wait_for_subscribers:=3' in services['plant']['command']
+
+
+def test_launch_file_records_by_default_with_the_recorder_executable():
+    text = (SRC / 'nftsmc_bringup' / 'launch' / 'nftsmc.launch.py').read_text()
+    assert "package='nftsmc_recorder', executable='recorder_node'" in text
+    assert "DeclareLaunchArgument('record', default_value='true'" in text
+    assert 'recorder_node' in console_scripts('nftsmc_recorder')
+
+
+def test_pypi_only_dependencies_are_pinned_alike_in_requirements_and_dockerfile():
+    pins = dict(line.split('==') for line in (ROOT / 'requirements.txt').read_text().split()
+                if '==' in line and not line.startswith('#'))
+    dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
+    for name in ('rosbags', 'mcap', 'mcap-ros2-support'):
+        assert f'{name}=={pins[name]}' in dockerfile, name
 
 
 def test_dockerfile_copies_what_exists_and_launches_the_bringup():

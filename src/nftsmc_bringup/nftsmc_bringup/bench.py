@@ -38,7 +38,14 @@ EXAMPLE = 1
 
 
 def add_parser(commands):
-    """Register ``bench`` on the CLI's subparsers object ``commands``."""
+    """Register ``bench`` and ``bench-record`` on the CLI's subparsers ``commands``."""
+    cmd = commands.add_parser(
+        'bench-record', help="the recorder's bag writer: messages/s and MB/s to disk")
+    cmd.add_argument('--samples', type=_positive_int, default=100_000,
+                     help='loop samples to write, 5 messages each (default 100000)')
+    cmd.add_argument('--dir', metavar='DIR', default=None,
+                     help='where to write the bag (default a temporary folder)')
+    cmd.set_defaults(run=_bench_record)
     cmd = commands.add_parser(
         'bench', help='simulated seconds per wall second: single, batch and solve_ivp paths')
     cmd.add_argument('--runs', type=_positive_int, default=1000,
@@ -256,3 +263,43 @@ def _cpu_model():
         pass
     return platform.processor() or 'unknown CPU'
 
+
+def _bench_record(args):
+    """Write ``samples`` loop samples (state, disturbance, estimate, diagnostics, command:
+    the loop's real message sizes) through BagWriter with a flush every 0.25 s, as the
+    recorder's writer thread does, and print the rates."""
+    import tempfile
+    from rclpy.serialization import serialize_message
+    from nftsmc_recorder.bag import BagWriter
+    from nftsmc_ros import interface as io
+    topics = {'/state': io.state_message(1, (1.0, 2.0, 3.0)),
+              '/disturbance': io.disturbance_message(1, 0.1, 0.2, 0.3),
+              '/estimate': io.pack(io.ESTIMATE, 1, range(6)),
+              '/diagnostics': io.pack(io.DIAGNOSTICS, 1, range(6)),
+              '/command': io.command_message(1.0)}
+    payloads = [(topic, serialize_message(msg)) for topic, msg in topics.items()]
+    types = {topic: f'{type(msg).__module__.split(".")[0]}/msg/{type(msg).__name__}'
+             for topic, msg in topics.items()}
+    with tempfile.TemporaryDirectory(dir=args.dir) as folder:
+        bag = BagWriter(os.path.join(folder, 'bench'))
+        for topic, msgtype in types.items():
+            bag.add_topic(topic, msgtype)
+        start = time.perf_counter()
+        next_flush = start + 0.25
+        t = time.time_ns()
+        for k in range(args.samples):
+            for topic, data in payloads:
+                bag.write(topic, t + k * 1_000_000, data)
+            if k % 64 == 0 and time.perf_counter() >= next_flush:
+                bag.flush()
+                next_flush += 0.25
+        bag.close()
+        wall = time.perf_counter() - start
+        size = os.path.getsize(bag.storage_path)
+    messages = args.samples * len(payloads)
+    print(f'bag writer: {messages} messages ({args.samples} loop samples) in {wall:.2f} s: '
+          f'{messages / wall:,.0f} messages/s, {size / wall / 1e6:.1f} MB/s '
+          f'({size / 1e6:.1f} MB, {size / messages:.0f} B per message on disk)')
+    print(f'  headroom at 1 kHz (5 messages per sample): {messages / wall / 5000:.1f}x; '
+          f'machine: {os.cpu_count()} CPUs, Python {platform.python_version()}')
+    return 0

@@ -20,7 +20,7 @@ from nftsmc_core import params as schema
 
 from .errors import CliError
 
-__all__ = ['add_parser', 'NODES', 'RECORDER', 'main_job', 'summary_lines', 'executable_argv', 'node_command', 'write_node_params', 'example_config_header',
+__all__ = ['add_parser', 'NODES', 'RECORDER', 'main_job', 'summary_lines', 'cpu_seconds', 'executable_argv', 'node_command', 'write_node_params', 'example_config_header',
            'ros_environment', 'stop_processes', 'prepare_node_process']
 
 # (package, executable, node) in start order: observer and controller listen before the
@@ -156,10 +156,14 @@ def main_job(values, params_file, out, env, duration):
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     previous = {number: signal.signal(number, _interrupt)       # even where SIGINT was
                 for number in (signal.SIGINT, signal.SIGTERM)}      # ignored (a `&` job)
-    monitor = Monitor(values['mode'], topics=(io.DIAGNOSTICS,))  # to see the run's end
+    # In lockstep the monitor counts the answers still in flight after the plant's last
+    # sample; in realtime it only watches the graph (every subscription costs the loop CPU)
+    watched = (io.DIAGNOSTICS,) if values['mode'] == 'lockstep' else ()
+    monitor = Monitor(values['mode'], topics=watched)
     spinner = Spinner(monitor)
     bag = os.path.join(out, 'bag')
     recorder, loop, logs = [], [], []
+    baseline = {}
     interrupted = False
     try:
         package, executable, name = RECORDER
@@ -170,8 +174,10 @@ def main_job(values, params_file, out, env, duration):
         logs.append(log)
         for package, executable, node in NODES:
             if node == 'plant':
-                _wait_until(lambda: _ready_to_record(monitor) or _any_ended(loop + recorder),
-                            30.0)
+                _wait_until(lambda: _ready_to_record(monitor, len(watched))
+                            or _any_ended(loop + recorder), 30.0)
+                baseline = {n: cpu_seconds(p.pid) for n, p in zip(
+                    [n for _, _, n in NODES] + [RECORDER[2]], loop + recorder)}
             process, log = _start(node_command(package, executable, params_file), env,
                                   os.path.join(out, f'{node}.log'))
             loop.append(process)
@@ -185,6 +191,10 @@ def main_job(values, params_file, out, env, duration):
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        # CPU from the plant's start on (the plant's own start-up included)
+        cpu = {name: _used_since(cpu_seconds(process.pid), baseline.get(name))
+               for name, process in zip([n for _, _, n in NODES] + [RECORDER[2]],
+                                        loop + recorder)}
         codes = stop_processes(loop)
         codes += stop_processes(recorder, RECORDER_STOP_TIMEOUT)  # last: it drains, closes
         for log in logs:
@@ -213,14 +223,38 @@ def main_job(values, params_file, out, env, duration):
     with open(path) as stream:
         document = json.load(stream)
     document['node_exit_codes'] = status
+    wall = max(timing.get('samples', 0) / values['rate_hz'], 1e-9)
+    document['cpu'] = {name: {'seconds': seconds, 'share_of_one_core_during_run':
+                              None if seconds is None else seconds / wall}
+                       for name, seconds in cpu.items()}
     from .report import write_json
     write_json(path, document)
     print('\n'.join(summary_lines(metrics, timing, values)))
+    if values['mode'] == 'realtime':
+        print('  CPU, share of one core over the run: ' + ', '.join(
+            f'{name} {entry["share_of_one_core_during_run"]:.0%}'
+            for name, entry in document['cpu'].items() if entry['seconds'] is not None))
     for note in notes + run.notes:
         print(f'  note: {note}')
     print(f'  wrote {out}/: bag/ (rosbag2, MCAP), trace.csv, metrics.json, figures, node logs, '
           'params.yaml')
     return 130 if interrupted else (1 if failed else 0)
+
+
+def cpu_seconds(pid):
+    """User + system CPU seconds a live process used so far (/proc), or None."""
+    try:
+        with open(f'/proc/{pid}/stat') as stream:
+            fields = stream.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def _used_since(now, before):
+    if now is None:
+        return None
+    return now - (before or 0.0)
 
 
 def _complete_bag(bag):
@@ -235,12 +269,12 @@ def _complete_bag(bag):
     return [f'the recorder did not close the bag; rebuilt it ({kept["messages"]} messages)']
 
 
-def _ready_to_record(monitor):
+def _ready_to_record(monitor, monitoring):
     """Observer and controller are up, and the recorder subscribed to their outputs."""
     from nftsmc_ros import interface as io
     return (monitor.publishers_ready()
             and monitor.count_subscribers(io.ESTIMATE) >= 2        # controller, recorder
-            and monitor.count_subscribers(io.DIAGNOSTICS) >= 2     # monitor, recorder
+            and monitor.count_subscribers(io.DIAGNOSTICS) >= 1 + monitoring   # recorder
             and monitor.count_subscribers(io.COMMAND) >= 1)        # recorder
 
 

@@ -55,6 +55,9 @@ class Recorder(Node):
         self.max_backlog = self.declare_parameter('max_backlog', 1_000_000, ParameterDescriptor(
             description='messages queued for the disk before new ones are dropped',
             read_only=True)).value
+        self.niceness = self.declare_parameter('niceness', 10, ParameterDescriptor(
+            description='process priority: above 0 yields the CPU to the loop nodes (its '
+                        'queue absorbs the delay)', read_only=True)).value
         topics = self.declare_parameter('topics', list(RECORDED_TOPICS), ParameterDescriptor(
             description='topics to record', read_only=True)).value
         if not self.flush_period > 0 or self.max_backlog < 1:

@@ -80,7 +80,7 @@ def run_node(node_class, args=None):
     try:
         node = node_class()
         params = getattr(node, 'params', None)    # the recorder has no schema parameters
-        raise_priority(node, params.values['niceness'] if params else 0)
+        raise_priority(node, params.values['niceness'] if params else node.niceness)
         executor = make_executor()
         executor.add_node(node)
         spin(executor, node.context, lambda: node.exit_status is None and not stop.is_set())
