@@ -153,15 +153,17 @@ def test_a_bag_missing_a_topic_is_analysed_with_what_it_has(tmp_path, lockstep, 
 def test_compare_puts_two_tunings_side_by_side(tmp_path, lockstep, capsys):
     values, trace = lockstep
     other = validate({**values, 'kappa': 3.0})
-    first = write_bag(tmp_path / 'kappa2', trace, values)
+    first = write_bag(tmp_path / 'kappa1', trace, values)
     second = write_bag(tmp_path / 'kappa3', simulate(EXAMPLES[1](), other, duration=2.0), other)
     out = tmp_path / 'cmp'
     assert cli.main(['compare', str(first), str(second), '--out', str(out)]) == 0
     rows = json.loads((out / 'compare.json').read_text())['runs']
     assert [row['bag'] for row in rows] == [str(first), str(second)]
+    assert [row['parameters'] for row in rows] == [{'kappa': values['kappa']}, {'kappa': 3.0}]
     assert rows[0]['max_abs_u'] != rows[1]['max_abs_u']
     assert (out / 'compare_states.png').read_bytes()[:4] == b'\x89PNG'
-    assert 'kappa3' in capsys.readouterr().out
+    table = capsys.readouterr().out
+    assert table.startswith('| bag | kappa | law |') and 'kappa3' in table
 
 
 def bad_bags(root, lockstep):
@@ -205,14 +207,28 @@ def test_reindex_rebuilds_a_truncated_bag_that_then_analyses(tmp_path, lockstep,
     bag = write_bag(tmp_path / 'bag', trace, values)
     (mcap,) = bag.glob('*.mcap')
     data = mcap.read_bytes()
-    mcap.write_bytes(data[:int(len(data) * 0.8)])     # into the summary or the last chunk
+    mcap.write_bytes(data[:len(data) // 2])            # through a chunk of the data section
     (bag / 'metadata.yaml').unlink()
     assert cli.main(['reindex', str(bag)]) == 0
-    assert 'rebuilt' in capsys.readouterr().out
+    assert 'the incomplete end was dropped' in capsys.readouterr().out
+    assert (bag / 'bag_0.mcap.damaged').read_bytes() == data[:len(data) // 2]
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['version'] == 9 and info['relative_file_paths'] == ['bag_0.mcap']
     run = load_run(bag)
     n = run.trace.t.size
-    assert 0 < n <= trace.t.size
+    assert 0 < n < trace.t.size
     np.testing.assert_array_equal(run.trace['x1'], trace['x1'][:n])
     assert cli.main(['reindex', str(tmp_path / 'nope')]) == 2
+
+
+def test_an_output_that_cannot_be_written_gives_one_line(tmp_path, lockstep):
+    values, trace = lockstep
+    bag = write_bag(tmp_path / 'bag', trace, values)
+    (tmp_path / 'file').write_text('x')
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
+    result = subprocess.run([sys.executable, '-m', 'nftsmc_bringup.cli', 'analyze', str(bag),
+                             '--out', str(tmp_path / 'file' / 'sub')],
+                            env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('nftsmc: error: '), result.stderr

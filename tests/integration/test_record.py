@@ -108,6 +108,11 @@ def test_lockstep_bag_holds_every_published_message_and_two_readers_agree(make_l
                 assert qos['reliability'] == 'reliable'
                 assert qos['durability'] == 'transient_local'
     by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
+    for found in (by_rosbags, by_mcap):      # each node's whole parameter set, latched
+        configs = dict(io.read_config(message.data) for _, message in found['config'])
+        assert sorted(configs) == ['controller', 'observer', 'plant']
+        assert configs['controller']['kappa'] == for_example(1)['kappa']
+        assert configs['plant']['mode'] == 'lockstep'
     monitor = loop.monitor.records()
     for topic in STAMPED:
         sent = sorted((stamp, tuple(values)) for stamp, _, values in monitor[topic])

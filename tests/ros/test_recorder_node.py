@@ -7,6 +7,7 @@ import pytest
 import rclpy
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 import yaml
 
 from nftsmc_recorder.recorder_node import Recorder
@@ -47,9 +48,7 @@ def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path
     slow_disk(recorder, 0.002)
     recorder._subscribe('/state', [publisher_info()])
     keep = recorder.subscriptions_by_topic['/state'].callback
-    data = io.state_message(1, (1.0, 2.0, 3.0))
-    from rclpy.serialization import serialize_message
-    raw = serialize_message(data)
+    raw = serialize_message(io.state_message(1, (1.0, 2.0, 3.0)))
     for _ in range(500):
         keep(raw)
     # 500 messages queued in far less than the 1 s the slow disk needs for them
@@ -60,6 +59,8 @@ def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path
         'rosbag2_bagfile_information']
     assert info['message_count'] == 500
     assert int(info['custom_data']['nftsmc.recorder.peak_backlog']) == recorder.peak_backlog
+    assert float(info['custom_data']['nftsmc.recorder.peak_backlog_age_s']) > 0.05
+    assert info['custom_data']['nftsmc.recorder.lost_in_middleware'] == '0'
     recorder.destroy_node()
 
 
@@ -69,7 +70,6 @@ def test_past_max_backlog_new_messages_are_dropped_and_counted(ros, tmp_path):
     slow_disk(recorder, 0.01)
     recorder._subscribe('/state', [publisher_info()])
     keep = recorder.subscriptions_by_topic['/state'].callback
-    from rclpy.serialization import serialize_message
     raw = serialize_message(io.state_message(1, (1.0, 2.0, 3.0)))
     for _ in range(300):
         keep(raw)

@@ -97,8 +97,10 @@ def loop_timing(records, rate_hz):
     if stamps.size < 2:
         return result
     periods = period[1:]
+    # a sample the plant skipped or the record lost looks the same here: a long period
     result.update(period_mean_ms=float(periods.mean()), period_std_ms=float(periods.std()),
-                  period_max_ms=float(periods.max()))
+                  period_max_ms=float(periods.max()),
+                  long_periods=int(np.sum(periods > 1.5 * result['nominal_period_ms'])))
     answered = latency[np.isfinite(latency)]
     result['commands'] = int(answered.size)
     result['missing_commands'] = int(stamps.size - answered.size)

@@ -76,9 +76,9 @@ def load_run(path, example=None):
             if topic in raw:
                 raw[topic].append((received, bytes(data)))
             elif topic == io.CONFIG:
-                configs.append((received, deserialize_message(bytes(data), String).data))
+                configs.append((received, _decode(data, String, topic).data))
             elif topic == 'parameter_events':
-                events.append((received, deserialize_message(bytes(data), ParameterEvent)))
+                events.append((received, _decode(data, ParameterEvent, topic)))
     except (ReaderError, OSError, ValueError, KeyError) as exc:
         raise CliError(f'{path}: the storage file is damaged ({str(exc).splitlines()[0]}); '
                        + REINDEX_HINT.format(path=path)) from None
@@ -92,13 +92,24 @@ def load_run(path, example=None):
                        f'(topics: {", ".join(sorted(counts)) or "none"})')
     notes = [f'no /{topic} in the bag: {EXPECTED_TOPICS[topic]}' for topic in missing]
     params = _scenario(configs, example, notes)
-    records = decode_records(raw)
+    try:
+        records = decode_records(raw)
+    except Exception as exc:        # rclpy raises its own types for undecodable CDR
+        raise CliError(f'{path}: a loop message cannot be decoded ({type(exc).__name__}: '
+                       f'{str(exc).splitlines()[0] if str(exc) else ""})') from None
     run = RecordedRun(str(path), params, records, [], counts, missing, notes, custom)
     run.trace = trace_from_records(records, params, {
         'plant': params['model'], 'example': run.example, 'mode': params['mode'],
         'params': dict(params), 'bag': str(path)})
     run.changes = _changes(events, records[io.STATE], run.trace, params['rate_hz'])
     return run
+
+
+def _decode(data, kind, topic):
+    try:
+        return deserialize_message(bytes(data), kind)
+    except Exception:                # rclpy raises its own types for undecodable CDR
+        raise CliError(f'a /{topic} message cannot be decoded as {kind.__name__}') from None
 
 
 def _scenario(configs, example, notes):
@@ -192,7 +203,10 @@ def write_analysis(run, out, reference=True):
 
 def run_timing(run):
     if run.params['mode'] == 'realtime':
-        return loop_timing(run.records, run.params['rate_hz'])
+        timing = loop_timing(run.records, run.params['rate_hz'])
+        timing['measured_at'] = ('the recorder callback (wall clock): latency includes the '
+                                 "recorder's own wake-up delay")
+        return timing
     states = run.records[io.STATE]
     timing = {'samples': len(states)}
     if len(states) > 1:

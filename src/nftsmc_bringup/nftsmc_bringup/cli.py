@@ -219,6 +219,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         print('nftsmc: interrupted', file=sys.stderr)
         return 130
+    except OSError as exc:          # an output that cannot be written: say which, no trace
+        where = f'{exc.filename}: ' if exc.filename else ''
+        print(f'nftsmc: error: {where}{exc.strerror or exc}', file=sys.stderr)
+        return 1
 
 
 if __name__ == '__main__':

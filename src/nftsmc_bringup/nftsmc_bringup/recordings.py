@@ -61,6 +61,9 @@ def _compare(args):
     from .report import write_comparison
     runs = [load_run(path) for path in args.bags]
     out = args.out or os.path.join('out', time.strftime('compare-%Y%m%d-%H%M%S'))
+    # the tunings: every parameter whose value differs between the runs
+    differing = [name for name in runs[0].params
+                 if len({repr(run.params[name]) for run in runs}) > 1]
     rows = []
     for run in runs:
         metrics = compute_metrics(run.trace)
@@ -70,8 +73,9 @@ def _compare(args):
                          'settle_time', 'x_final_norm', 'max_abs_u',
                          'rms_observer_error_filtered')},
                      'latency_p99_ms': timing.get('latency_p99_ms'),
-                     'late_fraction': timing.get('late_fraction')})
-    table = write_comparison(runs, rows, out)
+                     'late_fraction': timing.get('late_fraction'),
+                     'parameters': {name: run.params[name] for name in differing}})
+    table = write_comparison(runs, rows, out, differing)
     print(table)
     print(f'  wrote {out}/ (compare.md, compare.json, compare_states.png)')
     return 0

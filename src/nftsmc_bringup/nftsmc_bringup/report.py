@@ -160,10 +160,16 @@ def write_run(trace, out_dir, reference=None, marks=(), extra=None, timing=None)
     return metrics
 
 
-def write_comparison(runs, rows, out_dir):
-    """compare.md / compare.json of recorded runs and one overlay figure; returns the table."""
+def write_comparison(runs, rows, out_dir, parameters=()):
+    """compare.md / compare.json of recorded runs and one overlay figure; returns the table.
+
+    ``parameters`` (the names that differ between the runs) get a column each.
+    """
     os.makedirs(out_dir, exist_ok=True)
-    columns = [('bag', '{}'), ('law', '{}'), ('mode', '{}'), ('changes', '{}'),
+    rows_out = rows
+    rows = [{**row, **row['parameters']} for row in rows]
+    columns = [('bag', '{}'), *((name, '{}') for name in parameters), ('law', '{}'),
+               ('mode', '{}'), ('changes', '{}'),
                ('settle_time', '{:.3f}'), ('x_final_norm', '{:.3e}'), ('max_abs_u', '{:.3f}'),
                ('rms_observer_error_filtered', '{:.4f}'), ('latency_p99_ms', '{:.3f}'),
                ('late_fraction', '{:.4f}')]
@@ -175,7 +181,7 @@ def write_comparison(runs, rows, out_dir):
     table = '\n'.join(lines)
     with open(os.path.join(out_dir, 'compare.md'), 'w') as stream:
         stream.write(table + '\n')
-    write_json(os.path.join(out_dir, 'compare.json'), {'runs': rows})
+    write_json(os.path.join(out_dir, 'compare.json'), {'runs': rows_out})
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for i, run in enumerate(runs):
         trace = run.trace

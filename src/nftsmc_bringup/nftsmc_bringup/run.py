@@ -162,26 +162,23 @@ def main_job(values, params_file, out, env, duration):
     monitor = Monitor(values['mode'], topics=watched)
     spinner = Spinner(monitor)
     bag = os.path.join(out, 'bag')
-    recorder, loop, logs = [], [], []
+    started, logs = {}, []          # node name -> process, in start order
     baseline = {}
-    interrupted = False
+    interrupted, failure = False, None
     try:
-        package, executable, name = RECORDER
-        process, log = _start(node_command(package, executable, params_file,
-                                           ('-p', f'output:={bag}')),
-                              env, os.path.join(out, f'{name}.log'))
-        recorder.append(process)
-        logs.append(log)
-        for package, executable, node in NODES:
+        for package, executable, node in (RECORDER,) + NODES:
             if node == 'plant':
                 _wait_until(lambda: _ready_to_record(monitor, len(watched))
-                            or _any_ended(loop + recorder), 30.0)
-                baseline = {n: cpu_seconds(p.pid) for n, p in zip(
-                    [n for _, _, n in NODES] + [RECORDER[2]], loop + recorder)}
-            process, log = _start(node_command(package, executable, params_file), env,
-                                  os.path.join(out, f'{node}.log'))
-            loop.append(process)
+                            or _any_ended(started.values()), 30.0)
+                if started[RECORDER[2]].poll() is not None:
+                    raise _StartFailure(f'the recorder ended at start: '
+                                        f'{_last_line(os.path.join(out, "recorder.log"))}')
+                baseline = {n: cpu_seconds(p.pid) for n, p in started.items()}
+            extra = ('-p', f'output:={bag}') if node == RECORDER[2] else ()
+            started[node], log = _start(node_command(package, executable, params_file, extra),
+                                        env, os.path.join(out, f'{node}.log'))
             logs.append(log)
+        loop = [started[n] for _, _, n in NODES]
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: _any_ended(loop), limit)   # the plant ends a good run
         count = -1
@@ -190,13 +187,18 @@ def main_job(values, params_file, out, env, duration):
             time.sleep(0.1)
     except KeyboardInterrupt:
         interrupted = True
+    except _StartFailure as exc:
+        failure = str(exc)
     finally:
+        for number in previous:                # a second Ctrl-C must not cut the clean-up
+            signal.signal(number, signal.SIG_IGN)
         # CPU from the plant's start on (the plant's own start-up included)
-        cpu = {name: _used_since(cpu_seconds(process.pid), baseline.get(name))
-               for name, process in zip([n for _, _, n in NODES] + [RECORDER[2]],
-                                        loop + recorder)}
-        codes = stop_processes(loop)
-        codes += stop_processes(recorder, RECORDER_STOP_TIMEOUT)  # last: it drains, closes
+        cpu = {n: _used_since(cpu_seconds(p.pid), baseline.get(n)) for n, p in started.items()}
+        loop_names = [n for n in started if n != RECORDER[2]]
+        status = dict(zip(loop_names, stop_processes([started[n] for n in loop_names])))
+        if RECORDER[2] in started:            # last: it drains and closes the bag
+            status[RECORDER[2]], = stop_processes([started[RECORDER[2]]],
+                                                  RECORDER_STOP_TIMEOUT)
         for log in logs:
             log.close()
         spinner.stop()
@@ -204,8 +206,9 @@ def main_job(values, params_file, out, env, duration):
         rclpy.try_shutdown()
         for number, handler in previous.items():
             signal.signal(number, handler)
-    names = [n for _, _, n in NODES] + [RECORDER[2]][:len(recorder)]
-    status = dict(zip(names, codes))
+    if failure:
+        print(f'nftsmc: error: {failure}; see the node logs in {out}/', file=sys.stderr)
+        return 1
     failed = [f'{name} (exit {code})' for name, code in status.items()
               if code != 0 and not interrupted]
     if failed:
@@ -249,6 +252,19 @@ def cpu_seconds(pid):
     except OSError:
         return None
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+class _StartFailure(Exception):
+    pass
+
+
+def _last_line(path):
+    try:
+        with open(path) as stream:
+            lines = [line.strip() for line in stream if line.strip()]
+    except OSError:
+        return 'no log'
+    return lines[-1] if lines else 'no output'
 
 
 def _used_since(now, before):
@@ -303,7 +319,8 @@ def summary_lines(metrics, timing, values):
              f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]:.4f}']
     if 'latency_p50_ms' in timing:
         lines.append(f'  period {timing["period_mean_ms"]:.3f} ± {timing["period_std_ms"]:.3f} ms'
-                     f'   state->command latency p50 {timing["latency_p50_ms"]:.3f} / p99 '
+                     f'   state->command latency at the recorder p50 '
+                     f'{timing["latency_p50_ms"]:.3f} / p99 '
                      f'{timing["latency_p99_ms"]:.3f} / max {timing["latency_max_ms"]:.3f} ms'
                      f'   late {timing["late_commands"]}, missing {timing["missing_commands"]}')
     if 'steps_per_second' in timing:

@@ -94,6 +94,7 @@ class BagWriter:
         except OSError as exc:
             raise BagError(f'cannot create bag {self.path}: {exc.strerror}') from None
         self.storage_path = self._writer.storage.path
+        _fsync_directory(self.path.parent)          # the bag folder itself survives a cut
         self.connections = {}
 
     def add_topic(self, topic, msgtype, offered_qos=(), type_hash=None, msgdef=None):
@@ -118,6 +119,14 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(key, str(value))
         self._writer.close()
+        for path in (self.storage_path, self.path / 'metadata.yaml'):
+            _fsync_file(path)
+        _fsync_directory(self.path)
+
+
+def _fsync_file(path):
+    with open(path, 'rb') as stream:
+        os.fsync(stream.fileno())
 
 
 def _fsync_directory(path):
@@ -180,21 +189,22 @@ def reindex(path):
         raise BagError(f'{path} has {len(files)} .mcap files; reindex rebuilds one-file bags')
     source = files[0]
     work = path.parent / f'.{path.name}.reindex'
-    shutil.rmtree(work, ignore_errors=True)
-    work.mkdir()
-    rebuilt = None
     try:
+        shutil.rmtree(work, ignore_errors=True)    # holds only copies: the source stays put
+        work.mkdir()
         rebuilt = BagWriter(work / path.name)
         kept, damaged = _copy_records(source, rebuilt)
-        rebuilt.close({'nftsmc.reindexed_from': source.name})
+        rebuilt.close({'nftsmc.reindexed_from': source.name})   # fsynced
         new_file = rebuilt.storage_path
         if damaged:
             os.replace(source, source.with_name(source.name + '.damaged'))
-        else:
+        os.replace(new_file, path / new_file.name)   # atomic over a same-named source
+        if not damaged and source.name != new_file.name:
             source.unlink()
-        os.replace(new_file, path / new_file.name)
         os.replace(work / path.name / 'metadata.yaml', path / 'metadata.yaml')
         _fsync_directory(path)
+    except OSError as exc:
+        raise BagError(f'cannot rebuild {path}: {exc.strerror or exc}') from None
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return {'messages': sum(kept.values()), 'topics': kept, 'damaged': damaged}
@@ -214,7 +224,10 @@ def _copy_records(source, writer):
                     schemas[record.id] = record
                 elif isinstance(record, McapChannel) and record.id not in topics:
                     schema = schemas[record.schema_id]
-                    qos = parse_qos(record.metadata.get('offered_qos_profiles', ''))
+                    try:
+                        qos = parse_qos(record.metadata.get('offered_qos_profiles', ''))
+                    except ReaderError:
+                        qos = []                  # unreadable profiles: keep the messages
                     writer.add_topic(record.topic, schema.name, qos,
                                      record.metadata.get('topic_type_hash') or None,
                                      schema.data.decode())
@@ -224,8 +237,6 @@ def _copy_records(source, writer):
                     topic = topics[record.channel_id]
                     writer.write(topic, record.log_time, record.data)
                     kept[topic] += 1
-        except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
-            damaged = True
-            if isinstance(exc, OSError) and not isinstance(exc, EOFError):
-                raise BagError(f'{source}: {exc.strerror}') from None
+        except (McapError, EOFError, ValueError, KeyError):
+            damaged = True       # an incomplete or unreadable record: the end of what is kept
     return kept, damaged

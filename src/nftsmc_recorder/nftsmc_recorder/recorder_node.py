@@ -22,6 +22,7 @@ import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -72,6 +73,8 @@ class Recorder(Node):
         # (topic, received_ns, data) of a message, or (topic, type, qos, hash) of a new topic
         self.queue = collections.deque()
         self.received = self.written = self.dropped = self.peak_backlog = 0
+        self.lost = 0                  # reported lost by the middleware (never reached us)
+        self.peak_backlog_age = 0.0    # s the oldest queued message waited for the disk
         self._stopping = threading.Event()
         self.failure = None
         self._writer = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
@@ -117,14 +120,17 @@ class Recorder(Node):
                 self.dropped += 1
             else:
                 queue.append((_topic, time.time_ns(), data))
-        self.subscriptions_by_topic[topic] = self.create_subscription(kind, topic, keep, qos,
-                                                                      raw=True)
+        def lost(status):
+            self.lost += status.total_count_change
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            kind, topic, keep, qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=lost))
 
     # --- writer thread ---------------------------------------------------------------
     def _write_loop(self):
         try:
             self._drain_until_stopped()
-        except (OSError, BagError) as exc:     # disk full, file gone: end the node, say why
+        except Exception as exc:      # disk full, file gone, ...: end the node, say why
             self.failure = exc
             self.get_logger().error(f'cannot write the bag: {exc}')
             self.exit_status = 1
@@ -135,20 +141,27 @@ class Recorder(Node):
         while True:
             stopping = self._stopping.is_set()
             self.peak_backlog = max(self.peak_backlog, len(self.queue))
+            oldest = None
             while self.queue:
                 item = self.queue.popleft()
                 if len(item) == 4:
                     self.bag.add_topic(*item)
                 else:
+                    oldest = item[1] if oldest is None else oldest
                     self.bag.write(*item)
                     self.written += 1
+            if oldest is not None:        # how long the oldest of this batch waited
+                self.peak_backlog_age = max(self.peak_backlog_age,
+                                            (time.time_ns() - oldest) / 1e9)
             if time.monotonic() >= next_flush or stopping:
                 self.bag.flush()
                 next_flush = time.monotonic() + self.flush_period
-                if self.peak_backlog > max(warned_at * 2, 10_000):
-                    warned_at = self.peak_backlog
-                    self.get_logger().warning(f'disk is slow: backlog peaked at '
-                                              f'{self.peak_backlog} messages')
+                if self.peak_backlog > max(warned_at * 2, 10_000) or (
+                        self.peak_backlog_age > 1.0 and not warned_at):
+                    warned_at = max(self.peak_backlog, 1)
+                    self.get_logger().warning(
+                        f'disk is slow: backlog peaked at {self.peak_backlog} messages, '
+                        f'{self.peak_backlog_age:.2f} s old (a crash now loses that much)')
             if stopping:
                 return
             time.sleep(0.005)
@@ -177,10 +190,13 @@ class Recorder(Node):
             return
         stats = {'nftsmc.recorder.received': self.received, 'nftsmc.recorder.written':
                  self.written, 'nftsmc.recorder.dropped': self.dropped,
-                 'nftsmc.recorder.peak_backlog': self.peak_backlog}
+                 'nftsmc.recorder.lost_in_middleware': self.lost,
+                 'nftsmc.recorder.peak_backlog': self.peak_backlog,
+                 'nftsmc.recorder.peak_backlog_age_s': f'{self.peak_backlog_age:.3f}'}
         self.bag.close(stats)
         self.get_logger().info(f'bag closed: {self.bag.path} ({self.written} messages, '
-                               f'{self.dropped} dropped, peak backlog {self.peak_backlog})')
+                               f'{self.dropped} dropped, {self.lost} lost in the middleware, '
+                               f'peak backlog {self.peak_backlog})')
 
     def destroy_node(self):
         self.close_bag()
