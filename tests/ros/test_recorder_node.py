@@ -60,7 +60,6 @@ def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path
     assert info['message_count'] == 500
     assert int(info['custom_data']['nftsmc.recorder.peak_backlog']) == recorder.peak_backlog
     assert float(info['custom_data']['nftsmc.recorder.peak_backlog_age_s']) > 0.05
-    assert info['custom_data']['nftsmc.recorder.lost_in_middleware'] == '0'
     recorder.destroy_node()
 
 

@@ -45,6 +45,9 @@ def add_parser(commands):
                      help='loop samples to write, 5 messages each (default 100000)')
     cmd.add_argument('--dir', metavar='DIR', default=None,
                      help='where to write the bag (default a temporary folder)')
+    cmd.add_argument('--node-messages', type=_positive_int, default=50_000, metavar='N',
+                     help='messages published as fast as possible to the recorder node '
+                          '(default 50000)')
     cmd.set_defaults(run=_bench_record)
     cmd = commands.add_parser(
         'bench', help='simulated seconds per wall second: single, batch and solve_ivp paths')
@@ -302,4 +305,59 @@ def _bench_record(args):
           f'({size / 1e6:.1f} MB, {size / messages:.0f} B per message on disk)')
     print(f'  headroom at 1 kHz (5 messages per sample): {messages / wall / 5000:.1f}x; '
           f'machine: {os.cpu_count()} CPUs, Python {platform.python_version()}')
+    _bench_record_node(args.node_messages, args.dir)
     return 0
+
+
+def _bench_record_node(count, folder):
+    """The recorder node as a process, fed by a publisher in this one as fast as rclpy can
+    (reliable, keep-last 1000, the loop's state message): messages/s it takes and writes."""
+    import subprocess
+    import tempfile
+    import rclpy
+    import yaml
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from nftsmc_ros import interface as io
+    from nftsmc_ros.node_main import limit_discovery
+    from .run import RECORDER, executable_argv, prepare_node_process, stop_processes
+    limit_discovery()
+    domain = 150 + os.getpid() % 50
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+    with tempfile.TemporaryDirectory(dir=folder) as work:
+        bag = os.path.join(work, 'bag')
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain)
+        log = open(os.path.join(work, 'recorder.log'), 'w')
+        recorder = subprocess.Popen(executable_argv(*RECORDER[:2]) + ['-o', bag], env=env,
+                                    stdout=log, stderr=subprocess.STDOUT,
+                                    preexec_fn=prepare_node_process)
+        try:
+            node = rclpy.create_node('bench_publisher', context=context)
+            publisher = node.create_publisher(io.Vector3Stamped, io.STATE, QoSProfile(
+                depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            deadline = time.monotonic() + 30
+            while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            message = io.state_message(0, (1.0, 2.0, 3.0))
+            start = time.perf_counter()
+            for k in range(count):
+                message.header.stamp.nanosec = k
+                publisher.publish(message)
+            published = time.perf_counter() - start
+        finally:
+            stop_processes([recorder], 30.0)
+            rclpy.try_shutdown(context=context)
+            log.close()
+        if recorder.returncode != 0 or not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
+            with open(os.path.join(work, 'recorder.log')) as stream:
+                print(stream.read())
+            raise RuntimeError(f'the recorder failed (exit {recorder.returncode})')
+        info = yaml.safe_load(open(os.path.join(bag, 'metadata.yaml')))[
+            'rosbag2_bagfile_information']
+        written = info['message_count']
+        span = info['duration']['nanoseconds'] / 1e9
+        size = sum(os.path.getsize(os.path.join(bag, f)) for f in os.listdir(bag))
+    print(f'recorder node: {count} state messages published in {published:.2f} s '
+          f'({count / published:,.0f}/s); {written} recorded over {span:.2f} s: '
+          f'{written / span:,.0f} messages/s, {size / span / 1e6:.2f} MB/s; '
+          f'{count - written} lost (publisher keep-last 1000 overran)')

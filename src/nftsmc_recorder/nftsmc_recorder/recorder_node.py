@@ -22,7 +22,6 @@ import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -73,7 +72,6 @@ class Recorder(Node):
         # (topic, received_ns, data) of a message, or (topic, type, qos, hash) of a new topic
         self.queue = collections.deque()
         self.received = self.written = self.dropped = self.peak_backlog = 0
-        self.lost = 0                  # reported lost by the middleware (never reached us)
         self.peak_backlog_age = 0.0    # s the oldest queued message waited for the disk
         self._stopping = threading.Event()
         self.failure = None
@@ -120,11 +118,10 @@ class Recorder(Node):
                 self.dropped += 1
             else:
                 queue.append((_topic, time.time_ns(), data))
-        def lost(status):
-            self.lost += status.total_count_change
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            kind, topic, keep, qos, raw=True,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=lost))
+        # No message_lost event callback: under a flood, EventsExecutor hung in that event's
+        # take_data (measured with rclpy 7.1.6), so middleware losses are not counted here.
+        self.subscriptions_by_topic[topic] = self.create_subscription(kind, topic, keep, qos,
+                                                                      raw=True)
 
     # --- writer thread ---------------------------------------------------------------
     def _write_loop(self):
@@ -190,13 +187,11 @@ class Recorder(Node):
             return
         stats = {'nftsmc.recorder.received': self.received, 'nftsmc.recorder.written':
                  self.written, 'nftsmc.recorder.dropped': self.dropped,
-                 'nftsmc.recorder.lost_in_middleware': self.lost,
                  'nftsmc.recorder.peak_backlog': self.peak_backlog,
                  'nftsmc.recorder.peak_backlog_age_s': f'{self.peak_backlog_age:.3f}'}
         self.bag.close(stats)
         self.get_logger().info(f'bag closed: {self.bag.path} ({self.written} messages, '
-                               f'{self.dropped} dropped, {self.lost} lost in the middleware, '
-                               f'peak backlog {self.peak_backlog})')
+                               f'{self.dropped} dropped, peak backlog {self.peak_backlog})')
 
     def destroy_node(self):
         self.close_bag()
