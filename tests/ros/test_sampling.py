@@ -28,3 +28,15 @@ def test_stamps_are_classified(mode, stamp, kind):
     for ns in (0, 5_000_000, 7_000_000):
         clock.advance(ns)
     assert clock.classify(stamp) == kind
+
+
+def test_realtime_silence_longer_than_restart_after_is_a_new_run():
+    clock = SampleClock('realtime', 1000.0, restart_after=1.0)
+    clock.advance(5_000_000_000)
+    assert clock.classify(5_999_000_000) == NEW           # a long stall, the same run
+    assert clock.classify(6_000_000_001) == RESTART       # silent for more than 1 s
+    clock.restart_after = 2.0                             # live change
+    assert clock.classify(6_000_000_001) == NEW
+    lockstep = SampleClock('lockstep', 1000.0, restart_after=1.0)
+    lockstep.advance(0)
+    assert lockstep.classify(10_000_000_000) == NEW       # lockstep: only sample 0 restarts

@@ -14,6 +14,7 @@ observer:
     model: example2
     rate_hz: 1000.0
     max_interval: 3.0
+    restart_after: 1.0
     mode: realtime
     niceness: -10
 controller:
@@ -39,12 +40,17 @@ controller:
     model: example2
     rate_hz: 1000.0
     max_interval: 3.0
+    restart_after: 1.0
+    estimate_timeout: 10.0
+    estimate_hold: 50.0
     mode: realtime
     niceness: -10
 plant:
   ros__parameters:
     model: example2
     rate_hz: 1000.0
+    command_timeout: 50.0
+    safe_command: zero
     substeps: 10
     mode: realtime
     wait_for_subscribers: 2

@@ -4,6 +4,12 @@ Pairs ``state`` and ``estimate`` by stamp — never a newer state with an older
 estimate — and computes u_k for the newest complete pair; older unpaired samples
 are dropped (realtime acts on the freshest inputs).  Publishes ``diagnostics``
 (stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
+
+Realtime fallback when the observer falls silent: once the newest estimate is
+``estimate_timeout`` periods older than the state, the law stops waiting and runs
+on that estimate (flag 8) for ``estimate_hold`` more periods, then with d̂ ≡ 0
+(flag 4), each change logged; the first estimate that pairs again ends it.
+Lockstep always waits (no timing).
 """
 
 from nftsmc_core.controller import Controller
@@ -19,6 +25,9 @@ class ControllerNode(SampledNode):
         self.state = None            # (stamp, x) of the newest state not yet used
         self.estimates = {}          # stamp -> Estimate, only stamps >= the newest state's
         self.last_output = None      # (stamp, diagnostics, command) for re-sent samples
+        self.newest_estimate = None  # (stamp, Estimate) of the newest estimate received;
+        #                              None until the first (the fallback is armed by it)
+        self.fallback = None         # None, 'held' or 'none' (realtime, observer silent)
         self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
                                                      self.qos)
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.qos)
@@ -36,12 +45,16 @@ class ControllerNode(SampledNode):
                 self.command_pub.publish(self.last_output[2])
             return
         if kind == RESTART:
-            self.get_logger().info('lockstep sample 0 again: new plant run, controller reset')
+            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
+                                   'controller reset')
             self.core.reset()
             self.clock.reset()
             self.state = None                        # a sample of the old run waits no more
-            self.estimates.clear()
+            # the new run's first estimate may have come first; the old run's go
+            self.estimates = {ns: self.estimates[ns]} if ns in self.estimates else {}
             self.last_output = None
+            if self.newest_estimate is not None:      # the observer was seen: stay armed,
+                self.newest_estimate = (ns, None)     # with no estimate of this run to hold
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
         self.state = (ns, x)
@@ -54,6 +67,8 @@ class ControllerNode(SampledNode):
             self.get_logger().warning('ignoring a non-finite estimate', throttle_duration_sec=1.0)
             return
         ns = io.stamp_ns(msg)
+        if self.newest_estimate is None or ns > self.newest_estimate[0]:
+            self.newest_estimate = (ns, estimate)    # the observer is alive
         if self.clock.last_ns is not None and ns <= self.clock.last_ns:
             return                                   # older than what was already used
         self.estimates[ns] = estimate
@@ -63,22 +78,51 @@ class ControllerNode(SampledNode):
         if self.state is None:
             return
         ns, x = self.state
-        use_observer = self.core.params['use_observer']
+        p = self.core.params
+        use_observer = p['use_observer']
         estimate = self.estimates.pop(ns, None)
-        if use_observer and estimate is None:
-            return                                    # wait for the estimate of this sample
+        source = 0 if use_observer else io.FLAG_NO_ESTIMATE
+        if use_observer and estimate is not None:
+            self._fall_back(None)
+        elif use_observer:
+            newest = self.newest_estimate
+            age = None if newest is None else (ns - newest[0]) * 1e-9 / self.clock.period
+            if self.clock.lockstep or age is None or age <= p['estimate_timeout']:
+                return                                # wait for the estimate of this sample
+            if newest[1] is not None and age <= p['estimate_timeout'] + p['estimate_hold']:
+                estimate, source = newest[1], io.FLAG_HELD_ESTIMATE
+                self._fall_back('held', age)
+            else:
+                source = io.FLAG_NO_ESTIMATE
+                self._fall_back('none', age)
         self.state = None
         t, dt = self.clock.advance(ns)
         d_hat_f, d_hat_f_dot = (estimate.d_hat_f, estimate.d_hat_f_dot) if estimate else (0., 0.)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
         flags = ((io.FLAG_SATURATED if control.saturated else 0)
-                 | (io.FLAG_HELD if control.held else 0)
-                 | (0 if use_observer else io.FLAG_NO_ESTIMATE))
+                 | (io.FLAG_HELD if control.held else 0) | source)
         diagnostics = io.diagnostics_message(ns, control, flags)
         command = io.command_message(control.u)
         self.last_output = (ns, diagnostics, command)
         self.diagnostics_pub.publish(diagnostics)
         self.command_pub.publish(command)
+
+
+    def _fall_back(self, mode, age=None):
+        """Log each change of the observer fallback (None, 'held', 'none')."""
+        if mode == self.fallback:
+            return
+        log = self.get_logger()
+        if mode is None:
+            log.info('estimates are back: the law uses the observer again')
+        elif mode == 'held':
+            log.warning(f'no estimate for {age:.0f} periods: the observer is silent; holding '
+                        f'its last estimate (estimate_hold = '
+                        f'{self.core.params["estimate_hold"]:g} periods)')
+        else:
+            log.warning(f'no estimate for {age:.0f} periods: running without the estimate '
+                        '(d̂ = 0) until it is back')
+        self.fallback = mode
 
 
 def main(args=None):

@@ -151,6 +151,21 @@ SCHEMA = (
     ParamSpec('max_interval', 3.0, 'realtime: longest sample interval integrated, in nominal '
               'periods; a longer gap (lost samples, a stall) counts as this long', '',
               'DESIGN §5', OBSERVER + CONTROLLER, low=1.0, high=1000.0),
+    ParamSpec('restart_after', 1.0, 'realtime: a silence of the state topic longer than this '
+              '(s) starts a new run: observer and controller re-initialise (a restarted '
+              'plant, or an outage after which the old integrator state is stale)', '',
+              'DESIGN §5', OBSERVER + CONTROLLER, low=0.0, low_open=True),
+    ParamSpec('estimate_timeout', 10.0, 'realtime: nominal periods without an estimate after '
+              'which the controller stops waiting for the observer (counted from the stamp '
+              'of the newest estimate; armed by the first one)', '', '', CONTROLLER, low=1.0),
+    ParamSpec('estimate_hold', 50.0, 'realtime: nominal periods the last estimate is then held; '
+              'after that the law runs with d̂ ≡ 0 until estimates come back', '', '',
+              CONTROLLER, low=0.0),
+    ParamSpec('command_timeout', 50.0, 'realtime: nominal periods without a command after '
+              'which the plant applies safe_command (0: never; on 2 cores normal runs have '
+              'gaps of 5-20 periods now and then)', '', '', PLANT, low=0.0),
+    ParamSpec('safe_command', 'zero', 'what the plant applies when commands stop: zero (u = 0) '
+              'or hold (the last u)', '', '', PLANT, choices=('zero', 'hold')),
     ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', PLANT,
               low=1, high=10000),
     ParamSpec('mode', 'realtime', 'realtime: wall-clock timer, measured dt; lockstep: the plant '

@@ -43,7 +43,8 @@ class ObserverNode(SampledNode):
                 self.pub.publish(self.last_output[1])
             return
         if kind == RESTART:
-            self.get_logger().info('lockstep sample 0 again: new plant run, observer reset')
+            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
+                                   'observer reset')
             self.reset()
         previous = self.clock.last_ns
         if self.clock.lockstep and previous is not None and previous not in self.commands:

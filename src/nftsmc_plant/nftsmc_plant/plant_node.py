@@ -1,7 +1,9 @@
 """Plant simulator node: integrates the model (RK4 substeps, ZOH input), publishes the state.
 
 Publishes ``state`` (x at each sample), ``disturbance`` (the true lumped d, for judging
-the estimate) and, in lockstep, ``/clock``.  Consumes ``command`` (std_msgs/Float64) in
+the estimate), ``plant_status`` (latched JSON: running, or safe and why) and, in
+lockstep, ``/clock``.  Realtime watchdog: no valid command for ``command_timeout``
+periods and the plant applies ``safe_command`` (zero or hold) until commands return.  Consumes ``command`` (std_msgs/Float64) in
 realtime: u is applied the moment it arrives and held (ZOH).  In lockstep it waits for
 the command of sample k before stepping; that command is taken from the stamped
 ``diagnostics`` of sample k, since a Float64 cannot say which sample it answers.
@@ -51,6 +53,12 @@ class PlantNode(Node):
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
             self.create_timer(self.period, self.on_tick)
         self.started = False
+        self.last_command_ns = None   # realtime: wall time of the last valid command (the
+        #                               watchdog is armed by the first one)
+        self.safe = False
+        self.timeouts = 0
+        self.status_pub = self.create_publisher(io.String, io.PLANT_STATUS, io.CONFIG_QOS)
+        self.status_pub.publish(io.status_message('running', reason='started'))
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
 
@@ -84,6 +92,7 @@ class PlantNode(Node):
             return
         now, t = self.model_time()
         self.advance_to(t)
+        self.watch_commands(now, t)
         self.publish_sample(now)
         duration = self.params.values['duration']
         if duration and t >= duration:
@@ -98,8 +107,36 @@ class PlantNode(Node):
                                       f'u = {self.u:g}', throttle_duration_sec=1.0)
             return
         if self.start_ns is not None:
-            self.advance_to(self.model_time()[1])   # the old u acted until now
+            now, t = self.model_time()
+            self.advance_to(t)                      # the old u acted until now
+            self.last_command_ns = now
+            if self.safe:
+                self.safe = False
+                self.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
+                                       'lifted')
+                self.status_pub.publish(io.status_message('running', reason='commands back',
+                                                          t=t, timeouts=self.timeouts))
         self.u = self.actuator(msg.data)
+
+    def watch_commands(self, now, t):
+        """Apply the safe command once no valid command came for ``command_timeout``."""
+        p = self.params.values
+        if self.last_command_ns is None:
+            return                                   # armed by the first command
+        silent = (now - self.last_command_ns) / 1e9
+        if self.safe or not p['command_timeout'] or silent <= p['command_timeout'] * self.period:
+            return
+        self.safe = True
+        self.timeouts += 1
+        if p['safe_command'] == 'zero':
+            self.u = 0.0
+        self.get_logger().warning(
+            f'no command for {silent * 1e3:.1f} ms (command_timeout = '
+            f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
+            f'{p["safe_command"]} (u = {self.u:g})')
+        self.status_pub.publish(io.status_message(
+            'safe', reason='no command', silent_ms=silent * 1e3, t=t,
+            safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts))
 
     def actuator(self, u):
         """The actuator's range: a command beyond ±u_limit is applied clipped."""

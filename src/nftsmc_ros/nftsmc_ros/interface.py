@@ -15,6 +15,7 @@ computed from.
 | `diagnostics` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
 |               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
 | `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value}}         |
+| `plant_status`| std_msgs/String (latched)    | JSON {"state": "running" or "safe", "reason", ...}       |
 
 ``config`` is transient-local, one message per node: every node publishes its whole
 parameter set at start and after each accepted change, so a recording that starts
@@ -29,7 +30,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64, String
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'CONFIG', 'FRAME_ID',
-           'FIELDS', 'loop_qos', 'CONFIG_QOS', 'config_message', 'read_config', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE', 'stamp_ns',
+           'FIELDS', 'loop_qos', 'CONFIG_QOS', 'config_message', 'read_config', 'PLANT_STATUS',
+           'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE',
+           'FLAG_HELD_ESTIMATE', 'stamp_ns',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'estimate_message', 'read_estimate', 'diagnostics_message', 'read_diagnostics',
            'command_message', 'Estimate', 'Diagnostics']
@@ -37,12 +40,14 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'CONFIG
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, DIAGNOSTICS = 'command', 'diagnostics'
 CONFIG = 'config'
+PLANT_STATUS = 'plant_status'
 FRAME_ID = 'nftsmc_state'     # header.frame_id of every stamped output
 
 # Diagnostics flags (angular.z, a small integer stored as a double).
 FLAG_SATURATED = 1      # |u| was clipped to u_max
 FLAG_HELD = 2           # the law gave a non-finite u; u_(k-1) was held
 FLAG_NO_ESTIMATE = 4    # the law ran with d̂ ≡ 0
+FLAG_HELD_ESTIMATE = 8  # the observer was silent: the law ran on its last estimate
 
 
 
@@ -81,6 +86,18 @@ def read_config(text):
             and isinstance(document.get('parameters'), dict)):
         raise ValueError('config message is not {"node": ..., "parameters": {...}}')
     return document['node'], document['parameters']
+
+
+def status_message(state, **fields):
+    """The plant's ``plant_status``: JSON {"state": "running" | "safe", ...}."""
+    return String(data=json.dumps({'state': state, **fields}))
+
+
+def read_status(text):
+    document = json.loads(text)
+    if not isinstance(document, dict) or document.get('state') not in ('running', 'safe'):
+        raise ValueError('not a plant status')
+    return document
 
 
 def stamp_ns(msg):

@@ -25,9 +25,11 @@ class SampledNode(Node):
         p = self.params.values
         self.qos = io.loop_qos(p['mode'])
         self.core = core_class(load_plant(p['model']), p)
-        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'])
+        self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
+                                 p['restart_after'])
         self.params.on_change(self._apply_parameters)
 
     def _apply_parameters(self, values):
         self.core.params = values
         self.clock.max_interval = values['max_interval']
+        self.clock.restart_after = values['restart_after']

@@ -12,9 +12,10 @@ Observer and controller see the plant only through stamped state samples.
   turned into a 23-unit jump of u), while the samples of the gap are lost anyway.
 
 It also classifies a stamp: new; a repeat of the last one (the plant re-sent
-a sample); a restart (lockstep only: sample 0 again, a new plant run: reset
-the state); or stale (any other stamp not newer than the last one used: a
-foreign or delayed message, ignored).
+a sample); a restart (a new plant run: reset the state; in lockstep sample 0
+again, in realtime a stamp more than ``restart_after`` seconds after the last
+one used: a restarted plant or an outage); or stale (any other stamp not newer
+than the last one used: a foreign or delayed message, ignored).
 """
 
 from . import interface as io
@@ -45,11 +46,12 @@ def admit_state(node, clock, msg):
 
 
 class SampleClock:
-    def __init__(self, mode, rate_hz, max_interval=3.0):
+    def __init__(self, mode, rate_hz, max_interval=3.0, restart_after=0.5):
         self.lockstep = mode == 'lockstep'
         self.rate_hz = rate_hz
         self.period = 1.0 / rate_hz
         self.max_interval = max_interval     # in nominal periods; may be changed live
+        self.restart_after = restart_after   # s (realtime); may be changed live
         self.reset()
 
     def reset(self):
@@ -58,12 +60,22 @@ class SampleClock:
         self.origin_ns = None
 
     def classify(self, ns):
-        """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0) or STALE."""
-        if self.last_ns is None or ns > self.last_ns:
+        """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0; realtime a gap
+        over ``restart_after``) or STALE."""
+        if self.last_ns is None:
             return NEW
+        if ns > self.last_ns:
+            gap = (ns - self.last_ns) / 1e9
+            return RESTART if not self.lockstep and gap > self.restart_after else NEW
         if ns == self.last_ns:
             return REPEAT
         return RESTART if self.lockstep and ns == 0 else STALE
+
+    def restart_reason(self):
+        """Why a RESTART sample starts a new run, for the log."""
+        if self.lockstep:
+            return 'lockstep sample 0 again'
+        return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
     def advance(self, ns):
         """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""

@@ -1,0 +1,163 @@
+"""Faults with real processes: a killed controller, a killed observer, a restarted plant.
+The actuator never sees garbage, the plant says what it does, the loop recovers."""
+import os
+import signal
+
+import numpy as np
+import pytest
+from std_msgs.msg import String
+
+from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_bringup.monitor import Spinner
+from nftsmc_core.params import for_example, validate
+from nftsmc_core.plants import EXAMPLES
+from nftsmc_core.sim import simulate
+from nftsmc_ros import interface as io
+
+from .harness import wait_for
+
+pytestmark = pytest.mark.integration
+
+
+class StatusWatch:
+    """The plant's latched plant_status messages, as this test process receives them."""
+
+    def __init__(self, loop):
+        self.node = loop.context and __import__('rclpy').create_node('status_watch',
+                                                                     context=loop.context)
+        self.seen = []
+        self.node.create_subscription(String, io.PLANT_STATUS,
+                                      lambda m: self.seen.append(io.read_status(m.data)),
+                                      io.CONFIG_QOS)
+        self.spinner = Spinner(self.node)
+
+    def states(self):
+        return [s['state'] for s in self.seen]
+
+    def close(self):
+        self.spinner.stop()
+        self.node.destroy_node()
+
+
+def kill(process):
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+
+
+def node_process(loop, name):
+    (process,) = [p for p in loop.processes if name in ' '.join(map(str, p.args))
+                  and p.poll() is None]
+    return process
+
+
+def final_norm(loop, values):
+    trace = trace_from_records(loop.monitor.records(), values)
+    answered = np.isfinite(trace['u'])
+    return trace, np.linalg.norm(trace.x[answered][-200:], axis=1).max()
+
+
+def outages(seen):
+    """[(safe status, the running status that ended it or None)] in order."""
+    pairs = []
+    for i, status in enumerate(seen):
+        if status['state'] == 'safe':
+            after = next((s for s in seen[i + 1:] if s['state'] == 'running'), None)
+            pairs.append((status, after))
+    return pairs
+
+
+def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
+    status = StatusWatch(loop)
+    try:
+        loop.start_loop('-p', 'duration:=14.0')
+        plant = loop.processes[-1]
+        wait_for(lambda: loop.monitor.count(io.STATE) >= 3000, 60, '3 s of loop')
+        kill(node_process(loop, 'controller_node'))
+        # no new controller until the plant has been safe for a while (not a short stall)
+        wait_for(lambda: status.seen[-1]['state'] == 'safe'
+                 and loop.monitor.count(io.STATE) - 3000 > 1000, 20,
+                 'the plant to stay safe without a controller')
+        loop.start_node('controller')
+        wait_for(lambda: status.seen[-1]['state'] == 'running'
+                 and status.seen[-1].get('reason') == 'commands back', 60,
+                 'commands to come back')
+        wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
+    finally:
+        status.close()
+    # the outage is the longest safe period (a stall on this machine can make a short one)
+    safe, resumed = max(outages(status.seen), key=lambda pair: pair[1]['t'] - pair[0]['t'])
+    # noticed after command_timeout (50 periods), at a tick soon after it
+    assert 50.0 <= safe['silent_ms'] <= 50.0 + 20.0, safe
+    assert safe['safe_command'] == 'zero' and safe['u'] == 0.0
+    assert resumed['t'] - safe['t'] > 1.0
+    assert 'applying the safe command zero' in loop.log('plant')
+    assert 'commands are back' in loop.log('plant')
+    records = loop.monitor.records()
+    run_start = np.median([stamp - v[2] * 1e9 for stamp, _, v in records['disturbance']])
+    held = [v[1] for stamp, _, v in records['disturbance']
+            if safe['t'] + 0.002 < (stamp - run_start) / 1e9 < resumed['t'] - 0.002]
+    assert len(held) > 500 and all(u == 0.0 for u in held), 'u was not zero while safe'
+    trace, norm = final_norm(loop, for_example(1))
+    assert np.all(np.abs(trace['u'][np.isfinite(trace['u'])]) <= for_example(1)['u_max'])
+    assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
+
+
+def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
+    status = StatusWatch(loop)
+    try:
+        loop.start_loop('-p', 'duration:=12.0')
+        plant = loop.processes[-1]
+        wait_for(lambda: loop.monitor.count(io.STATE) >= 3000, 60, '3 s of loop')
+        kill(node_process(loop, 'observer_node'))
+        wait_for(lambda: 'running without the estimate' in loop.log('controller'), 10,
+                 'the controller to drop the estimate')
+        loop.start_node('observer')
+        wait_for(lambda: 'estimates are back' in loop.log('controller'), 60,
+                 'the estimates to come back')
+        wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
+    finally:
+        status.close()
+    log = loop.log('controller')
+    assert log.index('holding its last estimate') < log.index('running without the estimate')
+    assert log.count('holding its last estimate') <= 3, 'the fallback flapped in normal running'
+    # commands kept coming while the observer was down: the plant never went safe for long
+    assert all(after and after['t'] - safe['t'] < 0.2 for safe, after in outages(status.seen))
+    flags = [int(v[5]) for _, _, v in sorted(loop.monitor.records()['diagnostics'])]
+    first_held = flags.index(next(f for f in flags if f & io.FLAG_HELD_ESTIMATE))
+    first_none = flags.index(next(f for f in flags if f & io.FLAG_NO_ESTIMATE))
+    assert first_held < first_none
+    assert 30 <= first_none - first_held <= 60, 'estimate_hold is 50 periods'
+    assert not any(f & (io.FLAG_NO_ESTIMATE | io.FLAG_HELD_ESTIMATE) for f in flags[-1000:])
+    _, norm = final_norm(loop, for_example(1))
+    assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
+
+
+def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop):
+    # use_observer false: the controller's first command then depends on its own state only
+    loop.start_loop('-p', 'duration:=3.0', '-p', 'use_observer:=false')
+    first = loop.processes[-1]
+    wait_for(lambda: first.poll() is not None, 60, 'the first run to end')
+    ends = max(stamp for stamp, _, _ in loop.monitor.records()['state'])
+    loop.start_node('plant', '-p', 'duration:=7.0', '-p', 'wait_for_subscribers:=3')
+    second = loop.processes[-1]
+    wait_for(lambda: second.poll() is not None, 60, 'the second run to end')
+    for node in ('observer', 'controller'):
+        assert f'new plant run (no state sample for more than restart_after = 1 s): ' \
+               f'{node} reset' in loop.log(node)
+    records = {topic: [r for r in rows if r[0] > ends]
+               for topic, rows in loop.monitor.records().items()}
+    values = validate({**for_example(1), 'use_observer': False})
+    trace = trace_from_records(records, values)
+    offline = simulate(EXAMPLES[1](), values, duration=1.0)
+    # the new run starts from scratch: the paper's x(0) again; the observer's first
+    # estimate is a fresh observer's (z(0) = x3(0), nominal dt) ...
+    np.testing.assert_allclose(trace.x[0], offline.x[0], rtol=0, atol=1e-12)
+    assert trace['d_hat_f'][0] == pytest.approx(offline['d_hat_f'][0], abs=1e-9)
+    # ... and the controller's first command a fresh controller's: no integrator state,
+    # no windup carried over from the old run
+    assert trace['u'][0] == pytest.approx(offline['u'][0], abs=1e-9)
+    # and the run goes as a fresh one does (without the observer d stays uncompensated)
+    reference = simulate(EXAMPLES[1](), values, duration=7.0)
+    assert np.nanmax(np.abs(trace['u'])) <= 1.2 * np.max(np.abs(reference['u']))
+    assert np.linalg.norm(trace.x[-500:], axis=1).max() <= \
+        2.0 * np.linalg.norm(reference.x[-500:], axis=1).max()
