@@ -51,6 +51,7 @@ plant:
     rate_hz: 1000.0
     command_timeout: 50.0
     safe_command: zero
+    timing_stats: false
     substeps: 10
     mode: realtime
     wait_for_subscribers: 2

@@ -9,6 +9,7 @@
     nftsmc reindex  BAG                           (rebuild a killed recorder's bag)
     nftsmc compare-laws [--doc FILE] [--figures DIR] [--duration S]
     nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
+    nftsmc bench-record [--samples N] [--dir DIR]  /  nftsmc bench-loop [--rates HZ ...]
     nftsmc params   [--update README.md]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
 
@@ -195,7 +196,7 @@ def _number(value, spec):
 
 def build_parser():
     """The argument parser of ``nftsmc`` (every verb)."""
-    from . import bench, compare, recordings, run, tune
+    from . import bench, compare, loopbench, recordings, run, tune
     parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
     commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
     run.add_parser(commands, add_scenario_arguments)
@@ -204,6 +205,7 @@ def build_parser():
     compare.add_parser(commands)
     recordings.add_parsers(commands)
     bench.add_parser(commands)
+    loopbench.add_parser(commands)
     tune.add_parser(commands)
     return parser
 

@@ -166,6 +166,9 @@ SCHEMA = (
               'gaps of 5-20 periods now and then)', '', '', PLANT, low=0.0),
     ParamSpec('safe_command', 'zero', 'what the plant applies when commands stop: zero (u = 0) '
               'or hold (the last u)', '', '', PLANT, choices=('zero', 'hold')),
+    ParamSpec('timing_stats', False, 'realtime: the plant also takes diagnostics and measures '
+              'state-to-command latency as it sees it (for benchmarks; costs a subscription)',
+              '', '', PLANT, read_only=True),
     ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', PLANT,
               low=1, high=10000),
     ParamSpec('mode', 'realtime', 'realtime: wall-clock timer, measured dt; lockstep: the plant '

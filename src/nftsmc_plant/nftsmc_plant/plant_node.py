@@ -8,6 +8,7 @@ realtime: u is applied the moment it arrives and held (ZOH).  In lockstep it wai
 the command of sample k before stepping; that command is taken from the stamped
 ``diagnostics`` of sample k, since a Float64 cannot say which sample it answers.
 """
+import json
 import math
 
 from rclpy.clock import Clock, ClockType
@@ -19,6 +20,7 @@ from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters
+from nftsmc_ros.timing import PlantTiming
 
 RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-sending a sample
 
@@ -52,6 +54,11 @@ class PlantNode(Node):
         else:
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
             self.create_timer(self.period, self.on_tick)
+        self.timing = None
+        if not self.lockstep and p['timing_stats']:
+            self.timing = PlantTiming(self.rate_hz)
+            self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
+                                     self.qos)
         self.started = False
         self.last_command_ns = None   # realtime: wall time of the last valid command (the
         #                               watchdog is armed by the first one)
@@ -97,7 +104,14 @@ class PlantNode(Node):
         duration = self.params.values['duration']
         if duration and t >= duration:
             self.get_logger().info(f'realtime run of {duration:g} s done')
+            if self.timing is not None:
+                summary = self.timing.summary()
+                self.get_logger().info(f'timing at the plant: {json.dumps(summary)}')
+                self.status_pub.publish(io.status_message('ended', timing=summary))
             self.exit_status = 0
+
+    def on_diagnostics(self, msg):
+        self.timing.answered_at(io.stamp_ns(msg), self.get_clock().now().nanoseconds)
 
     def on_command(self, msg):
         if self.exit_status is not None:
@@ -190,6 +204,8 @@ class PlantNode(Node):
     # --- both -------------------------------------------------------------------
     def publish_sample(self, ns):
         self.state_pub.publish(io.state_message(ns, self.x))
+        if self.timing is not None:
+            self.timing.published(ns)
         d = self.model.d(self.x, self.t, self.u)
         self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u, self.t))
 

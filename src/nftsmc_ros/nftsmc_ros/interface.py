@@ -89,13 +89,14 @@ def read_config(text):
 
 
 def status_message(state, **fields):
-    """The plant's ``plant_status``: JSON {"state": "running" | "safe", ...}."""
+    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "ended", ...}."""
     return String(data=json.dumps({'state': state, **fields}))
 
 
 def read_status(text):
     document = json.loads(text)
-    if not isinstance(document, dict) or document.get('state') not in ('running', 'safe'):
+    if not isinstance(document, dict) or document.get('state') not in ('running', 'safe',
+                                                                        'ended'):
         raise ValueError('not a plant status')
     return document
 

@@ -1,0 +1,196 @@
+"""``nftsmc bench-loop``: the loop's timing against the floor rclpy sets on this machine.
+
+    nftsmc bench-loop [--rates 250 500 1000] [--duration 10]
+
+In one run: (1) the floor, a bare rclpy ping-pong between two processes at 1 kHz
+with the loop's QoS, message type, executor and niceness (round trip p50/p99/max);
+(2) the three nodes in realtime at each rate, timed by the plant itself
+(``timing_stats``): period jitter, state-to-command latency, commands that came
+after the next state, CPU per node; (3) lockstep throughput at 1 kHz.  Each figure
+is also given as a ratio to the floor.  A benchmark: figures for docs/, not a test.
+"""
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+__all__ = ['add_parser']
+
+PING, PONG = 'nftsmc_ping', 'nftsmc_pong'
+
+
+def add_parser(commands):
+    cmd = commands.add_parser('bench-loop', help='loop timing against an rclpy ping-pong floor')
+    cmd.add_argument('--rates', type=float, nargs='+', default=[250.0, 500.0, 1000.0])
+    cmd.add_argument('--duration', type=float, default=10.0,
+                     help='seconds of each realtime run and of the ping-pong (default 10)')
+    cmd.set_defaults(run=_bench_loop)
+
+
+# --- the two ping-pong processes ------------------------------------------------------
+def _pingpong(role, rate_hz, duration):
+    import rclpy
+    from rclpy.node import Node
+    from nftsmc_ros import interface as io
+    from nftsmc_ros.node_main import limit_discovery, make_executor, raise_priority
+    limit_discovery()
+    rclpy.init()
+    node = Node(f'pingpong_{role}')
+    qos = io.loop_qos('realtime')
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    if role == 'pong':
+        echo = node.create_publisher(io.Vector3Stamped, PONG, qos)
+        node.create_subscription(io.Vector3Stamped, PING, echo.publish, qos)
+    else:
+        out = node.create_publisher(io.Vector3Stamped, PING, qos)
+        rtt = np.empty(int(rate_hz * duration) + 10)
+        count = [0, 0]                     # sent, received
+        message = io.state_message(0, (1.0, 2.0, 3.0))
+        clock = node.get_clock()
+
+        def back(msg):
+            if count[1] < rtt.size:
+                rtt[count[1]] = (clock.now().nanoseconds - io.stamp_ns(msg)) / 1e6
+                count[1] += 1
+
+        def tick():
+            if count[0] < int(rate_hz * duration):
+                io.set_stamp(message, clock.now().nanoseconds)
+                out.publish(message)
+                count[0] += 1
+            else:
+                stop.append(1)
+        node.create_subscription(io.Vector3Stamped, PONG, back, qos)
+        while (out.get_subscription_count() < 1 or node.count_publishers(PONG) < 1) \
+                and not stop:              # both directions of the echo matched
+            time.sleep(0.01)
+        node.create_timer(1.0 / rate_hz, tick)
+    raise_priority(node, -10)
+    executor = make_executor()
+    executor.add_node(node)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    if role == 'ping':
+        end = time.monotonic() + 0.5       # the last echoes
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        values = rtt[:count[1]]
+        print(json.dumps({'sent': count[0], 'received': count[1],
+                          'rtt_p50_ms': float(np.percentile(values, 50)),
+                          'rtt_p99_ms': float(np.percentile(values, 99)),
+                          'rtt_max_ms': float(values.max())}), flush=True)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+# --- the benchmark --------------------------------------------------------------------
+def _env():
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 60)
+    return env
+
+
+def _floor(duration, env):
+    me = [sys.executable, '-m', 'nftsmc_bringup.loopbench']
+    pong = subprocess.Popen(me + ['pong', '1000', str(duration)], env=env)
+    try:
+        result = subprocess.run(me + ['ping', '1000', str(duration)], env=env,
+                                capture_output=True, text=True, timeout=duration + 60)
+    finally:
+        pong.send_signal(signal.SIGINT)
+        pong.wait(10)
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def _cpu(pid):
+    from .run import cpu_seconds
+    return cpu_seconds(pid)
+
+
+def _loop_run(rate, duration, mode, env, work):
+    """One run of the three nodes; the plant's timing summary, CPU per node, wall time."""
+    from .cli import resolve_params
+    from .run import NODES, node_command, prepare_node_process, stop_processes, write_node_params
+    values = resolve_params(1, None, None, None, rate, [
+        f'mode={mode}', f'duration={duration}', 'timing_stats=true'])
+    params = write_node_params(values, os.path.join(work, f'{mode}{rate:g}.yaml'))
+    logs, processes = {}, {}
+    for package, executable, node in NODES:
+        logs[node] = os.path.join(work, f'{mode}{rate:g}_{node}.log')
+        processes[node] = subprocess.Popen(
+            node_command(package, executable, params), env=env, stdout=open(logs[node], 'w'),
+            stderr=subprocess.STDOUT, preexec_fn=prepare_node_process)
+    plant = processes['plant']
+    baseline = {}
+    deadline = time.monotonic() + duration * (1 if mode == 'realtime' else 20) + 60
+    ended = None                           # (status, rusage) of the plant, reaped here
+    while ended is None and time.monotonic() < deadline:
+        if not baseline and 'run starts' in open(logs['plant']).read():
+            baseline = {n: _cpu(p.pid) or 0.0 for n, p in processes.items()}
+        pid, status, usage = os.wait4(plant.pid, os.WNOHANG)
+        if pid:
+            ended = (status, usage)
+        time.sleep(0.01)
+    cpu = {n: (_cpu(p.pid) or 0.0) - baseline.get(n, 0.0)
+           for n, p in processes.items() if n != 'plant'}
+    if ended is None:
+        plant.kill()
+        plant.wait()
+    else:
+        plant.returncode = os.waitstatus_to_exitcode(ended[0])
+        cpu['plant'] = ended[1].ru_utime + ended[1].ru_stime - baseline.get('plant', 0.0)
+    stop_processes([processes['observer'], processes['controller']])
+    text = open(logs['plant']).read()
+    found = re.search(r'timing at the plant: (\{.*\})', text)
+    timing = json.loads(found.group(1)) if found else {}
+    stamps = [float(m) for m in re.findall(r'\[(\d+\.\d+)\] \[plant\]', text)]
+    return timing, cpu, stamps, text
+
+
+def _bench_loop(args):
+    env = _env()
+    with tempfile.TemporaryDirectory() as work:
+        floor = _floor(args.duration, env)
+        rows = []
+        for rate in args.rates:
+            timing, cpu, _, _ = _loop_run(rate, args.duration, 'realtime', env, work)
+            rows.append((rate, timing, cpu))
+        _, _, stamps, text = _loop_run(1000.0, args.duration, 'lockstep', env, work)
+    steps = re.search(r'lockstep run of .* done \((\d+) steps\)', text)
+    lines = [f'Floor: rclpy ping-pong between two processes, 1 kHz, {args.duration:g} s, '
+             f'loop QoS: round trip p50 {floor["rtt_p50_ms"]:.3f} / p99 '
+             f'{floor["rtt_p99_ms"]:.3f} / max {floor["rtt_max_ms"]:.3f} ms '
+             f'({floor["received"]}/{floor["sent"]} echoes).', '',
+             '| rate | period ± std (max) ms | latency at the plant p50 / p99 / max ms | '
+             'p99 / floor p99 | late | unanswered | CPU plant / observer / controller |',
+             '|---:|---|---|---:|---:|---:|---|']
+    for rate, t, cpu in rows:
+        if 'latency_p99_ms' not in t:
+            lines.append(f'| {rate:g} Hz | no timing: see the plant log | | | | | |')
+            continue
+        lines.append(
+            f'| {rate:g} Hz | {t["period_mean_ms"]:.3f} ± {t["period_std_ms"]:.3f} '
+            f'({t["period_max_ms"]:.1f}) | {t["latency_p50_ms"]:.3f} / {t["latency_p99_ms"]:.3f}'
+            f' / {t["latency_max_ms"]:.1f} | {t["latency_p99_ms"] / floor["rtt_p99_ms"]:.2f}x | '
+            f'{t["late_fraction"]:.2%} | {t["unanswered_fraction"]:.2%} | '            + ' / '.join(f'{cpu.get(n, float("nan")) / args.duration:.0%}'
+                         for n in ('plant', 'observer', 'controller')) + ' |')
+    if steps and len(stamps) >= 3:
+        wall = stamps[-1] - stamps[1]            # 'run starts' to 'done'
+        n = int(steps.group(1))
+        lines += ['', f'Lockstep, 1 kHz, {args.duration:g} s simulated: {n} steps in '
+                  f'{wall:.2f} s wall = {n / wall:.0f} steps/s, {n / 1000 / wall:.2f}x real time.']
+    print('\n'.join(lines))
+    return 0
+
+
+if __name__ == '__main__':
+    _pingpong(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]))
