@@ -234,3 +234,18 @@ def test_range_text_states_open_and_closed_bounds():
     assert by_name['kappa'].range_text() == '> 0'
     assert by_name['phi'].range_text() == '>= 0'
     assert math.isclose(by_name['rate_hz'].high, 100000.0)
+
+
+# --- restart_after > max_interval periods -----------------------------------------------
+
+@pytest.mark.parametrize('restart_after, max_interval, rate, ok', [
+    (1.0, 3.0, 1000.0, True), (0.003, 3.0, 1000.0, False), (0.0031, 3.0, 1000.0, True),
+    (1e-9, 3.0, 1000.0, False), (0.5, 200.0, 250.0, False), (0.5, 100.0, 250.0, True)])
+def test_restart_after_must_be_longer_than_a_stall_of_the_same_run(restart_after, max_interval,
+                                                                    rate, ok):
+    values = with_values(restart_after=restart_after, max_interval=max_interval, rate_hz=rate)
+    if ok:
+        assert schema.validate(values)['restart_after'] == restart_after
+    else:
+        with pytest.raises(ValueError, match='restart_after .* must be longer than max_interval'):
+            schema.validate(values)

@@ -46,7 +46,7 @@ class ControllerNode(SampledNode):
             return
         if kind == RESTART:
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
-                                   'controller reset')
+                                   'controller reset', throttle_duration_sec=1.0)
             self.core.reset()
             self.clock.reset()
             self.state = None                        # a sample of the old run waits no more
@@ -114,14 +114,16 @@ class ControllerNode(SampledNode):
             return
         log = self.get_logger()
         if mode is None:
-            log.info('estimates are back: the law uses the observer again')
+            log.info('estimates are back: the law uses the observer again',
+                     throttle_duration_sec=1.0)
         elif mode == 'held':
             log.warning(f'no estimate for {age:.0f} periods: the observer is silent; holding '
                         f'its last estimate (estimate_hold = '
-                        f'{self.core.params["estimate_hold"]:g} periods)')
+                        f'{self.core.params["estimate_hold"]:g} periods)',
+                        throttle_duration_sec=1.0)
         else:
             log.warning(f'no estimate for {age:.0f} periods: running without the estimate '
-                        '(d̂ = 0) until it is back')
+                        '(d̂ = 0) until it is back', throttle_duration_sec=1.0)
         self.fallback = mode
 
 

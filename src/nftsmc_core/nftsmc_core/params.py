@@ -253,7 +253,8 @@ def validate(params, node=None):
 
     Complete means every parameter of the schema, or with ``node`` every
     parameter that node declares.  Checks every value against its spec, then
-    the cross-field rules p0 < q0 and τ_d >= Ts.  Unknown names are errors, never ignored.
+    the cross-field rules p0 < q0, τ_d >= Ts and restart_after > max_interval periods.
+    Unknown names are errors, never ignored.
     """
     expected = {spec.name for spec in (specs_for(node) if node else SCHEMA)}
     unknown = sorted(set(params) - expected)
@@ -276,6 +277,12 @@ def validate(params, node=None):
         # explicit Euler of the filter: Ts/τ_d > 2 diverges, > 1 overshoots
         raise ValueError(f'tau_d = {checked["tau_d"]:g} s is shorter than one sample period '
                          f'({1 / checked["rate_hz"]:g} s at {checked["rate_hz"]:g} Hz)')
+    if 'restart_after' in checked and \
+            checked['restart_after'] * checked['rate_hz'] <= checked['max_interval']:
+        # a gap up to max_interval periods is a stall of the same run, not a new run
+        raise ValueError(f'restart_after = {checked["restart_after"]:g} s must be longer than '
+                         f'max_interval = {checked["max_interval"]:g} periods '
+                         f'({checked["max_interval"] / checked["rate_hz"]:g} s)')
     return MappingProxyType(checked)
 
 

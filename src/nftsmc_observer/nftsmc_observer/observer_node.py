@@ -44,7 +44,7 @@ class ObserverNode(SampledNode):
             return
         if kind == RESTART:
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
-                                   'observer reset')
+                                   'observer reset', throttle_duration_sec=1.0)
             self.reset()
         previous = self.clock.last_ns
         if self.clock.lockstep and previous is not None and previous not in self.commands:

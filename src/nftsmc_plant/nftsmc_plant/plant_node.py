@@ -19,7 +19,7 @@ from nftsmc_core.plants import load_plant
 from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
-from nftsmc_ros.parameters import LiveParameters
+from nftsmc_ros.parameters import LiveParameters, SafeParameterService
 from nftsmc_ros.timing import PlantTiming
 
 RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-sending a sample
@@ -27,7 +27,8 @@ RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-se
 
 class PlantNode(Node):
     def __init__(self):
-        super().__init__('plant')
+        super().__init__('plant', start_parameter_services=False)
+        self.parameter_service = SafeParameterService(self)
         self.exit_status = None    # set when the run of `duration` is done (see node_main)
         self.params = LiveParameters(self, 'plant')
         p = self.params.values
@@ -127,7 +128,7 @@ class PlantNode(Node):
             if self.safe:
                 self.safe = False
                 self.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
-                                       'lifted')
+                                       'lifted', throttle_duration_sec=1.0)
                 self.status_pub.publish(io.status_message('running', reason='commands back',
                                                           t=t, timeouts=self.timeouts))
         self.u = self.actuator(msg.data)
@@ -147,7 +148,7 @@ class PlantNode(Node):
         self.get_logger().warning(
             f'no command for {silent * 1e3:.1f} ms (command_timeout = '
             f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
-            f'{p["safe_command"]} (u = {self.u:g})')
+            f'{p["safe_command"]} (u = {self.u:g})', throttle_duration_sec=1.0)
         self.status_pub.publish(io.status_message(
             'safe', reason='no command', silent_ms=silent * 1e3, t=t,
             safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts))

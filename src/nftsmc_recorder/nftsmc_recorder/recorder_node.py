@@ -30,6 +30,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
+from nftsmc_ros.parameters import SafeParameterService
 
 from .bag import BagError, BagWriter, default_bag_name
 
@@ -44,7 +45,8 @@ SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
 
 class Recorder(Node):
     def __init__(self, output=None):
-        super().__init__('nftsmc_recorder')
+        super().__init__('nftsmc_recorder', start_parameter_services=False)
+        self.parameter_service = SafeParameterService(self)
         self.exit_status = None
         output = self.declare_parameter('output', output or '', ParameterDescriptor(
             description="bag folder to create ('' = rosbag2_<date>-<time> in the current "

@@ -11,12 +11,14 @@ from the next sample on, and the whole set is published on ``config``.
 """
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 
 from nftsmc_core import params as schema
 
 from . import interface as io
 
-__all__ = ['LiveParameters', 'descriptor_for']
+__all__ = ['LiveParameters', 'descriptor_for', 'SafeParameterService']
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -88,6 +90,11 @@ class LiveParameters:
         return candidate
 
     def _check(self, parameters):
+        # rclpy lets a parameter named '' through to this callback as if declared
+        undeclared = [p.name for p in parameters if not self._node.has_parameter(p.name)]
+        if undeclared:
+            return SetParametersResult(successful=False, reason='undeclared parameter(s): '
+                                       + ', '.join(repr(name) for name in undeclared))
         try:
             schema.validate(self._candidate(parameters), node=self._kind)
         except (ValueError, KeyError) as exc:
@@ -103,3 +110,50 @@ class LiveParameters:
         self._config.publish(io.config_message(self._kind, self.values))
         for callback in self._callbacks:
             callback(self.values)
+
+
+class SafeParameterService(ParameterService):
+    """rclpy's parameter services, but a malformed request is rejected, never fatal.
+
+    rclpy's own set callbacks let the exception of a parameter message with an unknown
+    type code escape into the executor, which ended the node (found by the parameter
+    fuzz test).  Each set request here is converted parameter by parameter first; one
+    that cannot be converted gets ``successful=False`` with the reason.  Nodes are
+    created with ``start_parameter_services=False`` and start this instead.
+    """
+
+    def _set_parameters_callback(self, request, response):
+        node = self._get_node()
+        for message in request.parameters:
+            parameter, reason = _convert(message)
+            if parameter is None:
+                response.results.append(SetParametersResult(successful=False, reason=reason))
+                continue
+            response.results.append(_guarded(node.set_parameters_atomically, [parameter]))
+        return response
+
+    def _set_parameters_atomically_callback(self, request, response):
+        node = self._get_node()
+        parameters = []
+        for message in request.parameters:
+            parameter, reason = _convert(message)
+            if parameter is None:
+                response.result = SetParametersResult(successful=False, reason=reason)
+                return response
+            parameters.append(parameter)
+        response.result = _guarded(node.set_parameters_atomically, parameters)
+        return response
+
+
+def _convert(message):
+    try:
+        return Parameter.from_parameter_msg(message), ''
+    except (ValueError, TypeError) as exc:
+        return None, f'parameter {message.name!r}: malformed value ({exc})'
+
+
+def _guarded(set_atomically, parameters):
+    try:
+        return set_atomically(parameters)
+    except Exception as exc:     # a remote request must not end the node: say why instead
+        return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')

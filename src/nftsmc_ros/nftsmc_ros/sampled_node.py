@@ -4,7 +4,7 @@ from rclpy.node import Node
 from nftsmc_core.plants import load_plant
 
 from . import interface as io
-from .parameters import LiveParameters
+from .parameters import LiveParameters, SafeParameterService
 from .sampling import SampleClock
 
 __all__ = ['SampledNode']
@@ -19,7 +19,8 @@ class SampledNode(Node):
     """
 
     def __init__(self, kind, core_class):
-        super().__init__(kind)
+        super().__init__(kind, start_parameter_services=False)
+        self.parameter_service = SafeParameterService(self)
         self.exit_status = None
         self.params = LiveParameters(self, kind)
         p = self.params.values
