@@ -2,6 +2,7 @@
 The actuator never sees garbage, the plant says what it does, the loop recovers."""
 import os
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -119,14 +120,21 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
         status.close()
     log = loop.log('controller')
     assert log.index('holding its last estimate') < log.index('running without the estimate')
-    assert log.count('holding its last estimate') <= 3, 'the fallback flapped in normal running'
+    # a stall now and then may hold the estimate briefly; flapping was ~100 times a run
+    assert log.count('holding its last estimate') <= 6, 'the fallback flapped in normal running'
     # commands kept coming while the observer was down: the plant never went safe for long
     assert all(after and after['t'] - safe['t'] < 0.2 for safe, after in outages(status.seen))
-    flags = [int(v[5]) for _, _, v in sorted(loop.monitor.records()['diagnostics'])]
-    first_held = flags.index(next(f for f in flags if f & io.FLAG_HELD_ESTIMATE))
-    first_none = flags.index(next(f for f in flags if f & io.FLAG_NO_ESTIMATE))
-    assert first_held < first_none
-    assert 30 <= first_none - first_held <= 60, 'estimate_hold is 50 periods'
+    rows = sorted((stamp, int(v[5])) for stamp, _, v in loop.monitor.records()['diagnostics'])
+    flags = [f for _, f in rows]
+    none_at = next(stamp for stamp, f in rows if f & io.FLAG_NO_ESTIMATE)
+    held_at = None                 # start of the run of held estimates that led to it
+    for stamp, f in rows:
+        if stamp >= none_at:
+            break
+        held_at = (held_at or stamp) if f & io.FLAG_HELD_ESTIMATE else None
+    assert held_at is not None, 'no held estimate before running without one'
+    # held from estimate_timeout (10) to estimate_timeout + estimate_hold (60) periods
+    assert 48.0 <= (none_at - held_at) / 1e6 <= 53.0, (none_at - held_at) / 1e6
     assert not any(f & (io.FLAG_NO_ESTIMATE | io.FLAG_HELD_ESTIMATE) for f in flags[-1000:])
     _, norm = final_norm(loop, for_example(1))
     assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
@@ -138,6 +146,9 @@ def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop):
     first = loop.processes[-1]
     wait_for(lambda: first.poll() is not None, 60, 'the first run to end')
     ends = max(stamp for stamp, _, _ in loop.monitor.records()['state'])
+    # the new plant must be silent for longer than restart_after (1 s): a faster restart
+    # is not told from a stall (docs/reliability.md); its start-up usually takes longer
+    time.sleep(max(0.0, 1.2 - (time.time_ns() - ends) / 1e9))
     loop.start_node('plant', '-p', 'duration:=7.0', '-p', 'wait_for_subscribers:=3')
     second = loop.processes[-1]
     wait_for(lambda: second.poll() is not None, 60, 'the second run to end')

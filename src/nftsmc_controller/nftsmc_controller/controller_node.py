@@ -28,6 +28,7 @@ class ControllerNode(SampledNode):
         self.newest_estimate = None  # (stamp, Estimate) of the newest estimate received;
         #                              None until the first (the fallback is armed by it)
         self.fallback = None         # None, 'held' or 'none' (realtime, observer silent)
+        self.dropped = 0             # state samples in a row overtaken while waiting
         self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
                                                      self.qos)
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.qos)
@@ -57,6 +58,8 @@ class ControllerNode(SampledNode):
                 self.newest_estimate = (ns, None)     # with no estimate of this run to hold
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
+        if self.state is not None:
+            self.dropped += 1                        # it waited for its estimate in vain
         self.state = (ns, x)
         self.estimates = {s: e for s, e in self.estimates.items() if s >= ns}
         self.try_compute()
@@ -87,8 +90,11 @@ class ControllerNode(SampledNode):
         elif use_observer:
             newest = self.newest_estimate
             age = None if newest is None else (ns - newest[0]) * 1e-9 / self.clock.period
-            if self.clock.lockstep or age is None or age <= p['estimate_timeout']:
-                return                                # wait for the estimate of this sample
+            # wait for this sample's estimate, unless the newest one is too old or the
+            # observer lags so that estimate_timeout samples in a row went unanswered
+            if self.clock.lockstep or age is None or (
+                    age <= p['estimate_timeout'] and self.dropped < p['estimate_timeout']):
+                return
             if newest[1] is not None and age <= p['estimate_timeout'] + p['estimate_hold']:
                 estimate, source = newest[1], io.FLAG_HELD_ESTIMATE
                 self._fall_back('held', age)
@@ -96,6 +102,7 @@ class ControllerNode(SampledNode):
                 source = io.FLAG_NO_ESTIMATE
                 self._fall_back('none', age)
         self.state = None
+        self.dropped = 0
         t, dt = self.clock.advance(ns)
         d_hat_f, d_hat_f_dot = (estimate.d_hat_f, estimate.d_hat_f_dot) if estimate else (0., 0.)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
