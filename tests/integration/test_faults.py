@@ -87,8 +87,8 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
         status.close()
     # the outage is the longest safe period (a stall on this machine can make a short one)
     safe, resumed = max(outages(status.seen), key=lambda pair: pair[1]['t'] - pair[0]['t'])
-    # noticed after command_timeout (50 periods), at a tick soon after it
-    assert 50.0 <= safe['silent_ms'] <= 50.0 + 20.0, safe
+    # noticed after command_timeout (50 samples sent unanswered, about 50 ms)
+    assert 45.0 <= safe['silent_ms'] <= 50.0 + 20.0, safe
     assert safe['safe_command'] == 'zero' and safe['u'] == 0.0
     assert resumed['t'] - safe['t'] > 1.0
     assert 'applying the safe command zero' in loop.log('plant')

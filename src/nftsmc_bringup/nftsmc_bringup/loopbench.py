@@ -6,8 +6,9 @@ In one run: (1) the floor, a bare rclpy ping-pong between two processes at 1 kHz
 with the loop's QoS, message type, executor and niceness (round trip p50/p99/max);
 (2) the three nodes in realtime at each rate, timed by the plant itself
 (``timing_stats``): period jitter, state-to-command latency, commands that came
-after the next state, CPU per node; (3) lockstep throughput at 1 kHz.  Each figure
-is also given as a ratio to the floor.  A benchmark: figures for docs/, not a test.
+after the next state, CPU per node; (3) lockstep throughput at 1 kHz.  The latency
+p99 is also given as a ratio to the floor's round-trip p99.  A benchmark: figures for
+docs/, not a test.
 """
 import json
 import os
@@ -152,7 +153,8 @@ def _loop_run(rate, duration, mode, env, work):
     text = open(logs['plant']).read()
     found = re.search(r'timing at the plant: (\{.*\})', text)
     timing = json.loads(found.group(1)) if found else {}
-    stamps = [float(m) for m in re.findall(r'\[(\d+\.\d+)\] \[plant\]', text)]
+    stamps = [float(m) for m in re.findall(
+        r'\[(\d+\.\d+)\] \[plant\]: (?:\d+ state subscribers: run starts|lockstep run of)', text)]
     return timing, cpu, stamps, text
 
 
@@ -183,8 +185,8 @@ def _bench_loop(args):
             f' / {t["latency_max_ms"]:.1f} | {t["latency_p99_ms"] / floor["rtt_p99_ms"]:.2f}x | '
             f'{t["late_fraction"]:.2%} | {t["unanswered_fraction"]:.2%} | '            + ' / '.join(f'{cpu.get(n, float("nan")) / args.duration:.0%}'
                          for n in ('plant', 'observer', 'controller')) + ' |')
-    if steps and len(stamps) >= 3:
-        wall = stamps[-1] - stamps[1]            # 'run starts' to 'done'
+    if steps and len(stamps) == 2:
+        wall = stamps[1] - stamps[0]             # 'run starts' to 'done'
         n = int(steps.group(1))
         lines += ['', f'Lockstep, 1 kHz, {args.duration:g} s simulated: {n} steps in '
                   f'{wall:.2f} s wall = {n / wall:.0f} steps/s, {n / 1000 / wall:.2f}x real time.']

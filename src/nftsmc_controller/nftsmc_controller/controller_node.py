@@ -30,8 +30,8 @@ class ControllerNode(SampledNode):
         self.fallback = None         # None, 'held' or 'none' (realtime, observer silent)
         self.dropped = 0             # state samples in a row overtaken while waiting
         self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
-                                                     self.qos)
-        self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.qos)
+                                                     self.publisher_qos)
+        self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.publisher_qos)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
         self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
 
@@ -56,6 +56,7 @@ class ControllerNode(SampledNode):
             self.last_output = None
             if self.newest_estimate is not None:      # the observer was seen: stay armed,
                 self.newest_estimate = (ns, None)     # with no estimate of this run to hold
+            self.dropped = 0
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
         if self.state is not None:
@@ -66,6 +67,10 @@ class ControllerNode(SampledNode):
 
     def on_estimate(self, msg):
         estimate = io.read_estimate(msg)
+        if estimate is not None and msg.header.frame_id != io.FRAME_ID:
+            self.get_logger().warning(f'ignoring an estimate of frame {msg.header.frame_id!r}',
+                                      throttle_duration_sec=1.0)
+            return
         if estimate is None:
             self.get_logger().warning('ignoring a non-finite estimate', throttle_duration_sec=1.0)
             return
@@ -73,7 +78,9 @@ class ControllerNode(SampledNode):
         if self.newest_estimate is None or ns > self.newest_estimate[0]:
             self.newest_estimate = (ns, estimate)    # the observer is alive
         if self.clock.last_ns is not None and ns <= self.clock.last_ns:
-            return                                   # older than what was already used
+            if ns == self.clock.last_ns:
+                self.dropped = 0    # the observer answered the sample just used: it keeps
+            return                  # up within a period, wait for it again from the next
         self.estimates[ns] = estimate
         self.try_compute()
 
@@ -87,6 +94,7 @@ class ControllerNode(SampledNode):
         source = 0 if use_observer else io.FLAG_NO_ESTIMATE
         if use_observer and estimate is not None:
             self._fall_back(None)
+            self.dropped = 0
         elif use_observer:
             newest = self.newest_estimate
             age = None if newest is None else (ns - newest[0]) * 1e-9 / self.clock.period
@@ -95,15 +103,15 @@ class ControllerNode(SampledNode):
             if self.clock.lockstep or age is None or (
                     age <= p['estimate_timeout'] and self.dropped < p['estimate_timeout']):
                 return
-            if newest[1] is not None and age <= p['estimate_timeout'] + p['estimate_hold']:
+            # (a negative age is an estimate stamped after this state: not one to hold)
+            if newest[1] is not None and 0 <= age <= p['estimate_timeout'] + p['estimate_hold']:
                 estimate, source = newest[1], io.FLAG_HELD_ESTIMATE
                 self._fall_back('held', age)
             else:
                 source = io.FLAG_NO_ESTIMATE
                 self._fall_back('none', age)
-        self.state = None
-        self.dropped = 0
-        t, dt = self.clock.advance(ns)
+        self.state = None      # (``dropped`` stays: a lagging observer is not waited for
+        t, dt = self.clock.advance(ns)   # again until it answers within a period)
         d_hat_f, d_hat_f_dot = (estimate.d_hat_f, estimate.d_hat_f_dot) if estimate else (0., 0.)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
         flags = ((io.FLAG_SATURATED if control.saturated else 0)

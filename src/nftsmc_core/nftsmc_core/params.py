@@ -153,7 +153,8 @@ SCHEMA = (
               'DESIGN §5', OBSERVER + CONTROLLER, low=1.0, high=1000.0),
     ParamSpec('restart_after', 1.0, 'realtime: a silence of the state topic longer than this '
               '(s) starts a new run: observer and controller re-initialise (a restarted '
-              'plant, or an outage after which the old integrator state is stale)', '',
+              'plant, or an outage after which the old integrator state is stale); must '
+              'exceed max_interval periods', '',
               'DESIGN §5', OBSERVER + CONTROLLER, low=0.0, low_open=True),
     ParamSpec('estimate_timeout', 10.0, 'realtime: nominal periods without an estimate after '
               'which the controller stops waiting for the observer (counted from the stamp '
@@ -161,9 +162,10 @@ SCHEMA = (
     ParamSpec('estimate_hold', 50.0, 'realtime: nominal periods the last estimate is then held; '
               'after that the law runs with d̂ ≡ 0 until estimates come back', '', '',
               CONTROLLER, low=0.0),
-    ParamSpec('command_timeout', 50.0, 'realtime: nominal periods without a command after '
-              'which the plant applies safe_command (0: never; on 2 cores normal runs have '
-              'gaps of 5-20 periods now and then)', '', '', PLANT, low=0.0),
+    ParamSpec('command_timeout', 50.0, 'realtime: samples the plant sends without a command '
+              'back before it applies safe_command (0: never; armed by the first command; '
+              'on 2 cores normal runs have gaps of 5-20 samples now and then)', '', '', PLANT,
+              low=0.0),
     ParamSpec('safe_command', 'zero', 'what the plant applies when commands stop: zero (u = 0) '
               'or hold (the last u)', '', '', PLANT, choices=('zero', 'hold')),
     ParamSpec('timing_stats', False, 'realtime: the plant also takes diagnostics and measures '
@@ -277,7 +279,7 @@ def validate(params, node=None):
         # explicit Euler of the filter: Ts/τ_d > 2 diverges, > 1 overshoots
         raise ValueError(f'tau_d = {checked["tau_d"]:g} s is shorter than one sample period '
                          f'({1 / checked["rate_hz"]:g} s at {checked["rate_hz"]:g} Hz)')
-    if 'restart_after' in checked and \
+    if 'restart_after' in checked and checked['mode'] == 'realtime' and \
             checked['restart_after'] * checked['rate_hz'] <= checked['max_interval']:
         # a gap up to max_interval periods is a stall of the same run, not a new run
         raise ValueError(f'restart_after = {checked["restart_after"]:g} s must be longer than '

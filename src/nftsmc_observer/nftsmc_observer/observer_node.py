@@ -25,7 +25,7 @@ class ObserverNode(SampledNode):
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
         self.last_output = None     # (stamp, message) for re-sent samples
-        self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.qos)
+        self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
         if self.clock.lockstep:   # the command of each sample, identified by its stamp
             self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,

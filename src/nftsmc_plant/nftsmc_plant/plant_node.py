@@ -42,9 +42,10 @@ class PlantNode(Node):
         self.k = 0                 # lockstep sample index
         self.t = 0.0               # model time of self.x
         self.start_ns = None       # realtime: wall time of t = 0
-        self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, self.qos)
+        publisher_qos = io.loop_qos(p['mode'], publisher=True)
+        self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
-                                                     self.qos)
+                                                     publisher_qos)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         if self.lockstep:
             self.clock_pub = self.create_publisher(ClockMessage, '/clock', self.qos)
@@ -63,6 +64,7 @@ class PlantNode(Node):
         self.started = False
         self.last_command_ns = None   # realtime: wall time of the last valid command (the
         #                               watchdog is armed by the first one)
+        self.unanswered = 0           # states published since the last valid command
         self.safe = False
         self.timeouts = 0
         self.status_pub = self.create_publisher(io.String, io.PLANT_STATUS, io.CONFIG_QOS)
@@ -105,10 +107,11 @@ class PlantNode(Node):
         duration = self.params.values['duration']
         if duration and t >= duration:
             self.get_logger().info(f'realtime run of {duration:g} s done')
+            summary = None
             if self.timing is not None:
                 summary = self.timing.summary()
                 self.get_logger().info(f'timing at the plant: {json.dumps(summary)}')
-                self.status_pub.publish(io.status_message('ended', timing=summary))
+            self.status_pub.publish(io.status_message('ended', t=t, timing=summary))
             self.exit_status = 0
 
     def on_diagnostics(self, msg):
@@ -125,6 +128,7 @@ class PlantNode(Node):
             now, t = self.model_time()
             self.advance_to(t)                      # the old u acted until now
             self.last_command_ns = now
+            self.unanswered = 0
             if self.safe:
                 self.safe = False
                 self.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
@@ -138,8 +142,10 @@ class PlantNode(Node):
         p = self.params.values
         if self.last_command_ns is None:
             return                                   # armed by the first command
+        # counted in samples the plant sent, not in wall time: a stall of the plant's own
+        # process is not the controller's silence
         silent = (now - self.last_command_ns) / 1e9
-        if self.safe or not p['command_timeout'] or silent <= p['command_timeout'] * self.period:
+        if self.safe or not p['command_timeout'] or self.unanswered < p['command_timeout']:
             return
         self.safe = True
         self.timeouts += 1
@@ -192,6 +198,7 @@ class PlantNode(Node):
         duration = self.params.values['duration']
         if duration and self.k * self.period >= duration - 0.5 * self.period:
             self.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')
+            self.status_pub.publish(io.status_message('ended', t=self.t))
             self.exit_status = 0
             return
         p = self.params.values
@@ -204,6 +211,7 @@ class PlantNode(Node):
 
     # --- both -------------------------------------------------------------------
     def publish_sample(self, ns):
+        self.unanswered += 1
         self.state_pub.publish(io.state_message(ns, self.x))
         if self.timing is not None:
             self.timing.published(ns)

@@ -51,18 +51,25 @@ FLAG_HELD_ESTIMATE = 8  # the observer was silent: the law ran on its last estim
 
 
 
-def loop_qos(mode):
+def loop_qos(mode, publisher=False):
     """QoS of every loop topic.
 
     realtime: reliable, volatile, keep-last 10 (the nodes act on the freshest sample).
     lockstep: reliable, transient-local, keep-last 100, so a reader that matches a
     little after the plant's first sample (a monitor, a recorder) still gets it.
+    A publisher keeps the last 1000 (1 s at 1 kHz) in both modes, so a reader that
+    falls behind for a while (a recorder at low priority, a busy monitor) gets every
+    sample re-sent instead of losing it inside DDS (measured under load with the
+    readers' depths: 5 samples lost by a niceness-10 recorder in realtime, 176 by a
+    test's monitor in lockstep).  Depth is not part of QoS matching; a late-joining
+    loop node still gets at most its own depth of history.
     """
+    depth = 1000 if publisher else None
     if mode == 'lockstep':
-        return QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+        return QoSProfile(depth=depth or 100, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+    return QoSProfile(depth=depth or 10, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 

@@ -25,6 +25,7 @@ class SampledNode(Node):
         self.params = LiveParameters(self, kind)
         p = self.params.values
         self.qos = io.loop_qos(p['mode'])
+        self.publisher_qos = io.loop_qos(p['mode'], publisher=True)
         self.core = core_class(load_plant(p['model']), p)
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'])
