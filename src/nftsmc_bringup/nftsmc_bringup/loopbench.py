@@ -27,6 +27,10 @@ PING, PONG = 'nftsmc_ping', 'nftsmc_pong'
 
 
 def add_parser(commands):
+    cmd = commands.add_parser('bench-soak', help='a long realtime run: memory and rate drift')
+    cmd.add_argument('--minutes', type=float, default=10.0)
+    cmd.add_argument('--rate', type=float, default=1000.0)
+    cmd.set_defaults(run=_bench_soak)
     cmd = commands.add_parser('bench-loop', help='loop timing against an rclpy ping-pong floor')
     cmd.add_argument('--rates', type=float, nargs='+', default=[250.0, 500.0, 1000.0])
     cmd.add_argument('--duration', type=float, default=10.0,
@@ -117,8 +121,21 @@ def _cpu(pid):
     return cpu_seconds(pid)
 
 
-def _loop_run(rate, duration, mode, env, work):
-    """One run of the three nodes; the plant's timing summary, CPU per node, wall time."""
+def _rss_mib(pid):
+    try:
+        with open(f'/proc/{pid}/status') as stream:
+            for line in stream:
+                if line.startswith('VmRSS:'):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def _loop_run(rate, duration, mode, env, work, on_poll=None):
+    """One run of the three nodes; the plant's timing summary, CPU per node, wall time.
+
+    ``on_poll(processes)`` is called about every 10 ms while the run lasts."""
     from .cli import resolve_params
     from .run import NODES, node_command, prepare_node_process, stop_processes, write_node_params
     values = resolve_params(1, None, None, None, rate, [
@@ -140,6 +157,8 @@ def _loop_run(rate, duration, mode, env, work):
         pid, status, usage = os.wait4(plant.pid, os.WNOHANG)
         if pid:
             ended = (status, usage)
+        elif on_poll is not None:
+            on_poll(processes)
         time.sleep(0.01)
     cpu = {n: (_cpu(p.pid) or 0.0) - baseline.get(n, 0.0)
            for n, p in processes.items() if n != 'plant'}
@@ -190,6 +209,46 @@ def _bench_loop(args):
         n = int(steps.group(1))
         lines += ['', f'Lockstep, 1 kHz, {args.duration:g} s simulated: {n} steps in '
                   f'{wall:.2f} s wall = {n / wall:.0f} steps/s, {n / 1000 / wall:.2f}x real time.']
+    print('\n'.join(lines))
+    return 0
+
+
+def _bench_soak(args):
+    """A realtime run of ``minutes`` at ``rate``: RSS of each node every 10 s, the plant's
+    samples per minute (rate drift) and its latency summary."""
+    env = _env()
+    samples = {}                  # node -> [(s since start, RSS MiB)]
+    start = time.monotonic()
+    last = [0.0]
+
+    def sample(processes):
+        now = time.monotonic() - start
+        if now - last[0] >= 10.0:
+            last[0] = now
+            for name, process in processes.items():
+                rss = _rss_mib(process.pid)
+                if rss is not None:
+                    samples.setdefault(name, []).append((now, rss))
+    with tempfile.TemporaryDirectory() as work:
+        timing, cpu, _, _ = _loop_run(args.rate, args.minutes * 60.0, 'realtime', env, work,
+                                      sample)
+    lines = [f'Soak: {args.minutes:g} min realtime at {args.rate:g} Hz, Example 1.', '',
+             '| node | RSS at 30 s MiB | RSS at the end MiB | growth MiB | CPU |',
+             '|---|---:|---:|---:|---:|']
+    for name, rows in samples.items():
+        settled = [rss for t, rss in rows if t >= 30.0] or [rows[-1][1]]
+        lines.append(f'| {name} | {settled[0]:.1f} | {settled[-1]:.1f} | '
+                     f'{settled[-1] - settled[0]:+.1f} | '
+                     f'{cpu.get(name, float("nan")) / (args.minutes * 60):.0%} |')
+    per_minute = timing.get('samples_per_minute', [])
+    lines += ['', f'Samples per whole minute: {per_minute} (nominal {args.rate * 60:.0f}).',
+              f'Period {timing.get("period_mean_ms", float("nan")):.4f} ± '
+              f'{timing.get("period_std_ms", float("nan")):.3f} ms, latency at the plant p50 '
+              f'{timing.get("latency_p50_ms", float("nan")):.3f} / p99 '
+              f'{timing.get("latency_p99_ms", float("nan")):.3f} / max '
+              f'{timing.get("latency_max_ms", float("nan")):.1f} ms, late '
+              f'{timing.get("late_fraction", float("nan")):.2%}, unanswered '
+              f'{timing.get("unanswered_fraction", float("nan")):.2%}.']
     print('\n'.join(lines))
     return 0
 

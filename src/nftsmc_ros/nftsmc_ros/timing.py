@@ -34,9 +34,14 @@ class PlantTiming:
         result = {'samples': self.sent, 'answered': self.answered,
                   'nominal_period_ms': self.period_ms}
         if self.sent > 1:
-            periods = np.diff(self._sent[:self.sent]) / 1e6
+            sent = self._sent[:self.sent]
+            periods = np.diff(sent) / 1e6
             result.update(period_mean_ms=float(periods.mean()),
                           period_std_ms=float(periods.std()), period_max_ms=float(periods.max()))
+            # samples in each whole minute of the run: a drifting rate shows here
+            minutes = (sent - sent[0]) // 60_000_000_000
+            whole = int(minutes[-1])
+            result['samples_per_minute'] = np.bincount(minutes, minlength=whole)[:whole].tolist()
         if self.answered:
             latency = self._latency[:self.answered]
             late = int(self._late[:self.answered].sum())
