@@ -10,6 +10,7 @@
     nftsmc compare-laws [--doc FILE] [--figures DIR] [--duration S]
     nftsmc bench    [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
     nftsmc bench-record [--samples N] [--dir DIR]  /  nftsmc bench-loop [--rates HZ ...]
+    nftsmc bench-soak [--minutes M] [--rate HZ]
     nftsmc params   [--update README.md]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
 
