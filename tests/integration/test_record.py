@@ -141,8 +141,12 @@ def test_kill_9_loses_at_most_the_last_second_and_reindex_recovers(loop, tmp_pat
     assert kept['messages'] > 0 and (bag / 'metadata.yaml').is_file()
     by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
     for topic in STAMPED:
+        # from the recorder's first sample of the topic on: in realtime, samples sent
+        # before its subscription matched were never its to lose (seen: the first
+        # disturbance sample, the plant waits for its state subscribers only)
+        first = min(stamped_values(message)[0] for _, message in by_rosbags[topic])
         wanted = {stamp for stamp, received, _ in loop.monitor.records()[topic]
-                  if received <= killed_at - 1_000_000_000}
+                  if received <= killed_at - 1_000_000_000 and stamp >= first}
         assert len(wanted) > 2000, topic
         for found in (by_rosbags, by_mcap):
             stamps = {stamped_values(message)[0] for _, message in found[topic]}
