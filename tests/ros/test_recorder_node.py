@@ -42,15 +42,21 @@ def slow_disk(recorder, seconds):
     recorder.bag.write = slow
 
 
-def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path):
-    ros('-p', f'output:={tmp_path / "bag"}')
+def flooded_recorder(disk_seconds, messages):
+    """A Recorder on /state with a slow disk, after ``messages`` callbacks in a row."""
     recorder = Recorder()
-    slow_disk(recorder, 0.002)
+    slow_disk(recorder, disk_seconds)
     recorder._subscribe('/state', [publisher_info()])
     keep = recorder.subscriptions_by_topic['/state'].callback
     raw = serialize_message(io.state_message(1, (1.0, 2.0, 3.0)))
-    for _ in range(500):
+    for _ in range(messages):
         keep(raw)
+    return recorder
+
+
+def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path):
+    ros('-p', f'output:={tmp_path / "bag"}')
+    recorder = flooded_recorder(0.002, 500)
     # 500 messages queued in far less than the 1 s the slow disk needs for them
     assert recorder.received == 500 and recorder.written < 500
     recorder.close_bag()
@@ -65,13 +71,7 @@ def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path
 
 def test_past_max_backlog_new_messages_are_dropped_and_counted(ros, tmp_path):
     ros('-p', f'output:={tmp_path / "bag"}', '-p', 'max_backlog:=20')
-    recorder = Recorder()
-    slow_disk(recorder, 0.01)
-    recorder._subscribe('/state', [publisher_info()])
-    keep = recorder.subscriptions_by_topic['/state'].callback
-    raw = serialize_message(io.state_message(1, (1.0, 2.0, 3.0)))
-    for _ in range(300):
-        keep(raw)
+    recorder = flooded_recorder(0.01, 300)
     recorder.close_bag()
     assert recorder.dropped > 0
     assert recorder.written + recorder.dropped == recorder.received == 300

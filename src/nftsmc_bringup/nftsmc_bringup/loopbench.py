@@ -116,9 +116,9 @@ def _floor(duration, env):
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
-def _cpu(pid):
-    from .run import cpu_seconds
-    return cpu_seconds(pid)
+def _read(path):
+    with open(path) as stream:
+        return stream.read()
 
 
 def _rss_mib(pid):
@@ -137,30 +137,31 @@ def _loop_run(rate, duration, mode, env, work, on_poll=None):
 
     ``on_poll(processes)`` is called about every 10 ms while the run lasts."""
     from .cli import resolve_params
-    from .run import NODES, node_command, prepare_node_process, stop_processes, write_node_params
+    from .run import (NODES, cpu_seconds, cpu_used_since, node_command, stop_processes,
+                      start_process, write_node_params)
     values = resolve_params(1, None, None, None, rate, [
         f'mode={mode}', f'duration={duration}', 'timing_stats=true'])
     params = write_node_params(values, os.path.join(work, f'{mode}{rate:g}.yaml'))
-    logs, processes = {}, {}
+    logs, processes, streams = {}, {}, []
     for package, executable, node in NODES:
         logs[node] = os.path.join(work, f'{mode}{rate:g}_{node}.log')
-        processes[node] = subprocess.Popen(
-            node_command(package, executable, params), env=env, stdout=open(logs[node], 'w'),
-            stderr=subprocess.STDOUT, preexec_fn=prepare_node_process)
+        processes[node], stream = start_process(node_command(package, executable, params),
+                                                env, logs[node])
+        streams.append(stream)
     plant = processes['plant']
     baseline = {}
     deadline = time.monotonic() + duration * (1 if mode == 'realtime' else 20) + 60
     ended = None                           # (status, rusage) of the plant, reaped here
     while ended is None and time.monotonic() < deadline:
-        if not baseline and 'run starts' in open(logs['plant']).read():
-            baseline = {n: _cpu(p.pid) or 0.0 for n, p in processes.items()}
+        if not baseline and 'run starts' in _read(logs['plant']):
+            baseline = {n: cpu_seconds(p.pid) or 0.0 for n, p in processes.items()}
         pid, status, usage = os.wait4(plant.pid, os.WNOHANG)
         if pid:
             ended = (status, usage)
         elif on_poll is not None:
             on_poll(processes)
         time.sleep(0.01)
-    cpu = {n: (_cpu(p.pid) or 0.0) - baseline.get(n, 0.0)
+    cpu = {n: cpu_used_since(p.pid, baseline.get(n)) or 0.0
            for n, p in processes.items() if n != 'plant'}
     if ended is None:
         plant.kill()
@@ -169,7 +170,9 @@ def _loop_run(rate, duration, mode, env, work, on_poll=None):
         plant.returncode = os.waitstatus_to_exitcode(ended[0])
         cpu['plant'] = ended[1].ru_utime + ended[1].ru_stime - baseline.get('plant', 0.0)
     stop_processes([processes['observer'], processes['controller']])
-    text = open(logs['plant']).read()
+    for stream in streams:
+        stream.close()
+    text = _read(logs['plant'])
     found = re.search(r'timing at the plant: (\{.*\})', text)
     timing = json.loads(found.group(1)) if found else {}
     stamps = [float(m) for m in re.findall(
@@ -202,7 +205,8 @@ def _bench_loop(args):
             f'| {rate:g} Hz | {t["period_mean_ms"]:.3f} ± {t["period_std_ms"]:.3f} '
             f'({t["period_max_ms"]:.1f}) | {t["latency_p50_ms"]:.3f} / {t["latency_p99_ms"]:.3f}'
             f' / {t["latency_max_ms"]:.1f} | {t["latency_p99_ms"] / floor["rtt_p99_ms"]:.2f}x | '
-            f'{t["late_fraction"]:.2%} | {t["unanswered_fraction"]:.2%} | '            + ' / '.join(f'{cpu.get(n, float("nan")) / args.duration:.0%}'
+            f'{t["late_fraction"]:.2%} | {t["unanswered_fraction"]:.2%} | '
+            + ' / '.join(f'{cpu.get(n, float("nan")) / args.duration:.0%}'
                          for n in ('plant', 'observer', 'controller')) + ' |')
     if steps and len(stamps) == 2:
         wall = stamps[1] - stamps[0]             # 'run starts' to 'done'

@@ -20,8 +20,10 @@ from nftsmc_core import params as schema
 
 from .errors import CliError
 
-__all__ = ['add_parser', 'NODES', 'RECORDER', 'main_job', 'summary_lines', 'cpu_seconds', 'executable_argv', 'node_command', 'write_node_params', 'example_config_header',
-           'ros_environment', 'stop_processes', 'prepare_node_process']
+__all__ = ['add_parser', 'NODES', 'RECORDER', 'main_job', 'summary_lines', 'cpu_seconds',
+           'cpu_used_since', 'executable_argv', 'node_command', 'write_node_params',
+           'example_config_header', 'ros_environment', 'start_process', 'stop_processes',
+           'prepare_node_process']
 
 # (package, executable, node) in start order: observer and controller listen before the
 # plant's first sample
@@ -102,7 +104,8 @@ def prepare_node_process():
     ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
 
 
-def _start(argv, env, log_path):
+def start_process(argv, env, log_path):
+    """A node process with its output in ``log_path``; dies with this one."""
     log = open(log_path, 'w')
     return subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
                             stdin=subprocess.DEVNULL, preexec_fn=prepare_node_process), log
@@ -175,8 +178,9 @@ def main_job(values, params_file, out, env, duration):
                                         f'{_last_line(os.path.join(out, "recorder.log"))}')
                 baseline = {n: cpu_seconds(p.pid) for n, p in started.items()}
             extra = ('-p', f'output:={bag}') if node == RECORDER[2] else ()
-            started[node], log = _start(node_command(package, executable, params_file, extra),
-                                        env, os.path.join(out, f'{node}.log'))
+            started[node], log = start_process(
+                node_command(package, executable, params_file, extra), env,
+                os.path.join(out, f'{node}.log'))
             logs.append(log)
         loop = [started[n] for _, _, n in NODES]
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
@@ -193,7 +197,7 @@ def main_job(values, params_file, out, env, duration):
         for number in previous:                # a second Ctrl-C must not cut the clean-up
             signal.signal(number, signal.SIG_IGN)
         # CPU from the plant's start on (the plant's own start-up included)
-        cpu = {n: _used_since(cpu_seconds(p.pid), baseline.get(n)) for n, p in started.items()}
+        cpu = {n: cpu_used_since(p.pid, baseline.get(n)) for n, p in started.items()}
         loop_names = [n for n in started if n != RECORDER[2]]
         status = dict(zip(loop_names, stop_processes([started[n] for n in loop_names])))
         if RECORDER[2] in started:            # last: it drains and closes the bag
@@ -267,10 +271,10 @@ def _last_line(path):
     return lines[-1] if lines else 'no output'
 
 
-def _used_since(now, before):
-    if now is None:
-        return None
-    return now - (before or 0.0)
+def cpu_used_since(pid, before):
+    """CPU seconds a live process used since it had used ``before``, or None."""
+    now = cpu_seconds(pid)
+    return None if now is None else now - (before or 0.0)
 
 
 def _complete_bag(bag):
