@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from nftsmc_bringup import cli
-from nftsmc_bringup.analysis import load_run
+from nftsmc_bringup.analysis import load_run, write_analysis
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
@@ -43,15 +43,24 @@ def serialize(message):
     return TYPESTORE.serialize_cdr(message, message.__msgtype__)
 
 
-def write_bag(path, trace, values, skip=(), change=None):
-    """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time)."""
+def write_bag(path, trace, values, skip=(), change=None, safe=None):
+    """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time);
+    ``safe = (k0, k1)``: the plant says safe at sample k0 and running again at k1."""
     bag = BagWriter(path)
     types = {io.STATE: 'geometry_msgs/msg/Vector3Stamped',
              io.DISTURBANCE: 'geometry_msgs/msg/Vector3Stamped',
              io.ESTIMATE: 'geometry_msgs/msg/TwistStamped',
              io.DIAGNOSTICS: 'geometry_msgs/msg/TwistStamped',
              io.COMMAND: 'std_msgs/msg/Float64', io.CONFIG: 'std_msgs/msg/String',
-             'parameter_events': 'rcl_interfaces/msg/ParameterEvent'}
+             'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
+             io.PLANT_STATUS: 'std_msgs/msg/String'}
+    statuses = {0: io.status_message('running', reason='started'),
+                trace.t.size - 1: io.status_message('ended', t=float(trace.t[-1]))}
+    if safe:
+        statuses[safe[0]] = io.status_message('safe', reason='no command',
+                                              t=float(trace.t[safe[0]]))
+        statuses[safe[1]] = io.status_message('running', reason='commands back',
+                                              t=float(trace.t[safe[1]]))
     for topic, msgtype in types.items():
         if topic not in skip:
             bag.add_topic('/' + topic, msgtype)
@@ -75,6 +84,9 @@ def write_bag(path, trace, values, skip=(), change=None):
                 bag.write('/' + topic, log + i * 10, serialize(message))
         if k % 250 == 249:
             bag.flush()                            # as the recorder does, every 0.25 s
+        if k in statuses and io.PLANT_STATUS not in skip:
+            bag.write('/' + io.PLANT_STATUS, log + 90,
+                      serialize(T['std_msgs/msg/String'](statuses[k].data)))
         if change and k == change[0] - 1:         # set between samples k-1 and k
             bag.write('/parameter_events', log + 100, serialize(parameter_event(change[1])))
     bag.close()
@@ -111,6 +123,15 @@ def test_a_bag_of_an_offline_run_analyses_back_to_that_run(tmp_path, lockstep):
         np.testing.assert_array_equal(run.trace[name], trace[name], err_msg=name)
     # ṡ is not sent; the analysis derives it as w - λ s
     np.testing.assert_allclose(run.trace['s_dot'], trace['s_dot'], rtol=0, atol=1e-12)
+
+
+def test_the_plants_safe_periods_are_read_from_the_bag_and_noted(tmp_path, lockstep):
+    values, trace = lockstep
+    run = load_run(write_bag(tmp_path / 'bag', trace, values, safe=(300, 420)))
+    assert [s['state'] for s in run.statuses] == ['running', 'safe', 'running', 'ended']
+    assert run.notes == ['the plant applied its safe command 1 time(s), at t = 0.300 s']
+    document = write_analysis(run, tmp_path / 'analysis')[2]
+    assert document['plant_status'] == run.statuses
 
 
 def test_analyze_writes_the_simulator_outputs_and_marks_a_change(tmp_path, lockstep, capsys):

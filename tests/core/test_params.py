@@ -249,3 +249,17 @@ def test_restart_after_must_be_longer_than_a_stall_of_the_same_run(restart_after
     else:
         with pytest.raises(ValueError, match='restart_after .* must be longer than max_interval'):
             schema.validate(values)
+
+
+@pytest.mark.parametrize('name, value', [('reliability', 'best_effort'), ('drop_rate', 0.1)])
+def test_lockstep_refuses_a_lossy_loop_it_would_stall_on(name, value):
+    values = {**schema.defaults(), name: value}
+    assert schema.validate(values)[name] == value                      # realtime takes it
+    with pytest.raises(ValueError, match=f'{name} .* needs mode = realtime'):
+        schema.validate({**values, 'mode': 'lockstep'})
+
+
+@pytest.mark.parametrize('rate', [-0.1, 1.0, float('nan')])
+def test_drop_rate_is_a_probability_below_one(rate):
+    with pytest.raises(ValueError, match='drop_rate'):
+        schema.validate({**schema.defaults(), 'drop_rate': rate})

@@ -42,6 +42,15 @@ def main_job(*args):
     return [executable('nftsmc_bringup', 'nftsmc'), *args]
 
 
+def run_main_job(tmp_path, *args, timeout=300):
+    """Run ``nftsmc run --out tmp_path/out ARGS`` to its end; (out folder, stdout)."""
+    out = tmp_path / 'out'
+    result = subprocess.run(main_job('run', '--out', str(out), *args), env=job_environment(),
+                            capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, result.stderr + result.stdout
+    return out, result.stdout
+
+
 def new_domain():
     """A domain id no other test of this session (or a parallel session, by pid) uses."""
     return 1 + (os.getpid() * 17 + next(_domains)) % 200

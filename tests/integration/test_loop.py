@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from std_msgs.msg import Float64
 
 from nftsmc_bringup.alignment import trace_from_records
@@ -23,7 +23,7 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import ROOT, job_environment, main_job, wait_for
+from .harness import ROOT, job_environment, main_job, run_main_job, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -70,14 +70,6 @@ def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
     late = trace.t[(trace.t > 6.0) & (norm(trace) >= 1e-2)]
     assert settle is not None and settle < 6.0, (settle, late[:5], late[-5:])
     assert norm(trace)[-1] < 1e-2
-
-
-def run_main_job(tmp_path, *args, timeout=300):
-    out = tmp_path / 'out'
-    result = subprocess.run(main_job('run', '--out', str(out), *args), env=job_environment(),
-                            capture_output=True, text=True, timeout=timeout)
-    assert result.returncode == 0, result.stderr + result.stdout
-    return out, result.stdout
 
 
 def read_trace_csv(path):
@@ -187,33 +179,49 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     spinner = Spinner(node)
     state_pub = node.create_publisher(Vector3Stamped, io.STATE, 10)
     command_pub = node.create_publisher(Float64, io.COMMAND, 10)
+    stamped_pub = node.create_publisher(TwistStamped, io.DIAGNOSTICS, 10)
     wait_for(lambda: loop.monitor.count(io.STATE) >= 2000, 60, '2 s of loop')
     bad = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf)]
+    marker = 50.0        # the u of every finite stamped command that must be refused
     for i in range(300):
-        msg = io.state_message(node.get_clock().now().nanoseconds, bad[i % 3])
-        state_pub.publish(msg)
-        wrong_frame = io.state_message(node.get_clock().now().nanoseconds, (5.0, 5.0, 5.0))
+        now = node.get_clock().now().nanoseconds
+        state_pub.publish(io.state_message(now, bad[i % 3]))
+        wrong_frame = io.state_message(now, (5.0, 5.0, 5.0))
         wrong_frame.header.frame_id = 'someone_else'
         state_pub.publish(wrong_frame)
         command_pub.publish(Float64(data=(math.nan, math.inf, -math.inf)[i % 3]))
         stale = io.state_message(0, (3.0, -3.0, 3.0))     # finite, our frame, stamp 0
         state_pub.publish(stale)
+        # stamped commands the plant must refuse: non-finite u, a foreign frame, the
+        # answer to an ancient state, one stamped in the future
+        for stamp, u, frame in ((now, (math.nan, math.inf, -math.inf)[i % 3], io.FRAME_ID),
+                                (now, marker, 'someone_else'), (now - 10**9, marker, io.FRAME_ID),
+                                (now + 10**9, marker, io.FRAME_ID)):
+            command = io.pack(io.DIAGNOSTICS, stamp, (u, 0.0, 0.0, 0.0, 0.0, 0.0))
+            command.header.frame_id = frame
+            stamped_pub.publish(command)
         time.sleep(0.002)
     # 8 s of the plant, plus the foreign samples
     wait_for(lambda: loop.monitor.count(io.STATE) >= 8000 + 600, 60, '8 s of loop')
     ours = [u for u in commands if math.isfinite(u)]
     assert len(ours) > 3000
+    applied = [values[1] for _, _, values in loop.monitor.records()[io.DISTURBANCE]]
+    assert len(applied) > 7000 and marker not in applied
+    assert all(math.isfinite(u) and abs(u) <= for_example(1)['u_max'] for u in applied)
     trace = recorded_trace(loop, for_example(1))
     answered = np.isfinite(trace['u'])     # the plant's samples; the foreign ones got no u
     u = trace['u'][answered]
-    assert u.size > 3000 and np.all(np.abs(u) <= for_example(1)['u_max'])
+    assert u.size > 3000 and np.all(np.abs(u[np.abs(u) != marker]) <= for_example(1)['u_max'])
     assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
     assert np.linalg.norm(trace.x[answered][-1]) < 1e-2, 'the loop did not converge'
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')
     assert 'older than the last one used' in loop.log('controller')
     assert 'reset' not in loop.log('controller') + loop.log('observer')
-    assert 'ignoring non-finite command' in loop.log('plant')
+    plant = loop.log('plant')
+    assert 'ignoring non-finite command' in plant
+    assert "refusing a command of frame 'someone_else'" in plant
+    assert 'periods old (command_max_age = 50)' in plant and 'in the future' in plant
 
 
 def children_of(pid):

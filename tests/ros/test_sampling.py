@@ -40,3 +40,43 @@ def test_realtime_silence_longer_than_restart_after_is_a_new_run():
     lockstep = SampleClock('lockstep', 1000.0, restart_after=1.0)
     lockstep.advance(0)
     assert lockstep.classify(10_000_000_000) == NEW       # lockstep: only sample 0 restarts
+
+
+MS = 1_000_000
+
+
+def test_a_sample_later_than_max_age_behind_the_quickest_transit_is_late():
+    clock = SampleClock('realtime', 1000.0, restart_after=1.0, max_age=50.0)
+    offset = 123_456 * MS                     # the two clocks need not agree
+    for k in range(10):                       # transits of 0.3 to 2 ms
+        assert not clock.late(k * MS, k * MS + offset + (300_000 if k % 2 else 2 * MS))
+    # a burst re-sent after a 1 s outage: 1000 ms late, then 600, then 51 ms
+    for k, delay in ((10, 1000), (11, 600), (12, 51)):
+        assert clock.late(k * MS, k * MS + offset + delay * MS)
+    assert not clock.late(13 * MS, 13 * MS + offset + 50 * MS)     # 49.7 ms: not late
+    assert not clock.late(14 * MS, 14 * MS + offset + 1 * MS)
+
+
+def test_late_for_longer_than_restart_after_means_the_clocks_moved():
+    clock = SampleClock('realtime', 1000.0, restart_after=1.0, max_age=50.0)
+    assert not clock.late(0, MS)
+    step = 200 * MS                            # the plant's clock stepped back 200 ms
+    verdicts = [clock.late(k * MS, k * MS + MS + step) for k in range(1, 1100)]
+    first_accepted = verdicts.index(False)
+    assert all(verdicts[:first_accepted]) and not any(verdicts[first_accepted:])
+    assert 1000 <= first_accepted <= 1002       # after restart_after of late arrivals
+
+
+@pytest.mark.parametrize('mode, max_age', [('realtime', 0.0), ('lockstep', 50.0)])
+def test_no_sample_is_late_without_max_age_or_in_lockstep(mode, max_age):
+    clock = SampleClock(mode, 1000.0, max_age=max_age)
+    assert not clock.late(0, MS)
+    assert not clock.late(MS, 10_000 * MS)
+
+
+def test_a_new_run_forgets_the_quickest_transit():
+    clock = SampleClock('realtime', 1000.0, max_age=50.0)
+    assert not clock.late(0, MS)
+    clock.reset()
+    assert not clock.late(5 * MS, 500 * MS)    # the new run's first sample sets the base
+    assert clock.late(6 * MS, 600 * MS)

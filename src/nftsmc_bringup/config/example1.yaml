@@ -15,6 +15,9 @@ observer:
     max_interval: 3.0
     restart_after: 1.0
     mode: realtime
+    reliability: reliable
+    qos_depth: 10
+    drop_rate: 0.0
     niceness: -10
 controller:
   ros__parameters:
@@ -42,12 +45,18 @@ controller:
     restart_after: 1.0
     estimate_timeout: 10.0
     estimate_hold: 50.0
+    max_state_age: 50.0
     mode: realtime
+    reliability: reliable
+    qos_depth: 10
+    drop_rate: 0.0
     niceness: -10
 plant:
   ros__parameters:
     model: example1
     rate_hz: 1000.0
+    command_source: stamped
+    command_max_age: 50.0
     command_timeout: 50.0
     safe_command: zero
     timing_stats: false
@@ -55,5 +64,8 @@ plant:
     mode: realtime
     wait_for_subscribers: 2
     u_limit: 100.0
+    reliability: reliable
+    qos_depth: 10
+    drop_rate: 0.0
     niceness: -10
     duration: 0.0

@@ -39,6 +39,7 @@ EXPECTED_TOPICS = {
     io.COMMAND: 'the command stream is not in the record',
     io.CONFIG: 'the scenario is assumed (schema defaults of the example)',
     'parameter_events': 'tuning changes are not marked',
+    io.PLANT_STATUS: "the plant's safe-command periods are unknown",
 }
 
 
@@ -53,6 +54,7 @@ class RecordedRun:
     notes: list = field(default_factory=list)
     custom_data: dict = field(default_factory=dict)
     trace: object = None
+    statuses: list = field(default_factory=list)   # the plant's plant_status documents
 
     @property
     def example(self):
@@ -66,7 +68,7 @@ def load_run(path, example=None):
     except BagError as exc:
         raise CliError(str(exc)) from None
     raw = {topic: [] for topic in io.FIELDS}
-    configs, events, counts = [], [], {}
+    configs, events, statuses, counts = [], [], [], {}
     try:
         custom = dict(reader.storage.metadata.custom or {})
         recorded = {connection.topic.lstrip('/') for connection in reader.connections}
@@ -79,6 +81,8 @@ def load_run(path, example=None):
                 configs.append((received, _decode(data, String, topic).data))
             elif topic == 'parameter_events':
                 events.append((received, _decode(data, ParameterEvent, topic)))
+            elif topic == io.PLANT_STATUS:
+                statuses.append(_status(_decode(data, String, topic).data))
     except (ReaderError, OSError, ValueError, KeyError) as exc:
         raise CliError(f'{path}: the storage file is damaged ({str(exc).splitlines()[0]}); '
                        + REINDEX_HINT.format(path=path)) from None
@@ -102,7 +106,19 @@ def load_run(path, example=None):
         'plant': params['model'], 'example': run.example, 'mode': params['mode'],
         'params': dict(params), 'bag': str(path)})
     run.changes = _changes(events, records[io.STATE], run.trace, params['rate_hz'])
+    run.statuses = [s for s in statuses if s is not None]
+    safe = [s for s in run.statuses if s['state'] == 'safe']
+    if safe:
+        notes.append(f'the plant applied its safe command {len(safe)} time(s), at t = '
+                     + ', '.join(f'{s.get("t", float("nan")):.3f}' for s in safe) + ' s')
     return run
+
+
+def _status(text):
+    try:
+        return io.read_status(text)
+    except ValueError:
+        return None           # not ours: a foreign publisher on the topic
 
 
 def _decode(data, kind, topic):
@@ -188,7 +204,7 @@ def write_analysis(run, out, reference=True):
     extra = {'bag': {'path': run.path, 'messages': run.counts, 'missing_topics':
                      ['/' + t for t in run.missing], 'notes': run.notes,
                      'recorder': run.custom_data},
-             'parameter_changes': run.changes, 'loop': timing}
+             'parameter_changes': run.changes, 'loop': timing, 'plant_status': run.statuses}
     if ref is not None:
         n = min(ref.t.size, run.trace.t.size)
         deviation = np.sqrt(sum((run.trace[f'x{i}'][:n] - ref[f'x{i}'][:n]) ** 2

@@ -19,10 +19,10 @@ class Monitor(Node):
     little CPU; :meth:`records` decodes after the run.
     """
 
-    def __init__(self, mode, context=None, topics=tuple(io.FIELDS)):
+    def __init__(self, mode, context=None, topics=tuple(io.FIELDS), reliability='reliable'):
         super().__init__('nftsmc_monitor', context=context)
-        qos = io.loop_qos(mode)
-        qos.depth = 10000     # a reader that falls behind a burst must not drop samples
+        # a reader that falls behind a burst must not drop samples
+        qos = io.loop_qos(mode, reliability=reliability, depth=10000)
         self.raw = {topic: [] for topic in io.FIELDS}
         for topic in topics:
             kind, store = io.FIELDS[topic][0], self.raw[topic]

@@ -10,7 +10,12 @@ Realtime fallback when the observer falls silent: once the newest estimate is
 on that estimate (flag 8) for ``estimate_hold`` more periods, then with d̂ ≡ 0
 (flag 4), each change logged; the first estimate that pairs again ends it.
 Lockstep always waits (no timing).
+
+Realtime: a state that arrives more than ``max_state_age`` periods later than the
+quickest of the run is skipped (SampleClock.late): after an outage a reliable link
+re-sends what it held, and a command for a state that old would act on the past.
 """
+import time
 
 from nftsmc_core.controller import Controller
 from nftsmc_ros import interface as io
@@ -29,6 +34,7 @@ class ControllerNode(SampledNode):
         #                              None until the first (the fallback is armed by it)
         self.fallback = None         # None, 'held' or 'none' (realtime, observer silent)
         self.dropped = 0             # state samples in a row overtaken while waiting
+        self.late = 0                # state samples skipped as too late (max_state_age)
         self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
                                                      self.publisher_qos)
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.publisher_qos)
@@ -36,6 +42,8 @@ class ControllerNode(SampledNode):
         self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
 
     def on_state(self, msg):
+        if self.loss.drop():
+            return
         sample = admit_state(self, self.clock, msg)
         if sample is None:
             return                                   # the command stays as it was
@@ -44,6 +52,12 @@ class ControllerNode(SampledNode):
             if self.last_output and self.last_output[0] == ns:
                 self.diagnostics_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
+            return
+        if self.clock.late(ns, time.monotonic_ns()):
+            self.late += 1
+            self.get_logger().warning(
+                f'skipping a state sample {self.clock.max_age:g}+ periods late '
+                f'({self.late} so far): no command answers the past', throttle_duration_sec=1.0)
             return
         if kind == RESTART:
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
@@ -66,6 +80,8 @@ class ControllerNode(SampledNode):
         self.try_compute()
 
     def on_estimate(self, msg):
+        if self.loss.drop():
+            return
         estimate = io.read_estimate(msg)
         if estimate is not None and msg.header.frame_id != io.FRAME_ID:
             self.get_logger().warning(f'ignoring an estimate of frame {msg.header.frame_id!r}',

@@ -162,6 +162,18 @@ SCHEMA = (
     ParamSpec('estimate_hold', 50.0, 'realtime: nominal periods the last estimate is then held; '
               'after that the law runs with d̂ ≡ 0 until estimates come back', '', '',
               CONTROLLER, low=0.0),
+    ParamSpec('max_state_age', 50.0, 'realtime: the controller skips a state sample that '
+              'arrives more than this many periods later than the quickest of the run (its '
+              'command would answer the past: e.g. what a reliable link re-sends after an '
+              'outage); 0: never skip', '', '', CONTROLLER, low=0.0),
+    ParamSpec('command_source', 'stamped', "realtime: the plant's command input: stamped (u of "
+              "the controller's diagnostics, which carry the stamp of the state they answer, so "
+              'a command for an old state can be refused) or bare (std_msgs/Float64 command, '
+              'for a controller that publishes nothing else: its age is unknown)', '', '',
+              PLANT, choices=('stamped', 'bare'), read_only=True),
+    ParamSpec('command_max_age', 50.0, 'realtime, stamped commands: the plant refuses a command '
+              'that answers a state it sent more than this many periods ago (e.g. one a '
+              'reliable link re-sends after an outage); 0: any age', '', '', PLANT, low=0.0),
     ParamSpec('command_timeout', 50.0, 'realtime: samples the plant sends without a command '
               'back before it applies safe_command (0: never; armed by the first command; '
               'on 2 cores normal runs have gaps of 5-20 samples now and then)', '', '', PLANT,
@@ -182,6 +194,17 @@ SCHEMA = (
               read_only=True),
     ParamSpec('u_limit', 100.0, 'actuator range of the simulated plant: a command beyond '
               '±u_limit is applied clipped', '', '', PLANT, low=0.0, low_open=True),
+    ParamSpec('reliability', 'reliable', 'realtime: QoS reliability of the loop topics (state, '
+              'estimate, command, diagnostics): reliable re-sends a lost sample, best_effort '
+              'does not (a late sample is worth nothing to a loop); give every node the same',
+              '', '', ALL_NODES, choices=('reliable', 'best_effort'), read_only=True),
+    ParamSpec('qos_depth', 10, 'realtime: keep-last depth of the loop subscriptions (1: only '
+              'the freshest sample waits to be taken)', '', '', ALL_NODES, low=1, high=1000,
+              read_only=True),
+    ParamSpec('drop_rate', 0.0, 'fault injection, realtime: share of the loop messages this '
+              'node receives (state, estimate, command) that it discards on arrival, as a lossy '
+              'link would; 0 in normal use', '', '', ALL_NODES, low=0.0, high=1.0,
+              high_open=True),
     ParamSpec('niceness', -10, 'process priority the node asks for at start where permitted '
               '(like ros2_control\'s realtime priority); 0 leaves it', '', '', ALL_NODES,
               low=-20, high=19, read_only=True),
@@ -285,6 +308,12 @@ def validate(params, node=None):
         raise ValueError(f'restart_after = {checked["restart_after"]:g} s must be longer than '
                          f'max_interval = {checked["max_interval"]:g} periods '
                          f'({checked["max_interval"] / checked["rate_hz"]:g} s)')
+    if checked.get('mode') == 'lockstep':
+        # lockstep waits for every sample: a lost one stalls the run until it is re-sent
+        for name, normal in (('reliability', 'reliable'), ('drop_rate', 0.0)):
+            if name in checked and checked[name] != normal:
+                raise ValueError(f'{name} = {checked[name]!r} needs mode = realtime '
+                                 '(lockstep waits for every sample)')
     return MappingProxyType(checked)
 
 

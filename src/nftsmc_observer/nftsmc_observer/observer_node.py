@@ -34,6 +34,8 @@ class ObserverNode(SampledNode):
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
 
     def on_state(self, msg):
+        if self.loss.drop():
+            return
         sample = admit_state(self, self.clock, msg)
         if sample is None:
             return
@@ -53,7 +55,7 @@ class ObserverNode(SampledNode):
         self.process(ns, x)
 
     def on_command(self, msg):
-        if math.isfinite(msg.data):
+        if not self.loss.drop() and math.isfinite(msg.data):
             self.latest_u = msg.data
 
     def on_diagnostics(self, msg):

@@ -1,12 +1,18 @@
 """Plant simulator node: integrates the model (RK4 substeps, ZOH input), publishes the state.
 
 Publishes ``state`` (x at each sample), ``disturbance`` (the true lumped d, for judging
-the estimate), ``plant_status`` (latched JSON: running, or safe and why) and, in
-lockstep, ``/clock``.  Realtime watchdog: no valid command for ``command_timeout``
-periods and the plant applies ``safe_command`` (zero or hold) until commands return.  Consumes ``command`` (std_msgs/Float64) in
-realtime: u is applied the moment it arrives and held (ZOH).  In lockstep it waits for
-the command of sample k before stepping; that command is taken from the stamped
-``diagnostics`` of sample k, since a Float64 cannot say which sample it answers.
+the estimate), ``plant_status`` (latched JSON: running, safe and why, ended) and, in
+lockstep, ``/clock``.
+
+Command input, realtime: by default (``command_source: stamped``) u is taken from the
+controller's ``diagnostics``, whose stamp is the plant's own time of the state it answers,
+so a command for a state more than ``command_max_age`` periods old (re-sent by a reliable
+link after an outage), from the future or of a foreign frame is refused; with
+``command_source: bare`` from ``command`` (std_msgs/Float64), whose age cannot be known.
+u is applied the moment it arrives and held (ZOH).  Watchdog: no valid command for
+``command_timeout`` samples and the plant applies ``safe_command`` (zero or hold) until
+commands return.  In lockstep the plant waits for the diagnostics of sample k before
+stepping.
 """
 import json
 import math
@@ -18,6 +24,7 @@ from rosgraph_msgs.msg import Clock as ClockMessage
 from nftsmc_core.plants import load_plant
 from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface as io
+from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters, SafeParameterService
 from nftsmc_ros.timing import PlantTiming
@@ -32,7 +39,9 @@ class PlantNode(Node):
         self.exit_status = None    # set when the run of `duration` is done (see node_main)
         self.params = LiveParameters(self, 'plant')
         p = self.params.values
-        self.qos = io.loop_qos(p['mode'])
+        self.qos = io.node_qos(p)
+        self.loss = InjectedLoss(p['drop_rate'])
+        self.params.on_change(lambda values: setattr(self.loss, 'rate', values['drop_rate']))
         self.model = load_plant(p['model'])
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz
@@ -42,7 +51,7 @@ class PlantNode(Node):
         self.k = 0                 # lockstep sample index
         self.t = 0.0               # model time of self.x
         self.start_ns = None       # realtime: wall time of t = 0
-        publisher_qos = io.loop_qos(p['mode'], publisher=True)
+        publisher_qos = io.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
                                                      publisher_qos)
@@ -54,13 +63,20 @@ class PlantNode(Node):
             self.last_sent = None
             self.create_timer(0.01, self.lockstep_watchdog, clock=self.steady)
         else:
-            self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
+            if p['command_source'] == 'stamped':
+                self.create_subscription(io.TwistStamped, io.DIAGNOSTICS,
+                                         self.on_stamped_command, self.qos)
+            else:
+                self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
             self.create_timer(self.period, self.on_tick)
         self.timing = None
         if not self.lockstep and p['timing_stats']:
             self.timing = PlantTiming(self.rate_hz)
-            self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
-                                     self.qos)
+            if p['command_source'] == 'bare':
+                self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
+                                         self.qos)
+        self.refused = 0              # stamped commands refused: too old, foreign or garbage
+        self.refusals_logged = {}     # kind of refusal -> when it was last logged
         self.started = False
         self.last_command_ns = None   # realtime: wall time of the last valid command (the
         #                               watchdog is armed by the first one)
@@ -111,17 +127,56 @@ class PlantNode(Node):
             if self.timing is not None:
                 summary = self.timing.summary()
                 self.get_logger().info(f'timing at the plant: {json.dumps(summary)}')
-            self.status_pub.publish(io.status_message('ended', t=t, timing=summary))
+            self.status_pub.publish(io.status_message('ended', t=t, timing=summary,
+                                                      dropped_commands=self.loss.dropped,
+                                                      refused_commands=self.refused))
             self.exit_status = 0
 
     def on_diagnostics(self, msg):
         self.timing.answered_at(io.stamp_ns(msg), self.get_clock().now().nanoseconds)
 
-    def on_command(self, msg):
-        if self.exit_status is not None:
+    def on_stamped_command(self, msg):
+        """u of the controller's diagnostics, if it answers one of this plant's recent states.
+
+        The stamp is the plant's own time of the state the command answers, so its age
+        needs no common clock: a command for a state more than ``command_max_age`` periods
+        old (re-sent after an outage), from the future or of a foreign frame is refused.
+        """
+        if self.exit_status is not None or self.loss.drop():
             return
-        if not math.isfinite(msg.data):
-            self.get_logger().warning(f'ignoring non-finite command {msg.data}; holding '
+        now = self.get_clock().now().nanoseconds
+        stamp = io.stamp_ns(msg)
+        if self.timing is not None:
+            self.timing.answered_at(stamp, now)
+        age = (now - stamp) * self.rate_hz / 1e9
+        limit = self.params.values['command_max_age']
+        kind = reason = None
+        if msg.header.frame_id != io.FRAME_ID:
+            kind, reason = 'frame', f'of frame {msg.header.frame_id!r}'
+        elif age < 0.0:
+            kind, reason = 'future', f'stamped {-age:.0f} periods in the future'
+        elif limit and age > limit:
+            kind, reason = 'old', f'for a state {age:.0f} periods old (command_max_age = {limit:g})'
+        if reason is not None:
+            self.refused += 1
+            last = self.refusals_logged.get(kind)
+            if last is None or now - last >= 1e9:       # each kind at most once a second
+                self.refusals_logged[kind] = now
+                self.get_logger().warning(f'refusing a command {reason}; holding u = '
+                                          f'{self.u:g} ({self.refused} refused so far)')
+            return
+        self.apply_command(msg.twist.linear.x)
+
+    def on_command(self, msg):
+        if self.exit_status is not None or self.loss.drop():
+            return
+        self.apply_command(msg.data)
+
+    def apply_command(self, u):
+        """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the
+        watchdog and lifts the safe command."""
+        if not math.isfinite(u):
+            self.get_logger().warning(f'ignoring non-finite command {u}; holding '
                                       f'u = {self.u:g}', throttle_duration_sec=1.0)
             return
         if self.start_ns is not None:
@@ -135,7 +190,7 @@ class PlantNode(Node):
                                        'lifted', throttle_duration_sec=1.0)
                 self.status_pub.publish(io.status_message('running', reason='commands back',
                                                           t=t, timeouts=self.timeouts))
-        self.u = self.actuator(msg.data)
+        self.u = self.actuator(u)
 
     def watch_commands(self, now, t):
         """Apply the safe command once no valid command came for ``command_timeout``."""

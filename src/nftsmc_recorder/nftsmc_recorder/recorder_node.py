@@ -36,9 +36,9 @@ from .bag import BagError, BagWriter, default_bag_name
 
 __all__ = ['Recorder', 'RECORDED_TOPICS', 'main']
 
-# The loop's topics, /clock (lockstep) and /parameter_events (tuning), resolved names.
+# The loop's topics, the plant's status, /clock (lockstep) and /parameter_events (tuning).
 RECORDED_TOPICS = tuple('/' + t for t in (io.STATE, io.DISTURBANCE, io.ESTIMATE, io.COMMAND,
-                                          io.DIAGNOSTICS, io.CONFIG)) + (
+                                          io.DIAGNOSTICS, io.CONFIG, io.PLANT_STATUS)) + (
     '/clock', '/parameter_events')
 SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
 

@@ -15,7 +15,11 @@ computed from.
 | `diagnostics` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
 |               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
 | `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value}}         |
-| `plant_status`| std_msgs/String (latched)    | JSON {"state": "running" or "safe", "reason", ...}       |
+| `plant_status`| std_msgs/String (latched)    | JSON {"state": "running", "safe" or "ended", ...}        |
+
+The plant applies the u of ``diagnostics`` (whose stamp says which of its states the
+command answers, so it can refuse an old one), or with ``command_source: bare`` the u of
+``command``.
 
 ``config`` is transient-local, one message per node: every node publishes its whole
 parameter set at start and after each accepted change, so a recording that starts
@@ -30,8 +34,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64, String
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'CONFIG', 'FRAME_ID',
-           'FIELDS', 'loop_qos', 'CONFIG_QOS', 'config_message', 'read_config', 'PLANT_STATUS',
-           'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE',
+           'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'config_message', 'read_config',
+           'PLANT_STATUS', 'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE',
            'FLAG_HELD_ESTIMATE', 'stamp_ns',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'estimate_message', 'read_estimate', 'diagnostics_message', 'read_diagnostics',
@@ -51,10 +55,11 @@ FLAG_HELD_ESTIMATE = 8  # the observer was silent: the law ran on its last estim
 
 
 
-def loop_qos(mode, publisher=False):
+def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     """QoS of every loop topic.
 
-    realtime: reliable, volatile, keep-last 10 (the nodes act on the freshest sample).
+    realtime: ``reliability`` (parameter of the same name), volatile, keep-last ``depth``
+    (parameter ``qos_depth``; the nodes act on the freshest sample).
     lockstep: reliable, transient-local, keep-last 100, so a reader that matches a
     little after the plant's first sample (a monitor, a recorder) still gets it.
     A publisher keeps the last 1000 (1 s at 1 kHz) in both modes, so a reader that
@@ -62,16 +67,22 @@ def loop_qos(mode, publisher=False):
     sample re-sent instead of losing it inside DDS (measured under load with the
     readers' depths: 5 samples lost by a niceness-10 recorder in realtime, 176 by a
     test's monitor in lockstep).  Depth is not part of QoS matching; a late-joining
-    loop node still gets at most its own depth of history.
+    loop node still gets at most its own depth of history.  Reliability is: a reliable
+    reader does not match a best-effort writer (rclpy logs the incompatible QoS).
     """
-    depth = 1000 if publisher else None
     if mode == 'lockstep':
-        return QoSProfile(depth=depth or 100, history=HistoryPolicy.KEEP_LAST,
+        return QoSProfile(depth=1000 if publisher else 100, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return QoSProfile(depth=depth or 10, history=HistoryPolicy.KEEP_LAST,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+    policy = {'reliable': ReliabilityPolicy.RELIABLE,
+              'best_effort': ReliabilityPolicy.BEST_EFFORT}[reliability]
+    return QoSProfile(depth=1000 if publisher else depth, history=HistoryPolicy.KEEP_LAST,
+                      reliability=policy, durability=DurabilityPolicy.VOLATILE)
+
+
+def node_qos(params, publisher=False):
+    """:func:`loop_qos` of a node with schema parameters ``params``."""
+    return loop_qos(params['mode'], publisher, params['reliability'], params['qos_depth'])
 
 
 # latched: a late reader gets each node's last config

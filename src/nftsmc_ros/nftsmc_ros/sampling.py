@@ -16,6 +16,13 @@ a sample); a restart (a new plant run: reset the state; in lockstep sample 0
 again, in realtime a stamp more than ``restart_after`` seconds after the last
 one used: a restarted plant or an outage); or stale (any other stamp not newer
 than the last one used: a foreign or delayed message, ignored).
+
+:meth:`SampleClock.late` tells a sample that arrives too late to act on: its transit
+(arrival minus stamp) exceeds the shortest transit of the run by more than ``max_age``
+periods — e.g. the burst a reliable link re-sends after an outage.  Only the difference
+of transits counts, so the plant's and the receiver's clocks need not agree (two hosts
+without a common clock); a transit that stays longer for ``restart_after`` seconds of
+arrivals (a plant restarted on a host whose clock differs) becomes the new shortest.
 """
 
 from . import interface as io
@@ -46,18 +53,39 @@ def admit_state(node, clock, msg):
 
 
 class SampleClock:
-    def __init__(self, mode, rate_hz, max_interval=3.0, restart_after=0.5):
+    def __init__(self, mode, rate_hz, max_interval=3.0, restart_after=0.5, max_age=0.0):
         self.lockstep = mode == 'lockstep'
         self.rate_hz = rate_hz
         self.period = 1.0 / rate_hz
         self.max_interval = max_interval     # in nominal periods; may be changed live
         self.restart_after = restart_after   # s (realtime); may be changed live
+        self.max_age = max_age               # periods (realtime; 0: no sample is late)
         self.reset()
 
     def reset(self):
         """Forget the run: the next stamp is a first sample."""
         self.last_ns = None
         self.origin_ns = None
+        self.shortest_transit = None        # ns, arrival minus stamp
+        self.late_since = None              # arrival of the first of a row of late samples
+
+    def late(self, ns, arrived_ns):
+        """True if the sample stamped ``ns`` that arrived at ``arrived_ns`` (the receiver's
+        clock) came more than ``max_age`` periods later than the quickest of the run."""
+        transit = arrived_ns - ns
+        if self.shortest_transit is None or transit < self.shortest_transit:
+            self.shortest_transit = transit
+        if self.lockstep or not self.max_age or \
+                transit - self.shortest_transit <= self.max_age * self.period * 1e9:
+            self.late_since = None
+            return False
+        if self.late_since is None:
+            self.late_since = arrived_ns
+        elif (arrived_ns - self.late_since) / 1e9 > self.restart_after:
+            self.shortest_transit = transit  # no outage lasts this long: the clocks moved
+            self.late_since = None
+            return False
+        return True
 
     def classify(self, ns):
         """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0; realtime a gap

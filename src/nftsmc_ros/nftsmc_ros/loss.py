@@ -1,0 +1,24 @@
+"""Fault injection: a lossy link, simulated at the receiving node.
+
+Parameter ``drop_rate``: each loop message a node receives (state, estimate,
+command) is discarded on arrival with that probability, independently — the
+loss a best-effort link shows under interference.  Used by the message-loss
+test and ``nftsmc bench-loss``; 0 (nothing dropped) in normal use.
+"""
+import random
+
+__all__ = ['InjectedLoss']
+
+
+class InjectedLoss:
+    def __init__(self, rate=0.0, seed=None):
+        self.rate = rate              # may be changed live
+        self.dropped = 0
+        self._random = random.Random(seed)
+
+    def drop(self):
+        """True if the message just received is to be discarded (and counted)."""
+        if self.rate and self._random.random() < self.rate:
+            self.dropped += 1
+            return True
+        return False

@@ -1,0 +1,42 @@
+"""Message loss: best-effort loop topics and an injected drop rate; the loop converges.
+
+The main job with ``reliability=best_effort`` and ``drop_rate`` on all three nodes: each
+state, estimate and command a node receives is discarded with that probability.  The
+highest rate that still converges is a benchmark (``nftsmc bench-loss``); this test runs a
+rate well inside it and checks that the loss really happened, that the loop met ‖x‖ < 1e-2
+within 10 s and that u stayed finite and within ±u_max.
+"""
+import json
+
+import numpy as np
+import pytest
+
+from nftsmc_bringup.analysis import load_run
+from nftsmc_ros import interface as io
+
+from .harness import run_main_job
+
+pytestmark = pytest.mark.integration
+
+DROP_RATE = 0.1     # bench-loss: settled in 6.4 s at 0.1 on this machine; 0.3 in 9.2 s
+
+
+def test_best_effort_loop_with_injected_loss_converges_within_10_s(tmp_path):
+    out, stdout = run_main_job(tmp_path, '--duration', '12', 'reliability=best_effort',
+                               f'drop_rate={DROP_RATE}')
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['run']['params']['reliability'] == 'best_effort'
+    settle = metrics['metrics']['settle_time']
+    assert settle is not None and settle <= 10.0, stdout
+    run = load_run(out / 'bag')
+    states = run.records[io.STATE]
+    commands = {stamp: values[0] for stamp, _, values in run.records[io.DIAGNOSTICS]}
+    # the loss happened: an answered sample needs its state at both nodes and the estimate
+    # at the controller, so about 1 - 0.9^3 = 27 % of the samples have no command
+    unanswered = 1.0 - sum(stamp in commands for stamp, _, _ in states) / len(states)
+    assert 0.15 < unanswered < 0.45, unanswered
+    (ended,) = [s for s in run.statuses if s['state'] == 'ended']
+    received = len(run.records[io.DIAGNOSTICS])       # the commands the plant was sent
+    assert 0.05 < ended['dropped_commands'] / received < 0.15, (ended, received)
+    u = np.array(list(commands.values()))
+    assert np.isfinite(u).all() and np.abs(u).max() <= run.params['u_max']
