@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'nftsmc = nftsmc_bringup.cli:main',
+            'composed = nftsmc_bringup.composed:main',
         ],
     },
 )

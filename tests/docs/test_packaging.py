@@ -47,6 +47,9 @@ def test_launch_file_starts_the_three_node_executables_with_existing_config():
         assert f'{name}_node' in console_scripts(f'nftsmc_{name}')
         assert f"'{name}'" in text
     assert "package=f'nftsmc_{name}', executable=f'{name}_node'" in text
+    # composed:=true starts the one-process executable instead of the three
+    assert 'composed' in console_scripts('nftsmc_bringup')
+    assert "package='nftsmc_bringup', executable='composed'" in text
     choices = re.search(r"'example', default_value='1', choices=\[(.*?)\]", text).group(1)
     for example in re.findall(r"'(\d)'", choices):
         assert (SRC / 'nftsmc_bringup' / 'config' / f'example{example}.yaml').is_file()

@@ -78,10 +78,12 @@ def read_trace_csv(path):
     return header, np.loadtxt(path, delimiter=',', skiprows=1)
 
 
-@pytest.mark.parametrize('example', sorted(EXAMPLES))
-def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example):
+@pytest.mark.parametrize('example, composed', [(1, False), (2, False), (1, True)])
+def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example, composed):
     out, stdout = run_main_job(tmp_path, '--mode', 'lockstep', '--example', str(example),
-                               '--duration', '10')
+                               '--duration', '10', *(['--composed'] if composed else []))
+    # composed: the three nodes ran in one process, whose log holds all three
+    assert (out / 'loop.log').exists() == composed and (out / 'plant.log').exists() != composed
     header, data = read_trace_csv(out / 'trace.csv')
     reference = simulate(EXAMPLES[example](), for_example(example), duration=10.0)
     assert data.shape == (reference.t.size, len(SIGNALS) + 1)
@@ -91,6 +93,15 @@ def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example
     assert 'lockstep' in stdout
     # the trace came from the bag the main job recorded, and is next to it
     assert (out / 'bag' / 'metadata.yaml').is_file() and 'bag/ (rosbag2, MCAP)' in stdout
+
+
+def test_composed_main_job_converges_in_realtime(tmp_path):
+    out, stdout = run_main_job(tmp_path, '--composed', '--duration', '8')
+    document = json.loads((out / 'metrics.json').read_text())
+    assert document['loop']['samples'] > 7000, stdout
+    assert document['metrics']['settle_time'] is not None
+    assert document['metrics']['settle_time'] < 6.0, stdout
+    assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
 
 
 def first_difference(trace, reference, names=('u', 'x1', 'x2', 'x3'), atol=1e-9):

@@ -4,6 +4,7 @@
     ros2 launch nftsmc_bringup nftsmc.launch.py example:=2 mode:=lockstep
     ros2 launch nftsmc_bringup nftsmc.launch.py record:=false   # no bag
     ros2 launch nftsmc_bringup nftsmc.launch.py bag:=runs/kappa2
+    ros2 launch nftsmc_bringup nftsmc.launch.py composed:=true  # one process, one executor
 
 In lockstep the plant drives /clock and the loop nodes use sim time.  The recorder
 writes a rosbag2 bag (default rosbag2_<date>-<time> in the current directory), and
@@ -13,7 +14,7 @@ its equivalent is ``nftsmc run``.)
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import (EnvironmentVariable, LaunchConfiguration,
                                   PathJoinSubstitution, PythonExpression)
 from launch_ros.actions import Node
@@ -30,11 +31,17 @@ def generate_launch_description():
                  'use_sim_time': PythonExpression(["'", mode, "' == 'lockstep'"])}
     subscribers = {'wait_for_subscribers': PythonExpression(["3 if '", record,
                                                              "' == 'true' else 2"])}
+    composed = LaunchConfiguration('composed')
     nodes = [Node(package=f'nftsmc_{name}', executable=f'{name}_node', name=name,
                   parameters=[params_file, overrides] + ([subscribers] if name == 'plant'
                                                          else []),
-                  output='screen', emulate_tty=True)
+                  output='screen', emulate_tty=True, condition=UnlessCondition(composed))
              for name in ('observer', 'controller', 'plant')]
+    # composed mode: the three nodes in one process (no name remapping: it would rename all
+    # three; each reads its own section of the params file)
+    nodes.append(Node(package='nftsmc_bringup', executable='composed',
+                      parameters=[params_file, overrides, subscribers], output='screen',
+                      emulate_tty=True, condition=IfCondition(composed)))
     recorder = Node(package='nftsmc_recorder', executable='recorder_node',
                     name='nftsmc_recorder', parameters=[{'output': LaunchConfiguration('bag')}],
                     output='screen', emulate_tty=True, condition=IfCondition(record))
@@ -45,6 +52,8 @@ def generate_launch_description():
                               choices=['realtime', 'lockstep'], description='timing mode'),
         DeclareLaunchArgument('record', default_value='true', choices=['true', 'false'],
                               description='record the run to a rosbag2 bag'),
+        DeclareLaunchArgument('composed', default_value='false', choices=['true', 'false'],
+                              description='plant, observer and controller in one process'),
         DeclareLaunchArgument('bag', default_value='',
                               description="bag folder ('' = rosbag2_<date>-<time> here)"),
         SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', EnvironmentVariable(

@@ -3,12 +3,13 @@
     nftsmc bench-loop [--rates 250 500 1000] [--duration 10]
 
 In one run: (1) the floor, a bare rclpy ping-pong between two processes at 1 kHz
-with the loop's QoS, message type, executor and niceness (round trip p50/p99/max);
-(2) the three nodes in realtime at each rate, timed by the plant itself
+with the loop's QoS, message type, executor and niceness, timed as the plant times
+the loop; (2) the three nodes in realtime at each rate, timed by the plant itself
 (``timing_stats``): period jitter, state-to-command latency, commands that came
-after the next state, CPU per node; (3) lockstep throughput at 1 kHz.  The latency
-p99 is also given as a ratio to the floor's round-trip p99.  A benchmark: figures for
-docs/, not a test.
+after the next state, CPU per node; (3) at 1 kHz the variants rclpy offers (composed
+mode, best-effort, keep-last 1, SingleThreadedExecutor); (4) lockstep throughput at
+1 kHz, three processes and composed.  Every figure is also given as a ratio to the
+floor's.  A benchmark: figures for docs/, not a test.
 """
 import json
 import os
@@ -55,21 +56,22 @@ def _pingpong(role, rate_hz, duration):
         echo = node.create_publisher(io.Vector3Stamped, PONG, qos)
         node.create_subscription(io.Vector3Stamped, PING, echo.publish, qos)
     else:
+        from nftsmc_ros.timing import PlantTiming
         out = node.create_publisher(io.Vector3Stamped, PING, qos)
-        rtt = np.empty(int(rate_hz * duration) + 10)
-        count = [0, 0]                     # sent, received
+        timing = PlantTiming(rate_hz, int(rate_hz * duration) + 10)   # as the plant times
+        count = [0]                        # sent
         message = io.state_message(0, (1.0, 2.0, 3.0))
         clock = node.get_clock()
 
         def back(msg):
-            if count[1] < rtt.size:
-                rtt[count[1]] = (clock.now().nanoseconds - io.stamp_ns(msg)) / 1e6
-                count[1] += 1
+            timing.answered_at(io.stamp_ns(msg), clock.now().nanoseconds)
 
         def tick():
             if count[0] < int(rate_hz * duration):
-                io.set_stamp(message, clock.now().nanoseconds)
+                now = clock.now().nanoseconds
+                io.set_stamp(message, now)
                 out.publish(message)
+                timing.published(now)
                 count[0] += 1
             else:
                 stop.append(1)
@@ -81,17 +83,17 @@ def _pingpong(role, rate_hz, duration):
     raise_priority(node, -10)
     executor = make_executor()
     executor.add_node(node)
+    cpu = time.process_time()
     while not stop:
         executor.spin_once(timeout_sec=0.1)
+    cpu = time.process_time() - cpu
     if role == 'ping':
         end = time.monotonic() + 0.5       # the last echoes
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
-        values = rtt[:count[1]]
-        print(json.dumps({'sent': count[0], 'received': count[1],
-                          'rtt_p50_ms': float(np.percentile(values, 50)),
-                          'rtt_p99_ms': float(np.percentile(values, 99)),
-                          'rtt_max_ms': float(values.max())}), flush=True)
+        print(json.dumps({**timing.summary(), 'cpu_seconds': cpu}), flush=True)
+    else:
+        print(json.dumps({'cpu_seconds': cpu}), flush=True)
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
@@ -105,15 +107,20 @@ def _env():
 
 
 def _floor(duration, env):
+    """The ping's timing summary (PlantTiming: the plant's own figures) and CPU per side."""
     me = [sys.executable, '-m', 'nftsmc_bringup.loopbench']
-    pong = subprocess.Popen(me + ['pong', '1000', str(duration)], env=env)
+    pong = subprocess.Popen(me + ['pong', '1000', str(duration)], env=env,
+                            stdout=subprocess.PIPE, text=True)
     try:
         result = subprocess.run(me + ['ping', '1000', str(duration)], env=env,
                                 capture_output=True, text=True, timeout=duration + 60)
     finally:
         pong.send_signal(signal.SIGINT)
-        pong.wait(10)
-    return json.loads(result.stdout.strip().splitlines()[-1])
+        pong_out = pong.communicate(timeout=10)[0]
+    floor = json.loads(result.stdout.strip().splitlines()[-1])
+    floor['cpu'] = {'ping': floor.pop('cpu_seconds'),
+                    'pong': json.loads(pong_out.strip().splitlines()[-1])['cpu_seconds']}
+    return floor
 
 
 def _read(path):
@@ -132,28 +139,31 @@ def _rss_mib(pid):
     return None
 
 
-def _loop_run(rate, duration, mode, env, work, on_poll=None):
+def _loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, overrides=()):
     """One run of the three nodes; the plant's timing summary, CPU per node, wall time.
 
+    ``composed``: the three in one process (its CPU is reported as ``loop``).
     ``on_poll(processes)`` is called about every 10 ms while the run lasts."""
     from .cli import resolve_params
-    from .run import (NODES, cpu_seconds, cpu_used_since, node_command, stop_processes,
-                      start_process, write_node_params)
+    from .run import (COMPOSED, NODES, cpu_seconds, cpu_used_since, node_command,
+                      stop_processes, start_process, write_node_params)
     values = resolve_params(1, None, None, None, rate, [
-        f'mode={mode}', f'duration={duration}', 'timing_stats=true'])
-    params = write_node_params(values, os.path.join(work, f'{mode}{rate:g}.yaml'))
+        f'mode={mode}', f'duration={duration}', 'timing_stats=true', *overrides])
+    name = f'{mode}{rate:g}{"_composed" if composed else ""}'
+    params = write_node_params(values, os.path.join(work, f'{name}.yaml'))
     logs, processes, streams = {}, {}, []
-    for package, executable, node in NODES:
-        logs[node] = os.path.join(work, f'{mode}{rate:g}_{node}.log')
+    for package, executable, node in COMPOSED if composed else NODES:
+        logs[node] = os.path.join(work, f'{name}_{node}.log')
         processes[node], stream = start_process(node_command(package, executable, params),
                                                 env, logs[node])
         streams.append(stream)
-    plant = processes['plant']
+    plant_name = 'loop' if composed else 'plant'    # the process the plant runs in
+    plant = processes[plant_name]
     baseline = {}
     deadline = time.monotonic() + duration * (1 if mode == 'realtime' else 20) + 60
     ended = None                           # (status, rusage) of the plant, reaped here
     while ended is None and time.monotonic() < deadline:
-        if not baseline and 'run starts' in _read(logs['plant']):
+        if not baseline and 'run starts' in _read(logs[plant_name]):
             baseline = {n: cpu_seconds(p.pid) or 0.0 for n, p in processes.items()}
         pid, status, usage = os.wait4(plant.pid, os.WNOHANG)
         if pid:
@@ -162,22 +172,52 @@ def _loop_run(rate, duration, mode, env, work, on_poll=None):
             on_poll(processes)
         time.sleep(0.01)
     cpu = {n: cpu_used_since(p.pid, baseline.get(n)) or 0.0
-           for n, p in processes.items() if n != 'plant'}
+           for n, p in processes.items() if n != plant_name}
     if ended is None:
         plant.kill()
         plant.wait()
     else:
         plant.returncode = os.waitstatus_to_exitcode(ended[0])
-        cpu['plant'] = ended[1].ru_utime + ended[1].ru_stime - baseline.get('plant', 0.0)
-    stop_processes([processes['observer'], processes['controller']])
+        cpu[plant_name] = ended[1].ru_utime + ended[1].ru_stime - baseline.get(plant_name, 0.0)
+    stop_processes([p for n, p in processes.items() if n != plant_name])
     for stream in streams:
         stream.close()
-    text = _read(logs['plant'])
+    text = _read(logs[plant_name])
     found = re.search(r'timing at the plant: (\{.*\})', text)
     timing = json.loads(found.group(1)) if found else {}
     stamps = [float(m) for m in re.findall(
         r'\[(\d+\.\d+)\] \[plant\]: (?:\d+ state subscribers: run starts|lockstep run of)', text)]
     return timing, cpu, stamps, text
+
+
+# What rclpy offers, tried at 1 kHz against the default (three processes, reliable,
+# keep-last 10, EventsExecutor): (label, parameters, executor, composed)
+VARIANTS = (('composed', (), 'events', True),
+            ('best_effort', ('reliability=best_effort',), 'events', False),
+            ('qos_depth 1', ('qos_depth=1',), 'events', False),
+            ('SingleThreadedExecutor', (), 'single', False),
+            ('composed best_effort', ('reliability=best_effort',), 'events', True))
+
+
+def _ratio(value, floor):
+    return f'{value / floor:.2f}' if floor else 'n/a'
+
+
+def _timing_row(label, t, floor, cpu, duration):
+    """A table row: each figure, then its ratio to the floor's figure of the same run."""
+    if 'latency_p99_ms' not in t:
+        return f'| {label} | no timing: see the plant log | | | | | | |'
+    floor_cpu = sum(floor['cpu'].values()) / len(floor['cpu']) / duration
+    shares = {n: seconds / duration for n, seconds in cpu.items()}
+    return (f'| {label} | {t["period_mean_ms"]:.3f} ± {t["period_std_ms"]:.3f} '
+            f'({t["period_max_ms"]:.1f}) | {_ratio(t["period_std_ms"], floor["period_std_ms"])} '
+            f'| {t["latency_p50_ms"]:.3f} / {t["latency_p99_ms"]:.3f} / {t["latency_max_ms"]:.1f} '
+            f'| ' + ' / '.join(_ratio(t[f'latency_{q}_ms'], floor[f'latency_{q}_ms'])
+                               for q in ('p50', 'p99', 'max'))
+            + f' | {t["late_fraction"]:.2%} ({_ratio(t["late_fraction"], floor["late_fraction"])})'
+            f' | {t["unanswered_fraction"]:.2%} | '
+            + ', '.join(f'{n} {share:.0%} ({_ratio(share, floor_cpu)})'
+                        for n, share in sorted(shares.items())) + ' |')
 
 
 def _bench_loop(args):
@@ -187,32 +227,36 @@ def _bench_loop(args):
         rows = []
         for rate in args.rates:
             timing, cpu, _, _ = _loop_run(rate, args.duration, 'realtime', env, work)
-            rows.append((rate, timing, cpu))
-        _, _, stamps, text = _loop_run(1000.0, args.duration, 'lockstep', env, work)
-    steps = re.search(r'lockstep run of .* done \((\d+) steps\)', text)
-    lines = [f'Floor: rclpy ping-pong between two processes, 1 kHz, {args.duration:g} s, '
-             f'loop QoS: round trip p50 {floor["rtt_p50_ms"]:.3f} / p99 '
-             f'{floor["rtt_p99_ms"]:.3f} / max {floor["rtt_max_ms"]:.3f} ms '
-             f'({floor["received"]}/{floor["sent"]} echoes).', '',
-             '| rate | period ± std (max) ms | latency at the plant p50 / p99 / max ms | '
-             'p99 / floor p99 | late | unanswered | CPU plant / observer / controller |',
-             '|---:|---|---|---:|---:|---:|---|']
-    for rate, t, cpu in rows:
-        if 'latency_p99_ms' not in t:
-            lines.append(f'| {rate:g} Hz | no timing: see the plant log | | | | | |')
-            continue
-        lines.append(
-            f'| {rate:g} Hz | {t["period_mean_ms"]:.3f} ± {t["period_std_ms"]:.3f} '
-            f'({t["period_max_ms"]:.1f}) | {t["latency_p50_ms"]:.3f} / {t["latency_p99_ms"]:.3f}'
-            f' / {t["latency_max_ms"]:.1f} | {t["latency_p99_ms"] / floor["rtt_p99_ms"]:.2f}x | '
-            f'{t["late_fraction"]:.2%} | {t["unanswered_fraction"]:.2%} | '
-            + ' / '.join(f'{cpu.get(n, float("nan")) / args.duration:.0%}'
-                         for n in ('plant', 'observer', 'controller')) + ' |')
-    if steps and len(stamps) == 2:
-        wall = stamps[1] - stamps[0]             # 'run starts' to 'done'
-        n = int(steps.group(1))
-        lines += ['', f'Lockstep, 1 kHz, {args.duration:g} s simulated: {n} steps in '
-                  f'{wall:.2f} s wall = {n / wall:.0f} steps/s, {n / 1000 / wall:.2f}x real time.']
+            rows.append((f'{rate:g} Hz', timing, cpu))
+        for label, overrides, executor, composed in VARIANTS:
+            timing, cpu, _, _ = _loop_run(1000.0, args.duration, 'realtime',
+                                          dict(env, NFTSMC_EXECUTOR=executor), work,
+                                          composed=composed, overrides=overrides)
+            rows.append((f'1000 Hz {label}', timing, cpu))
+        lockstep = [(label, *_loop_run(1000.0, args.duration, 'lockstep', env, work,
+                                       composed=composed)[2:])
+                    for label, composed in (('processes', False), ('composed', True))]
+    lines = [f'Floor: rclpy ping-pong between two processes, 1 kHz, {args.duration:g} s, the '
+             "loop's QoS, message type, executor and niceness, timed like the plant times the "
+             'loop (an echo is late if it comes after the next ping).', '',
+             '| run | period ± std (max) ms | std / floor | latency p50 / p99 / max ms | '
+             '/ floor | late (/ floor) | unanswered | CPU of one core (/ floor per process) |',
+             '|---|---|---:|---|---|---|---:|---|']
+    floor_cpu = {n: seconds for n, seconds in floor['cpu'].items()}
+    lines.append(_timing_row('floor (ping-pong)', floor, floor, floor_cpu, args.duration))
+    for label, t, cpu in rows:
+        lines.append(_timing_row(label, t, floor, cpu, args.duration))
+    lines.append('')
+    for label, stamps, text in lockstep:
+        steps = re.search(r'lockstep run of .* done \((\d+) steps\)', text)
+        if steps and len(stamps) == 2:
+            wall = stamps[1] - stamps[0]             # 'run starts' to 'done'
+            n = int(steps.group(1))
+            lines.append(f'Lockstep, 1 kHz, {args.duration:g} s simulated, {label}: {n} steps '
+                         f'in {wall:.2f} s wall = {n / wall:.0f} steps/s, '
+                         f'{n / 1000 / wall:.2f}x real time.')
+        else:
+            lines.append(f'Lockstep, {label}: the run did not complete (see its log).')
     print('\n'.join(lines))
     return 0
 

@@ -31,6 +31,7 @@ NODES = (('nftsmc_observer', 'observer_node', 'observer'),
          ('nftsmc_controller', 'controller_node', 'controller'),
          ('nftsmc_plant', 'plant_node', 'plant'))
 RECORDER = ('nftsmc_recorder', 'recorder_node', 'recorder')   # started first, stopped last
+COMPOSED = (('nftsmc_bringup', 'composed', 'loop'),)   # the three nodes in one process
 STOP_TIMEOUT = 2.0
 RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
 
@@ -42,6 +43,8 @@ def add_parser(commands, add_scenario_arguments):
                      help='timing mode (default realtime)')
     cmd.add_argument('--duration', type=float, default=10.0,
                      help='seconds to run: wall (realtime) or simulated (lockstep); default 10')
+    cmd.add_argument('--composed', action='store_true',
+                     help='the three nodes in one process on one executor (composed mode)')
     cmd.set_defaults(run=_run)
 
 
@@ -144,10 +147,10 @@ def _run(args):
     params_file = write_node_params(values, os.path.join(out, 'params.yaml'))
     env = ros_environment()
     os.environ.update(env)                 # the monitor in this process discovers alike
-    return main_job(values, params_file, out, env, args.duration)
+    return main_job(values, params_file, out, env, args.duration, args.composed)
 
 
-def main_job(values, params_file, out, env, duration):
+def main_job(values, params_file, out, env, duration, composed=False):
     """Start recorder and nodes, wait for the plant to end its run (or Ctrl-C), stop all,
     then analyse the bag into ``out``.  Returns the exit status."""
     import rclpy
@@ -168,11 +171,14 @@ def main_job(values, params_file, out, env, duration):
     started, logs = {}, []          # node name -> process, in start order
     baseline = {}
     interrupted, failure = False, None
+    loop_nodes = COMPOSED if composed else NODES
     try:
-        for package, executable, node in (RECORDER,) + NODES:
+        for package, executable, node in (RECORDER,) + loop_nodes:
             if node == 'plant':
                 _wait_until(lambda: _ready_to_record(monitor, len(watched))
                             or _any_ended(started.values()), 30.0)
+            # (composed: the plant's wait_for_subscribers counts the recorder's state reader)
+            if node in ('plant', 'loop'):
                 if started[RECORDER[2]].poll() is not None:
                     raise _StartFailure(f'the recorder ended at start: '
                                         f'{_last_line(os.path.join(out, "recorder.log"))}')
@@ -182,7 +188,7 @@ def main_job(values, params_file, out, env, duration):
                 node_command(package, executable, params_file, extra), env,
                 os.path.join(out, f'{node}.log'))
             logs.append(log)
-        loop = [started[n] for _, _, n in NODES]
+        loop = [started[n] for _, _, n in loop_nodes]
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: _any_ended(loop), limit)   # the plant ends a good run
         count = -1

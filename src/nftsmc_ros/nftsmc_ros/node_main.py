@@ -10,7 +10,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['run_node', 'make_executor', 'spin', 'limit_discovery', 'raise_priority']
+__all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'limit_discovery', 'raise_priority']
 
 
 EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
@@ -70,32 +70,50 @@ def run_node(node_class, args=None):
     A node that cannot start with its parameters prints one line and exits 2; a node
     ends its own run by setting ``node.exit_status``.
     """
+    return run_nodes([node_class], args)
+
+
+def run_nodes(node_classes, args=None):
+    """:func:`run_node` for several nodes in one process on one executor (composed mode).
+
+    They stay separate nodes on the same topics; the run ends when any of them ends
+    its own (the plant, after ``duration``), and the process takes the highest priority
+    any of them asks for (niceness is per thread, and the executor's thread is shared).
+    """
     limit_discovery()
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(number, lambda signum, frame: stop.set())
-    node = executor = None
+    nodes, executor = [], None
     status = 0
+    failing = node_classes[0]
     try:
-        node = node_class()
-        params = getattr(node, 'params', None)    # the recorder has no schema parameters
-        raise_priority(node, params.values['niceness'] if params else node.niceness)
+        for failing in node_classes:
+            nodes.append(failing())
+        raise_priority(nodes[0], min(node.params.values['niceness']
+                                     if getattr(node, 'params', None) else node.niceness
+                                     for node in nodes))  # the recorder has no schema
         executor = make_executor()
-        executor.add_node(node)
-        spin(executor, node.context, lambda: node.exit_status is None and not stop.is_set())
-        status = node.exit_status or 0
+        for node in nodes:
+            executor.add_node(node)
+
+        def ended():
+            return next((n.exit_status for n in nodes if n.exit_status is not None), None)
+        spin(executor, nodes[0].context, lambda: ended() is None and not stop.is_set())
+        status = ended() or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:
-        print(f'{node_class.__name__}: error: {exc}', file=sys.stderr)
+        print(f'{failing.__name__}: error: {exc}', file=sys.stderr)
         status = 2
     finally:
         if executor is not None:
-            if node is not None and hasattr(node, 'drain'):
-                node.drain(executor)       # e.g. the recorder takes what is still in DDS
+            for node in nodes:
+                if hasattr(node, 'drain'):
+                    node.drain(executor)   # e.g. the recorder takes what is still in DDS
             executor.shutdown()
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return status
