@@ -99,6 +99,13 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
             if safe['t'] + 0.002 < (stamp - run_start) / 1e9 < resumed['t'] - 0.002]
     assert len(held) > 500 and all(u == 0.0 for u in held), 'u was not zero while safe'
     trace, norm = final_norm(loop, for_example(1))
+    # the observer integrated the u = 0 the plant applied, not the dead controller's last u
+    # (about 0.6 at 3 s: b = 1, so d̂ would be off by that much)
+    t = trace.t - trace.t[0]
+    late_in_outage = (t > safe['t'] + 0.5) & (t < resumed['t'] - 0.002)
+    error = np.abs(trace['d_hat_f'] - trace['d'])[late_in_outage]
+    assert error.size > 200 and np.nanmean(error) < 0.2, np.nanmean(error)
+    assert 'integrating u = 0' in loop.log('observer')
     assert np.all(np.abs(trace['u'][np.isfinite(trace['u'])]) <= for_example(1)['u_max'])
     assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
 

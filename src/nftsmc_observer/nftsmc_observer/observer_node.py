@@ -4,8 +4,8 @@ Subscribes to ``state`` and to the command u that Eq. 14 integrates; publishes
 ``estimate`` with the stamp of the state sample it was computed from.  In lockstep
 it reads u_k from the controller's stamped ``diagnostics`` and waits, for sample
 k, until the command of sample k-1 is known, so it reproduces the offline
-simulator exactly; in realtime it uses the latest ``command`` and the measured
-interval between stamps.
+simulator exactly; in realtime it uses the latest ``command`` (or, while the plant says it applies its
+safe command, that u) and the measured interval between stamps.
 """
 import math
 
@@ -32,6 +32,9 @@ class ObserverNode(SampledNode):
                                      self.qos)
         else:                     # the latest command is all realtime can use
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
+            # ... unless the plant says it applies its safe command instead
+            self.create_subscription(io.String, io.PLANT_STATUS, self.on_plant_status,
+                                     io.CONFIG_QOS)
 
     def on_state(self, msg):
         if self.loss.drop():
@@ -57,6 +60,18 @@ class ObserverNode(SampledNode):
     def on_command(self, msg):
         if not self.loss.drop() and math.isfinite(msg.data):
             self.latest_u = msg.data
+
+    def on_plant_status(self, msg):
+        """While the plant is safe, Eq. 14 integrates the u it applies, not the dead
+        controller's last command (d̂ would be off by b·u_last when a controller returns)."""
+        try:
+            status = io.read_status(msg.data)
+        except ValueError:
+            return
+        u = status.get('u')
+        if status['state'] == 'safe' and isinstance(u, (int, float)) and math.isfinite(u):
+            self.latest_u = float(u)
+            self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
     def on_diagnostics(self, msg):
         diagnostics = io.read_diagnostics(msg)
