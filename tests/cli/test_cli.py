@@ -98,7 +98,11 @@ def test_bad_simulate_input_prints_one_error_line_and_exits_2(args, files, capsy
     assert not (tmp_path / 'out').exists()         # nothing was run or written
 
 
-@pytest.mark.parametrize('argv', [[], ['fly'], ['simulate', '--law']])
+@pytest.mark.parametrize('argv', [[], ['fly'], ['simulate', '--law'],
+                                  ['bench-loss', '--drop-rates', '1.5'],
+                                  ['bench-loss', '--repeats', '0'],
+                                  ['bench-loss', '--hold', '-1'],
+                                  ['run', '--composed', '--duration', '0']])
 def test_bad_verbs_and_missing_values_are_user_errors_too(argv, capsys):
     status, _, err = run_main(argv, capsys)
     assert status == 2 and len(err.splitlines()) == 1 and err.startswith('nftsmc: error: ')

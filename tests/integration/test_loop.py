@@ -280,7 +280,12 @@ def test_ctrl_c_stops_all_three_nodes_within_2_s_and_leaves_nothing(tmp_path):
         assert len(nodes) == 3 and len(recorder) == 1
         job.send_signal(signal.SIGINT)           # the job alone, not its process group
         start = time.monotonic()
-        wait_for(lambda: not any(alive(pid) for pid in nodes), 2.0, 'the nodes to stop')
+        try:
+            wait_for(lambda: not any(alive(pid) for pid in nodes), 2.0, 'the nodes to stop')
+        except AssertionError:      # say which (an intermittent hang, not reproduced yet)
+            late = [cmdline(pid).split('\0')[1].rsplit('/', 1)[-1] for pid in nodes
+                    if alive(pid)]
+            raise AssertionError(f'still running 2 s after Ctrl-C: {late}') from None
         stopped = time.monotonic() - start
         stdout, stderr = job.communicate(timeout=120)
     finally:

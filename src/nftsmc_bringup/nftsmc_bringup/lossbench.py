@@ -1,13 +1,15 @@
 """``nftsmc bench-loss``: the highest message loss at which the loop still converges.
 
-    nftsmc bench-loss [--drop-rates 0 0.1 ...] [--repeats N] [--duration 10] [--out DIR]
-                      [NAME=VALUE ...]
+    nftsmc bench-loss [--drop-rates 0 0.1 ...] [--repeats N] [--duration 10] [--hold 5]
+                      [--out DIR] [NAME=VALUE ...]
 
 Each run is the main job (``nftsmc run``, realtime, Example 1, recorded and analysed)
 with best-effort QoS on the loop topics and ``drop_rate`` set on all three nodes: every
 state, estimate and command a node receives is discarded with that probability.  A run
-meets the goal if ‖x‖ < 1e-2 from some time within ``--duration`` (10 s) to the end of the
-record (the analysis' settle time).  Prints one row per drop rate and the highest rate at
+meets the goal if ‖x‖ < 1e-2 from some time within ``--duration`` (10 s) on and stays
+there for the ``--hold`` seconds (5) the run goes on (the analysis' settle time of a run of
+duration + hold): a run that just dips below 1e-2 at its last sample does not count.
+Prints one row per drop rate and the highest rate at
 which every run met it.  The bags stay in ``--out`` (default: a temporary folder).
 A benchmark: figures for docs/reliability.md, not a test.
 """
@@ -29,7 +31,10 @@ def add_parser(commands):
     cmd = commands.add_parser('bench-loss', help='convergence under injected message loss')
     cmd.add_argument('--drop-rates', type=float, nargs='+', default=list(DEFAULT_RATES))
     cmd.add_argument('--repeats', type=int, default=1, help='runs per drop rate (default 1)')
-    cmd.add_argument('--duration', type=float, default=10.0)
+    cmd.add_argument('--duration', type=float, default=10.0,
+                     help='seconds within which ‖x‖ < 1e-2 must be reached (default 10)')
+    cmd.add_argument('--hold', type=float, default=5.0,
+                     help='seconds the run goes on after that, ‖x‖ staying < 1e-2 (default 5)')
     cmd.add_argument('--out', default=None, help='keep each run here (default: discard)')
     cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE',
                      help='more parameters of every run (e.g. phi=0.05)')
@@ -42,6 +47,8 @@ def _bench_loss(args):
         raise CliError('--drop-rates must lie in [0, 1)')
     if args.repeats < 1:
         raise CliError('--repeats must be at least 1')
+    if not (args.duration > 0 and args.hold >= 0):
+        raise CliError('--duration must be > 0 and --hold >= 0')
     nftsmc = executable_argv('nftsmc_bringup', 'nftsmc')
     with tempfile.TemporaryDirectory() as scratch:
         out = args.out or scratch
@@ -51,7 +58,7 @@ def _bench_loss(args):
             for repeat in range(args.repeats):
                 folder = os.path.join(out, f'drop{rate:g}-{repeat}')
                 result = subprocess.run(
-                    nftsmc + ['run', '--duration', repr(args.duration), '--out', folder,
+                    nftsmc + ['run', '--duration', repr(args.duration + args.hold), '--out', folder,
                               'reliability=best_effort', f'drop_rate={rate!r}',
                               *args.overrides], capture_output=True, text=True)
                 if result.returncode != 0:
@@ -59,7 +66,7 @@ def _bench_loss(args):
                                    f'{(result.stderr.strip().splitlines() or ["?"])[-1]}')
                 with open(os.path.join(folder, 'metrics.json')) as stream:
                     document = json.load(stream)
-                document['tail_max_norm'] = _tail_max_norm(folder, args.duration / 2)
+                document['tail_max_norm'] = _tail_max_norm(folder, args.duration)
                 runs.append(document)
             rows.append((rate, runs))
     print(_table(rows, args))
@@ -76,10 +83,11 @@ def _tail_max_norm(folder, start):
 def _table(rows, args):
     lines = [f'Message loss: realtime 1 kHz, Example 1, best-effort loop topics, each node '
              f'drops each received state/estimate/command with the given probability; '
-             f'{args.repeats} run(s) of {args.duration:g} s per rate'
+             f'{args.repeats} run(s) of {args.duration + args.hold:g} s per rate'
              + (f', with {" ".join(args.overrides)}' if args.overrides else '') + '.', '',
              '| drop rate | settle (‖x‖ < 1e-2 to the end) s | ‖x(T)‖ | '
-             'max ‖x‖ in the second half | samples without a command |', '|---:|---|---|---|---:|']
+             f'max ‖x‖ after {args.duration:g} s | samples without a command |',
+             '|---:|---|---|---|---:|']
     best = None
     for rate, runs in rows:
         settles = [r['metrics']['settle_time'] for r in runs]
@@ -95,5 +103,6 @@ def _table(rows, args):
             + ' | ' + ', '.join(f'{m["samples_without_command"] / m["samples"]:.0%}'
                                 for m in (r['metrics'] for r in runs)) + ' |')
     lines += ['', 'Highest drop rate at which every run met ‖x‖ < 1e-2 within '
-              f'{args.duration:g} s: ' + ('none' if best is None else f'{best:g}') + '.']
+              f'{args.duration:g} s and kept it for {args.hold:g} s: '
+              + ('none' if best is None else f'{best:g}') + '.']
     return '\n'.join(lines)
