@@ -40,6 +40,14 @@ services:
     depends_on: [observer, controller, recorder]
     command: [ros2, run, nftsmc_plant, plant_node, --ros-args, --params-file, *params,
               -p, wait_for_subscribers:=3]
+  loop:
+    # composed mode instead of the three services above (docs/reliability.md):
+    #   docker compose -f docker/compose.yaml --profile composed up recorder loop
+    <<: *node
+    profiles: [composed]
+    depends_on: [recorder]
+    command: [ros2, run, nftsmc_bringup, composed, --ros-args, --params-file, *params,
+              -p, wait_for_subscribers:=3]
   tune:
     <<: *node
     profiles: [tools]

@@ -10,6 +10,8 @@ from std_msgs.msg import String
 
 from nftsmc_bringup.alignment import trace_from_records
 from nftsmc_bringup.monitor import Spinner
+from nftsmc_core.controller import Controller
+from nftsmc_core.observer import TSMObserver
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
@@ -147,33 +149,52 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
 
 
-def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop):
-    # use_observer false: the controller's first command then depends on its own state only
-    loop.start_loop('-p', 'duration:=3.0', '-p', 'use_observer:=false')
+@pytest.mark.parametrize('told_by', ['gap', 'plant_status'])
+def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop, told_by):
+    # use_observer false: the controller's first command then depends on its own state only.
+    # plant_status: restart_after is made so long that no gap in the stamps can tell the
+    # new run; the plant's "run starts" status must
+    restart_after = '1.0' if told_by == 'gap' else '30.0'
+    loop.start_loop('-p', 'duration:=3.0', '-p', 'use_observer:=false',
+                    '-p', f'restart_after:={restart_after}')
     first = loop.processes[-1]
     wait_for(lambda: first.poll() is not None, 60, 'the first run to end')
     ends = max(stamp for stamp, _, _ in loop.monitor.records()['state'])
-    # the new plant must be silent for longer than restart_after (1 s): a faster restart
-    # is not told from a stall (docs/reliability.md); its start-up usually takes longer
-    time.sleep(max(0.0, 1.2 - (time.time_ns() - ends) / 1e9))
+    if told_by == 'gap':       # silent for longer than restart_after (1 s)
+        time.sleep(max(0.0, 1.2 - (time.time_ns() - ends) / 1e9))
     loop.start_node('plant', '-p', 'duration:=7.0', '-p', 'wait_for_subscribers:=3')
     second = loop.processes[-1]
     wait_for(lambda: second.poll() is not None, 60, 'the second run to end')
     for node in ('observer', 'controller'):
-        assert f'new plant run (no state sample for more than restart_after = 1 s): ' \
-               f'{node} reset' in loop.log(node)
+        text = loop.log(node)
+        assert f'{node} reset' in text
+        by_gap = 'new plant run (no state sample for more than restart_after' in text
+        by_status = 'new plant run (plant_status: run ' in text
+        if told_by == 'gap':       # whichever comes first: the status or the first sample
+            assert by_gap != by_status, text
+        else:
+            assert by_status and not by_gap, text
     records = {topic: [r for r in rows if r[0] > ends]
                for topic, rows in loop.monitor.records().items()}
     values = validate({**for_example(1), 'use_observer': False})
     trace = trace_from_records(records, values)
-    offline = simulate(EXAMPLES[1](), values, duration=1.0)
-    # the new run starts from scratch: the paper's x(0) again; the observer's first
-    # estimate is a fresh observer's (z(0) = x3(0), nominal dt) ...
-    np.testing.assert_allclose(trace.x[0], offline.x[0], rtol=0, atol=1e-12)
-    assert trace['d_hat_f'][0] == pytest.approx(offline['d_hat_f'][0], abs=1e-9)
-    # ... and the controller's first command a fresh controller's: no integrator state,
-    # no windup carried over from the old run
-    assert trace['u'][0] == pytest.approx(offline['u'][0], abs=1e-9)
+    # the new run starts from scratch: the paper's x(0) again ...
+    np.testing.assert_allclose(trace.x[0], simulate(EXAMPLES[1](), values, duration=0.01).x[0],
+                               rtol=0, atol=1e-12)
+    # ... and the first estimate and the first command of the new run are a fresh observer's
+    # and a fresh controller's on that sample's state (z(0) = x3, s_o = 0, d̂_f = 0; no
+    # integrator state, no windup carried over). They need not be of sample 0: a reader
+    # that matches a new writer late misses its first samples (volatile QoS)
+    period = 1.0 / values['rate_hz']
+    (estimated,), (answered,) = (np.flatnonzero(np.isfinite(trace[name]))[:1]
+                                 for name in ('d_hat_f', 'u'))
+    assert estimated < 100 and answered < 100      # within 0.1 s of the run's start
+    fresh = TSMObserver(EXAMPLES[1](), values).estimate(0.0, tuple(trace.x[estimated]), period)
+    for name in ('s_o', 'd_hat', 'd_hat_f'):
+        assert trace[name][estimated] == pytest.approx(float(getattr(fresh, name)), abs=1e-9)
+    first = Controller(EXAMPLES[1](), values).step(0.0, tuple(trace.x[answered]), 0.0, 0.0,
+                                                    period)
+    assert trace['u'][answered] == pytest.approx(float(first.u), abs=1e-9)
     # and the run goes as a fresh one does (without the observer d stays uncompensated)
     reference = simulate(EXAMPLES[1](), values, duration=7.0)
     assert np.nanmax(np.abs(trace['u'])) <= 1.2 * np.max(np.abs(reference['u']))

@@ -80,3 +80,17 @@ def test_a_new_run_forgets_the_quickest_transit():
     clock.reset()
     assert not clock.late(5 * MS, 500 * MS)    # the new run's first sample sets the base
     assert clock.late(6 * MS, 600 * MS)
+
+
+def test_a_new_run_announced_with_its_first_stamp_refuses_the_old_runs_samples():
+    clock = SampleClock('realtime', 1000.0, restart_after=1.0)
+    for k in range(5):
+        clock.advance(10_000 * MS + k * MS)
+    # the restarted plant's clock is earlier: its samples would be stale ...
+    assert clock.classify(3_000 * MS) == STALE
+    clock.reset(floor_ns=3_000 * MS)         # ... until its run start is known
+    assert clock.classify(10_004 * MS - 1) == NEW      # (a stamp of either run is new now)
+    assert clock.classify(2_999 * MS) == STALE          # before the new run's first sample
+    assert clock.classify(3_000 * MS) == NEW
+    clock.advance(3_000 * MS)
+    assert clock.classify(3_001 * MS) == NEW

@@ -53,24 +53,17 @@ class ControllerNode(SampledNode):
                 self.diagnostics_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
             return
+        if kind == RESTART:
+            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
+                                   'controller reset', throttle_duration_sec=1.0)
+            self.start_new_run(keep=ns)
+        # (after a restart: a new plant's clock may differ, its first sample sets the base)
         if self.clock.late(ns, time.monotonic_ns()):
             self.late += 1
             self.get_logger().warning(
                 f'skipping a state sample {self.clock.max_age:g}+ periods late '
                 f'({self.late} so far): no command answers the past', throttle_duration_sec=1.0)
             return
-        if kind == RESTART:
-            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
-                                   'controller reset', throttle_duration_sec=1.0)
-            self.core.reset()
-            self.clock.reset()
-            self.state = None                        # a sample of the old run waits no more
-            # the new run's first estimate may have come first; the old run's go
-            self.estimates = {ns: self.estimates[ns]} if ns in self.estimates else {}
-            self.last_output = None
-            if self.newest_estimate is not None:      # the observer was seen: stay armed,
-                self.newest_estimate = (ns, None)     # with no estimate of this run to hold
-            self.dropped = 0
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
         if self.state is not None:
@@ -99,6 +92,21 @@ class ControllerNode(SampledNode):
             return                  # up within a period, wait for it again from the next
         self.estimates[ns] = estimate
         self.try_compute()
+
+    def start_new_run(self, floor_ns=None, keep=None):
+        """Clear the law's integrator and the old run's samples; the new run's estimate
+        stamped ``keep`` (its first sample, if it came before the state) stays."""
+        super().start_new_run(floor_ns)
+        self.core.reset()
+        self.state = None                        # a sample of the old run waits no more
+        if floor_ns is not None:                 # every estimate of the new run so far
+            self.estimates = {s: e for s, e in self.estimates.items() if s >= floor_ns}
+        else:
+            self.estimates = {keep: self.estimates[keep]} if keep in self.estimates else {}
+        self.last_output = None
+        if self.newest_estimate is not None:     # the observer was seen: stay armed,
+            self.newest_estimate = (keep or floor_ns or 0, None)  # nothing of this run to hold
+        self.dropped = 0
 
     def try_compute(self):
         if self.state is None:

@@ -32,9 +32,7 @@ class ObserverNode(SampledNode):
                                      self.qos)
         else:                     # the latest command is all realtime can use
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
-            # ... unless the plant says it applies its safe command instead
-            self.create_subscription(io.String, io.PLANT_STATUS, self.on_plant_status,
-                                     io.CONFIG_QOS)
+            # ... unless the plant says it applies its safe command instead: on_plant_status
 
     def on_state(self, msg):
         if self.loss.drop():
@@ -50,7 +48,7 @@ class ObserverNode(SampledNode):
         if kind == RESTART:
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
                                    'observer reset', throttle_duration_sec=1.0)
-            self.reset()
+            self.start_new_run()
         previous = self.clock.last_ns
         if self.clock.lockstep and previous is not None and previous not in self.commands:
             self.waiting = (ns, x)
@@ -61,13 +59,9 @@ class ObserverNode(SampledNode):
         if not self.loss.drop() and math.isfinite(msg.data):
             self.latest_u = msg.data
 
-    def on_plant_status(self, msg):
+    def on_plant_status(self, status):
         """While the plant is safe, Eq. 14 integrates the u it applies, not the dead
         controller's last command (d̂ would be off by b·u_last when a controller returns)."""
-        try:
-            status = io.read_status(msg.data)
-        except ValueError:
-            return
         u = status.get('u')
         if status['state'] == 'safe' and isinstance(u, (int, float)) and math.isfinite(u):
             self.latest_u = float(u)
@@ -96,9 +90,9 @@ class ObserverNode(SampledNode):
         self.last_output = (ns, msg)
         self.pub.publish(msg)
 
-    def reset(self):
+    def start_new_run(self, floor_ns=None):
+        super().start_new_run(floor_ns)
         self.core.reset()           # z(0) = x3(0) of the new run's first sample
-        self.clock.reset()
         self.commands.clear()
         self.latest_u = 0.0
         self.waiting = None

@@ -16,6 +16,7 @@ stepping.
 """
 import json
 import math
+import uuid
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -51,6 +52,7 @@ class PlantNode(Node):
         self.k = 0                 # lockstep sample index
         self.t = 0.0               # model time of self.x
         self.start_ns = None       # realtime: wall time of t = 0
+        self.run_id = uuid.uuid4().hex[:12]
         publisher_qos = io.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
@@ -99,8 +101,11 @@ class PlantNode(Node):
 
     def model_time(self):
         now = self.get_clock().now().nanoseconds
-        if self.start_ns is None:
+        if self.start_ns is None:             # the run's first sample, stamped ``now``
             self.start_ns = now
+            # a restart that no gap in the stamps shows is told by this (observer, controller)
+            self.status_pub.publish(io.status_message('running', reason='run starts',
+                                                      run=self.run_id, first_stamp=now))
         return now, (now - self.start_ns) / 1e9
 
     def loop_connected(self):

@@ -17,7 +17,9 @@ computed from.
 | `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value}}         |
 | `plant_status`| std_msgs/String (latched)    | JSON {"state": "running", "safe" or "ended", ...}        |
 
-The plant applies the u of ``diagnostics`` (whose stamp says which of its states the
+``plant_status`` in realtime also says when a run starts (reason ``run starts``, with
+``run``, an id, and ``first_stamp``, the stamp of its first sample): observer and
+controller start a new run on it.  The plant applies the u of ``diagnostics`` (whose stamp says which of its states the
 command answers, so it can refuse an old one), or with ``command_source: bare`` the u of
 ``command``.
 

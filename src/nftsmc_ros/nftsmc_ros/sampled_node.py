@@ -32,6 +32,40 @@ class SampledNode(Node):
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
+        self.plant_run = None      # id of the plant run last announced on plant_status
+        if not self.clock.lockstep:     # lockstep: a new run is sample 0 again
+            self.create_subscription(io.String, io.PLANT_STATUS, self._on_status,
+                                     io.CONFIG_QOS)
+
+    def _on_status(self, msg):
+        try:
+            status = io.read_status(msg.data)
+        except ValueError:
+            return                 # not the plant's
+        if status.get('reason') == 'run starts':
+            self._run_starts(status.get('run'), status.get('first_stamp'))
+        self.on_plant_status(status)
+
+    def _run_starts(self, run, first_ns):
+        """A plant run starts with the sample stamped ``first_ns``: start a new run here
+        unless this is the run already followed, or a gap already started it there."""
+        if not isinstance(first_ns, int) or run == self.plant_run:
+            return
+        known, self.plant_run = self.plant_run, run
+        if known is None or self.clock.origin_ns == first_ns:
+            return                 # the first run seen (latched: maybe joined late), or
+        #                            the gap in the stamps already started it at its sample
+        self.get_logger().info(f'new plant run (plant_status: run {run} starts): '
+                               f'{self.get_name()} reset', throttle_duration_sec=1.0)
+        self.start_new_run(first_ns)
+
+    def on_plant_status(self, status):
+        """Hook: every plant_status document (realtime)."""
+
+    def start_new_run(self, floor_ns=None):
+        """Forget the old run (subclasses clear their own state too); samples stamped
+        before ``floor_ns`` are the old run's."""
+        self.clock.reset(floor_ns)
 
     def _apply_parameters(self, values):
         self.core.params = values

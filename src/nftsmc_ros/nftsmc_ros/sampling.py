@@ -15,7 +15,10 @@ It also classifies a stamp: new; a repeat of the last one (the plant re-sent
 a sample); a restart (a new plant run: reset the state; in lockstep sample 0
 again, in realtime a stamp more than ``restart_after`` seconds after the last
 one used: a restarted plant or an outage); or stale (any other stamp not newer
-than the last one used: a foreign or delayed message, ignored).
+than the last one used: a foreign or delayed message, ignored).  A realtime plant also
+says when a run starts (``plant_status``, reason ``run starts``, with its id and first
+stamp), which tells a restart that no gap shows (faster than ``restart_after``, or with an
+earlier clock): see :meth:`SampledNode.on_plant_status`.
 
 :meth:`SampleClock.late` tells a sample that arrives too late to act on: its transit
 (arrival minus stamp) exceeds the shortest transit of the run by more than ``max_age``
@@ -62,10 +65,13 @@ class SampleClock:
         self.max_age = max_age               # periods (realtime; 0: no sample is late)
         self.reset()
 
-    def reset(self):
-        """Forget the run: the next stamp is a first sample."""
+    def reset(self, floor_ns=None):
+        """Forget the run: the next stamp is a first sample (one not before ``floor_ns``,
+        the first stamp of the new run where the plant said it: older ones are the old
+        run's, still in flight)."""
         self.last_ns = None
         self.origin_ns = None
+        self.floor_ns = floor_ns
         self.shortest_transit = None        # ns, arrival minus stamp
         self.late_since = None              # arrival of the first of a row of late samples
 
@@ -90,6 +96,8 @@ class SampleClock:
     def classify(self, ns):
         """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0; realtime a gap
         over ``restart_after``) or STALE."""
+        if self.floor_ns is not None and ns < self.floor_ns:
+            return STALE
         if self.last_ns is None:
             return NEW
         if ns > self.last_ns:
