@@ -191,16 +191,26 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     state_pub = node.create_publisher(Vector3Stamped, io.STATE, 10)
     command_pub = node.create_publisher(Float64, io.COMMAND, 10)
     stamped_pub = node.create_publisher(TwistStamped, io.DIAGNOSTICS, 10)
+    estimate_pub = node.create_publisher(TwistStamped, io.ESTIMATE, 10)
     wait_for(lambda: loop.monitor.count(io.STATE) >= 2000, 60, '2 s of loop')
-    bad = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf)]
+    # NaN, Inf, and huge finite values (a 1e10 state wound the law to -u_max and the observer
+    # to 1e297 before input_limit)
+    bad = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf), (1e300, 0.0, 0.0),
+           (1e10, 1e10, 1e10), (0.0, 0.0, -2e6)]
     marker = 50.0        # the u of every finite stamped command that must be refused
     for i in range(300):
         now = node.get_clock().now().nanoseconds
-        state_pub.publish(io.state_message(now, bad[i % 3]))
+        state_pub.publish(io.state_message(now, bad[i % len(bad)]))
+        # estimates the controller must ignore: non-finite, huge, of a foreign frame
+        for values, frame in (((math.nan, 0.0), io.FRAME_ID), ((1e300, 1e300), io.FRAME_ID),
+                              ((5.0, 5.0), 'someone_else')):
+            estimate = io.pack(io.ESTIMATE, now, (*values, 0.0, 0.0, 0.0, 0.0))
+            estimate.header.frame_id = frame
+            estimate_pub.publish(estimate)
         wrong_frame = io.state_message(now, (5.0, 5.0, 5.0))
         wrong_frame.header.frame_id = 'someone_else'
         state_pub.publish(wrong_frame)
-        command_pub.publish(Float64(data=(math.nan, math.inf, -math.inf)[i % 3]))
+        command_pub.publish(Float64(data=(math.nan, math.inf, -math.inf, 1e300)[i % 4]))
         stale = io.state_message(0, (3.0, -3.0, 3.0))     # finite, our frame, stamp 0
         state_pub.publish(stale)
         # stamped commands the plant must refuse: non-finite u, a foreign frame, the
@@ -224,9 +234,15 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     u = trace['u'][answered]
     assert u.size > 3000 and np.all(np.abs(u[np.abs(u) != marker]) <= for_example(1)['u_max'])
     assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
+    # the observer's own state stayed sane: its estimates are those of a normal run
+    assert np.nanmax(np.abs(trace['d_hat_f'])) < 10.0 and np.nanmax(np.abs(trace['s_o'])) < 10.0
     assert np.linalg.norm(trace.x[answered][-1]) < 1e-2, 'the loop did not converge'
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')
+    assert 'ignoring a state sample with non-finite' in loop.log('observer')
+    assert 'ignoring a non-finite estimate (or beyond' in loop.log('controller')
+    assert "ignoring an estimate of frame 'someone_else'" in loop.log('controller')
+    assert 'ignoring command ' in loop.log('observer')           # its command input
     assert 'older than the last one used' in loop.log('controller')
     assert 'reset' not in loop.log('controller') + loop.log('observer')
     plant = loop.log('plant')

@@ -4,7 +4,8 @@ joined by a veth pair this test makes; the link is cut for a second and restored
 Checked from the plant's side (a recorder in the plant's namespace): the plant goes safe
 during the cut and applies u = 0 to every sample while safe; commands come back after
 the restore and lift it; no command that reached the plant after the restore answers a
-state from before the cut (``command_lifespan``); the loop converges again.
+state from before the cut (the plant's stamped command input and ``command_max_age``);
+the loop converges again.
 """
 import time
 
@@ -81,8 +82,9 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
     while_safe = [u for t, u in held if safe[0]['t'] < t < back[0]['t']]
     assert len(while_safe) > 0.8 * 1000 * CUT_FOR and not any(while_safe)
     # no command computed before the cut reached the actuator after it: the controller's
-    # diagnostics (stamped u, no lifespan) show what a reliable link re-sends after the
-    # restore; none of those u may be one the plant applied (command_lifespan)
+    # diagnostics (stamped u) show what the reliable link re-sent after the restore; none of
+    # those u may be one the plant applied (command_max_age). The check has teeth only in a
+    # run where something was re-sent (one diagnostics, 1 s late, in each run looked at)
     diagnostics = run.records[io.DIAGNOSTICS]
     quickest = min(received - stamp for stamp, received, _ in diagnostics)
     stale = {values[0] for stamp, received, values in diagnostics

@@ -74,12 +74,34 @@ def test_no_sample_is_late_without_max_age_or_in_lockstep(mode, max_age):
     assert not clock.late(MS, 10_000 * MS)
 
 
-def test_a_new_run_forgets_the_quickest_transit():
-    clock = SampleClock('realtime', 1000.0, max_age=50.0)
+def test_a_gap_keeps_the_quickest_transit_and_an_announced_run_forgets_it():
+    clock = SampleClock('realtime', 1000.0, restart_after=1.0, max_age=50.0)
     assert not clock.late(0, MS)
-    clock.reset()
-    assert not clock.late(5 * MS, 500 * MS)    # the new run's first sample sets the base
+    clock.reset()                  # a gap: the same plant, what it re-sends is still late
+    assert clock.late(5 * MS, 500 * MS)
+    clock.reset(floor_ns=5 * MS)   # a run the plant announced: maybe another clock
+    assert not clock.late(5 * MS, 500 * MS)    # its first sample sets the base
     assert clock.late(6 * MS, 600 * MS)
+
+
+def test_a_burst_re_sent_after_a_3_s_outage_is_late_even_across_the_gap():
+    clock = SampleClock('realtime', 1000.0, restart_after=1.0, max_age=50.0)
+    for k in range(100):
+        assert not clock.late(k * MS, k * MS + MS)
+    restore = 3100 * MS            # the link comes back; the writer re-sends its last 1000,
+    #                                one every 10 µs: all but the last ~50 ms of them are late
+    arrivals = {k: restore + (k - 2100) * 10_000 for k in range(2100, 3100)}
+    verdicts = {k: clock.late(k * MS, arrival) for k, arrival in arrivals.items()}
+    assert all(verdicts[k] == (arrivals[k] - k * MS - MS > 50 * MS) for k in verdicts)
+    assert sum(verdicts.values()) > 940
+    assert not clock.late(3101 * MS, 3101 * MS + MS)      # then fresh samples
+
+
+def test_an_announced_first_stamp_that_never_comes_is_dropped_after_restart_after():
+    clock = SampleClock('realtime', 1000.0, restart_after=0.5)
+    clock.reset(floor_ns=10 ** 18)            # a bogus announcement, far in the future
+    verdicts = [clock.classify(k * MS) for k in range(1, 600)]
+    assert set(verdicts[:500]) == {STALE} and set(verdicts[500:]) == {NEW}
 
 
 def test_a_new_run_announced_with_its_first_stamp_refuses_the_old_runs_samples():

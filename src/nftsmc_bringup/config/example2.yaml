@@ -15,6 +15,7 @@ observer:
     rate_hz: 1000.0
     max_interval: 3.0
     restart_after: 1.0
+    input_limit: 1000000.0
     mode: realtime
     reliability: reliable
     qos_depth: 10
@@ -44,6 +45,7 @@ controller:
     rate_hz: 1000.0
     max_interval: 3.0
     restart_after: 1.0
+    input_limit: 1000000.0
     estimate_timeout: 10.0
     estimate_hold: 50.0
     max_state_age: 50.0

@@ -53,17 +53,17 @@ class ControllerNode(SampledNode):
                 self.diagnostics_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
             return
-        if kind == RESTART:
-            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
-                                   'controller reset', throttle_duration_sec=1.0)
-            self.start_new_run(keep=ns)
-        # (after a restart: a new plant's clock may differ, its first sample sets the base)
+        # late first: a sample re-sent after a long outage must not start a new run
         if self.clock.late(ns, time.monotonic_ns()):
             self.late += 1
             self.get_logger().warning(
                 f'skipping a state sample {self.clock.max_age:g}+ periods late '
                 f'({self.late} so far): no command answers the past', throttle_duration_sec=1.0)
             return
+        if kind == RESTART:
+            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
+                                   'controller reset', throttle_duration_sec=1.0)
+            self.start_new_run(keep=ns)
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
         if self.state is not None:
@@ -75,13 +75,14 @@ class ControllerNode(SampledNode):
     def on_estimate(self, msg):
         if self.loss.drop():
             return
-        estimate = io.read_estimate(msg)
+        estimate = io.read_estimate(msg, self.core.params['input_limit'])
         if estimate is not None and msg.header.frame_id != io.FRAME_ID:
             self.get_logger().warning(f'ignoring an estimate of frame {msg.header.frame_id!r}',
                                       throttle_duration_sec=1.0)
             return
         if estimate is None:
-            self.get_logger().warning('ignoring a non-finite estimate', throttle_duration_sec=1.0)
+            self.get_logger().warning('ignoring a non-finite estimate (or beyond ±input_limit)',
+                                      throttle_duration_sec=1.0)
             return
         ns = io.stamp_ns(msg)
         if self.newest_estimate is None or ns > self.newest_estimate[0]:

@@ -156,6 +156,10 @@ SCHEMA = (
               'plant, or an outage after which the old integrator state is stale); must '
               'exceed max_interval periods', '',
               'DESIGN §5', OBSERVER + CONTROLLER, low=0.0, low_open=True),
+    ParamSpec('input_limit', 1e6, 'a state, estimate or command value beyond ±input_limit is '
+              'refused like NaN (a glitch, not a plant: a 1e10 state once wound the law to '
+              '-u_max and the observer to 1e297)', '', '', OBSERVER + CONTROLLER, low=0.0,
+              low_open=True),
     ParamSpec('estimate_timeout', 10.0, 'realtime: nominal periods without an estimate after '
               'which the controller stops waiting for the observer (counted from the stamp '
               'of the newest estimate; armed by the first one)', '', '', CONTROLLER, low=1.0),

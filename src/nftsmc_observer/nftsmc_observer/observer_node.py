@@ -56,8 +56,13 @@ class ObserverNode(SampledNode):
         self.process(ns, x)
 
     def on_command(self, msg):
-        if not self.loss.drop() and math.isfinite(msg.data):
+        if self.loss.drop():
+            return
+        if math.isfinite(msg.data) and abs(msg.data) <= self.core.params['input_limit']:
             self.latest_u = msg.data
+        else:
+            self.get_logger().warning(f'ignoring command {msg.data} (non-finite or beyond '
+                                      '±input_limit)', throttle_duration_sec=1.0)
 
     def on_plant_status(self, status):
         """While the plant is safe, Eq. 14 integrates the u it applies, not the dead

@@ -86,7 +86,7 @@ class PlantNode(Node):
         self.safe = False
         self.timeouts = 0
         self.status_pub = self.create_publisher(io.String, io.PLANT_STATUS, io.CONFIG_QOS)
-        self.status_pub.publish(io.status_message('running', reason='started'))
+        self.publish_status('running', reason='started')
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
 
@@ -104,8 +104,7 @@ class PlantNode(Node):
         if self.start_ns is None:             # the run's first sample, stamped ``now``
             self.start_ns = now
             # a restart that no gap in the stamps shows is told by this (observer, controller)
-            self.status_pub.publish(io.status_message('running', reason='run starts',
-                                                      run=self.run_id, first_stamp=now))
+            self.publish_status('running', reason='run starts', first_stamp=now)
         return now, (now - self.start_ns) / 1e9
 
     def loop_connected(self):
@@ -132,9 +131,8 @@ class PlantNode(Node):
             if self.timing is not None:
                 summary = self.timing.summary()
                 self.get_logger().info(f'timing at the plant: {json.dumps(summary)}')
-            self.status_pub.publish(io.status_message('ended', t=t, timing=summary,
-                                                      dropped_commands=self.loss.dropped,
-                                                      refused_commands=self.refused))
+            self.publish_status('ended', t=t, timing=summary, dropped_commands=self.loss.dropped,
+                                refused_commands=self.refused)
             self.exit_status = 0
 
     def on_diagnostics(self, msg):
@@ -158,6 +156,8 @@ class PlantNode(Node):
         kind = reason = None
         if msg.header.frame_id != io.FRAME_ID:
             kind, reason = 'frame', f'of frame {msg.header.frame_id!r}'
+        elif self.start_ns is None or stamp < self.start_ns:
+            kind, reason = 'before', 'for a state from before this run'
         elif age < 0.0:
             kind, reason = 'future', f'stamped {-age:.0f} periods in the future'
         elif limit and age > limit:
@@ -193,8 +193,8 @@ class PlantNode(Node):
                 self.safe = False
                 self.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
                                        'lifted', throttle_duration_sec=1.0)
-                self.status_pub.publish(io.status_message('running', reason='commands back',
-                                                          t=t, timeouts=self.timeouts))
+                self.publish_status('running', reason='commands back', t=t,
+                                    timeouts=self.timeouts)
         self.u = self.actuator(u)
 
     def watch_commands(self, now, t):
@@ -215,9 +215,14 @@ class PlantNode(Node):
             f'no command for {silent * 1e3:.1f} ms (command_timeout = '
             f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
             f'{p["safe_command"]} (u = {self.u:g})', throttle_duration_sec=1.0)
-        self.status_pub.publish(io.status_message(
+        self.publish_status(
             'safe', reason='no command', silent_ms=silent * 1e3, t=t,
-            safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts))
+            safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts)
+
+    def publish_status(self, state, **fields):
+        """plant_status, with the run id in every one: a node that joins late learns the
+        run it follows from the latched last one."""
+        self.status_pub.publish(io.status_message(state, run=self.run_id, **fields))
 
     def actuator(self, u):
         """The actuator's range: a command beyond ±u_limit is applied clipped."""
@@ -258,7 +263,7 @@ class PlantNode(Node):
         duration = self.params.values['duration']
         if duration and self.k * self.period >= duration - 0.5 * self.period:
             self.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')
-            self.status_pub.publish(io.status_message('ended', t=self.t))
+            self.publish_status('ended', t=self.t)
             self.exit_status = 0
             return
         p = self.params.values

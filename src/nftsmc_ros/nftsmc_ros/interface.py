@@ -167,18 +167,19 @@ def unpack(msg):
     return (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
 
 
-def _finite(*values):
-    return all(math.isfinite(v) for v in values)
+def _finite(*values, limit=math.inf):
+    """All values finite and within ±``limit``."""
+    return all(math.isfinite(v) and abs(v) <= limit for v in values)
 
 
 def state_message(ns, x):
     return pack(STATE, ns, x)
 
 
-def read_state(msg):
-    """(x1, x2, x3) of a state message, or None if any value is NaN/Inf."""
+def read_state(msg, limit=math.inf):
+    """(x1, x2, x3) of a state message, or None if any value is NaN/Inf or beyond ±limit."""
     x = unpack(msg)
-    return x if _finite(*x) else None
+    return x if _finite(*x, limit=limit) else None
 
 
 def disturbance_message(ns, d, u, t):
@@ -191,10 +192,11 @@ def estimate_message(ns, estimate, z):
                                estimate.s_o, z))
 
 
-def read_estimate(msg):
-    """:class:`Estimate` of an estimate message, or None if d̂_f or d̂_f' is NaN/Inf."""
+def read_estimate(msg, limit=math.inf):
+    """:class:`Estimate` of an estimate message, or None if d̂_f or d̂_f' is NaN/Inf or
+    beyond ±limit."""
     values = unpack(msg)[:len(Estimate._fields)]
-    return Estimate(*values) if _finite(*values[:2]) else None
+    return Estimate(*values) if _finite(*values[:2], limit=limit) else None
 
 
 def diagnostics_message(ns, control, flags):

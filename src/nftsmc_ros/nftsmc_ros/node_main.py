@@ -91,6 +91,7 @@ def run_nodes(node_classes, args=None):
     try:
         for failing in node_classes:
             nodes.append(failing())
+        failing = None
         raise_priority(nodes[0], min(node.params.values['niceness']
                                      if getattr(node, 'params', None) else node.niceness
                                      for node in nodes))  # the recorder has no schema
@@ -105,7 +106,9 @@ def run_nodes(node_classes, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:
-        print(f'{failing.__name__}: error: {exc}', file=sys.stderr)
+        # the node being created, else the one node of the process, else the process
+        who = failing or (node_classes[0] if len(node_classes) == 1 else None)
+        print(f'{who.__name__ if who else "composed"}: error: {exc}', file=sys.stderr)
         status = 2
     finally:
         if executor is not None:

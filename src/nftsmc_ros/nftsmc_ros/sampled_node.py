@@ -44,17 +44,22 @@ class SampledNode(Node):
             return                 # not the plant's
         if status.get('reason') == 'run starts':
             self._run_starts(status.get('run'), status.get('first_stamp'))
+        elif self.plant_run is None:       # joined late: the latched status names the run
+            self.plant_run = status.get('run')
         self.on_plant_status(status)
 
     def _run_starts(self, run, first_ns):
         """A plant run starts with the sample stamped ``first_ns``: start a new run here
         unless this is the run already followed, or a gap already started it there."""
-        if not isinstance(first_ns, int) or run == self.plant_run:
+        if not isinstance(first_ns, int) or isinstance(first_ns, bool) or run == self.plant_run:
             return
         known, self.plant_run = self.plant_run, run
-        if known is None or self.clock.origin_ns == first_ns:
-            return                 # the first run seen (latched: maybe joined late), or
-        #                            the gap in the stamps already started it at its sample
+        origin = self.clock.origin_ns
+        if known is None or (origin is not None and
+                             0 <= origin - first_ns <= self.clock.restart_after * 1e9):
+            return                 # the first run seen (latched: maybe joined late), or a
+        #                            gap in the stamps already started this run at (or just
+        #                            after: its first samples may not have come) its start
         self.get_logger().info(f'new plant run (plant_status: run {run} starts): '
                                f'{self.get_name()} reset', throttle_duration_sec=1.0)
         self.start_new_run(first_ns)

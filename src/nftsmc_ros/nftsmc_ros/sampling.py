@@ -39,12 +39,14 @@ def admit_state(node, clock, msg):
     """The gate of a state sample into the observer or the controller.
 
     Returns (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a sample
-    with non-finite values, a foreign frame or a stale stamp (logged, throttled).
+    with non-finite values or values beyond ±``input_limit``, a foreign frame or a stale
+    stamp (logged, throttled).
     """
-    x = io.read_state(msg)
+    x = io.read_state(msg, node.params.values['input_limit'])
     if x is None or msg.header.frame_id != io.FRAME_ID:
-        node.get_logger().warning('ignoring a state sample with non-finite values or frame '
-                                  f'{msg.header.frame_id!r}', throttle_duration_sec=1.0)
+        node.get_logger().warning('ignoring a state sample with non-finite values (or beyond '
+                                  f'±input_limit) or frame {msg.header.frame_id!r}',
+                                  throttle_duration_sec=1.0)
         return None
     ns = io.stamp_ns(msg)
     kind = clock.classify(ns)
@@ -63,17 +65,27 @@ class SampleClock:
         self.max_interval = max_interval     # in nominal periods; may be changed live
         self.restart_after = restart_after   # s (realtime); may be changed live
         self.max_age = max_age               # periods (realtime; 0: no sample is late)
+        self.shortest_transit = None        # ns, arrival minus stamp
+        self.late_since = None              # arrival of the first of a row of late samples
         self.reset()
 
     def reset(self, floor_ns=None):
-        """Forget the run: the next stamp is a first sample (one not before ``floor_ns``,
-        the first stamp of the new run where the plant said it: older ones are the old
-        run's, still in flight)."""
+        """Forget the run: the next stamp is a first sample.
+
+        ``floor_ns``: the first stamp of a new run the plant announced; older stamps are the
+        old run's, still in flight (refused, unless restart_after's worth of samples in a
+        row is refused: then the announcement was wrong, and the floor goes).  It may be
+        another plant on another clock, so the quickest transit is forgotten too; after a
+        gap in the same plant's stamps it is kept (what a reliable link re-sends after an
+        outage must still count as late).
+        """
         self.last_ns = None
         self.origin_ns = None
         self.floor_ns = floor_ns
-        self.shortest_transit = None        # ns, arrival minus stamp
-        self.late_since = None              # arrival of the first of a row of late samples
+        self.below_floor = 0
+        if floor_ns is not None:
+            self.shortest_transit = None
+            self.late_since = None
 
     def late(self, ns, arrived_ns):
         """True if the sample stamped ``ns`` that arrived at ``arrived_ns`` (the receiver's
@@ -97,7 +109,10 @@ class SampleClock:
         """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0; realtime a gap
         over ``restart_after``) or STALE."""
         if self.floor_ns is not None and ns < self.floor_ns:
-            return STALE
+            self.below_floor += 1
+            if self.below_floor <= self.restart_after * self.rate_hz:
+                return STALE
+            self.floor_ns = None
         if self.last_ns is None:
             return NEW
         if ns > self.last_ns:
