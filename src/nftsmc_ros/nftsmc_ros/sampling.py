@@ -18,7 +18,7 @@ one used: a restarted plant or an outage); or stale (any other stamp not newer
 than the last one used: a foreign or delayed message, ignored).  A realtime plant also
 says when a run starts (``plant_status``, reason ``run starts``, with its id and first
 stamp), which tells a restart that no gap shows (faster than ``restart_after``, or with an
-earlier clock): see :meth:`SampledNode.on_plant_status`.
+earlier clock): see ``SampledNode._run_starts``.
 
 :meth:`SampleClock.late` tells a sample that arrives too late to act on: its transit
 (arrival minus stamp) exceeds the shortest transit of the run by more than ``max_age``
