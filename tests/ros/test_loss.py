@@ -17,3 +17,18 @@ def test_rate_zero_drops_nothing_and_a_live_change_takes_effect():
     assert not any(loss.drop() for _ in range(1000))
     loss.rate = 0.5
     assert 400 < sum(loss.drop() for _ in range(1000)) < 600
+
+
+def test_following_takes_the_drop_rate_and_its_live_changes():
+    class Params:                      # the part of LiveParameters it uses
+        values = {'drop_rate': 0.25}
+        callbacks = []
+
+        def on_change(self, callback):
+            self.callbacks.append(callback)
+    params = Params()
+    loss = InjectedLoss.following(params)
+    assert loss.rate == 0.25
+    for callback in params.callbacks:
+        callback({'drop_rate': 0.0})
+    assert loss.rate == 0.0 and not any(loss.drop() for _ in range(100))

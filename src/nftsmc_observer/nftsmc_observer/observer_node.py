@@ -4,8 +4,8 @@ Subscribes to ``state`` and to the command u that Eq. 14 integrates; publishes
 ``estimate`` with the stamp of the state sample it was computed from.  In lockstep
 it reads u_k from the controller's stamped ``diagnostics`` and waits, for sample
 k, until the command of sample k-1 is known, so it reproduces the offline
-simulator exactly; in realtime it uses the latest ``command`` (or, while the plant says it applies its
-safe command, that u) and the measured interval between stamps.
+simulator exactly; in realtime it uses the latest ``command`` (or, while the plant says
+it applies its safe command, that u) and the measured interval between stamps.
 """
 import math
 
@@ -58,8 +58,9 @@ class ObserverNode(SampledNode):
     def on_command(self, msg):
         if self.loss.drop():
             return
-        if math.isfinite(msg.data) and abs(msg.data) <= self.core.params['input_limit']:
-            self.latest_u = msg.data
+        u = io.read_command(msg, self.core.params['input_limit'])
+        if u is not None:
+            self.latest_u = u
         else:
             self.get_logger().warning(f'ignoring command {msg.data} (non-finite or beyond '
                                       '±input_limit)', throttle_duration_sec=1.0)

@@ -41,8 +41,7 @@ class PlantNode(Node):
         self.params = LiveParameters(self, 'plant')
         p = self.params.values
         self.qos = io.node_qos(p)
-        self.loss = InjectedLoss(p['drop_rate'])
-        self.params.on_change(lambda values: setattr(self.loss, 'rate', values['drop_rate']))
+        self.loss = InjectedLoss.following(self.params)
         self.model = load_plant(p['model'])
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz

@@ -19,9 +19,9 @@ computed from.
 
 ``plant_status`` in realtime also says when a run starts (reason ``run starts``, with
 ``run``, an id, and ``first_stamp``, the stamp of its first sample): observer and
-controller start a new run on it.  The plant applies the u of ``diagnostics`` (whose stamp says which of its states the
-command answers, so it can refuse an old one), or with ``command_source: bare`` the u of
-``command``.
+controller start a new run on it.  The plant applies the u of ``diagnostics`` (whose
+stamp says which of its states the command answers, so it can refuse an old one), or
+with ``command_source: bare`` the u of ``command``.
 
 ``config`` is transient-local, one message per node: every node publishes its whole
 parameter set at start and after each accepted change, so a recording that starts
@@ -41,7 +41,8 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'CONFIG
            'FLAG_NO_ESTIMATE',
            'FLAG_HELD_ESTIMATE', 'stamp_ns',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
-           'estimate_message', 'read_estimate', 'diagnostics_message', 'read_diagnostics',
+           'estimate_message', 'read_estimate', 'read_command', 'diagnostics_message',
+           'read_diagnostics',
            'command_message', 'Estimate', 'Diagnostics']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
@@ -197,6 +198,11 @@ def read_estimate(msg, limit=math.inf):
     beyond ±limit."""
     values = unpack(msg)[:len(Estimate._fields)]
     return Estimate(*values) if _finite(*values[:2], limit=limit) else None
+
+
+def read_command(msg, limit=math.inf):
+    """u of a ``command`` message, or None if it is NaN/Inf or beyond ±limit."""
+    return msg.data if _finite(msg.data, limit=limit) else None
 
 
 def diagnostics_message(ns, control, flags):

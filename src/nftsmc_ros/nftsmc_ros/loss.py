@@ -16,6 +16,13 @@ class InjectedLoss:
         self.dropped = 0
         self._random = random.Random(seed)
 
+    @classmethod
+    def following(cls, params):
+        """The loss at the ``drop_rate`` of a node's LiveParameters, changed with it."""
+        loss = cls(params.values['drop_rate'])
+        params.on_change(lambda values: setattr(loss, 'rate', values['drop_rate']))
+        return loss
+
     def drop(self):
         """True if the message just received is to be discarded (and counted)."""
         if self.rate and self._random.random() < self.rate:

@@ -27,7 +27,7 @@ class SampledNode(Node):
         p = self.params.values
         self.qos = io.node_qos(p)
         self.publisher_qos = io.node_qos(p, publisher=True)
-        self.loss = InjectedLoss(p['drop_rate'])
+        self.loss = InjectedLoss.following(self.params)
         self.core = core_class(load_plant(p['model']), p)
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
@@ -77,4 +77,3 @@ class SampledNode(Node):
         self.clock.max_interval = values['max_interval']
         self.clock.restart_after = values['restart_after']
         self.clock.max_age = values.get('max_state_age', 0.0)   # the controller's only
-        self.loss.rate = values['drop_rate']
