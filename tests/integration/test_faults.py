@@ -69,13 +69,19 @@ def outages(seen):
     return pairs
 
 
+def run_then_kill(loop, duration, executable):
+    """Start the loop for ``duration`` s, SIGKILL ``executable`` after 3 s; the plant."""
+    loop.start_loop('-p', f'duration:={duration}')
+    plant = loop.processes[-1]
+    wait_for(lambda: loop.monitor.count(io.STATE) >= 3000, 60, '3 s of loop')
+    kill(node_process(loop, executable))
+    return plant
+
+
 def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     status = StatusWatch(loop)
     try:
-        loop.start_loop('-p', 'duration:=14.0')
-        plant = loop.processes[-1]
-        wait_for(lambda: loop.monitor.count(io.STATE) >= 3000, 60, '3 s of loop')
-        kill(node_process(loop, 'controller_node'))
+        plant = run_then_kill(loop, 14.0, 'controller_node')
         # no new controller until the plant has been safe for a while (not a short stall)
         wait_for(lambda: status.seen[-1]['state'] == 'safe'
                  and loop.monitor.count(io.STATE) - 3000 > 1000, 20,
@@ -115,10 +121,7 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
 def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     status = StatusWatch(loop)
     try:
-        loop.start_loop('-p', 'duration:=12.0')
-        plant = loop.processes[-1]
-        wait_for(lambda: loop.monitor.count(io.STATE) >= 3000, 60, '3 s of loop')
-        kill(node_process(loop, 'observer_node'))
+        plant = run_then_kill(loop, 12.0, 'observer_node')
         wait_for(lambda: 'running without the estimate' in loop.log('controller'), 10,
                  'the controller to drop the estimate')
         loop.start_node('observer')
