@@ -253,3 +253,17 @@ def test_an_output_that_cannot_be_written_gives_one_line(tmp_path, lockstep):
     assert result.returncode == 1
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('nftsmc: error: '), result.stderr
+
+
+def test_summary_of_a_run_without_any_command_says_so():
+    # a run interrupted before the first command (seen: Ctrl-C early on a slow machine)
+    # printed a TypeError instead of its summary
+    from nftsmc_bringup.run import summary_lines
+    from nftsmc_core.metrics import compute_metrics
+    values = for_example(1)
+    trace = simulate(EXAMPLES[1](), values, duration=0.01)
+    trace.signals['u'] = np.full(trace.t.size, np.nan)
+    metrics = compute_metrics(trace)
+    assert metrics['max_abs_u'] is None
+    lines = summary_lines(metrics, {'samples': trace.t.size}, values)
+    assert 'max|u| = none (no command recorded)' in lines[2]

@@ -4,6 +4,7 @@ Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
 parallel runs never see each other; every process a test starts is killed at
 its end (and dies with the test process through PR_SET_PDEATHSIG).
 """
+import functools
 import itertools
 import os
 import pathlib
@@ -15,10 +16,46 @@ import rclpy
 
 from nftsmc_bringup.monitor import Monitor, Spinner
 from nftsmc_bringup.run import prepare_node_process
+from nftsmc_core.params import for_example, validate
+from nftsmc_core.plants import EXAMPLES
+from nftsmc_core.sim import simulate
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'
 _domains = itertools.count()
+
+# The realtime tests check behaviour, not speed, so they run at a rate that leaves the
+# machine CPU to spare.  At 1 kHz they tested its speed as well: on 2026-12-16 this
+# machine ran Python 3.4 times slower than on the day of the benchmarks, the three-process
+# loop fell to about 600 samples/s and 13 realtime tests failed; at 250 Hz it kept
+# 4.000 ± 0.057 ms (8 late commands of 2002).  The 1 kHz figures are benchmarks
+# (``nftsmc bench-loop``, docs/reliability.md).  Lockstep tests keep the paper's 1 kHz.
+RATE_HZ = float(os.environ.get('NFTSMC_TEST_RATE_HZ', '250'))
+
+# Converged, for the realtime tests: ‖x‖ below BAND, 70 times below ‖x(0)‖ = 2.09.  The
+# paper's 1e-2 lies close to the band the sgn term leaves at 250 Hz (0.0073 offline, 0.0059
+# at 1 kHz), and that band widens with the loop's latency and with lost messages: on the slow
+# day, spikes to 0.017 without loss (2 ms latency p50) and 0.025 with 5 % dropped.  Offline
+# at 250 Hz ‖x‖ stays below 2e-2 from 4.0 s (Example 1) and 4.87 s (Example 2).  The paper's
+# 1e-2 is checked where timing cannot blur it (lockstep equals the offline simulator to
+# 1e-9) and measured at 1 kHz by ``nftsmc run`` and the benchmarks.
+BAND = 3e-2
+
+
+def samples_in(seconds):
+    """Samples the realtime loop makes in ``seconds`` at the tests' RATE_HZ."""
+    return int(round(seconds * RATE_HZ))
+
+
+def realtime_values(example=1, **changes):
+    """The example's parameters at the tests' realtime RATE_HZ (what the nodes run)."""
+    return validate({**for_example(example), 'rate_hz': RATE_HZ, **changes})
+
+
+@functools.lru_cache
+def offline_run(example=1):
+    """The offline simulation of what the realtime tests run: a normal run's figures."""
+    return simulate(EXAMPLES[example](), realtime_values(example), duration=10.0)
 
 
 def sourced_environment():
@@ -43,8 +80,11 @@ def main_job(*args):
 
 
 def run_main_job(tmp_path, *args, timeout=300):
-    """Run ``nftsmc run --out tmp_path/out ARGS`` to its end; (out folder, stdout)."""
+    """Run ``nftsmc run --out tmp_path/out ARGS`` to its end; (out folder, stdout).
+    A realtime job runs at RATE_HZ, a lockstep one at the example's rate."""
     out = tmp_path / 'out'
+    if 'lockstep' not in args:
+        args = (*args, '--rate', f'{RATE_HZ:g}')
     result = subprocess.run(main_job('run', '--out', str(out), *args), env=job_environment(),
                             capture_output=True, text=True, timeout=timeout)
     assert result.returncode == 0, result.stderr + result.stdout
@@ -68,6 +108,7 @@ class Loop:
         self.env = {**sourced_environment(), 'ROS_DOMAIN_ID': str(self.domain),
                     'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
         self.tmp = tmp_path
+        self.mode = mode
         self.processes = []
         # this process's participant must use the same discovery range as the nodes
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -85,6 +126,9 @@ class Loop:
         return process
 
     def start_node(self, node, *ros_args):
+        """A node process; in realtime at RATE_HZ (last, so it wins over a params file)."""
+        if self.mode == 'realtime':
+            ros_args = (*ros_args, '-p', f'rate_hz:={RATE_HZ}')
         argv = [executable(f'nftsmc_{node}', f'{node}_node')]
         if ros_args:
             argv += ['--ros-args', *ros_args]

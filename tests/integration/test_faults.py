@@ -12,12 +12,12 @@ from nftsmc_bringup.alignment import trace_from_records
 from nftsmc_bringup.monitor import Spinner
 from nftsmc_core.controller import Controller
 from nftsmc_core.observer import TSMObserver
-from nftsmc_core.params import for_example, validate
+from nftsmc_core.params import for_example
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_ros import interface as io
 
-from .harness import wait_for
+from .harness import BAND, RATE_HZ, offline_run, realtime_values, samples_in, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -56,7 +56,7 @@ def node_process(loop, name):
 def final_norm(loop, values):
     trace = trace_from_records(loop.monitor.records(), values)
     answered = np.isfinite(trace['u'])
-    return trace, np.linalg.norm(trace.x[answered][-200:], axis=1).max()
+    return trace, np.linalg.norm(trace.x[answered][-samples_in(0.2):], axis=1).max()
 
 
 def outages(seen):
@@ -73,7 +73,7 @@ def run_then_kill(loop, duration, executable):
     """Start the loop for ``duration`` s, SIGKILL ``executable`` after 3 s; the plant."""
     loop.start_loop('-p', f'duration:={duration}')
     plant = loop.processes[-1]
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 3000, 60, '3 s of loop')
+    wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(3.0), 60, '3 s of loop')
     kill(node_process(loop, executable))
     return plant
 
@@ -84,7 +84,7 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
         plant = run_then_kill(loop, 14.0, 'controller_node')
         # no new controller until the plant has been safe for a while (not a short stall)
         wait_for(lambda: status.seen[-1]['state'] == 'safe'
-                 and loop.monitor.count(io.STATE) - 3000 > 1000, 20,
+                 and loop.monitor.count(io.STATE) - samples_in(3.0) > samples_in(1.0), 20,
                  'the plant to stay safe without a controller')
         loop.start_node('controller')
         wait_for(lambda: status.seen[-1]['state'] == 'running'
@@ -95,8 +95,9 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
         status.close()
     # the outage is the longest safe period (a stall on this machine can make a short one)
     safe, resumed = max(outages(status.seen), key=lambda pair: pair[1]['t'] - pair[0]['t'])
-    # noticed after command_timeout (50 samples sent unanswered, about 50 ms)
-    assert 45.0 <= safe['silent_ms'] <= 50.0 + 20.0, safe
+    # noticed after command_timeout (50 samples sent unanswered), plus the wake-up slack
+    timeout_ms = 50 * 1000.0 / RATE_HZ
+    assert 0.9 * timeout_ms <= safe['silent_ms'] <= timeout_ms + 20.0, safe
     assert safe['safe_command'] == 'zero' and safe['u'] == 0.0
     assert resumed['t'] - safe['t'] > 1.0
     assert 'applying the safe command zero' in loop.log('plant')
@@ -105,17 +106,21 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     run_start = np.median([stamp - v[2] * 1e9 for stamp, _, v in records['disturbance']])
     held = [v[1] for stamp, _, v in records['disturbance']
             if safe['t'] + 0.002 < (stamp - run_start) / 1e9 < resumed['t'] - 0.002]
-    assert len(held) > 500 and all(u == 0.0 for u in held), 'u was not zero while safe'
-    trace, norm = final_norm(loop, for_example(1))
+    assert len(held) > samples_in(0.5) and all(u == 0.0 for u in held), 'u not zero while safe'
+    trace, norm = final_norm(loop, realtime_values())
     # the observer integrated the u = 0 the plant applied, not the dead controller's last u
-    # (about 0.6 at 3 s: b = 1, so d̂ would be off by that much)
+    # (about 0.6 at 3 s: b = 1, so d̂ would be off by that much more than in a normal run,
+    # whose mean error depends on the rate: 0.06 offline at 1 kHz, 0.25 at 250 Hz)
     t = trace.t - trace.t[0]
     late_in_outage = (t > safe['t'] + 0.5) & (t < resumed['t'] - 0.002)
     error = np.abs(trace['d_hat_f'] - trace['d'])[late_in_outage]
-    assert error.size > 200 and np.nanmean(error) < 0.2, np.nanmean(error)
+    normal = offline_run()
+    normal_error = np.mean(np.abs(normal['d_hat_f'] - normal['d'])[normal.t > 2.0])
+    assert error.size > samples_in(0.2) and np.nanmean(error) < normal_error + 0.15, \
+        (np.nanmean(error), normal_error)
     assert 'integrating u = 0' in loop.log('observer')
     assert np.all(np.abs(trace['u'][np.isfinite(trace['u'])]) <= for_example(1)['u_max'])
-    assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
+    assert norm < BAND, f'the loop did not converge again: |x| = {norm:.3g}'
 
 
 def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
@@ -146,14 +151,15 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
         held_at = (held_at or stamp) if f & io.FLAG_HELD_ESTIMATE else None
     assert held_at is not None, 'no held estimate before running without one'
     # held from estimate_timeout (10) to estimate_timeout + estimate_hold (60) periods
-    assert 48.0 <= (none_at - held_at) / 1e6 <= 53.0, (none_at - held_at) / 1e6
+    held_for = (none_at - held_at) / 1e9 * RATE_HZ
+    assert 48.0 <= held_for <= 53.0, held_for
     # recovered: over the last second the estimate was the observer's again; a stall may
-    # hold it for a few periods there too, as in normal running (seen: 5 samples)
-    last = flags[-1000:]
+    # hold it for a few periods there too, as in normal running (seen: 5 samples at 1 kHz)
+    last = flags[-samples_in(1.0):]
     assert not any(f & io.FLAG_NO_ESTIMATE for f in last), 'still running without estimates'
-    assert sum(bool(f & io.FLAG_HELD_ESTIMATE) for f in last) <= 20, 'estimates still held'
-    _, norm = final_norm(loop, for_example(1))
-    assert norm < 1e-2, f'the loop did not converge again: |x| = {norm:.3g}'
+    assert sum(bool(f & io.FLAG_HELD_ESTIMATE) for f in last) <= 0.02 * len(last), 'held'
+    _, norm = final_norm(loop, realtime_values())
+    assert norm < BAND, f'the loop did not converge again: |x| = {norm:.3g}'
 
 
 @pytest.mark.parametrize('told_by', ['gap', 'plant_status'])
@@ -183,7 +189,7 @@ def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop, tol
             assert by_status and not by_gap, text
     records = {topic: [r for r in rows if r[0] > ends]
                for topic, rows in loop.monitor.records().items()}
-    values = validate({**for_example(1), 'use_observer': False})
+    values = realtime_values(use_observer=False)
     trace = trace_from_records(records, values)
     # the new run starts from scratch: the paper's x(0) again ...
     np.testing.assert_allclose(trace.x[0], simulate(EXAMPLES[1](), values, duration=0.01).x[0],
@@ -195,7 +201,7 @@ def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop, tol
     period = 1.0 / values['rate_hz']
     (estimated,), (answered,) = (np.flatnonzero(np.isfinite(trace[name]))[:1]
                                  for name in ('d_hat_f', 'u'))
-    assert estimated < 100 and answered < 100      # within 0.1 s of the run's start
+    assert max(estimated, answered) < samples_in(0.1)    # within 0.1 s of the run's start
     fresh = TSMObserver(EXAMPLES[1](), values).estimate(0.0, tuple(trace.x[estimated]), period)
     for name in ('s_o', 'd_hat', 'd_hat_f'):
         assert trace[name][estimated] == pytest.approx(float(getattr(fresh, name)), abs=1e-9)
@@ -205,5 +211,5 @@ def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop, tol
     # and the run goes as a fresh one does (without the observer d stays uncompensated)
     reference = simulate(EXAMPLES[1](), values, duration=7.0)
     assert np.nanmax(np.abs(trace['u'])) <= 1.2 * np.max(np.abs(reference['u']))
-    assert np.linalg.norm(trace.x[-500:], axis=1).max() <= \
-        2.0 * np.linalg.norm(reference.x[-500:], axis=1).max()
+    assert np.linalg.norm(trace.x[-samples_in(0.5):], axis=1).max() <= \
+        2.0 * np.linalg.norm(reference.x[-samples_in(0.5):], axis=1).max()

@@ -14,7 +14,7 @@ from rclpy.parameter import parameter_value_to_python
 from nftsmc_core import params as schema
 from nftsmc_ros import interface as io
 
-from .harness import wait_for
+from .harness import RATE_HZ, samples_in, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -92,7 +92,7 @@ def _spec(name):
 def test_thousands_of_random_parameter_requests(loop):
     loop.start_loop('-p', 'duration:=30.0')
     plant = loop.processes[-1]
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 1000, 60, '1 s of loop')
+    wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(1.0), 60, '1 s of loop')
     node = rclpy.create_node('fuzzer', context=loop.context)
     from nftsmc_bringup.monitor import Spinner
     spinner = Spinner(node)
@@ -154,5 +154,7 @@ def test_thousands_of_random_parameter_requests(loop):
     stamps = sorted(s for s, _, _ in during['state'])
     fuzzed = [s for s in stamps if s >= stamps[0] + 1_000_000_000]
     periods = np.diff(fuzzed) / 1e6
-    assert periods.size > 1000 and abs(periods.mean() - 1.0) < 0.1, periods.mean()
+    period_ms = 1000.0 / RATE_HZ
+    assert periods.size > samples_in(1.0) and abs(periods.mean() / period_ms - 1.0) < 0.1, \
+        periods.mean()
     assert count_after - count_before > 0.7 * periods.size

@@ -15,15 +15,17 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from std_msgs.msg import Float64
 
 from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_bringup.analysis import load_run
 from nftsmc_bringup.monitor import Spinner
 from nftsmc_bringup.tune import ParameterTool
-from nftsmc_core.metrics import compute_metrics, settle_time
+from nftsmc_core.metrics import settle_time
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import ROOT, job_environment, main_job, run_main_job, wait_for
+from .harness import (BAND, RATE_HZ, ROOT, job_environment, main_job, offline_run,
+                      realtime_values, run_main_job, samples_in, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -50,26 +52,24 @@ def norm(trace):
     return np.linalg.norm(trace.x, axis=1)
 
 
-@pytest.mark.parametrize('rate', [500.0, 1000.0])
-def test_bare_nodes_converge_in_realtime_within_6_s(loop, rate):
-    # bare: defaults (Example 1), only the rate for 500 Hz, and the plant's
+def test_bare_nodes_converge_in_realtime_within_6_s(loop):
+    # bare: defaults (Example 1) but the tests' rate, and the plant's
     # wait_for_subscribers = 3 so that the test's monitor sees the run from its start
-    args = () if rate == 1000.0 else ('-p', f'rate_hz:={rate}')
-    run_realtime(loop, *args)
-    trace = recorded_trace(loop, validate({**for_example(1), 'rate_hz': rate}))
-    settle = settle_time(trace.t, norm(trace))
+    run_realtime(loop)
+    trace = recorded_trace(loop, realtime_values())
+    settle = settle_time(trace.t, norm(trace), BAND)
     assert settle is not None and settle < 6.0, (settle, loop.log('plant'))
-    assert norm(trace)[-1] < 1e-2
+    assert norm(trace)[-1] < BAND
 
 
 def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
     run_realtime(loop, '--params-file', str(CONFIG / 'example2.yaml'))
-    trace = recorded_trace(loop, for_example(2))
+    trace = recorded_trace(loop, realtime_values(2))
     trace.to_csv(tmp_path / 'trace.csv')        # kept by pytest for a failure's post-mortem
-    settle = settle_time(trace.t, norm(trace))
-    late = trace.t[(trace.t > 6.0) & (norm(trace) >= 1e-2)]
+    settle = settle_time(trace.t, norm(trace), BAND)
+    late = trace.t[(trace.t > 6.0) & (norm(trace) >= BAND)]
     assert settle is not None and settle < 6.0, (settle, late[:5], late[-5:])
-    assert norm(trace)[-1] < 1e-2
+    assert norm(trace)[-1] < BAND
 
 
 def read_trace_csv(path):
@@ -98,9 +98,10 @@ def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example
 def test_composed_main_job_converges_in_realtime(tmp_path):
     out, stdout = run_main_job(tmp_path, '--composed', '--duration', '8')
     document = json.loads((out / 'metrics.json').read_text())
-    assert document['loop']['samples'] > 7000, stdout
-    assert document['metrics']['settle_time'] is not None
-    assert document['metrics']['settle_time'] < 6.0, stdout
+    assert document['loop']['samples'] > 0.875 * samples_in(8.0), stdout
+    trace = load_run(out / 'bag').trace
+    settle = settle_time(trace.t, norm(trace), BAND)
+    assert settle is not None and settle < 6.0, stdout
     assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
 
 
@@ -192,7 +193,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     command_pub = node.create_publisher(Float64, io.COMMAND, 10)
     stamped_pub = node.create_publisher(TwistStamped, io.DIAGNOSTICS, 10)
     estimate_pub = node.create_publisher(TwistStamped, io.ESTIMATE, 10)
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 2000, 60, '2 s of loop')
+    wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(2.0), 60, '2 s of loop')
     # NaN, Inf, and huge finite values (a 1e10 state wound the law to -u_max and the observer
     # to 1e297 before input_limit)
     bad = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf), (1e300, 0.0, 0.0),
@@ -222,21 +223,26 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
             command.header.frame_id = frame
             stamped_pub.publish(command)
         time.sleep(0.002)
-    # 8 s of the plant, plus the foreign samples
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 8000 + 600, 60, '8 s of loop')
+    # 8 s of the plant's own samples (the disturbance topic is the plant's alone)
+    wait_for(lambda: loop.monitor.count(io.DISTURBANCE) >= samples_in(8.0), 60, '8 s of loop')
     ours = [u for u in commands if math.isfinite(u)]
-    assert len(ours) > 3000
+    assert len(ours) > samples_in(3.0)
     applied = [values[1] for _, _, values in loop.monitor.records()[io.DISTURBANCE]]
-    assert len(applied) > 7000 and marker not in applied
+    assert len(applied) > samples_in(7.0) and marker not in applied
     assert all(math.isfinite(u) and abs(u) <= for_example(1)['u_max'] for u in applied)
-    trace = recorded_trace(loop, for_example(1))
+    trace = recorded_trace(loop, realtime_values())
     answered = np.isfinite(trace['u'])     # the plant's samples; the foreign ones got no u
     u = trace['u'][answered]
-    assert u.size > 3000 and np.all(np.abs(u[np.abs(u) != marker]) <= for_example(1)['u_max'])
+    u_max = for_example(1)['u_max']
+    assert u.size > samples_in(3.0) and np.all(np.abs(u[np.abs(u) != marker]) <= u_max)
     assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
-    # the observer's own state stayed sane: its estimates are those of a normal run
-    assert np.nanmax(np.abs(trace['d_hat_f'])) < 10.0 and np.nanmax(np.abs(trace['s_o'])) < 10.0
-    assert np.linalg.norm(trace.x[answered][-1]) < 1e-2, 'the loop did not converge'
+    # the observer's own state stayed sane: its estimates are of a normal run's order (they
+    # reached 1e300 before input_limit; the delay of realtime doubles the offline peak)
+    normal = offline_run()
+    for name in ('d_hat_f', 's_o'):
+        peak = np.max(np.abs(normal[name]))
+        assert np.nanmax(np.abs(trace[name])) < 10.0 * peak, (name, peak)
+    assert np.linalg.norm(trace.x[answered][-1]) < BAND, 'the loop did not converge'
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')
     assert 'ignoring a state sample with non-finite' in loop.log('observer')
@@ -284,7 +290,8 @@ def alive(pid):
 
 def test_ctrl_c_stops_all_three_nodes_within_2_s_and_leaves_nothing(tmp_path):
     out = tmp_path / 'out'
-    job = subprocess.Popen(main_job('run', '--duration', '60', '--out', str(out)),
+    job = subprocess.Popen(main_job('run', '--duration', '60', '--rate', f'{RATE_HZ:g}',
+                                    '--out', str(out)),
                            env=job_environment(), stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:

@@ -3,8 +3,8 @@
 The main job with ``reliability=best_effort`` and ``drop_rate`` on all three nodes: each
 state, estimate and command a node receives is discarded with that probability.  The
 highest rate that still converges is a benchmark (``nftsmc bench-loss``); this test runs a
-rate well inside it and checks that the loss really happened, that the loop met ‖x‖ < 1e-2
-within 10 s and that u stayed finite and within ±u_max.
+rate well inside it and checks that the loss really happened, that the loop met ‖x‖ < BAND
+(harness.py) within 10 s and that u stayed finite and within ±u_max.
 """
 import json
 
@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from nftsmc_bringup.analysis import load_run
+from nftsmc_core.metrics import settle_time
 from nftsmc_ros import interface as io
 
-from .harness import run_main_job
+from .harness import BAND, run_main_job
 
 pytestmark = pytest.mark.integration
 
@@ -28,9 +29,9 @@ def test_best_effort_loop_with_injected_loss_converges_within_10_s(tmp_path):
                                f'drop_rate={DROP_RATE}')
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['run']['params']['reliability'] == 'best_effort'
-    settle = metrics['metrics']['settle_time']
-    assert settle is not None and settle <= 10.0, stdout
     run = load_run(out / 'bag')
+    settle = settle_time(run.trace.t, np.linalg.norm(run.trace.x, axis=1), BAND)
+    assert settle is not None and settle <= 10.0, stdout
     states = run.records[io.STATE]
     commands = {stamp: values[0] for stamp, _, values in run.records[io.DIAGNOSTICS]}
     # the loss happened: an answered sample needs its state at both nodes and the estimate

@@ -20,7 +20,7 @@ from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import TYPESTORE, reindex
 from nftsmc_ros import interface as io
 
-from .harness import executable, stop, wait_for
+from .harness import executable, samples_in, stop, wait_for
 from .test_loop import first_difference
 
 pytestmark = pytest.mark.integration
@@ -131,7 +131,7 @@ def test_kill_9_loses_at_most_the_last_second_and_reindex_recovers(loop, tmp_pat
     recorder = start_recorder(loop, '-o', str(bag))
     loop.start_loop('-p', 'duration:=8.0', subscribers=4)
     plant = loop.processes[-1]
-    wait_for(lambda: loop.monitor.count(io.STATE) >= 4000, 60, '4 s of loop')
+    wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(4.0), 60, '4 s of loop')
     os.killpg(recorder.pid, signal.SIGKILL)
     killed_at = time.time_ns()
     recorder.wait()
@@ -147,7 +147,7 @@ def test_kill_9_loses_at_most_the_last_second_and_reindex_recovers(loop, tmp_pat
         first = min(stamped_values(message)[0] for _, message in by_rosbags[topic])
         wanted = {stamp for stamp, received, _ in loop.monitor.records()[topic]
                   if received <= killed_at - 1_000_000_000 and stamp >= first}
-        assert len(wanted) > 2000, topic
+        assert len(wanted) > samples_in(2.0), topic
         for found in (by_rosbags, by_mcap):
             stamps = {stamped_values(message)[0] for _, message in found[topic]}
             assert wanted <= stamps, (topic, len(wanted - stamps))

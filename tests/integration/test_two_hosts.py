@@ -16,7 +16,7 @@ from nftsmc_bringup.analysis import load_run
 from nftsmc_bringup.run import prepare_node_process
 from nftsmc_ros import interface as io
 
-from .harness import executable, new_domain, sourced_environment, stop, wait_for
+from .harness import BAND, RATE_HZ, executable, new_domain, sourced_environment, stop, wait_for
 from .netns import TwoHosts, tag
 
 pytestmark = pytest.mark.integration
@@ -50,9 +50,10 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
     bag = tmp_path / 'bag'
     try:
         start(0, [executable('nftsmc_recorder', 'recorder_node'), '-o', bag], 'recorder')
-        start(1, [executable('nftsmc_observer', 'observer_node')], 'observer')
-        start(1, [executable('nftsmc_controller', 'controller_node')], 'controller')
-        plant = start(0, [executable('nftsmc_plant', 'plant_node'), '--ros-args', '-p',
+        rate = ('--ros-args', '-p', f'rate_hz:={RATE_HZ}')
+        start(1, [executable('nftsmc_observer', 'observer_node'), *rate], 'observer')
+        start(1, [executable('nftsmc_controller', 'controller_node'), *rate], 'controller')
+        plant = start(0, [executable('nftsmc_plant', 'plant_node'), *rate, '-p',
                           f'duration:={DURATION}', '-p', 'wait_for_subscribers:=3'], 'plant')
         wait_for(lambda: 'run starts' in log('plant'), 60, 'the plant to see observer, '
                  'controller and recorder across the link')
@@ -75,22 +76,27 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
     back = [s for s in statuses if s.get('reason') == 'commands back']
     assert len(safe) == 1 and len(back) == 1, (statuses, log('plant'))
     # safe within command_timeout (50 periods) of the cut, plus the wake-up slack
-    assert cut <= safe[0]['t'] <= cut + 0.2, (cut, safe)
-    assert restored <= back[0]['t'] <= restored + 2.0, (restored, back)
+    assert cut <= safe[0]['t'] <= cut + 50 / RATE_HZ + 0.15, (cut, safe)
+    # back once both directions are repaired: a reliable reader delivers nothing past the
+    # gap the cut left until the writer's heartbeat lets it ask for the rest, and each
+    # repair took about 250 periods (1.1 s for states, then 1.7 s for commands at 250 Hz;
+    # the 1 kHz runs were back within 2 s); best_effort has no such wait
+    assert restored <= back[0]['t'] <= restored + 2.0 + 250 / RATE_HZ, (restored, back)
     # the plant applied u = 0 to every sample from safe to commands back
     held = [(values[2], values[1]) for _, _, values in run.records[io.DISTURBANCE]]
     while_safe = [u for t, u in held if safe[0]['t'] < t < back[0]['t']]
-    assert len(while_safe) > 0.8 * 1000 * CUT_FOR and not any(while_safe)
+    assert len(while_safe) > 0.8 * RATE_HZ * CUT_FOR and not any(while_safe)
     # no command computed before the cut reached the actuator after it: the controller's
     # diagnostics (stamped u) show what the reliable link re-sent after the restore; none of
-    # those u may be one the plant applied (command_max_age). The check has teeth only in a
-    # run where something was re-sent (one diagnostics, 1 s late, in each run looked at)
+    # those older than command_max_age (50 periods) may be one the plant applied. The check
+    # has teeth only in a run where something was re-sent (one diagnostics, 1 s late, in
+    # each run looked at)
     diagnostics = run.records[io.DIAGNOSTICS]
     quickest = min(received - stamp for stamp, received, _ in diagnostics)
     stale = {values[0] for stamp, received, values in diagnostics
-             if received - stamp - quickest > 0.1e9}
+             if received - stamp - quickest > 50 / RATE_HZ * 1e9}
     applied_after = {u for t, u in held if t >= back[0]['t']}
     assert not stale & applied_after, stale & applied_after
     trace = run.trace
     norm = np.linalg.norm(trace.x, axis=1)
-    assert norm[trace.t > DURATION - 2.0].max() < 1e-2
+    assert norm[trace.t > DURATION - 2.0].max() < BAND

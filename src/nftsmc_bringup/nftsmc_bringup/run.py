@@ -326,7 +326,9 @@ def summary_lines(metrics, timing, values):
              f'{values["rate_hz"]:g} Hz: {timing["samples"]} samples',
              '  settle (|x| < 1e-2 and staying): '
              + (f'{settle:.3f} s' if settle is not None else 'not settled'),
-             f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]:.4f}']
+             f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = '
+             + (f'{metrics["max_abs_u"]:.4f}' if metrics['max_abs_u'] is not None
+                else 'none (no command recorded)')]
     if 'latency_p50_ms' in timing:
         lines.append(f'  period {timing["period_mean_ms"]:.3f} ± {timing["period_std_ms"]:.3f} ms'
                      f'   state->command latency at the recorder p50 '
