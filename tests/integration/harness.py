@@ -24,13 +24,21 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'
 _domains = itertools.count()
 
+
+def _test_rate(text):
+    try:
+        return validate({**for_example(1), 'rate_hz': float(text)})['rate_hz']
+    except ValueError as exc:
+        raise ValueError(f'NFTSMC_TEST_RATE_HZ={text!r}: {exc}') from None
+
+
 # The realtime tests check behaviour, not speed, so they run at a rate that leaves the
 # machine CPU to spare.  At 1 kHz they tested its speed as well: on 2026-12-16 this
-# machine ran Python 3.4 times slower than on the day of the benchmarks, the three-process
+# machine ran Python 3 to 7 times slower than on the day of the benchmarks, the three-process
 # loop fell to about 600 samples/s and 13 realtime tests failed; at 250 Hz it kept
 # 4.000 ± 0.057 ms (8 late commands of 2002).  The 1 kHz figures are benchmarks
 # (``nftsmc bench-loop``, docs/reliability.md).  Lockstep tests keep the paper's 1 kHz.
-RATE_HZ = float(os.environ.get('NFTSMC_TEST_RATE_HZ', '250'))
+RATE_HZ = _test_rate(os.environ.get('NFTSMC_TEST_RATE_HZ', '250'))
 
 # Converged, for the realtime tests: ‖x‖ below BAND, 70 times below ‖x(0)‖ = 2.09.  The
 # paper's 1e-2 lies close to the band the sgn term leaves at 250 Hz (0.0073 offline, 0.0059

@@ -1,6 +1,7 @@
 """Faults with real processes: a killed controller, a killed observer, a restarted plant.
 The actuator never sees garbage, the plant says what it does, the loop recovers."""
 import os
+import re
 import signal
 import time
 
@@ -70,18 +71,30 @@ def outages(seen):
 
 
 def run_then_kill(loop, duration, executable):
-    """Start the loop for ``duration`` s, SIGKILL ``executable`` after 3 s; the plant."""
+    """Start the loop for ``duration`` s, SIGKILL ``executable`` after 3 s; the plant and
+    the wall-clock ns just before the kill."""
     loop.start_loop('-p', f'duration:={duration}')
     plant = loop.processes[-1]
     wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(3.0), 60, '3 s of loop')
+    killed = time.time_ns()
     kill(node_process(loop, executable))
-    return plant
+    return plant, killed
+
+
+LOG_STAMP = re.compile(r'\[\w+\] \[(\d+)\.(\d{9})\]')
+
+
+def log_since(text, ns):
+    """The lines of a node log that rclpy stamped at or after wall-clock ``ns``."""
+    stamps = [(LOG_STAMP.match(line), line) for line in text.splitlines()]
+    return '\n'.join(line for m, line in stamps
+                     if m and int(m[1]) * 1_000_000_000 + int(m[2]) >= ns)
 
 
 def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     status = StatusWatch(loop)
     try:
-        plant = run_then_kill(loop, 14.0, 'controller_node')
+        plant, _ = run_then_kill(loop, 14.0, 'controller_node')
         # no new controller until the plant has been safe for a while (not a short stall)
         wait_for(lambda: status.seen[-1]['state'] == 'safe'
                  and loop.monitor.count(io.STATE) - samples_in(3.0) > samples_in(1.0), 20,
@@ -126,26 +139,31 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
 def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     status = StatusWatch(loop)
     try:
-        plant = run_then_kill(loop, 12.0, 'observer_node')
-        wait_for(lambda: 'running without the estimate' in loop.log('controller'), 10,
-                 'the controller to drop the estimate')
+        # after the kill: a stall of the loop before it can make a fallback of its own
+        # (seen on a slow host: 82 periods without a state, then "running without")
+        plant, killed = run_then_kill(loop, 12.0, 'observer_node')
+        wait_for(lambda: 'running without the estimate' in log_since(loop.log('controller'),
+                                                                     killed),
+                 10, 'the controller to drop the estimate')
         loop.start_node('observer')
-        wait_for(lambda: 'estimates are back' in loop.log('controller'), 60,
+        wait_for(lambda: 'estimates are back' in log_since(loop.log('controller'), killed), 60,
                  'the estimates to come back')
         wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
     finally:
         status.close()
-    log = loop.log('controller')
-    assert log.index('holding its last estimate') < log.index('running without the estimate')
+    after_kill = log_since(loop.log('controller'), killed)
+    assert (after_kill.index('holding its last estimate')
+            < after_kill.index('running without the estimate'))
     # a stall now and then may hold the estimate briefly; flapping was ~100 times a run
-    assert log.count('holding its last estimate') <= 6, 'the fallback flapped in normal running'
+    assert loop.log('controller').count('holding its last estimate') <= 6, \
+        'the fallback flapped in normal running'
     # commands kept coming while the observer was down: the plant never went safe for long
     assert all(after and after['t'] - safe['t'] < 0.2 for safe, after in outages(status.seen))
     rows = sorted((stamp, int(v[5])) for stamp, _, v in loop.monitor.records()['diagnostics'])
     flags = [f for _, f in rows]
-    none_at = next(stamp for stamp, f in rows if f & io.FLAG_NO_ESTIMATE)
+    none_at = next(stamp for stamp, f in rows if stamp >= killed and f & io.FLAG_NO_ESTIMATE)
     held_at = None                 # start of the run of held estimates that led to it
-    for stamp, f in rows:
+    for stamp, f in (row for row in rows if row[0] >= killed):
         if stamp >= none_at:
             break
         held_at = (held_at or stamp) if f & io.FLAG_HELD_ESTIMATE else None
