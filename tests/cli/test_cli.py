@@ -102,6 +102,7 @@ def test_bad_simulate_input_prints_one_error_line_and_exits_2(args, files, capsy
                                   ['bench-loss', '--drop-rates', '1.5'],
                                   ['bench-loss', '--repeats', '0'],
                                   ['bench-loss', '--hold', '-1'],
+                                  ['bench-alloc', '--messages', '0'],
                                   ['run', '--composed', '--duration', '0']])
 def test_bad_verbs_and_missing_values_are_user_errors_too(argv, capsys):
     status, _, err = run_main(argv, capsys)

@@ -12,6 +12,7 @@
     nftsmc bench-record [--samples N] [--dir DIR]  /  nftsmc bench-loop [--rates HZ ...]
     nftsmc bench-soak [--minutes M] [--rate HZ]
     nftsmc bench-loss [--drop-rates P ...] [--repeats N] [NAME=VALUE ...]
+    nftsmc bench-alloc [--messages N] [--repeats N]   (a new message per sample or one reused)
     nftsmc params   [--update README.md]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
 
@@ -198,7 +199,7 @@ def _number(value, spec):
 
 def build_parser():
     """The argument parser of ``nftsmc`` (every verb)."""
-    from . import bench, compare, loopbench, lossbench, recordings, run, tune
+    from . import allocbench, bench, compare, loopbench, lossbench, recordings, run, tune
     parser = _Parser(prog='nftsmc', description='NFTSMC + TSM disturbance observer stack.')
     commands = parser.add_subparsers(dest='verb', required=True, parser_class=_Parser)
     run.add_parser(commands, add_scenario_arguments)
@@ -209,6 +210,7 @@ def build_parser():
     bench.add_parser(commands)
     loopbench.add_parser(commands)
     lossbench.add_parser(commands)
+    allocbench.add_parser(commands)
     tune.add_parser(commands)
     return parser
 

@@ -38,6 +38,8 @@ class ControllerNode(SampledNode):
         self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
                                                      self.publisher_qos)
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.publisher_qos)
+        # filled anew for each sample (io.pack); last_output refers to them until the next
+        self.diagnostics_msg, self.command_msg = io.TwistStamped(), io.Float64()
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
         self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
 
@@ -141,8 +143,8 @@ class ControllerNode(SampledNode):
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
         flags = ((io.FLAG_SATURATED if control.saturated else 0)
                  | (io.FLAG_HELD if control.held else 0) | source)
-        diagnostics = io.diagnostics_message(ns, control, flags)
-        command = io.command_message(control.u)
+        diagnostics = io.diagnostics_message(ns, control, flags, self.diagnostics_msg)
+        command = io.command_message(control.u, self.command_msg)
         self.last_output = (ns, diagnostics, command)
         self.diagnostics_pub.publish(diagnostics)
         self.command_pub.publish(command)

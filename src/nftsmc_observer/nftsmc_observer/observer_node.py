@@ -26,6 +26,7 @@ class ObserverNode(SampledNode):
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
         self.last_output = None     # (stamp, message) for re-sent samples
         self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
+        self.estimate_msg = io.TwistStamped()   # filled anew for each sample (io.pack)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
         if self.clock.lockstep:   # the command of each sample, identified by its stamp
             self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
@@ -92,7 +93,7 @@ class ObserverNode(SampledNode):
             self.core.update(self.commands.pop(previous, self.latest_u))
         t, dt = self.clock.advance(ns)
         estimate = self.core.estimate(t, x, dt)
-        msg = io.estimate_message(ns, estimate, self.core.z)
+        msg = io.estimate_message(ns, estimate, self.core.z, self.estimate_msg)
         self.last_output = (ns, msg)
         self.pub.publish(msg)
 

@@ -56,6 +56,8 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
                                                      publisher_qos)
+        # filled anew for each sample (io.pack)
+        self.state_msg, self.disturbance_msg = io.Vector3Stamped(), io.Vector3Stamped()
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         if self.lockstep:
             self.clock_pub = self.create_publisher(ClockMessage, '/clock', self.qos)
@@ -276,11 +278,12 @@ class PlantNode(Node):
     # --- both -------------------------------------------------------------------
     def publish_sample(self, ns):
         self.unanswered += 1
-        self.state_pub.publish(io.state_message(ns, self.x))
+        self.state_pub.publish(io.state_message(ns, self.x, self.state_msg))
         if self.timing is not None:
             self.timing.published(ns)
         d = self.model.d(self.x, self.t, self.u)
-        self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u, self.t))
+        self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u, self.t,
+                                                            self.disturbance_msg))
 
 
 def main(args=None):

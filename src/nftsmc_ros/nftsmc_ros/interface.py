@@ -147,11 +147,17 @@ Estimate = namedtuple('Estimate', [n for n in FIELDS[ESTIMATE][1] if n])
 Diagnostics = namedtuple('Diagnostics', FIELDS[DIAGNOSTICS][1])
 
 
-def pack(topic, ns, values):
-    """The message of ``topic`` stamped ``ns`` carrying ``values`` in FIELDS order."""
+def pack(topic, ns, values, into=None):
+    """The message of ``topic`` stamped ``ns`` carrying ``values`` in FIELDS order.
+
+    ``into``: a message of the topic's type to fill and return instead of a new one.  A
+    node that publishes every period reuses one (rclpy serializes it in ``publish``):
+    building a new TwistStamped was 12-35 % of the CPU of a fill-and-publish in two runs
+    here (``nftsmc bench-alloc``, docs/benchmarks.md).
+    """
     kind, names = FIELDS[topic]
     values = [float(v) for v in values] + [0.0] * (len(names) - len(values))
-    msg = set_stamp(kind(), ns)
+    msg = set_stamp(kind() if into is None else into, ns)
     if kind is Vector3Stamped:
         msg.vector.x, msg.vector.y, msg.vector.z = values
     else:
@@ -173,8 +179,8 @@ def _finite(*values, limit=math.inf):
     return all(math.isfinite(v) and abs(v) <= limit for v in values)
 
 
-def state_message(ns, x):
-    return pack(STATE, ns, x)
+def state_message(ns, x, into=None):
+    return pack(STATE, ns, x, into)
 
 
 def read_state(msg, limit=math.inf):
@@ -183,14 +189,14 @@ def read_state(msg, limit=math.inf):
     return x if _finite(*x, limit=limit) else None
 
 
-def disturbance_message(ns, d, u, t):
+def disturbance_message(ns, d, u, t, into=None):
     """The true disturbance of the sample stamped ``ns``, taken at model time ``t``."""
-    return pack(DISTURBANCE, ns, (d, u, t))
+    return pack(DISTURBANCE, ns, (d, u, t), into)
 
 
-def estimate_message(ns, estimate, z):
+def estimate_message(ns, estimate, z, into=None):
     return pack(ESTIMATE, ns, (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat,
-                               estimate.s_o, z))
+                               estimate.s_o, z), into)
 
 
 def read_estimate(msg, limit=math.inf):
@@ -205,9 +211,9 @@ def read_command(msg, limit=math.inf):
     return msg.data if _finite(msg.data, limit=limit) else None
 
 
-def diagnostics_message(ns, control, flags):
+def diagnostics_message(ns, control, flags, into=None):
     return pack(DIAGNOSTICS, ns, (control.u, control.u_dot, control.s, control.sigma,
-                                  control.w, flags))
+                                  control.w, flags), into)
 
 
 def read_diagnostics(msg):
@@ -219,5 +225,7 @@ def read_diagnostics(msg):
     return Diagnostics(*values[:5], flags)
 
 
-def command_message(u):
-    return Float64(data=float(u))
+def command_message(u, into=None):
+    msg = Float64() if into is None else into
+    msg.data = float(u)
+    return msg

@@ -1,0 +1,25 @@
+"""The stamped messages: a reused message filled anew equals a new one, for every topic."""
+import math
+
+from nftsmc_bringup.allocbench import WAYS, measure
+from nftsmc_ros import interface as io
+
+
+def test_a_reused_message_filled_anew_equals_a_new_one_for_every_topic():
+    for topic, (kind, names) in io.FIELDS.items():
+        reused = kind()
+        for ns, base in ((1_700_000_000_123_456_789, 1.0), (42, -7.5)):
+            values = [base * (j + 1) for j in range(len(names))]
+            fresh = io.pack(topic, ns, values)
+            filled = io.pack(topic, ns, values, into=reused)
+            assert filled is reused and filled == fresh, topic
+            assert io.stamp_ns(filled) == ns and io.unpack(filled) == tuple(values)
+    command = io.Float64()
+    assert io.command_message(2.5, command) is command and command.data == 2.5
+
+
+def test_bench_alloc_measures_every_way():
+    per_way = measure(messages=200, repeats=2)
+    assert set(per_way) == set(WAYS)
+    assert all(len(v) == 2 and all(math.isfinite(x) and x > 0 for x in v)
+               for v in per_way.values())
