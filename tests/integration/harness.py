@@ -35,7 +35,7 @@ def _test_rate(text):
 # The realtime tests check behaviour, not speed, so they run at a rate that leaves the
 # machine CPU to spare.  At 1 kHz they tested its speed as well: on 2026-12-16 this
 # machine ran Python 3 to 7 times slower than on the day of the benchmarks, the three-process
-# loop fell to about 600 samples/s and 13 realtime tests failed; at 250 Hz it kept
+# loop fell to about 600 samples/s and 12 realtime tests failed; at 250 Hz it kept
 # 4.000 ± 0.057 ms (8 late commands of 2002).  The 1 kHz figures are benchmarks
 # (``nftsmc bench-loop``, docs/reliability.md).  Lockstep tests keep the paper's 1 kHz.
 RATE_HZ = _test_rate(os.environ.get('NFTSMC_TEST_RATE_HZ', '250'))
