@@ -12,10 +12,12 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import rclpy
 
 from nftsmc_bringup.monitor import Monitor, Spinner
 from nftsmc_bringup.run import prepare_node_process
+from nftsmc_core.metrics import settle_time
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
@@ -40,7 +42,7 @@ def _test_rate(text):
 # (``nftsmc bench-loop``, docs/reliability.md).  Lockstep tests keep the paper's 1 kHz.
 RATE_HZ = _test_rate(os.environ.get('NFTSMC_TEST_RATE_HZ', '250'))
 
-# Converged, for the realtime tests: ‖x‖ below BAND, 70 times below ‖x(0)‖ = 2.09.  The
+# Converged, for the realtime tests: ‖x‖ below BAND, 69 times below ‖x(0)‖ = 2.06.  The
 # paper's 1e-2 lies close to the band the sgn term leaves at 250 Hz (0.0073 offline, 0.0059
 # at 1 kHz), and that band widens with the loop's latency and with lost messages: on the slow
 # day, spikes to 0.017 without loss (2 ms latency p50) and 0.025 with 5 % dropped.  Offline
@@ -64,6 +66,18 @@ def realtime_values(example=1, **changes):
 def offline_run(example=1):
     """The offline simulation of what the realtime tests run: a normal run's figures."""
     return simulate(EXAMPLES[example](), realtime_values(example), duration=10.0)
+
+
+def settle_in_band(trace):
+    """Time from which ‖x‖ stays below BAND (None if it does not)."""
+    return settle_time(trace.t, np.linalg.norm(trace.x, axis=1), BAND)
+
+
+def settle_deadline(example=1, slack=1.5):
+    """The latest settle_in_band a realtime run may have: the offline run's at the same
+    rate (3.88 s for Example 1, 4.57 s for Example 2 at 250 Hz; realtime runs on the slow
+    host gave 3.85 s and 4.36 s) plus ``slack`` s for the loop's latency."""
+    return settle_in_band(offline_run(example)) + slack
 
 
 def sourced_environment():

@@ -1,7 +1,6 @@
 """Faults with real processes: a killed controller, a killed observer, a restarted plant.
 The actuator never sees garbage, the plant says what it does, the loop recovers."""
 import os
-import re
 import signal
 import time
 
@@ -9,7 +8,7 @@ import numpy as np
 import pytest
 from std_msgs.msg import String
 
-from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_bringup.alignment import decode_records, trace_from_records
 from nftsmc_bringup.monitor import Spinner
 from nftsmc_core.controller import Controller
 from nftsmc_core.observer import TSMObserver
@@ -81,14 +80,18 @@ def run_then_kill(loop, duration, executable):
     return plant, killed
 
 
-LOG_STAMP = re.compile(r'\[\w+\] \[(\d+)\.(\d{9})\]')
+class FlagWatch:
+    """(stamp, flags) of the diagnostics the monitor has received, each decoded once."""
 
+    def __init__(self, loop):
+        self.raw, self.rows = loop.monitor.raw[io.DIAGNOSTICS], []
 
-def log_since(text, ns):
-    """The lines of a node log that rclpy stamped at or after wall-clock ``ns``."""
-    stamps = [(LOG_STAMP.match(line), line) for line in text.splitlines()]
-    return '\n'.join(line for m, line in stamps
-                     if m and int(m[1]) * 1_000_000_000 + int(m[2]) >= ns)
+    def seen_since(self, ns, test):
+        """Whether a sample stamped at or after ``ns`` had flags for which ``test`` holds."""
+        new = self.raw[len(self.rows):]          # the monitor only appends
+        self.rows += [(stamp, int(v[5])) for stamp, _, v in
+                      decode_records({io.DIAGNOSTICS: new})[io.DIAGNOSTICS]]
+        return any(stamp >= ns and test(f) for stamp, f in self.rows)
 
 
 def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
@@ -123,7 +126,8 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     trace, norm = final_norm(loop, realtime_values())
     # the observer integrated the u = 0 the plant applied, not the dead controller's last u
     # (about 0.6 at 3 s: b = 1, so d̂ would be off by that much more than in a normal run,
-    # whose mean error depends on the rate: 0.06 offline at 1 kHz, 0.25 at 250 Hz)
+    # whose mean error depends on the rate: 0.06 offline at 1 kHz, 0.25 at 250 Hz). The same
+    # outage offline, u = 0 from 3 s: 0.28 at 250 Hz, and 0.75 with the dead controller's u
     t = trace.t - trace.t[0]
     late_in_outage = (t > safe['t'] + 0.5) & (t < resumed['t'] - 0.002)
     error = np.abs(trace['d_hat_f'] - trace['d'])[late_in_outage]
@@ -139,24 +143,26 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
 def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     status = StatusWatch(loop)
     try:
-        # after the kill: a stall of the loop before it can make a fallback of its own
-        # (seen on a slow host: 82 periods without a state, then "running without")
+        # judged from the flags of the samples after the kill: a stall of the loop before
+        # it can make a fallback of its own (seen on a slow host: 82 periods without a
+        # state), and the fallback's log lines are throttled to one a second
         plant, killed = run_then_kill(loop, 12.0, 'observer_node')
-        wait_for(lambda: 'running without the estimate' in log_since(loop.log('controller'),
-                                                                     killed),
-                 10, 'the controller to drop the estimate')
+        watch = FlagWatch(loop)
+        wait_for(lambda: watch.seen_since(killed, lambda f: f & io.FLAG_NO_ESTIMATE), 10,
+                 'the controller to drop the estimate')
+        restarted = time.time_ns()
         loop.start_node('observer')
-        wait_for(lambda: 'estimates are back' in log_since(loop.log('controller'), killed), 60,
-                 'the estimates to come back')
+        wait_for(lambda: watch.seen_since(restarted, lambda f: not f & (
+            io.FLAG_NO_ESTIMATE | io.FLAG_HELD_ESTIMATE)), 60, 'the estimates to come back')
         wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
     finally:
         status.close()
-    after_kill = log_since(loop.log('controller'), killed)
-    assert (after_kill.index('holding its last estimate')
-            < after_kill.index('running without the estimate'))
+    log = loop.log('controller')
+    for said in ('holding its last estimate', 'running without the estimate',
+                 'estimates are back'):
+        assert said in log, said
     # a stall now and then may hold the estimate briefly; flapping was ~100 times a run
-    assert loop.log('controller').count('holding its last estimate') <= 6, \
-        'the fallback flapped in normal running'
+    assert log.count('holding its last estimate') <= 6, 'the fallback flapped in normal running'
     # commands kept coming while the observer was down: the plant never went safe for long
     assert all(after and after['t'] - safe['t'] < 0.2 for safe, after in outages(status.seen))
     rows = sorted((stamp, int(v[5])) for stamp, _, v in loop.monitor.records()['diagnostics'])

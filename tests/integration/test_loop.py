@@ -5,7 +5,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -18,14 +17,14 @@ from nftsmc_bringup.alignment import trace_from_records
 from nftsmc_bringup.analysis import load_run
 from nftsmc_bringup.monitor import Spinner
 from nftsmc_bringup.tune import ParameterTool
-from nftsmc_core.metrics import settle_time
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
 from .harness import (BAND, RATE_HZ, ROOT, job_environment, main_job, offline_run,
-                      realtime_values, run_main_job, samples_in, wait_for)
+                      realtime_values, run_main_job, samples_in, settle_deadline,
+                      settle_in_band, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -52,13 +51,13 @@ def norm(trace):
     return np.linalg.norm(trace.x, axis=1)
 
 
-def test_bare_nodes_converge_in_realtime_within_6_s(loop):
+def test_bare_nodes_converge_in_realtime_within_1_5_s_of_offline(loop):
     # bare: defaults (Example 1) but the tests' rate, and the plant's
     # wait_for_subscribers = 3 so that the test's monitor sees the run from its start
     run_realtime(loop)
     trace = recorded_trace(loop, realtime_values())
-    settle = settle_time(trace.t, norm(trace), BAND)
-    assert settle is not None and settle < 6.0, (settle, loop.log('plant'))
+    settle = settle_in_band(trace)
+    assert settle is not None and settle < settle_deadline(1), (settle, loop.log('plant'))
     assert norm(trace)[-1] < BAND
 
 
@@ -66,9 +65,9 @@ def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
     run_realtime(loop, '--params-file', str(CONFIG / 'example2.yaml'))
     trace = recorded_trace(loop, realtime_values(2))
     trace.to_csv(tmp_path / 'trace.csv')        # kept by pytest for a failure's post-mortem
-    settle = settle_time(trace.t, norm(trace), BAND)
-    late = trace.t[(trace.t > 6.0) & (norm(trace) >= BAND)]
-    assert settle is not None and settle < 6.0, (settle, late[:5], late[-5:])
+    settle, deadline = settle_in_band(trace), settle_deadline(2)
+    late = trace.t[(trace.t > deadline) & (norm(trace) >= BAND)]
+    assert settle is not None and settle < deadline, (settle, late[:5], late[-5:])
     assert norm(trace)[-1] < BAND
 
 
@@ -99,9 +98,8 @@ def test_composed_main_job_converges_in_realtime(tmp_path):
     out, stdout = run_main_job(tmp_path, '--composed', '--duration', '8')
     document = json.loads((out / 'metrics.json').read_text())
     assert document['loop']['samples'] > 0.875 * samples_in(8.0), stdout
-    trace = load_run(out / 'bag').trace
-    settle = settle_time(trace.t, norm(trace), BAND)
-    assert settle is not None and settle < 6.0, stdout
+    settle = settle_in_band(load_run(out / 'bag').trace)
+    assert settle is not None and settle < settle_deadline(1), stdout
     assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
 
 

@@ -12,10 +12,9 @@ import numpy as np
 import pytest
 
 from nftsmc_bringup.analysis import load_run
-from nftsmc_core.metrics import settle_time
 from nftsmc_ros import interface as io
 
-from .harness import BAND, run_main_job
+from .harness import run_main_job, settle_in_band
 
 pytestmark = pytest.mark.integration
 
@@ -30,7 +29,7 @@ def test_best_effort_loop_with_injected_loss_converges_within_10_s(tmp_path):
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['run']['params']['reliability'] == 'best_effort'
     run = load_run(out / 'bag')
-    settle = settle_time(run.trace.t, np.linalg.norm(run.trace.x, axis=1), BAND)
+    settle = settle_in_band(run.trace)      # the 10 s (offline, lossless: 3.9 s)
     assert settle is not None and settle <= 10.0, stdout
     states = run.records[io.STATE]
     commands = {stamp: values[0] for stamp, _, values in run.records[io.DIAGNOSTICS]}

@@ -22,7 +22,8 @@ class Monitor(Node):
     def __init__(self, mode, context=None, topics=tuple(io.FIELDS), reliability='reliable'):
         super().__init__('nftsmc_monitor', context=context)
         # a reader that falls behind a burst must not drop samples: its own depth, in
-        # lockstep too (the loop's readers keep 100 there, 0.1 s of a busy test process)
+        # lockstep too (the loop's readers keep 100 there, 0.1 s of a busy test process or
+        # main job)
         qos = io.loop_qos(mode, reliability=reliability)
         qos.depth = 10000
         self.raw = {topic: [] for topic in io.FIELDS}

@@ -153,7 +153,8 @@ def pack(topic, ns, values, into=None):
     ``into``: a message of the topic's type to fill and return instead of a new one.  A
     node that publishes every period reuses one (rclpy serializes it in ``publish``):
     building a new TwistStamped was 12-35 % of the CPU of a fill-and-publish in two runs
-    here (``nftsmc bench-alloc``, docs/benchmarks.md).
+    here (``nftsmc bench-alloc``, docs/benchmarks.md).  One place in a node fills each
+    such message, right before publishing it.
     """
     kind, names = FIELDS[topic]
     values = [float(v) for v in values] + [0.0] * (len(names) - len(values))
