@@ -86,12 +86,20 @@ class FlagWatch:
     def __init__(self, loop):
         self.raw, self.rows = loop.monitor.raw[io.DIAGNOSTICS], []
 
-    def seen_since(self, ns, test):
-        """Whether a sample stamped at or after ``ns`` had flags for which ``test`` holds."""
+    def _update(self):
         new = self.raw[len(self.rows):]          # the monitor only appends
         self.rows += [(stamp, int(v[5])) for stamp, _, v in
                       decode_records({io.DIAGNOSTICS: new})[io.DIAGNOSTICS]]
+
+    def seen_since(self, ns, test):
+        """Whether a sample stamped at or after ``ns`` had flags for which ``test`` holds."""
+        self._update()
         return any(stamp >= ns and test(f) for stamp, f in self.rows)
+
+    def in_order(self):
+        """Every (stamp, flags) received so far, in stamp order."""
+        self._update()
+        return sorted(self.rows)
 
 
 def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
@@ -165,11 +173,12 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     assert log.count('holding its last estimate') <= 6, 'the fallback flapped in normal running'
     # commands kept coming while the observer was down: the plant never went safe for long
     assert all(after and after['t'] - safe['t'] < 0.2 for safe, after in outages(status.seen))
-    rows = sorted((stamp, int(v[5])) for stamp, _, v in loop.monitor.records()['diagnostics'])
+    rows = watch.in_order()
     flags = [f for _, f in rows]
-    none_at = next(stamp for stamp, f in rows if stamp >= killed and f & io.FLAG_NO_ESTIMATE)
+    after_kill = [row for row in rows if row[0] >= killed]
+    none_at = next(stamp for stamp, f in after_kill if f & io.FLAG_NO_ESTIMATE)
     held_at = None                 # start of the run of held estimates that led to it
-    for stamp, f in (row for row in rows if row[0] >= killed):
+    for stamp, f in after_kill:
         if stamp >= none_at:
             break
         held_at = (held_at or stamp) if f & io.FLAG_HELD_ESTIMATE else None
