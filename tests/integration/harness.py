@@ -15,6 +15,7 @@ import time
 import numpy as np
 import rclpy
 
+from nftsmc_bringup.alignment import timing_series
 from nftsmc_bringup.monitor import Monitor, Spinner
 from nftsmc_bringup.run import prepare_node_process
 from nftsmc_core.metrics import settle_time
@@ -68,16 +69,80 @@ def offline_run(example=1):
     return simulate(EXAMPLES[example](), realtime_values(example), duration=10.0)
 
 
-def settle_in_band(trace):
-    """Time from which ‖x‖ stays below BAND (None if it does not)."""
-    return settle_time(trace.t, np.linalg.norm(trace.x, axis=1), BAND)
+# A realtime run is judged only where the host kept the loop's timing.  A timing fault is a
+# state sample stamped more than max_interval periods after the previous one: the plant's
+# timer stalled, so the host did (observer and controller, in other processes, then answer
+# late too), and beyond max_interval they no longer integrate the interval (SampleClock), so
+# the loop is not the sampled loop of the design.  The plant's stamps are its own clock;
+# the latency seen by the monitor is not used, as it includes the test process's own delays
+# (in the bad-data test 61 of 250 samples up to 86 ms late there, the plant's periods all
+# below 9.5 ms).
+# On the slow host such faults came in clusters (periods of 12-26 ms at 250 Hz, commands
+# 10-27 ms late) and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s
+# of such a period.  ‖x‖ must never reach OUTER (20 times below ‖x(0)‖), and JUDGED s of the
+# window (half of a shorter one) must be free of faults, so a host that stalls all the time
+# fails the test instead of excusing it.
+RECOVERY = 0.3
+OUTER = 0.1
+JUDGED = 1.0
+
+
+def timing_faults(records, values):
+    """Per state sample of ``records`` (in the order of its Trace): a timing fault?"""
+    _, period, _, _ = timing_series(records)
+    return period > values['max_interval'] * 1e3 / values['rate_hz']    # ms; NaN first: no
+
+
+def excused(trace, faults):
+    """Per sample of ``trace``: within RECOVERY s after a timing fault (``faults``: mask)."""
+    at = trace.t[faults]
+    if not at.size:
+        return np.zeros(trace.t.size, dtype=bool)
+    last = np.searchsorted(at, trace.t, side='right') - 1
+    return (last >= 0) & (trace.t - at[np.maximum(last, 0)] <= RECOVERY)
+
+
+def not_converged(trace, records, values, since, only=None, band=BAND):
+    """Why ``trace`` is not in ``band`` from ``since`` s on (None if it is), judged where the
+    host kept the loop's timing (see RECOVERY).  ``only`` selects the samples to judge."""
+    norm = np.linalg.norm(trace.x, axis=1)
+    window = trace.t >= since
+    if only is not None:
+        window &= only
+    if not window.any():
+        return f'no sample after t = {since:.3f} s'
+    faults = timing_faults(records, values)
+    _, period, latency, _ = timing_series(records)      # for the message
+    spared = excused(trace, faults)
+    judged = window & ~spared
+    outside = judged & ~(norm < band)
+    settle = settle_time(trace.t, np.where(spared, 0.0, norm), band)
+    about = (f'from t = {since:.3f} s: {faults[window].sum()} timing faults, '
+             f'{spared[window].mean():.0%} of the samples within {RECOVERY} s of one; longest '
+             f'period {np.nanmax(period[window], initial=0):.1f} ms, latency at the records '
+             f'{np.nanmax(latency[window], initial=0):.1f} ms; in band, faults aside, from '
+             f'{settle if settle is None else round(settle, 3)} s')
+    if outside.any():
+        i = np.flatnonzero(outside)
+        return (f'|x| = {norm[i[0]]:.3g} >= {band:.3g} at t = {trace.t[i[0]]:.3f} s and '
+                f'{i.size - 1} more samples, none within {RECOVERY} s of a timing fault ({about})')
+    peak = np.nanmax(norm[window])
+    if not peak < OUTER:
+        return f'|x| reached {peak:.3g} (OUTER {OUTER}) ({about})'
+    span = trace.t[window][-1] - trace.t[window][0]
+    needed = min(JUDGED, span / 2)
+    if judged.sum() / values['rate_hz'] < needed:
+        return (f'only {judged.sum()} samples judged, fewer than {needed:.2f} s: the host broke '
+                f'the timing too often to tell ({about})')
+    return None
 
 
 def settle_deadline(example=1, slack=1.5):
-    """The latest settle_in_band a realtime run may have: the offline run's at the same
-    rate (3.88 s for Example 1, 4.57 s for Example 2 at 250 Hz; realtime runs on the slow
-    host gave 3.85 s and 4.36 s) plus ``slack`` s for the loop's latency."""
-    return settle_in_band(offline_run(example)) + slack
+    """The latest settle time into BAND a realtime run may have: the offline run's at the
+    same rate (3.88 s for Example 1, 4.57 s for Example 2 at 250 Hz; realtime runs on the
+    slow host gave 3.85 s and 4.36 s) plus ``slack`` s for the loop's latency."""
+    trace = offline_run(example)
+    return settle_time(trace.t, np.linalg.norm(trace.x, axis=1), BAND) + slack
 
 
 def sourced_environment():

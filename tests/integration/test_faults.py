@@ -17,7 +17,8 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_ros import interface as io
 
-from .harness import BAND, RATE_HZ, offline_run, realtime_values, samples_in, wait_for
+from .harness import (RATE_HZ, not_converged, offline_run, realtime_values, samples_in,
+                      wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -53,10 +54,13 @@ def node_process(loop, name):
     return process
 
 
-def final_norm(loop, values):
-    trace = trace_from_records(loop.monitor.records(), values)
+def converged_again(loop, values):
+    """(trace, why the loop is not in BAND over its last 2 s of commands, or None)."""
+    records = loop.monitor.records()
+    trace = trace_from_records(records, values)
     answered = np.isfinite(trace['u'])
-    return trace, np.linalg.norm(trace.x[answered][-samples_in(0.2):], axis=1).max()
+    return trace, not_converged(trace, records, values, trace.t[answered][-1] - 2.0,
+                                only=answered)
 
 
 def outages(seen):
@@ -131,7 +135,7 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     held = [v[1] for stamp, _, v in records['disturbance']
             if safe['t'] + 0.002 < (stamp - run_start) / 1e9 < resumed['t'] - 0.002]
     assert len(held) > samples_in(0.5) and all(u == 0.0 for u in held), 'u not zero while safe'
-    trace, norm = final_norm(loop, realtime_values())
+    trace, why = converged_again(loop, realtime_values())
     # the observer integrated the u = 0 the plant applied, not the dead controller's last u
     # (about 0.6 at 3 s: b = 1, so d̂ would be off by that much more than in a normal run,
     # whose mean error depends on the rate: 0.06 offline at 1 kHz, 0.25 at 250 Hz). The same
@@ -145,7 +149,7 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
         (np.nanmean(error), normal_error)
     assert 'integrating u = 0' in loop.log('observer')
     assert np.all(np.abs(trace['u'][np.isfinite(trace['u'])]) <= for_example(1)['u_max'])
-    assert norm < BAND, f'the loop did not converge again: |x| = {norm:.3g}'
+    assert why is None, f'the loop did not converge again: {why}'
 
 
 def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
@@ -191,8 +195,8 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     last = flags[-samples_in(1.0):]
     assert not any(f & io.FLAG_NO_ESTIMATE for f in last), 'still running without estimates'
     assert sum(bool(f & io.FLAG_HELD_ESTIMATE) for f in last) <= 0.02 * len(last), 'held'
-    _, norm = final_norm(loop, realtime_values())
-    assert norm < BAND, f'the loop did not converge again: |x| = {norm:.3g}'
+    _, why = converged_again(loop, realtime_values())
+    assert why is None, f'the loop did not converge again: {why}'
 
 
 @pytest.mark.parametrize('told_by', ['gap', 'plant_status'])
@@ -244,5 +248,6 @@ def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop, tol
     # and the run goes as a fresh one does (without the observer d stays uncompensated)
     reference = simulate(EXAMPLES[1](), values, duration=7.0)
     assert np.nanmax(np.abs(trace['u'])) <= 1.2 * np.max(np.abs(reference['u']))
-    assert np.linalg.norm(trace.x[-samples_in(0.5):], axis=1).max() <= \
-        2.0 * np.linalg.norm(reference.x[-samples_in(0.5):], axis=1).max()
+    band = 2.0 * np.linalg.norm(reference.x[-samples_in(2.0):], axis=1).max()
+    why = not_converged(trace, records, values, trace.t[-1] - 2.0, band=band)
+    assert why is None, why

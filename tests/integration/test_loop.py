@@ -22,9 +22,8 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import (BAND, RATE_HZ, ROOT, job_environment, main_job, offline_run,
-                      realtime_values, run_main_job, samples_in, settle_deadline,
-                      settle_in_band, wait_for)
+from .harness import (RATE_HZ, ROOT, job_environment, main_job, not_converged, offline_run,
+                      realtime_values, run_main_job, samples_in, settle_deadline, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -43,32 +42,29 @@ def run_realtime(loop, *ros_args, duration=8.0):
         time.sleep(0.1)
 
 
-def recorded_trace(loop, values):
-    return trace_from_records(loop.monitor.records(), values)
-
-
-def norm(trace):
-    return np.linalg.norm(trace.x, axis=1)
+def recorded_trace(loop, values, with_records=False):
+    records = loop.monitor.records()
+    trace = trace_from_records(records, values)
+    return (trace, records) if with_records else trace
 
 
 def test_bare_nodes_converge_in_realtime_within_1_5_s_of_offline(loop):
     # bare: defaults (Example 1) but the tests' rate, and the plant's
     # wait_for_subscribers = 3 so that the test's monitor sees the run from its start
     run_realtime(loop)
-    trace = recorded_trace(loop, realtime_values())
-    settle = settle_in_band(trace)
-    assert settle is not None and settle < settle_deadline(1), (settle, loop.log('plant'))
-    assert norm(trace)[-1] < BAND
+    values = realtime_values()
+    trace, records = recorded_trace(loop, values, with_records=True)
+    why = not_converged(trace, records, values, settle_deadline(1))
+    assert why is None, (why, loop.log('plant'))
 
 
 def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
     run_realtime(loop, '--params-file', str(CONFIG / 'example2.yaml'))
-    trace = recorded_trace(loop, realtime_values(2))
+    values = realtime_values(2)
+    trace, records = recorded_trace(loop, values, with_records=True)
     trace.to_csv(tmp_path / 'trace.csv')        # kept by pytest for a failure's post-mortem
-    settle, deadline = settle_in_band(trace), settle_deadline(2)
-    late = trace.t[(trace.t > deadline) & (norm(trace) >= BAND)]
-    assert settle is not None and settle < deadline, (settle, late[:5], late[-5:])
-    assert norm(trace)[-1] < BAND
+    why = not_converged(trace, records, values, settle_deadline(2))
+    assert why is None, why
 
 
 def read_trace_csv(path):
@@ -98,8 +94,9 @@ def test_composed_main_job_converges_in_realtime(tmp_path):
     out, stdout = run_main_job(tmp_path, '--composed', '--duration', '8')
     document = json.loads((out / 'metrics.json').read_text())
     assert document['loop']['samples'] > 0.875 * samples_in(8.0), stdout
-    settle = settle_in_band(load_run(out / 'bag').trace)
-    assert settle is not None and settle < settle_deadline(1), stdout
+    run = load_run(out / 'bag')
+    why = not_converged(run.trace, run.records, run.params, settle_deadline(1))
+    assert why is None, (why, stdout)
     assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
 
 
@@ -228,7 +225,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     applied = [values[1] for _, _, values in loop.monitor.records()[io.DISTURBANCE]]
     assert len(applied) > samples_in(7.0) and marker not in applied
     assert all(math.isfinite(u) and abs(u) <= for_example(1)['u_max'] for u in applied)
-    trace = recorded_trace(loop, realtime_values())
+    trace, records = recorded_trace(loop, realtime_values(), with_records=True)
     answered = np.isfinite(trace['u'])     # the plant's samples; the foreign ones got no u
     u = trace['u'][answered]
     u_max = for_example(1)['u_max']
@@ -240,7 +237,9 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     for name in ('d_hat_f', 's_o'):
         peak = np.max(np.abs(normal[name]))
         assert np.nanmax(np.abs(trace[name])) < 10.0 * peak, (name, peak)
-    assert np.linalg.norm(trace.x[answered][-1]) < BAND, 'the loop did not converge'
+    why = not_converged(trace, records, realtime_values(), trace.t[answered][-1] - 2.0,
+                        only=answered)
+    assert why is None, f'the loop did not converge: {why}'
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')
     assert 'ignoring a state sample with non-finite' in loop.log('observer')

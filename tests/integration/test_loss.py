@@ -4,7 +4,7 @@ The main job with ``reliability=best_effort`` and ``drop_rate`` on all three nod
 state, estimate and command a node receives is discarded with that probability.  The
 highest rate that still converges is a benchmark (``nftsmc bench-loss``); this test runs a
 rate well inside it and checks that the loss really happened, that the loop met ‖x‖ < BAND
-(harness.py) within 10 s and that u stayed finite and within ±u_max.
+(harness.py) well within 10 s and that u stayed finite and within ±u_max.
 """
 import json
 
@@ -14,7 +14,7 @@ import pytest
 from nftsmc_bringup.analysis import load_run
 from nftsmc_ros import interface as io
 
-from .harness import run_main_job, settle_in_band
+from .harness import not_converged, run_main_job, settle_deadline
 
 pytestmark = pytest.mark.integration
 
@@ -31,8 +31,9 @@ def test_best_effort_loop_with_injected_loss_converges_within_10_s(tmp_path):
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['run']['params']['reliability'] == 'best_effort'
     run = load_run(out / 'bag')
-    settle = settle_in_band(run.trace)      # the issue's 10 s (offline, lossless: 3.9 s)
-    assert settle is not None and settle <= 10.0, stdout
+    # in BAND from the lossless offline settle + 1.5 s (5.4 s), within the issue's 10 s
+    why = not_converged(run.trace, run.records, run.params, settle_deadline(1))
+    assert why is None, (why, stdout)
     states = run.records[io.STATE]
     commands = {stamp: values[0] for stamp, _, values in run.records[io.DIAGNOSTICS]}
     # the loss happened: an answered sample needs its state at both nodes and the estimate

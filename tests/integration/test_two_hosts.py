@@ -9,14 +9,14 @@ the loop converges again.
 """
 import time
 
-import numpy as np
 import pytest
 
 from nftsmc_bringup.analysis import load_run
 from nftsmc_bringup.run import prepare_node_process
 from nftsmc_ros import interface as io
 
-from .harness import BAND, RATE_HZ, executable, new_domain, sourced_environment, stop, wait_for
+from .harness import (RATE_HZ, executable, new_domain, not_converged, sourced_environment,
+                      stop, wait_for)
 from .netns import TwoHosts, tag
 
 pytestmark = pytest.mark.integration
@@ -98,6 +98,5 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
              if received - stamp - quickest > 100 / RATE_HZ * 1e9}
     applied_after = {u for t, u in held if t >= back[0]['t']}
     assert not stale & applied_after, stale & applied_after
-    trace = run.trace
-    norm = np.linalg.norm(trace.x, axis=1)
-    assert norm[trace.t > DURATION - 2.0].max() < BAND
+    why = not_converged(run.trace, run.records, run.params, DURATION - 2.0)
+    assert why is None, why
