@@ -4,6 +4,7 @@ Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
 parallel runs never see each other; every process a test starts is killed at
 its end (and dies with the test process through PR_SET_PDEATHSIG).
 """
+import bisect
 import functools
 import itertools
 import os
@@ -15,7 +16,7 @@ import time
 import numpy as np
 import rclpy
 
-from nftsmc_bringup.alignment import timing_series
+from nftsmc_bringup.alignment import state_stamps
 from nftsmc_bringup.monitor import Monitor, Spinner
 from nftsmc_bringup.run import prepare_node_process
 from nftsmc_core.metrics import settle_time
@@ -70,36 +71,85 @@ def offline_run(example=1):
 
 
 # A realtime run is judged only where the host kept the loop's timing.  A timing fault is a
-# state sample stamped more than max_interval periods after the previous one: the plant's
-# timer stalled, so the host did (observer and controller, in other processes, then answer
-# late too), and beyond max_interval they no longer integrate the interval (SampleClock), so
-# the loop is not the sampled loop of the design.  The plant's stamps are its own clock;
-# the latency seen by the monitor is not used, as it includes the test process's own delays
-# (in the bad-data test 61 of 250 samples up to 86 ms late there, the plant's periods all
-# below 9.5 ms).
-# On the slow host such faults came in clusters (periods of 12-26 ms at 250 Hz, commands
-# 10-27 ms late) and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s
-# of such a period.  ‖x‖ must never reach OUTER (20 times below ‖x(0)‖), and JUDGED s of the
-# window (half of a shorter one) must be free of faults, so a host that stalls all the time
-# fails the test instead of excusing it.
+# sample at which the plant had waited, or held a command, for longer than max_interval
+# periods: a sample stamped that long after its previous one (the plant's timer stalled, so
+# the host did), or one at which the u it held answered a state that old (observer or
+# controller fell behind; or, in the loss test, three messages in a row were lost, about
+# 0.6 times a run at p = 0.02).  Beyond max_interval the loop is not the sampled loop of the
+# design: observer and controller no longer integrate the interval (SampleClock).  Both are
+# read from the plant's own topics: the stamps of its disturbance topic (which no test
+# publishes on, so neither a foreign state nor a lost state record makes a fault) and the
+# u_held it carries, found among the controller's stamped commands.  The latency seen by the
+# monitor is not used, as it includes the test process's own delays (in the bad-data test
+# 61 of 250 samples up to 86 ms late there, the plant's periods all below 9.5 ms).  On the
+# slow host the faults came in clusters (periods of 12-26 ms at 250 Hz, commands 10-27 ms
+# late) and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s of such
+# a period.  The recovery excused is RECOVERY, or twice the fault if longer.  ‖x‖ must never
+# reach OUTER (20 and 15 times below ‖x(0)‖ of Examples 1 and 2), and JUDGED s of the window
+# (half of a shorter one) must lie outside the excused stretches, so a host that stalls all
+# the time fails the test instead of excusing it.
 RECOVERY = 0.3
 OUTER = 0.1
 JUDGED = 1.0
 
 
+def _plant_stamps(records):
+    return state_stamps(records, 'disturbance' if records.get('disturbance') else 'state')
+
+
+def plant_samples(records):
+    """Per state sample of ``records`` (in the order of its Trace): the plant's own?"""
+    return np.isin(state_stamps(records), _plant_stamps(records))
+
+
+def plant_periods(records):
+    """Per state sample of ``records`` (in the order of its Trace): ms since the plant's
+    previous sample; NaN for the first one and for a sample not the plant's."""
+    states, sent = state_stamps(records), _plant_stamps(records)
+    before = np.searchsorted(sent, states) - 1
+    periods = np.where(before >= 0, (states - sent[np.maximum(before, 0)]) / 1e6, np.nan)
+    return np.where(np.isin(states, sent), periods, np.nan)
+
+
+def command_ages(records):
+    """Per state sample of ``records`` (in the order of its Trace): ms from the state that
+    the command the plant then held answered (its disturbance's u_held, found among the
+    controller's stamped commands) to this sample; NaN where unknown.  The plant's view:
+    no delay of the process that took the records is in it."""
+    answering = {}                        # u -> stamps of the commands that carried it
+    for stamp, _, values in records.get('diagnostics', []):
+        answering.setdefault(values[0], []).append(stamp)
+    for stamps in answering.values():
+        stamps.sort()
+    held = {stamp: values[1] for stamp, _, values in records.get('disturbance', [])}
+    states = state_stamps(records)
+    ages = np.full(states.size, np.nan)
+    for i, stamp in enumerate(states):
+        stamps = answering.get(held.get(stamp))
+        j = bisect.bisect_left(stamps, stamp) - 1 if stamps else -1    # an earlier state's
+        if j >= 0:
+            ages[i] = (stamp - stamps[j]) / 1e6
+    return ages
+
+
 def timing_faults(records, values):
-    """Per state sample of ``records`` (in the order of its Trace): a timing fault?"""
-    _, period, _, _ = timing_series(records)
-    return period > values['max_interval'] * 1e3 / values['rate_hz']    # ms; NaN first: no
+    """Per state sample of ``records`` (in the order of its Trace): the length (ms) of the
+    timing fault there, or 0: a period of the plant, or the age of the command it held,
+    longer than max_interval periods."""
+    limit = values['max_interval'] * 1e3 / values['rate_hz']            # ms
+    period, age = plant_periods(records), command_ages(records)
+    return np.fmax(np.where(period > limit, period, 0.0), np.where(age > limit, age, 0.0))
 
 
-def excused(trace, faults):
-    """Per sample of ``trace``: within RECOVERY s after a timing fault (``faults``: mask)."""
-    at = trace.t[faults]
-    if not at.size:
-        return np.zeros(trace.t.size, dtype=bool)
-    last = np.searchsorted(at, trace.t, side='right') - 1
-    return (last >= 0) & (trace.t - at[np.maximum(last, 0)] <= RECOVERY)
+def excused(trace, records, values):
+    """Per sample of ``trace``: within the recovery of a timing fault, RECOVERY s or twice the
+    fault, whichever is longer (a stall is a disturbance as long as itself)."""
+    faults = timing_faults(records, values)
+    spared = np.zeros(trace.t.size, dtype=bool)
+    for i in np.flatnonzero(faults):
+        spared |= (trace.t >= trace.t[i]) & (
+            trace.t <= trace.t[i] + max(RECOVERY, 2e-3 * faults[i]))
+    return spared
 
 
 def not_converged(trace, records, values, since, only=None, band=BAND):
@@ -111,23 +161,23 @@ def not_converged(trace, records, values, since, only=None, band=BAND):
         window &= only
     if not window.any():
         return f'no sample after t = {since:.3f} s'
-    faults = timing_faults(records, values)
-    _, period, latency, _ = timing_series(records)      # for the message
-    spared = excused(trace, faults)
+    faults = timing_faults(records, values) > 0
+    period, ages = plant_periods(records), command_ages(records)
+    spared = excused(trace, records, values)
     judged = window & ~spared
     outside = judged & ~(norm < band)
     settle = settle_time(trace.t, np.where(spared, 0.0, norm), band)
     about = (f'from t = {since:.3f} s: {faults[window].sum()} timing faults, '
-             f'{spared[window].mean():.0%} of the samples within {RECOVERY} s of one; longest '
-             f'period {np.nanmax(period[window], initial=0):.1f} ms, latency at the records '
-             f'{np.nanmax(latency[window], initial=0):.1f} ms; in band, faults aside, from '
+             f'{spared[window].mean():.0%} of the samples in their recovery; longest '
+             f'period {np.nanmax(period[window], initial=0):.1f} ms, oldest command held '
+             f'{np.nanmax(ages[window], initial=0):.1f} ms; in band, faults aside, from '
              f'{settle if settle is None else round(settle, 3)} s')
     if outside.any():
         i = np.flatnonzero(outside)
         return (f'|x| = {norm[i[0]]:.3g} >= {band:.3g} at t = {trace.t[i[0]]:.3f} s and '
-                f'{i.size - 1} more samples, none within {RECOVERY} s of a timing fault ({about})')
-    peak = np.nanmax(norm[window])
-    if not peak < OUTER:
+                f'{i.size - 1} more samples, none in the recovery of a timing fault ({about})')
+    if not np.all(norm[window] < OUTER):       # NaN too, excused or not
+        peak = norm[window][~(norm[window] < OUTER)][0]
         return f'|x| reached {peak:.3g} (OUTER {OUTER}) ({about})'
     span = trace.t[window][-1] - trace.t[window][0]
     needed = min(JUDGED, span / 2)

@@ -1,5 +1,6 @@
 """Faults with real processes: a killed controller, a killed observer, a restarted plant.
 The actuator never sees garbage, the plant says what it does, the loop recovers."""
+import math
 import os
 import signal
 import time
@@ -123,14 +124,24 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
         status.close()
     # the outage is the longest safe period (a stall on this machine can make a short one)
     safe, resumed = max(outages(status.seen), key=lambda pair: pair[1]['t'] - pair[0]['t'])
-    # noticed after command_timeout (50 samples sent unanswered), plus the wake-up slack
+    # noticed after command_timeout: 50 samples sent unanswered (49 if the last command came
+    # a period late), whatever the host did meanwhile; in wall time not before 0.9 of 50
+    # periods and, if the plant's timer kept time, within 50 periods plus the wake-up slack
+    # (a stall of the plant once stretched them to 1.27 s)
+    records = loop.monitor.records()
+    model_time = {stamp: v[2] for stamp, _, v in records[io.DISTURBANCE]}
+    last = max(model_time[stamp] for stamp, _, _ in records[io.DIAGNOSTICS]
+               if model_time.get(stamp, math.inf) < safe['t'])
+    sent = sorted(t for t in model_time.values() if last < t < safe['t'] - 1e-9)
+    assert 49 <= len(sent) <= 50, (len(sent), safe)
     timeout_ms = 50 * 1000.0 / RATE_HZ
-    assert 0.9 * timeout_ms <= safe['silent_ms'] <= timeout_ms + 20.0, safe
+    assert 0.9 * timeout_ms <= safe['silent_ms'], safe
+    if max(np.diff([last, *sent, safe['t']])) <= realtime_values()['max_interval'] / RATE_HZ:
+        assert safe['silent_ms'] <= timeout_ms + 20.0, safe
     assert safe['safe_command'] == 'zero' and safe['u'] == 0.0
     assert resumed['t'] - safe['t'] > 1.0
     assert 'applying the safe command zero' in loop.log('plant')
     assert 'commands are back' in loop.log('plant')
-    records = loop.monitor.records()
     run_start = np.median([stamp - v[2] * 1e9 for stamp, _, v in records['disturbance']])
     held = [v[1] for stamp, _, v in records['disturbance']
             if safe['t'] + 0.002 < (stamp - run_start) / 1e9 < resumed['t'] - 0.002]

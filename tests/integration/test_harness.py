@@ -1,28 +1,36 @@
 """The realtime tests' convergence criterion (harness.not_converged), on made-up runs.
 
-No processes: a run here is a list of state stamps, the arrival of each command and a
-‖x‖ per sample, so every way the criterion can say no is shown to say it.
+No processes: a run here is a list of state stamps, the arrival of each command, the
+command the plant held at each sample and a ‖x‖ per sample, so every way the criterion can
+say no is shown to say it.
 """
 import numpy as np
 import pytest
 
 from nftsmc_core.sim import SIGNALS, Trace
 
-from .harness import BAND, OUTER, RECOVERY, not_converged, realtime_values, timing_faults
+from .harness import (BAND, OUTER, RECOVERY, command_ages, excused, not_converged,
+                      plant_samples, realtime_values, timing_faults)
 
 VALUES = realtime_values()
 PERIOD_NS = round(1e9 / VALUES['rate_hz'])
-LIMIT_NS = VALUES['max_interval'] * PERIOD_NS       # a longer period or latency: a fault
+LIMIT_NS = VALUES['max_interval'] * PERIOD_NS       # a longer period or command age: a fault
 
 
-def made_up_run(norm, period_ns=None, latency_ns=None):
-    """(trace, records) of samples with these ‖x‖ (as x1), periods and latencies (ns)."""
+def made_up_run(norm, period_ns=None, latency_ns=None, held_back=None):
+    """(trace, records) of samples with these ‖x‖ (as x1), periods and latencies (ns); at
+    sample k the plant holds the command of sample k - held_back[k] (default 1: the last)."""
     n = len(norm)
     period_ns = np.full(n, PERIOD_NS) if period_ns is None else np.asarray(period_ns)
     latency_ns = np.full(n, PERIOD_NS // 2) if latency_ns is None else np.asarray(latency_ns)
+    held_back = np.ones(n, dtype=int) if held_back is None else np.asarray(held_back)
     stamps = 10**12 + np.concatenate(([0], np.cumsum(period_ns[1:]))).astype(np.int64)
+    u = 0.001 * np.arange(n) + 0.5              # every command's u is its own
+    held = [u[k - held_back[k]] if k >= held_back[k] else 0.0 for k in range(n)]
     records = {'state': [(int(s), int(s), ()) for s in stamps],
-               'diagnostics': [(int(s), int(s + d), ()) for s, d in zip(stamps, latency_ns)]}
+               'disturbance': [(int(s), int(s), (0.0, h, 0.0)) for s, h in zip(stamps, held)],
+               'diagnostics': [(int(s), int(s + d), (v,)) for s, d, v in
+                               zip(stamps, latency_ns, u)]}
     signals = {name: np.zeros(n) for name in SIGNALS}
     signals['x1'] = np.asarray(norm, dtype=float)
     return Trace((stamps - stamps[0]) / 1e9, signals), records
@@ -42,7 +50,7 @@ def test_leaving_the_band_without_a_timing_fault_fails():
     norm[seconds(3.0)] = 1.5 * BAND
     trace, records = made_up_run(norm)
     why = not_converged(trace, records, VALUES, 1.0)
-    assert why is not None and 'none within' in why and 't = 3.000 s' in why
+    assert why is not None and 'none in the recovery' in why and 't = 3.000 s' in why
 
 
 def test_leaving_it_just_after_a_long_period_is_excused_for_recovery():
@@ -51,7 +59,7 @@ def test_leaving_it_just_after_a_long_period_is_excused_for_recovery():
     fault = seconds(2.0)
     periods[fault] = LIMIT_NS + PERIOD_NS
     trace, records = made_up_run(norm, period_ns=periods)
-    assert timing_faults(records, VALUES).sum() == 1
+    assert (timing_faults(records, VALUES) > 0).sum() == 1
     at = trace.t[fault]
     inside = (trace.t > at) & (trace.t <= at + 0.9 * RECOVERY)
     trace.signals['x1'] = np.where(inside, 2.0 * BAND, norm)
@@ -59,7 +67,7 @@ def test_leaving_it_just_after_a_long_period_is_excused_for_recovery():
     # still out of BAND after RECOVERY: not excused
     late = (trace.t > at) & (trace.t <= at + 1.5 * RECOVERY)
     trace.signals['x1'] = np.where(late, 2.0 * BAND, norm)
-    assert 'none within' in not_converged(trace, records, VALUES, 1.0)
+    assert 'none in the recovery' in not_converged(trace, records, VALUES, 1.0)
 
 
 def test_a_period_within_max_interval_and_a_late_record_are_no_faults():
@@ -67,7 +75,7 @@ def test_a_period_within_max_interval_and_a_late_record_are_no_faults():
     n = seconds(2.0)
     periods = np.full(n, LIMIT_NS)
     trace, records = made_up_run(np.zeros(n), period_ns=periods, latency_ns=10 * periods)
-    assert not timing_faults(records, VALUES).any()
+    assert not (timing_faults(records, VALUES) > 0).any()
 
 
 def test_a_kick_beyond_outer_fails_even_after_a_fault():
@@ -93,3 +101,65 @@ def test_the_last_sample_counts(norm):
     values[-1] = norm
     trace, records = made_up_run(values)
     assert not_converged(trace, records, VALUES, 1.0) is not None
+
+
+def test_a_lost_state_record_is_no_fault_when_the_plant_sent_the_sample():
+    # three state records lost in a row (best-effort recorder): the plant's disturbance of
+    # the same stamps shows it kept its timer
+    trace, records = made_up_run(np.zeros(seconds(2.0)))
+    records['state'] = [r for i, r in enumerate(records['state']) if not 100 <= i < 104]
+    assert not (timing_faults(records, VALUES) > 0).any()
+    records['disturbance'] = [r for i, r in enumerate(records['disturbance'])
+                              if not 100 <= i < 104]
+    assert (timing_faults(records, VALUES) > 0).sum() == 1       # neither topic: the plant stalled
+
+
+def test_an_excused_nan_still_fails_outer():
+    norm = np.full(seconds(4.0), 0.5 * BAND)
+    periods = np.full(norm.size, PERIOD_NS)
+    periods[seconds(2.0)] = 2 * LIMIT_NS
+    norm[seconds(2.0) + 1] = np.nan
+    trace, records = made_up_run(norm, period_ns=periods)
+    assert 'OUTER' in not_converged(trace, records, VALUES, 1.0)
+
+
+def test_only_the_selected_samples_are_judged():
+    norm = np.full(seconds(4.0), 0.5 * BAND)
+    norm[seconds(3.0)] = 2.0 * BAND
+    trace, records = made_up_run(norm)
+    others = np.ones(norm.size, dtype=bool)
+    others[seconds(3.0)] = False
+    assert not_converged(trace, records, VALUES, 1.0, only=others) is None
+    assert 'none in the recovery' in not_converged(trace, records, VALUES, 1.0)
+
+
+def test_a_long_stall_is_excused_for_twice_its_length():
+    norm = np.zeros(seconds(4.0))
+    periods = np.full(norm.size, PERIOD_NS)
+    periods[seconds(1.0)] = 400_000_000                 # 0.4 s: excused for 0.8 s
+    trace, records = made_up_run(norm, period_ns=periods)
+    at = trace.t[seconds(1.0)]
+    spared = excused(trace, records, VALUES)
+    assert spared[(trace.t >= at) & (trace.t <= at + 0.79)].all()
+    assert not spared[(trace.t > at + 0.81) | (trace.t < at)].any()
+
+
+def test_plant_samples_are_those_its_disturbance_topic_also_carries():
+    trace, records = made_up_run(np.zeros(10))
+    records['state'].append((records['state'][3][0] + 1, 0, ()))      # a foreign state
+    assert plant_samples(records).tolist() == [True] * 4 + [False] + [True] * 6
+
+
+def test_the_plant_holding_an_old_command_is_a_fault_as_long_as_its_age():
+    n = seconds(2.0)
+    back = np.ones(n, dtype=int)
+    back[seconds(1.0)] = VALUES['max_interval']             # 3 periods old: no fault
+    back[seconds(1.5)] = VALUES['max_interval'] + 2         # 5 periods old
+    trace, records = made_up_run(np.zeros(n), held_back=back)
+    ages = command_ages(records)
+    assert ages[seconds(0.5)] == pytest.approx(PERIOD_NS / 1e6)
+    assert ages[seconds(1.0)] == pytest.approx(3 * PERIOD_NS / 1e6)
+    faults = timing_faults(records, VALUES)
+    assert np.flatnonzero(faults).tolist() == [seconds(1.5)]
+    assert faults[seconds(1.5)] == pytest.approx(5 * PERIOD_NS / 1e6)
+    assert np.isnan(ages[0])                                 # nothing held yet

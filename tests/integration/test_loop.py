@@ -22,8 +22,9 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, ROOT, job_environment, main_job, not_converged, offline_run,
-                      realtime_values, run_main_job, samples_in, settle_deadline, wait_for)
+from .harness import (RATE_HZ, ROOT, excused, job_environment, main_job, not_converged,
+                      offline_run, plant_samples, realtime_values, run_main_job, samples_in,
+                      settle_deadline, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -226,19 +227,28 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     assert len(applied) > samples_in(7.0) and marker not in applied
     assert all(math.isfinite(u) and abs(u) <= for_example(1)['u_max'] for u in applied)
     trace, records = recorded_trace(loop, realtime_values(), with_records=True)
-    answered = np.isfinite(trace['u'])     # the plant's samples; the foreign ones got no u
+    # the samples with a finite u: the plant's, and the foreign states that share a stamp
+    # with a foreign marker command
+    answered = np.isfinite(trace['u'])
     u = trace['u'][answered]
     u_max = for_example(1)['u_max']
     assert u.size > samples_in(3.0) and np.all(np.abs(u[np.abs(u) != marker]) <= u_max)
     assert np.all(np.isfinite(trace.x[answered])), 'the plant took a non-finite command'
-    # the observer's own state stayed sane: its estimates are of a normal run's order (they
-    # reached 1e300 before input_limit; the delay of realtime doubles the offline peak)
+    # the observer's own state stayed sane on the plant's samples (the test's foreign
+    # estimates share the foreign states' stamps): of a normal run's order where the host
+    # kept the timing (the delay of realtime doubles the offline peak), and far from the
+    # 1e300 they reached before input_limit everywhere.  A stall of the plant kicks s_o by
+    # the x3 the observer did not integrate (it integrates max_interval periods at most):
+    # offline a 0.2 s stall at 0.2 s gives 0.80 (13 times the normal peak), back within 10
+    # times in 0.26 s (seen in CI: 0.89 in this test)
+    values = realtime_values()
+    ours, spared = plant_samples(records), excused(trace, records, values)
     normal = offline_run()
     for name in ('d_hat_f', 's_o'):
-        peak = np.max(np.abs(normal[name]))
-        assert np.nanmax(np.abs(trace[name])) < 10.0 * peak, (name, peak)
-    why = not_converged(trace, records, realtime_values(), trace.t[answered][-1] - 2.0,
-                        only=answered)
+        peak, size = np.max(np.abs(normal[name])), np.abs(trace[name])
+        assert np.nanmax(size[ours & ~spared]) < 10.0 * peak, (name, peak)
+        assert np.nanmax(size[ours]) < 100.0 * peak, (name, peak)
+    why = not_converged(trace, records, values, trace.t[ours][-1] - 2.0, only=ours)
     assert why is None, f'the loop did not converge: {why}'
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')

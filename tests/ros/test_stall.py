@@ -4,7 +4,10 @@ The realtime tests excuse ‖x‖ out of the band for a moment after a timing fa
 (harness.RECOVERY), so what the nodes themselves do on a long interval is checked here,
 where the stall is exact: the plant integrates the stall with the last u held (as the plant
 node does), observer and controller take (t, dt) from a SampleClock as their nodes do, and
-``max_interval`` caps the interval they integrate.
+``max_interval`` caps the interval they integrate.  Each command is applied at its sample,
+without the latency of realtime: this checks the cap alone.  The realtime stalls seen also
+delayed the answers to the samples around them (commands answering states 3-7 periods
+old), which kicked ‖x‖ to 0.038-0.061 (docs/reliability.md, Tests).
 """
 import math
 
@@ -52,7 +55,7 @@ def peak_after_stall(stall, max_interval, example=1, until=7.0):
 
 
 @pytest.mark.parametrize('stall', [0.025, 0.05])
-def test_a_stall_of_the_host_leaves_the_loop_in_the_band_with_the_default_cap(stall):
+def test_one_clean_stall_leaves_the_loop_in_the_band_with_the_default_cap(stall):
     default = validate(for_example(1))['max_interval']
     assert peak_after_stall(stall, default) < BAND / 2
 

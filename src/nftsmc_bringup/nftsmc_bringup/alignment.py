@@ -14,6 +14,11 @@ __all__ = ['decode_records', 'trace_from_records', 'timing_series', 'loop_timing
 
 
 
+def state_stamps(records, topic='state'):
+    """The distinct stamps (ns) of ``records[topic]``, in order: one per row of a Trace."""
+    return np.array(sorted({stamp for stamp, _, _ in records.get(topic, [])}), dtype=np.int64)
+
+
 def trace_from_records(records, params, meta=None):
     """Build a Trace from ``records[topic] = [(stamp_ns, received_ns, values), ...]``.
 
@@ -22,10 +27,9 @@ def trace_from_records(records, params, meta=None):
     ``params`` gives λ (for ṡ = w - λ s) and the mode: in lockstep t is the
     stamp (sim time from 0), in realtime the time since the plant's run start.
     """
-    states = records.get('state', [])
-    if not states:
+    if not records.get('state'):
         raise ValueError('no state samples')
-    stamps = np.array(sorted({stamp for stamp, _, _ in states}), dtype=np.int64)
+    stamps = state_stamps(records)
     index = {stamp: i for i, stamp in enumerate(stamps)}
     columns = {}
     for topic, (_, names) in FIELDS.items():
@@ -77,8 +81,7 @@ def timing_series(records):
     stamp of its state sample; a command is late if it arrived after the next
     state's stamp.
     """
-    stamps = np.array(sorted({stamp for stamp, _, _ in records.get('state', [])}),
-                      dtype=np.int64)
+    stamps = state_stamps(records)
     arrival = {stamp: received for stamp, received, _ in records.get('diagnostics', [])}
     received = np.array([arrival.get(stamp, -1) for stamp in stamps], dtype=np.int64)
     answered = received >= 0
