@@ -76,8 +76,12 @@ def outages(seen):
 
 def run_then_kill(loop, duration, executable):
     """Start the loop for ``duration`` s, SIGKILL ``executable`` after 3 s; the plant and
-    the wall-clock ns just before the kill."""
-    loop.start_loop('-p', f'duration:={duration}')
+    the wall-clock ns just before the kill.
+
+    restart_after is 5 s, not 1 s: on the slow host the replacement process's start (its
+    imports take a core for seconds) once starved the controller for over 1 s, which then
+    started a new run.  The plant runs on; no gap of its stamps is meant to reset here."""
+    loop.start_loop('-p', f'duration:={duration}', '-p', 'restart_after:=5.0')
     plant = loop.processes[-1]
     wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(3.0), 60, '3 s of loop')
     killed = time.time_ns()
@@ -115,7 +119,7 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
         wait_for(lambda: status.seen[-1]['state'] == 'safe'
                  and loop.monitor.count(io.STATE) - samples_in(3.0) > samples_in(1.0), 20,
                  'the plant to stay safe without a controller')
-        loop.start_node('controller')
+        loop.start_node('controller', '-p', 'restart_after:=5.0')
         wait_for(lambda: status.seen[-1]['state'] == 'running'
                  and status.seen[-1].get('reason') == 'commands back', 60,
                  'commands to come back')
@@ -174,7 +178,7 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
         wait_for(lambda: watch.seen_since(killed, lambda f: f & io.FLAG_NO_ESTIMATE), 10,
                  'the controller to drop the estimate')
         restarted = time.time_ns()
-        loop.start_node('observer')
+        loop.start_node('observer', '-p', 'restart_after:=5.0')
         wait_for(lambda: watch.seen_since(restarted, lambda f: not f & (
             io.FLAG_NO_ESTIMATE | io.FLAG_HELD_ESTIMATE)), 60, 'the estimates to come back')
         wait_for(lambda: plant.poll() is not None, 60, 'the run to end')

@@ -180,7 +180,10 @@ def test_rejected_values_come_back_with_a_reason_and_change_nothing(make_loop):
 
 
 def test_malformed_state_and_command_never_reach_the_actuator(loop):
-    loop.start_loop()
+    # restart_after 5 s, not 1 s: the flood once starved the controller for over a second
+    # on the slow host, a gap after which it rightly started a new run; no bad sample may
+    # start one (checked below: a stale stamp 0 must not, a foreign frame must not)
+    loop.start_loop('-p', 'restart_after:=5.0')
     node = rclpy.create_node('foreign', context=loop.context)
     commands = []
     node.create_subscription(Float64, io.COMMAND, lambda m: commands.append(m.data), 100)
@@ -218,7 +221,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
             command = io.pack(io.DIAGNOSTICS, stamp, (u, 0.0, 0.0, 0.0, 0.0, 0.0))
             command.header.frame_id = frame
             stamped_pub.publish(command)
-        time.sleep(0.002)
+        time.sleep(0.005)         # 13 messages each time: spread so as not to starve the loop
     # 8 s of the plant's own samples (the disturbance topic is the plant's alone)
     wait_for(lambda: loop.monitor.count(io.DISTURBANCE) >= samples_in(8.0), 60, '8 s of loop')
     ours = [u for u in commands if math.isfinite(u)]
@@ -241,7 +244,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     # the x3 the observer did not integrate (it integrates max_interval periods at most):
     # offline a 0.2 s stall at 0.2 s gives 0.80 (13 times the normal peak), back within 10
     # times in 0.26 s (seen in CI: 0.89 in this test)
-    values = realtime_values()
+    values = realtime_values(restart_after=5.0)
     ours, spared = plant_samples(records), excused(trace, records, values)
     normal = offline_run()
     for name in ('d_hat_f', 's_o'):

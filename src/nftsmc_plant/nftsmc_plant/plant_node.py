@@ -16,9 +16,11 @@ stepping.
 """
 import json
 import math
+import time
 import uuid
 
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 
@@ -219,6 +221,16 @@ class PlantNode(Node):
         self.publish_status(
             'safe', reason='no command', silent_ms=silent * 1e3, t=t,
             safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts)
+
+    def drain(self, executor, limit=1.0):
+        """Before the node goes, let every reliable reader acknowledge the last samples: a
+        writer that goes first takes them along, and a recorder that lagged then missed
+        the run's last state (once, on a slow host: 10000 of 10001 lockstep states)."""
+        deadline = time.monotonic() + limit        # in all: a stopped node goes in time
+        for publisher in (self.state_pub, self.disturbance_pub, self.status_pub):
+            left = deadline - time.monotonic()
+            if left <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
+                return
 
     def publish_status(self, state, **fields):
         """plant_status, with the run id in every one: a node that joins late learns the
