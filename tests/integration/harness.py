@@ -71,23 +71,20 @@ def offline_run(example=1):
 
 
 # A realtime run is judged only where the host kept the loop's timing.  A timing fault is a
-# sample at which the plant had waited, or held a command, for longer than max_interval
-# periods: a sample stamped that long after its previous one (the plant's timer stalled, so
-# the host did), or one at which the u it held answered a state that old (observer or
-# controller fell behind; or, in the loss test, three messages in a row were lost, about
-# 0.6 times a run at p = 0.02).  Beyond max_interval the loop is not the sampled loop of the
-# design: observer and controller no longer integrate the interval (SampleClock).  Both are
-# read from the plant's own topics: the stamps of its disturbance topic (which no test
-# publishes on, so neither a foreign state nor a lost state record makes a fault) and the
-# u_held it carries, found among the controller's stamped commands.  The latency seen by the
-# monitor is not used, as it includes the test process's own delays (in the bad-data test
-# 61 of 250 samples up to 86 ms late there, the plant's periods all below 9.5 ms).  On the
-# slow host the faults came in clusters (periods of 12-26 ms at 250 Hz, commands 10-27 ms
-# late) and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s of such
-# a period.  The recovery excused is RECOVERY, or twice the fault if longer.  ‖x‖ must never
-# reach OUTER (20 and 15 times below ‖x(0)‖ of Examples 1 and 2), and JUDGED s of the window
-# (half of a shorter one) must lie outside the excused stretches, so a host that stalls all
-# the time fails the test instead of excusing it.
+# sample of the plant stamped more than max_interval periods after its previous one: the
+# plant's timer stalled, so the host did (observer and controller, in other processes, then
+# answer late too), and beyond max_interval they no longer integrate the interval
+# (SampleClock), so the loop is not the sampled loop of the design.  The plant's samples are
+# the stamps of its disturbance topic, which no test publishes on, so neither a foreign
+# state nor a lost state record makes a fault.  Late commands alone are not faults: on the
+# slow host a command held more than 3 periods old came every few samples (30 in 2 s at
+# 250 Hz), and the loop's own latency is what the tests judge.  On that host stalls came
+# in clusters (periods of 12-26 ms, commands 10-27 ms late) and kicked ‖x‖ to 0.038-0.061;
+# every sample out of BAND came within 0.21 s of a long period.  The recovery excused is
+# RECOVERY, or twice the stall if longer.  ‖x‖ must never reach OUTER (20 and 15 times below
+# ‖x(0)‖ of Examples 1 and 2), and JUDGED s of the window (half of a shorter one) must lie
+# outside the excused stretches, so a host that stalls all the time fails the test instead
+# of excusing it.
 RECOVERY = 0.3
 OUTER = 0.1
 JUDGED = 1.0
@@ -134,11 +131,9 @@ def command_ages(records):
 
 def timing_faults(records, values):
     """Per state sample of ``records`` (in the order of its Trace): the length (ms) of the
-    timing fault there, or 0: a period of the plant, or the age of the command it held,
-    longer than max_interval periods."""
-    limit = values['max_interval'] * 1e3 / values['rate_hz']            # ms
-    period, age = plant_periods(records), command_ages(records)
-    return np.fmax(np.where(period > limit, period, 0.0), np.where(age > limit, age, 0.0))
+    plant's period there if longer than max_interval periods (a stall), else 0."""
+    period = plant_periods(records)
+    return np.where(period > values['max_interval'] * 1e3 / values['rate_hz'], period, 0.0)
 
 
 def excused(trace, records, values):

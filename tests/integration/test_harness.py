@@ -14,7 +14,7 @@ from .harness import (BAND, OUTER, RECOVERY, command_ages, excused, not_converge
 
 VALUES = realtime_values()
 PERIOD_NS = round(1e9 / VALUES['rate_hz'])
-LIMIT_NS = VALUES['max_interval'] * PERIOD_NS       # a longer period or command age: a fault
+LIMIT_NS = VALUES['max_interval'] * PERIOD_NS       # a longer period: a fault
 
 
 def made_up_run(norm, period_ns=None, latency_ns=None, held_back=None):
@@ -150,16 +150,16 @@ def test_plant_samples_are_those_its_disturbance_topic_also_carries():
     assert plant_samples(records).tolist() == [True] * 4 + [False] + [True] * 6
 
 
-def test_the_plant_holding_an_old_command_is_a_fault_as_long_as_its_age():
+def test_the_age_of_the_command_the_plant_held_is_read_but_is_no_fault():
     n = seconds(2.0)
     back = np.ones(n, dtype=int)
-    back[seconds(1.0)] = VALUES['max_interval']             # 3 periods old: no fault
+    back[seconds(1.0)] = VALUES['max_interval']             # 3 periods old
     back[seconds(1.5)] = VALUES['max_interval'] + 2         # 5 periods old
     trace, records = made_up_run(np.zeros(n), held_back=back)
     ages = command_ages(records)
     assert ages[seconds(0.5)] == pytest.approx(PERIOD_NS / 1e6)
     assert ages[seconds(1.0)] == pytest.approx(3 * PERIOD_NS / 1e6)
-    faults = timing_faults(records, VALUES)
-    assert np.flatnonzero(faults).tolist() == [seconds(1.5)]
-    assert faults[seconds(1.5)] == pytest.approx(5 * PERIOD_NS / 1e6)
+    assert ages[seconds(1.5)] == pytest.approx(5 * PERIOD_NS / 1e6)
     assert np.isnan(ages[0])                                 # nothing held yet
+    # the loop's own latency is judged, not excused
+    assert not (timing_faults(records, VALUES) > 0).any()

@@ -183,7 +183,10 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     # restart_after 5 s, not 1 s: the flood once starved the controller for over a second
     # on the slow host, a gap after which it rightly started a new run; no bad sample may
     # start one (checked below: a stale stamp 0 must not, a foreign frame must not)
-    loop.start_loop('-p', 'restart_after:=5.0')
+    # duration: the run ends before the test decodes what it recorded, which took a core
+    # while the loop still ran (72 timing faults in the last 2 s of one run on the slow host)
+    loop.start_loop('-p', 'restart_after:=5.0', '-p', 'duration:=10.0')
+    plant_process = loop.processes[-1]
     node = rclpy.create_node('foreign', context=loop.context)
     commands = []
     node.create_subscription(Float64, io.COMMAND, lambda m: commands.append(m.data), 100)
@@ -222,8 +225,8 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
             command.header.frame_id = frame
             stamped_pub.publish(command)
         time.sleep(0.005)         # 13 messages each time: spread so as not to starve the loop
-    # 8 s of the plant's own samples (the disturbance topic is the plant's alone)
-    wait_for(lambda: loop.monitor.count(io.DISTURBANCE) >= samples_in(8.0), 60, '8 s of loop')
+    wait_for(lambda: plant_process.poll() is not None, 60, 'the 10 s run to end')
+    assert loop.monitor.count(io.DISTURBANCE) >= samples_in(8.0)     # the plant's own topic
     ours = [u for u in commands if math.isfinite(u)]
     assert len(ours) > samples_in(3.0)
     applied = [values[1] for _, _, values in loop.monitor.records()[io.DISTURBANCE]]
