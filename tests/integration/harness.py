@@ -136,10 +136,10 @@ def timing_faults(records, values):
     return np.where(period > values['max_interval'] * 1e3 / values['rate_hz'], period, 0.0)
 
 
-def excused(trace, records, values):
-    """Per sample of ``trace``: within the recovery of a timing fault, RECOVERY s or twice the
-    fault, whichever is longer (a stall is a disturbance as long as itself)."""
-    faults = timing_faults(records, values)
+def excused(trace, faults):
+    """Per sample of ``trace``: within the recovery of a timing fault (``faults``: what
+    timing_faults gives), RECOVERY s or twice the fault, whichever is longer (a stall is a
+    disturbance as long as itself)."""
     spared = np.zeros(trace.t.size, dtype=bool)
     for i in np.flatnonzero(faults):
         spared |= (trace.t >= trace.t[i]) & (
@@ -156,9 +156,9 @@ def not_converged(trace, records, values, since, only=None, band=BAND):
         window &= only
     if not window.any():
         return f'no sample after t = {since:.3f} s'
-    faults = timing_faults(records, values) > 0
-    period, ages = plant_periods(records), command_ages(records)
-    spared = excused(trace, records, values)
+    lengths = timing_faults(records, values)
+    faults, spared = lengths > 0, excused(trace, lengths)
+    period, ages = plant_periods(records), command_ages(records)     # for the message
     judged = window & ~spared
     outside = judged & ~(norm < band)
     settle = settle_time(trace.t, np.where(spared, 0.0, norm), band)

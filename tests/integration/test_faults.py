@@ -131,9 +131,8 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     # noticed after command_timeout: 50 samples sent unanswered, whatever the host did
     # meanwhile; counted from the last command the monitor got, so 49 if it came a period
     # late, 51 if the kill cut the last one off before the plant got it; in wall time not
-    # before 0.9 of 50
-    # periods and, if the plant's timer kept time, within 50 periods plus the wake-up slack
-    # (a stall of the plant once stretched them to 1.27 s)
+    # before 0.9 of 50 periods and, if the plant's timer kept time, within 50 periods plus
+    # the wake-up slack (a stall of the plant once stretched them to 1.27 s)
     records = loop.monitor.records()
     model_time = {stamp: v[2] for stamp, _, v in records[io.DISTURBANCE]}
     last = max(model_time[stamp] for stamp, _, _ in records[io.DIAGNOSTICS]

@@ -139,7 +139,7 @@ def test_a_long_stall_is_excused_for_twice_its_length():
     periods[seconds(1.0)] = 400_000_000                 # 0.4 s: excused for 0.8 s
     trace, records = made_up_run(norm, period_ns=periods)
     at = trace.t[seconds(1.0)]
-    spared = excused(trace, records, VALUES)
+    spared = excused(trace, timing_faults(records, VALUES))
     assert spared[(trace.t >= at) & (trace.t <= at + 0.79)].all()
     assert not spared[(trace.t > at + 0.81) | (trace.t < at)].any()
 

@@ -24,7 +24,7 @@ from nftsmc_ros import interface as io
 
 from .harness import (RATE_HZ, ROOT, excused, job_environment, main_job, not_converged,
                       offline_run, plant_samples, realtime_values, run_main_job, samples_in,
-                      settle_deadline, wait_for)
+                      settle_deadline, timing_faults, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -248,7 +248,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     # offline a 0.2 s stall at 0.2 s gives 0.80 (13 times the normal peak), back within 10
     # times in 0.26 s (seen in CI: 0.89 in this test)
     values = realtime_values(restart_after=5.0)
-    ours, spared = plant_samples(records), excused(trace, records, values)
+    ours, spared = plant_samples(records), excused(trace, timing_faults(records, values))
     normal = offline_run()
     for name in ('d_hat_f', 's_o'):
         peak, size = np.max(np.abs(normal[name])), np.abs(trace[name])
