@@ -2,15 +2,15 @@
 
 No processes: a run here is a list of state stamps, the arrival of each command, the
 command the plant held at each sample and a ‖x‖ per sample, so every way the criterion can
-say no is shown to say it.
+say no (or, raising HostTooBusy, that it cannot tell) is shown to say it.
 """
 import numpy as np
 import pytest
 
 from nftsmc_core.sim import SIGNALS, Trace
 
-from .harness import (BAND, OUTER, RECOVERY, command_ages, excused, not_converged,
-                      plant_samples, realtime_values, timing_faults)
+from .harness import (BAND, LAG, OUTER, RECOVERY, HostTooBusy, command_ages, excused,
+                      not_converged, plant_samples, realtime_values, timing_faults)
 
 VALUES = realtime_values()
 PERIOD_NS = round(1e9 / VALUES['rate_hz'])
@@ -92,7 +92,19 @@ def test_a_host_that_breaks_the_timing_all_the_time_fails_rather_than_excusing()
     periods = np.full(n, PERIOD_NS)
     periods[::seconds(0.2)] = 2 * LIMIT_NS       # a stall every 0.2 s
     trace, records = made_up_run(np.full(n, 2.0 * BAND), period_ns=periods)
-    assert 'too often to tell' in not_converged(trace, records, VALUES, 1.0)
+    with pytest.raises(HostTooBusy, match='too often to tell'):
+        not_converged(trace, records, VALUES, 1.0)
+
+
+def test_a_real_miss_is_reported_even_where_the_host_was_too_busy_to_tell():
+    # one sample out of BAND outside every recovery: a failure, not a rerun
+    n = seconds(4.0)
+    periods = np.full(n, PERIOD_NS)
+    periods[seconds(1.5)::seconds(0.2)] = 2 * LIMIT_NS      # 0.5 s of the window judged
+    norm = np.full(n, 0.5 * BAND)
+    norm[seconds(1.2)] = 1.5 * BAND
+    trace, records = made_up_run(norm, period_ns=periods)
+    assert 'none in the recovery' in not_converged(trace, records, VALUES, 1.0)
 
 
 @pytest.mark.parametrize('norm', [np.nan, 1.0])
@@ -150,16 +162,32 @@ def test_plant_samples_are_those_its_disturbance_topic_also_carries():
     assert plant_samples(records).tolist() == [True] * 4 + [False] + [True] * 6
 
 
-def test_the_age_of_the_command_the_plant_held_is_read_but_is_no_fault():
+def test_a_command_held_more_than_lag_periods_old_is_a_fault_one_lag_old_is_not():
     n = seconds(2.0)
     back = np.ones(n, dtype=int)
-    back[seconds(1.0)] = VALUES['max_interval']             # 3 periods old
-    back[seconds(1.5)] = VALUES['max_interval'] + 2         # 5 periods old
+    back[seconds(0.8)] = VALUES['max_interval']             # 3 periods old
+    back[seconds(1.0)] = LAG                                # the oldest that is no fault
+    back[seconds(1.5)] = LAG + 1
     trace, records = made_up_run(np.zeros(n), held_back=back)
     ages = command_ages(records)
     assert ages[seconds(0.5)] == pytest.approx(PERIOD_NS / 1e6)
-    assert ages[seconds(1.0)] == pytest.approx(3 * PERIOD_NS / 1e6)
-    assert ages[seconds(1.5)] == pytest.approx(5 * PERIOD_NS / 1e6)
+    assert ages[seconds(0.8)] == pytest.approx(3 * PERIOD_NS / 1e6)
+    assert ages[seconds(1.5)] == pytest.approx((LAG + 1) * PERIOD_NS / 1e6)
     assert np.isnan(ages[0])                                 # nothing held yet
-    # the loop's own latency is judged, not excused
-    assert not (timing_faults(records, VALUES) > 0).any()
+    faults = timing_faults(records, VALUES)
+    assert np.flatnonzero(faults).tolist() == [seconds(1.5)]
+    assert faults[seconds(1.5)] == pytest.approx(ages[seconds(1.5)])
+
+
+def test_a_kick_after_the_loop_fell_behind_is_excused_for_recovery():
+    # the plant kept time (no long period) but held a command LAG + 2 periods old
+    n = seconds(4.0)
+    back = np.ones(n, dtype=int)
+    back[seconds(2.0)] = LAG + 2
+    norm = np.full(n, 0.5 * BAND)
+    norm[seconds(2.0) + 10] = 2.0 * BAND
+    trace, records = made_up_run(norm, held_back=back)
+    assert not_converged(trace, records, VALUES, 1.0) is None
+    norm[seconds(2.0) - 1] = 2.0 * BAND                      # before it: not excused
+    trace, records = made_up_run(norm, held_back=back)
+    assert 'none in the recovery' in not_converged(trace, records, VALUES, 1.0)
