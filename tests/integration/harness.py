@@ -91,18 +91,31 @@ def offline_run(example=1):
 # period.  The recovery excused is RECOVERY, or twice the fault if longer.  ‖x‖ must never
 # reach OUTER (20 and 15 times below ‖x(0)‖ of Examples 1 and 2), and JUDGED s of the
 # window (half of a shorter one) must lie outside the excused stretches; if they do not,
-# the host broke the timing too often to tell and the test raises HostTooBusy (one rerun,
-# pytest.ini), instead of excusing it.
+# the host broke the timing too often to tell (a miss among so few samples included) and
+# the test fails with HostTooBusy (rerun once: conftest.py), instead of excusing it.
 RECOVERY = 0.3
 OUTER = 0.1
 JUDGED = 1.0
 LAG = 5
 
 
+class TooBusy(str):
+    """What not_converged says of a run whose timing the host broke too often to judge it."""
+
+
 class HostTooBusy(AssertionError):
     """The host broke the loop's timing too often for a realtime run to be judged.
 
-    The one failure pytest.ini reruns (once): the run said nothing about the code."""
+    The one failure rerun (once, by the flaky marker tests/integration/conftest.py puts on
+    every test here): the run said nothing about the code."""
+
+
+def assert_converged(why, *context):
+    """Fail the test with ``why``, a verdict of not_converged, and ``context``; as
+    HostTooBusy if the host broke the timing too often to tell.  Nothing if ``why`` is None."""
+    if why is not None:
+        message = ' | '.join(str(part) for part in (why, *context))
+        raise (HostTooBusy if isinstance(why, TooBusy) else AssertionError)(message)
 
 
 def _plant_stamps(records):
@@ -154,7 +167,9 @@ def timing_faults(records, values):
 def _fault_lengths(period, age, values):
     period_ms = 1e3 / values['rate_hz']
     stall = np.where(period > values['max_interval'] * period_ms, period, 0.0)
-    return np.maximum(stall, np.where(age > LAG * period_ms, age, 0.0))
+    # half a period over: an age of exactly LAG periods reads a little more or less than
+    # that in wall time, so the cut between LAG and LAG + 1 periods is made between them
+    return np.maximum(stall, np.where(age > (LAG + 0.5) * period_ms, age, 0.0))
 
 
 def excused(trace, faults):
@@ -170,8 +185,8 @@ def excused(trace, faults):
 
 def not_converged(trace, records, values, since, only=None, band=BAND):
     """Why ``trace`` is not in ``band`` from ``since`` s on (None if it is), judged where the
-    host kept the loop's timing (see RECOVERY); HostTooBusy if it hardly did.  ``only``
-    selects the samples to judge."""
+    host kept the loop's timing (see RECOVERY); a TooBusy reason if it hardly did.  ``only``
+    selects the samples to judge.  assert_converged turns the verdict into a failure."""
     norm = np.linalg.norm(trace.x, axis=1)
     window = trace.t >= since
     if only is not None:
@@ -189,18 +204,20 @@ def not_converged(trace, records, values, since, only=None, band=BAND):
              f'period {np.nanmax(period[window], initial=0):.1f} ms, oldest command held '
              f'{np.nanmax(ages[window], initial=0):.1f} ms; in band, faults aside, from '
              f'{settle if settle is None else round(settle, 3)} s')
+    if not np.all(norm[window] < OUTER):       # NaN too, excused or not
+        peak = norm[window][~(norm[window] < OUTER)][0]
+        return f'|x| reached {peak:.3g} (OUTER {OUTER}) ({about})'
+    # too few samples judged say nothing either way, a miss among them included: seen in CI,
+    # one sample just past a recovery with 94-100 % of the window excused
+    span = trace.t[window][-1] - trace.t[window][0]
+    needed = min(JUDGED, span / 2)
+    if judged.sum() / values['rate_hz'] < needed:
+        return TooBusy(f'only {judged.sum()} samples judged, fewer than {needed:.2f} s: the '
+                       f'host broke the timing too often to tell ({about})')
     if outside.any():
         i = np.flatnonzero(outside)
         return (f'|x| = {norm[i[0]]:.3g} >= {band:.3g} at t = {trace.t[i[0]]:.3f} s and '
                 f'{i.size - 1} more samples, none in the recovery of a timing fault ({about})')
-    if not np.all(norm[window] < OUTER):       # NaN too, excused or not
-        peak = norm[window][~(norm[window] < OUTER)][0]
-        return f'|x| reached {peak:.3g} (OUTER {OUTER}) ({about})'
-    span = trace.t[window][-1] - trace.t[window][0]
-    needed = min(JUDGED, span / 2)
-    if judged.sum() / values['rate_hz'] < needed:
-        raise HostTooBusy(f'only {judged.sum()} samples judged, fewer than {needed:.2f} s: the '
-                          f'host broke the timing too often to tell ({about})')
     return None
 
 

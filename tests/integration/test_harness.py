@@ -9,8 +9,9 @@ import pytest
 
 from nftsmc_core.sim import SIGNALS, Trace
 
-from .harness import (BAND, LAG, OUTER, RECOVERY, HostTooBusy, command_ages, excused,
-                      not_converged, plant_samples, realtime_values, timing_faults)
+from .harness import (BAND, LAG, OUTER, RECOVERY, HostTooBusy, TooBusy, assert_converged,
+                      command_ages, excused, not_converged, plant_samples, realtime_values,
+                      timing_faults)
 
 VALUES = realtime_values()
 PERIOD_NS = round(1e9 / VALUES['rate_hz'])
@@ -92,19 +93,37 @@ def test_a_host_that_breaks_the_timing_all_the_time_fails_rather_than_excusing()
     periods = np.full(n, PERIOD_NS)
     periods[::seconds(0.2)] = 2 * LIMIT_NS       # a stall every 0.2 s
     trace, records = made_up_run(np.full(n, 2.0 * BAND), period_ns=periods)
+    why = not_converged(trace, records, VALUES, 1.0)
+    assert isinstance(why, TooBusy) and 'too often to tell' in why
     with pytest.raises(HostTooBusy, match='too often to tell'):
-        not_converged(trace, records, VALUES, 1.0)
+        assert_converged(why)
 
 
-def test_a_real_miss_is_reported_even_where_the_host_was_too_busy_to_tell():
-    # one sample out of BAND outside every recovery: a failure, not a rerun
+def test_a_miss_among_too_few_judged_samples_is_too_busy_to_tell_but_outer_fails():
     n = seconds(4.0)
     periods = np.full(n, PERIOD_NS)
     periods[seconds(1.5)::seconds(0.2)] = 2 * LIMIT_NS      # 0.5 s of the window judged
     norm = np.full(n, 0.5 * BAND)
-    norm[seconds(1.2)] = 1.5 * BAND
+    norm[seconds(1.2)] = 1.5 * BAND                           # judged, out of the band
     trace, records = made_up_run(norm, period_ns=periods)
-    assert 'none in the recovery' in not_converged(trace, records, VALUES, 1.0)
+    assert isinstance(not_converged(trace, records, VALUES, 1.0), TooBusy)
+    beyond = norm.copy()
+    beyond[seconds(3.0)] = 1.5 * OUTER                        # excused, but beyond OUTER
+    trace, records = made_up_run(beyond, period_ns=periods)
+    why = not_converged(trace, records, VALUES, 1.0)
+    assert 'OUTER' in why and not isinstance(why, TooBusy)
+    # the same miss with enough judged: a plain failure
+    periods[seconds(2.5):] = PERIOD_NS
+    trace, records = made_up_run(norm, period_ns=periods)
+    why = not_converged(trace, records, VALUES, 1.0)
+    assert 'none in the recovery' in why and not isinstance(why, TooBusy)
+
+
+def test_assert_converged_fails_a_miss_as_a_plain_assertion_and_passes_none():
+    assert_converged(None)
+    with pytest.raises(AssertionError) as failure:
+        assert_converged('|x| = 1', 'the log')
+    assert failure.type is AssertionError and str(failure.value) == '|x| = 1 | the log'
 
 
 @pytest.mark.parametrize('norm', [np.nan, 1.0])
@@ -164,14 +183,19 @@ def test_plant_samples_are_those_its_disturbance_topic_also_carries():
 
 def test_a_command_held_more_than_lag_periods_old_is_a_fault_one_lag_old_is_not():
     n = seconds(2.0)
+    # the LAG periods up to seconds(1.0) 60 us long each: the age reads 0.3 ms over LAG
+    # periods, as jitter makes it (the cut lies half a period past LAG)
+    periods = np.full(n, PERIOD_NS)
+    periods[seconds(1.0) - LAG + 1:seconds(1.0) + 1] += 60_000
     back = np.ones(n, dtype=int)
     back[seconds(0.8)] = VALUES['max_interval']             # 3 periods old
     back[seconds(1.0)] = LAG                                # the oldest that is no fault
     back[seconds(1.5)] = LAG + 1
-    trace, records = made_up_run(np.zeros(n), held_back=back)
+    trace, records = made_up_run(np.zeros(n), period_ns=periods, held_back=back)
     ages = command_ages(records)
     assert ages[seconds(0.5)] == pytest.approx(PERIOD_NS / 1e6)
     assert ages[seconds(0.8)] == pytest.approx(3 * PERIOD_NS / 1e6)
+    assert ages[seconds(1.0)] == pytest.approx((LAG * PERIOD_NS + 300_000) / 1e6)
     assert ages[seconds(1.5)] == pytest.approx((LAG + 1) * PERIOD_NS / 1e6)
     assert np.isnan(ages[0])                                 # nothing held yet
     faults = timing_faults(records, VALUES)

@@ -22,9 +22,9 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, ROOT, excused, job_environment, main_job, not_converged,
-                      offline_run, plant_samples, realtime_values, run_main_job, samples_in,
-                      settle_deadline, timing_faults, wait_for)
+from .harness import (RATE_HZ, ROOT, assert_converged, excused, job_environment, main_job,
+                      not_converged, offline_run, plant_samples, realtime_values, run_main_job,
+                      samples_in, settle_deadline, timing_faults, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -56,7 +56,7 @@ def test_bare_nodes_converge_in_realtime_within_1_5_s_of_offline(loop):
     values = realtime_values()
     trace, records = recorded_trace(loop, values, with_records=True)
     why = not_converged(trace, records, values, settle_deadline(1))
-    assert why is None, (why, loop.log('plant'))
+    assert_converged(why, loop.log('plant'))
 
 
 def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
@@ -65,7 +65,7 @@ def test_example2_parameter_file_converges_in_realtime(loop, tmp_path):
     trace, records = recorded_trace(loop, values, with_records=True)
     trace.to_csv(tmp_path / 'trace.csv')        # kept by pytest for a failure's post-mortem
     why = not_converged(trace, records, values, settle_deadline(2))
-    assert why is None, why
+    assert_converged(why)
 
 
 def read_trace_csv(path):
@@ -97,7 +97,7 @@ def test_composed_main_job_converges_in_realtime(tmp_path):
     assert document['loop']['samples'] > 0.875 * samples_in(8.0), stdout
     run = load_run(out / 'bag')
     why = not_converged(run.trace, run.records, run.params, settle_deadline(1))
-    assert why is None, (why, stdout)
+    assert_converged(why, stdout)
     assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
 
 
@@ -255,7 +255,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
         assert np.nanmax(size[ours & ~spared]) < 10.0 * peak, (name, peak)
         assert np.nanmax(size[ours]) < 100.0 * peak, (name, peak)
     why = not_converged(trace, records, values, trace.t[ours][-1] - 2.0, only=ours)
-    assert why is None, f'the loop did not converge: {why}'
+    assert_converged(why)
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')
     assert 'ignoring a state sample with non-finite' in loop.log('observer')

@@ -14,7 +14,7 @@ import pytest
 from nftsmc_bringup.analysis import load_run
 from nftsmc_ros import interface as io
 
-from .harness import not_converged, run_main_job, settle_deadline
+from .harness import assert_converged, not_converged, run_main_job, settle_deadline
 
 pytestmark = pytest.mark.integration
 
@@ -38,7 +38,7 @@ def test_best_effort_loop_with_injected_loss_converges_within_10_s(tmp_path):
     run = load_run(out / 'bag')
     # in BAND from the lossless offline settle + 1.5 s (5.4 s), within the 10 s
     why = not_converged(run.trace, run.records, run.params, settle_deadline(1))
-    assert why is None, (why, stdout)
+    assert_converged(why, stdout)
     states = run.records[io.STATE]
     commands = {stamp: values[0] for stamp, _, values in run.records[io.DIAGNOSTICS]}
     # the loss happened: an answered sample needs its state at both nodes and the estimate

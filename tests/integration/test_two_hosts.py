@@ -15,8 +15,8 @@ from nftsmc_bringup.analysis import load_run
 from nftsmc_bringup.run import prepare_node_process
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, executable, new_domain, not_converged, sourced_environment,
-                      stop, wait_for)
+from .harness import (RATE_HZ, assert_converged, executable, new_domain, not_converged,
+                      sourced_environment, stop, wait_for)
 from .netns import TwoHosts, tag
 
 pytestmark = pytest.mark.integration
@@ -99,4 +99,4 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
     applied_after = {u for t, u in held if t >= back[0]['t']}
     assert not stale & applied_after, stale & applied_after
     why = not_converged(run.trace, run.records, run.params, DURATION - 2.0)
-    assert why is None, why
+    assert_converged(why)

@@ -53,9 +53,11 @@ def _peak(max_interval, example, until, stall=None, freeze=0.0):
     x = tuple(float(v) for v in plant.x0)
     observer.reset(x[2])
     controller.reset()
-    ns, t, stalled, peak, u = 0, 0.0, False, 0.0, 0.0
-    while t <= until:
-        t = ns / 1e9
+    ns, stalled, peak, u = 0, False, 0.0, 0.0
+    while True:
+        t = ns / 1e9                      # SampleClock's t too: the run starts at 0
+        if t > until:
+            return peak
         if not STALL_AT <= t < STALL_AT + freeze - 1e-9:
             t, dt = clock.advance(ns)
             estimate = observer.estimate(t, x, dt)
@@ -70,7 +72,6 @@ def _peak(max_interval, example, until, stall=None, freeze=0.0):
         substeps = max(1, math.ceil(values['substeps'] * span * RATE_HZ))
         x = tuple(float(v) for v in rk4_zoh(plant, t, x, u, span, substeps))
         ns += round(span * 1e9)
-    return peak
 
 
 @pytest.mark.parametrize('stall', [0.025, 0.05])
@@ -90,13 +91,13 @@ def test_the_stall_happened_the_capped_loop_feels_it():
     assert peak_after_stall(0.025, 3.0) > 1.2 * peak_after_stall(1.0 / RATE_HZ, 3.0)
 
 
-def test_a_freeze_within_the_excused_lag_stays_in_half_the_band():
-    # commands up to LAG (5) periods old, i.e. frozen for 4 periods past the design's one:
-    # measured 0.0126 (16 ms) against 0.0073 without a freeze
+def test_a_freeze_short_of_a_lag_fault_stays_in_half_the_band():
+    # commands up to LAG (5) periods old, i.e. frozen for 4 periods past the design's one,
+    # are judged, not excused: measured 0.0126 (16 ms) against 0.0073 without a freeze
     assert peak_after_freeze((LAG - 1) / RATE_HZ) < BAND / 2
 
 
 def test_a_longer_freeze_costs_more_of_the_band():
     # measured 0.0245 at 40 ms and 0.036 at 60 ms: why a command that old is a fault
-    assert peak_after_freeze(0.040) > 0.75 * BAND > peak_after_freeze(0.016)
+    assert peak_after_freeze(0.040) > 0.75 * BAND
     assert peak_after_freeze(0.060) > BAND
