@@ -172,15 +172,22 @@ def _fault_lengths(period, age, values):
     return np.maximum(stall, np.where(age > (LAG + 0.5) * period_ms, age, 0.0))
 
 
-def excused(trace, faults):
-    """Per sample of ``trace``: within the recovery of a timing fault (``faults``: what
-    timing_faults gives), RECOVERY s or twice the fault, whichever is longer (a stall is a
-    disturbance as long as itself)."""
-    spared = np.zeros(trace.t.size, dtype=bool)
+def excused(t, faults):
+    """Per sample at times ``t`` (s; a Trace's t): within the recovery of a timing fault
+    (``faults``: what timing_faults gives), RECOVERY s or twice the fault, whichever is
+    longer (a stall is a disturbance as long as itself)."""
+    spared = np.zeros(t.size, dtype=bool)
     for i in np.flatnonzero(faults):
-        spared |= (trace.t >= trace.t[i]) & (
-            trace.t <= trace.t[i] + max(RECOVERY, 2e-3 * faults[i]))
+        spared |= (t >= t[i]) & (t <= t[i] + max(RECOVERY, 2e-3 * faults[i]))
     return spared
+
+
+def judged_stamps(records, values):
+    """The stamps of the state samples of ``records`` outside every recovery of a timing
+    fault: where a realtime test may judge what the loop did, flags as well as ‖x‖."""
+    stamps = state_stamps(records)
+    spared = excused((stamps - stamps[:1].sum()) / 1e9, timing_faults(records, values))
+    return set(stamps[~spared].tolist())
 
 
 def not_converged(trace, records, values, since, only=None, band=BAND):
@@ -195,7 +202,7 @@ def not_converged(trace, records, values, since, only=None, band=BAND):
         return f'no sample after t = {since:.3f} s'
     period, ages = plant_periods(records), command_ages(records)
     lengths = _fault_lengths(period, ages, values)
-    faults, spared = lengths > 0, excused(trace, lengths)
+    faults, spared = lengths > 0, excused(trace.t, lengths)
     judged = window & ~spared
     outside = judged & ~(norm < band)
     settle = settle_time(trace.t, np.where(spared, 0.0, norm), band)

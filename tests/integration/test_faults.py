@@ -18,8 +18,8 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, assert_converged, not_converged, offline_run, realtime_values,
-                      samples_in, wait_for)
+from .harness import (RATE_HZ, TooBusy, assert_converged, judged_stamps, not_converged,
+                      offline_run, realtime_values, samples_in, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -194,7 +194,6 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     # commands kept coming while the observer was down: the plant never went safe for long
     assert all(after and after['t'] - safe['t'] < 0.2 for safe, after in outages(status.seen))
     rows = watch.in_order()
-    flags = [f for _, f in rows]
     after_kill = [row for row in rows if row[0] >= killed]
     none_at = next(stamp for stamp, f in after_kill if f & io.FLAG_NO_ESTIMATE)
     held_at = None                 # start of the run of held estimates that led to it
@@ -207,8 +206,14 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     held_for = (none_at - held_at) / 1e9 * RATE_HZ
     assert 48.0 <= held_for <= 53.0, held_for
     # recovered: over the last second the estimate was the observer's again; a stall may
-    # hold it for a few periods there too, as in normal running (seen: 5 samples at 1 kHz)
-    last = flags[-samples_in(1.0):]
+    # hold it for a few periods there too, as in normal running (seen: 5 samples at 1 kHz),
+    # judged outside the recoveries of timing faults (CI saw 65 of 250 held on a host that
+    # broke the timing 65 times in the last 2 s)
+    judged = judged_stamps(loop.monitor.records(), realtime_values())
+    last = [f for stamp, f in rows[-samples_in(1.0):] if stamp in judged]
+    if len(last) < samples_in(0.5):
+        assert_converged(TooBusy(f'{len(last)} of the last {samples_in(1.0)} samples outside '
+                                 'the recoveries of timing faults: too few to tell'))
     assert not any(f & io.FLAG_NO_ESTIMATE for f in last), 'still running without estimates'
     assert sum(bool(f & io.FLAG_HELD_ESTIMATE) for f in last) <= 0.02 * len(last), 'held'
     _, why = converged_again(loop, realtime_values())

@@ -10,8 +10,8 @@ import pytest
 from nftsmc_core.sim import SIGNALS, Trace
 
 from .harness import (BAND, LAG, OUTER, RECOVERY, HostTooBusy, TooBusy, assert_converged,
-                      command_ages, excused, not_converged, plant_samples, realtime_values,
-                      timing_faults)
+                      command_ages, excused, judged_stamps, not_converged, plant_samples,
+                      realtime_values, timing_faults)
 
 VALUES = realtime_values()
 PERIOD_NS = round(1e9 / VALUES['rate_hz'])
@@ -170,7 +170,7 @@ def test_a_long_stall_is_excused_for_twice_its_length():
     periods[seconds(1.0)] = 400_000_000                 # 0.4 s: excused for 0.8 s
     trace, records = made_up_run(norm, period_ns=periods)
     at = trace.t[seconds(1.0)]
-    spared = excused(trace, timing_faults(records, VALUES))
+    spared = excused(trace.t, timing_faults(records, VALUES))
     assert spared[(trace.t >= at) & (trace.t <= at + 0.79)].all()
     assert not spared[(trace.t > at + 0.81) | (trace.t < at)].any()
 
@@ -215,3 +215,16 @@ def test_a_kick_after_the_loop_fell_behind_is_excused_for_recovery():
     norm[seconds(2.0) - 1] = 2.0 * BAND                      # before it: not excused
     trace, records = made_up_run(norm, held_back=back)
     assert 'none in the recovery' in not_converged(trace, records, VALUES, 1.0)
+
+
+def test_judged_stamps_are_the_states_outside_every_recovery():
+    norm = np.zeros(seconds(3.0))
+    periods = np.full(norm.size, PERIOD_NS)
+    periods[seconds(1.0)] = 2 * LIMIT_NS
+    trace, records = made_up_run(norm, period_ns=periods)
+    stamps = [stamp for stamp, _, _ in records['state']]
+    judged = judged_stamps(records, VALUES)
+    spared = excused(trace.t, timing_faults(records, VALUES))
+    assert judged == {s for s, out in zip(stamps, spared) if not out}
+    assert stamps[seconds(1.0)] not in judged and stamps[seconds(1.0) - 1] in judged
+    assert len(judged) == norm.size - spared.sum() and 0 < spared.sum() < norm.size

@@ -22,9 +22,9 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, ROOT, assert_converged, excused, job_environment, main_job,
-                      not_converged, offline_run, plant_samples, realtime_values, run_main_job,
-                      samples_in, settle_deadline, timing_faults, wait_for)
+from .harness import (RATE_HZ, ROOT, TooBusy, assert_converged, excused, job_environment,
+                      main_job, not_converged, offline_run, plant_samples, realtime_values,
+                      run_main_job, samples_in, settle_deadline, timing_faults, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -94,7 +94,11 @@ def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path, example
 def test_composed_main_job_converges_in_realtime(tmp_path):
     out, stdout = run_main_job(tmp_path, '--composed', '--duration', '8')
     document = json.loads((out / 'metrics.json').read_text())
-    assert document['loop']['samples'] > 0.875 * samples_in(8.0), stdout
+    # one process for the three nodes: a host too slow for that at this rate (CI saw 1588
+    # of 2000) cannot judge the loop
+    if not document['loop']['samples'] > 0.875 * samples_in(8.0):
+        assert_converged(TooBusy(f"{document['loop']['samples']} samples in 8 s, fewer than "
+                                 f'{0.875 * samples_in(8.0):g}'), stdout)
     run = load_run(out / 'bag')
     why = not_converged(run.trace, run.records, run.params, settle_deadline(1))
     assert_converged(why, stdout)
@@ -226,7 +230,11 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
             stamped_pub.publish(command)
         time.sleep(0.005)         # 13 messages each time: spread so as not to starve the loop
     wait_for(lambda: plant_process.poll() is not None, 60, 'the 10 s run to end')
-    assert loop.monitor.count(io.DISTURBANCE) >= samples_in(8.0)     # the plant's own topic
+    # the plant's own topic: a plant its host starved of 2 s of its 10 s (CI saw 1350 of
+    # 2500 samples) leaves too little to judge
+    if loop.monitor.count(io.DISTURBANCE) < samples_in(8.0):
+        assert_converged(TooBusy(f'the plant sent {loop.monitor.count(io.DISTURBANCE)} samples '
+                                 f'in its 10 s run, fewer than {samples_in(8.0)}'))
     ours = [u for u in commands if math.isfinite(u)]
     assert len(ours) > samples_in(3.0)
     applied = [values[1] for _, _, values in loop.monitor.records()[io.DISTURBANCE]]
@@ -248,7 +256,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     # offline a 0.2 s stall at 0.2 s gives 0.80 (13 times the normal peak), back within 10
     # times in 0.26 s (seen in CI: 0.89 in this test)
     values = realtime_values(restart_after=5.0)
-    ours, spared = plant_samples(records), excused(trace, timing_faults(records, values))
+    ours, spared = plant_samples(records), excused(trace.t, timing_faults(records, values))
     normal = offline_run()
     for name in ('d_hat_f', 's_o'):
         peak, size = np.max(np.abs(normal[name])), np.abs(trace[name])
