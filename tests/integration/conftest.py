@@ -10,7 +10,7 @@ HERE = pathlib.Path(__file__).parent
 def pytest_collection_modifyitems(config, items):
     """Every test here runs once more if (and only if) it failed with HostTooBusy: the host
     broke the loop's timing too often to judge the run (harness.not_converged).  Reruns show
-    as R, with their tracebacks (pytest.ini); five in a suite at most; none under --pdb,
+    as R, with their tracebacks (pytest.ini); eight in a suite at most; none under --pdb,
     which the plugin refuses to combine with reruns."""
     if config.option.usepdb:
         return
