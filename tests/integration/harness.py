@@ -89,12 +89,15 @@ def offline_run(example=1):
 # On the slow host faults came in clusters (periods of 12-26 ms, commands 10-27 ms late)
 # and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s of a long
 # period.  The recovery excused is RECOVERY, or twice the fault if longer.  ‖x‖ must never
-# reach OUTER (20 and 15 times below ‖x(0)‖ of Examples 1 and 2), and JUDGED s of the
-# window (half of a shorter one) must lie outside the excused stretches; if they do not,
-# the host broke the timing too often to tell (a miss among so few samples included) and
-# the test fails with HostTooBusy (rerun once: conftest.py), instead of excusing it.
+# reach DIVERGED (NaN neither), and JUDGED s of the window (half of a shorter one) must lie
+# outside the excused stretches; if they do not, the host broke the timing too often to
+# tell (a miss among so few samples included, or a kick beyond OUTER) and the test fails
+# with HostTooBusy (rerun once: conftest.py), instead of excusing it.  Where enough is
+# judged, ‖x‖ must never reach OUTER (20 and 15 times below ‖x(0)‖ of Examples 1 and 2),
+# excused or not.  DIVERGED is a quarter and a third of ‖x(0)‖.
 RECOVERY = 0.3
 OUTER = 0.1
+DIVERGED = 0.5
 JUDGED = 1.0
 LAG = 5
 
@@ -211,16 +214,21 @@ def not_converged(trace, records, values, since, only=None, band=BAND):
              f'period {np.nanmax(period[window], initial=0):.1f} ms, oldest command held '
              f'{np.nanmax(ages[window], initial=0):.1f} ms; in band, faults aside, from '
              f'{settle if settle is None else round(settle, 3)} s')
-    if not np.all(norm[window] < OUTER):       # NaN too, excused or not
-        peak = norm[window][~(norm[window] < OUTER)][0]
-        return f'|x| reached {peak:.3g} (OUTER {OUTER}) ({about})'
-    # too few samples judged say nothing either way, a miss among them included: seen in CI,
-    # one sample just past a recovery with 94-100 % of the window excused
+    if not np.all(norm[window] < DIVERGED):    # NaN too: never the host's
+        peak = norm[window][~(norm[window] < DIVERGED)][0]
+        return f'|x| reached {peak:.3g}: diverged (DIVERGED {DIVERGED}) ({about})'
+    # too few samples judged say nothing either way, a miss or a kick beyond OUTER among
+    # them included: seen in CI, one sample just past a recovery with 94-100 % of the
+    # window excused, and 0.102-0.107 with 66-90 % excused (periods up to 45 ms, commands
+    # up to 69 ms old)
     span = trace.t[window][-1] - trace.t[window][0]
     needed = min(JUDGED, span / 2)
     if judged.sum() / values['rate_hz'] < needed:
         return TooBusy(f'only {judged.sum()} samples judged, fewer than {needed:.2f} s: the '
                        f'host broke the timing too often to tell ({about})')
+    if not np.all(norm[window] < OUTER):       # excused or not
+        peak = norm[window][~(norm[window] < OUTER)][0]
+        return f'|x| reached {peak:.3g} (OUTER {OUTER}) ({about})'
     if outside.any():
         i = np.flatnonzero(outside)
         return (f'|x| = {norm[i[0]]:.3g} >= {band:.3g} at t = {trace.t[i[0]]:.3f} s and '

@@ -9,9 +9,9 @@ import pytest
 
 from nftsmc_core.sim import SIGNALS, Trace
 
-from .harness import (BAND, LAG, OUTER, RECOVERY, HostTooBusy, TooBusy, assert_converged,
-                      command_ages, excused, judged_stamps, not_converged, plant_samples,
-                      realtime_values, timing_faults)
+from .harness import (BAND, DIVERGED, LAG, OUTER, RECOVERY, HostTooBusy, TooBusy,
+                      assert_converged, command_ages, excused, judged_stamps, not_converged,
+                      plant_samples, realtime_values, timing_faults)
 
 VALUES = realtime_values()
 PERIOD_NS = round(1e9 / VALUES['rate_hz'])
@@ -99,7 +99,7 @@ def test_a_host_that_breaks_the_timing_all_the_time_fails_rather_than_excusing()
         assert_converged(why)
 
 
-def test_a_miss_among_too_few_judged_samples_is_too_busy_to_tell_but_outer_fails():
+def test_a_miss_or_a_kick_past_outer_among_too_few_judged_is_too_busy_to_tell_not_nan():
     n = seconds(4.0)
     periods = np.full(n, PERIOD_NS)
     periods[seconds(1.5)::seconds(0.2)] = 2 * LIMIT_NS      # 0.5 s of the window judged
@@ -108,10 +108,14 @@ def test_a_miss_among_too_few_judged_samples_is_too_busy_to_tell_but_outer_fails
     trace, records = made_up_run(norm, period_ns=periods)
     assert isinstance(not_converged(trace, records, VALUES, 1.0), TooBusy)
     beyond = norm.copy()
-    beyond[seconds(3.0)] = 1.5 * OUTER                        # excused, but beyond OUTER
+    beyond[seconds(3.0)] = 1.5 * OUTER                        # excused, beyond OUTER
     trace, records = made_up_run(beyond, period_ns=periods)
-    why = not_converged(trace, records, VALUES, 1.0)
-    assert 'OUTER' in why and not isinstance(why, TooBusy)
+    assert isinstance(not_converged(trace, records, VALUES, 1.0), TooBusy)
+    for diverged in (np.nan, DIVERGED):                       # never the host's
+        beyond[seconds(3.0)] = diverged
+        trace, records = made_up_run(beyond, period_ns=periods)
+        why = not_converged(trace, records, VALUES, 1.0)
+        assert 'diverged' in why and not isinstance(why, TooBusy)
     # the same miss with enough judged: a plain failure
     periods[seconds(2.5):] = PERIOD_NS
     trace, records = made_up_run(norm, period_ns=periods)
@@ -145,13 +149,13 @@ def test_a_lost_state_record_is_no_fault_when_the_plant_sent_the_sample():
     assert (timing_faults(records, VALUES) > 0).sum() == 1       # neither topic: the plant stalled
 
 
-def test_an_excused_nan_still_fails_outer():
+def test_an_excused_nan_fails():
     norm = np.full(seconds(4.0), 0.5 * BAND)
     periods = np.full(norm.size, PERIOD_NS)
     periods[seconds(2.0)] = 2 * LIMIT_NS
     norm[seconds(2.0) + 1] = np.nan
     trace, records = made_up_run(norm, period_ns=periods)
-    assert 'OUTER' in not_converged(trace, records, VALUES, 1.0)
+    assert 'diverged' in not_converged(trace, records, VALUES, 1.0)
 
 
 def test_only_the_selected_samples_are_judged():
