@@ -83,8 +83,8 @@ def offline_run(example=1):
 #   kicks ‖x‖ of Example 1 to 0.013-0.015 and for 40 ms to 0.025 (tests/ros/test_stall.py);
 #   on the slow host commands 27-141 ms old without a stall of the plant kicked it to
 #   0.030-0.034 and failed CI.  At 3 periods such faults came every few samples there (30 in
-#   2 s) and left nothing to judge; past 5 periods, 1-2 in an 8 s run (3 runs, 99.9th
-#   percentile of the age 16-20 ms).  The age is the plant's view (the controller's stamp
+#   2 s) and left nothing to judge; ages over 20 ms came 1-2 times in an 8 s run (3 runs,
+#   99.9th percentile of the age 16-20 ms).  The cut lies half a period past LAG.  The age is the plant's view (the controller's stamp
 #   on the command it held): no delay of the process that took the records is in it.
 # On the slow host faults came in clusters (periods of 12-26 ms, commands 10-27 ms late)
 # and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s of a long
@@ -189,7 +189,8 @@ def judged_stamps(records, values):
     """The stamps of the state samples of ``records`` outside every recovery of a timing
     fault: where a realtime test may judge what the loop did, flags as well as ‖x‖."""
     stamps = state_stamps(records)
-    spared = excused((stamps - stamps[:1].sum()) / 1e9, timing_faults(records, values))
+    start = stamps[0] if stamps.size else 0
+    spared = excused((stamps - start) / 1e9, timing_faults(records, values))
     return set(stamps[~spared].tolist())
 
 

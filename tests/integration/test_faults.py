@@ -2,6 +2,7 @@
 The actuator never sees garbage, the plant says what it does, the loop recovers."""
 import math
 import os
+import re
 import signal
 import time
 
@@ -186,6 +187,15 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     finally:
         status.close()
     log = loop.log('controller')
+    # a stall of the host across the whole hold window leaves nothing to hold: the first
+    # estimate the controller then misses is already too old (CI saw 252 periods)
+    first = re.search(r'no estimate for (\d+) periods', log)
+    values = realtime_values()
+    window = values['estimate_timeout'] + values['estimate_hold']
+    if first and int(first.group(1)) > window and 'holding its last estimate' not in log:
+        assert_converged(TooBusy(f'the controller first missed the estimate '
+                                 f'{first.group(1)} periods late, past the hold window of '
+                                 f'{window:g}: a stall of the host skipped the held phase'))
     for said in ('holding its last estimate', 'running without the estimate',
                  'estimates are back'):
         assert said in log, said
