@@ -131,7 +131,8 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     safe, resumed = max(outages(status.seen), key=lambda pair: pair[1]['t'] - pair[0]['t'])
     # noticed after command_timeout: 50 samples sent unanswered, whatever the host did
     # meanwhile; counted from the last command the monitor got, so 49 if it came a period
-    # late, 51 if the kill cut the last one off before the plant got it; in wall time not
+    # late, 51-52 if the kill cut the last one or two off before the plant got them (two in
+    # flight when commands run two periods late: CI saw 52); in wall time not
     # before 0.9 of 50 periods and, if the plant's timer kept time, within 50 periods plus
     # the wake-up slack (a stall of the plant once stretched them to 1.27 s)
     records = loop.monitor.records()
@@ -139,7 +140,7 @@ def test_killed_controller_safe_command_then_a_new_controller_takes_over(loop):
     last = max(model_time[stamp] for stamp, _, _ in records[io.DIAGNOSTICS]
                if model_time.get(stamp, math.inf) < safe['t'])
     sent = sorted(t for t in model_time.values() if last < t < safe['t'] - 1e-9)
-    assert 49 <= len(sent) <= 51, (len(sent), safe)
+    assert 49 <= len(sent) <= 52, (len(sent), safe)
     timeout_ms = 50 * 1000.0 / RATE_HZ
     assert 0.9 * timeout_ms <= safe['silent_ms'], safe
     if max(np.diff([last, *sent, safe['t']])) <= realtime_values()['max_interval'] / RATE_HZ:
