@@ -84,8 +84,9 @@ def offline_run(example=1):
 #   on the slow host commands 27-141 ms old without a stall of the plant kicked it to
 #   0.030-0.034 and failed CI.  At 3 periods such faults came every few samples there (30 in
 #   2 s) and left nothing to judge; ages over 20 ms came 1-2 times in an 8 s run (3 runs,
-#   99.9th percentile of the age 16-20 ms).  The cut lies half a period past LAG.  The age is the plant's view (the controller's stamp
-#   on the command it held): no delay of the process that took the records is in it.
+#   99.9th percentile of the age 16-20 ms).  The cut lies half a period past LAG.  The age
+#   is the plant's view (the controller's stamp on the command it held): no delay of the
+#   process that took the records is in it.
 # On the slow host faults came in clusters (periods of 12-26 ms, commands 10-27 ms late)
 # and kicked ‖x‖ to 0.038-0.061; every sample out of BAND came within 0.21 s of a long
 # period.  The recovery excused is RECOVERY, or twice the fault if longer.  ‖x‖ must never
@@ -235,6 +236,13 @@ def not_converged(trace, records, values, since, only=None, band=BAND):
         return (f'|x| = {norm[i[0]]:.3g} >= {band:.3g} at t = {trace.t[i[0]]:.3f} s and '
                 f'{i.size - 1} more samples, none in the recovery of a timing fault ({about})')
     return None
+
+
+def not_converged_at_end(trace, records, values, seconds=2.0, only=None, band=BAND):
+    """not_converged over the last ``seconds`` s of the samples ``only`` selects (all of
+    them by default): where a fault test's loop must have converged again."""
+    t = trace.t if only is None else trace.t[only]
+    return not_converged(trace, records, values, t[-1] - seconds, only=only, band=band)
 
 
 def settle_deadline(example=1, slack=1.5):

@@ -19,8 +19,9 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, TooBusy, assert_converged, judged_stamps, not_converged,
-                      offline_run, realtime_values, samples_in, wait_for)
+from .harness import (RATE_HZ, HostTooBusy, assert_converged, judged_stamps,
+                      not_converged_at_end, offline_run, realtime_values, samples_in,
+                      wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -61,8 +62,7 @@ def converged_again(loop, values):
     records = loop.monitor.records()
     trace = trace_from_records(records, values)
     answered = np.isfinite(trace['u'])
-    return trace, not_converged(trace, records, values, trace.t[answered][-1] - 2.0,
-                                only=answered)
+    return trace, not_converged_at_end(trace, records, values, only=answered)
 
 
 def outages(seen):
@@ -194,9 +194,9 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     values = realtime_values()
     window = values['estimate_timeout'] + values['estimate_hold']
     if first and int(first.group(1)) > window and 'holding its last estimate' not in log:
-        assert_converged(TooBusy(f'the controller first missed the estimate '
-                                 f'{first.group(1)} periods late, past the hold window of '
-                                 f'{window:g}: a stall of the host skipped the held phase'))
+        raise HostTooBusy(f'the controller first missed the estimate {first.group(1)} '
+                          f'periods late, past the hold window of {window:g}: a stall of '
+                          'the host skipped the held phase')
     for said in ('holding its last estimate', 'running without the estimate',
                  'estimates are back'):
         assert said in log, said
@@ -220,14 +220,14 @@ def test_killed_observer_held_estimate_then_no_observer_then_recovery(loop):
     # hold it for a few periods there too, as in normal running (seen: 5 samples at 1 kHz),
     # judged outside the recoveries of timing faults (CI saw 65 of 250 held on a host that
     # broke the timing 65 times in the last 2 s)
-    judged = judged_stamps(loop.monitor.records(), realtime_values())
+    judged = judged_stamps(loop.monitor.records(), values)
     last = [f for stamp, f in rows[-samples_in(1.0):] if stamp in judged]
     if len(last) < samples_in(0.5):
-        assert_converged(TooBusy(f'{len(last)} of the last {samples_in(1.0)} samples outside '
-                                 'the recoveries of timing faults: too few to tell'))
+        raise HostTooBusy(f'{len(last)} of the last {samples_in(1.0)} samples outside the '
+                          'recoveries of timing faults: too few to tell')
     assert not any(f & io.FLAG_NO_ESTIMATE for f in last), 'still running without estimates'
     assert sum(bool(f & io.FLAG_HELD_ESTIMATE) for f in last) <= 0.02 * len(last), 'held'
-    _, why = converged_again(loop, realtime_values())
+    _, why = converged_again(loop, values)
     assert_converged(why, 'the loop did not converge again')
 
 
@@ -282,5 +282,5 @@ def test_restarted_plant_starts_a_clean_run_in_observer_and_controller(loop, tol
     reference = simulate(EXAMPLES[1](), values, duration=7.0)
     assert np.nanmax(np.abs(trace['u'])) <= 1.2 * np.max(np.abs(reference['u']))
     band = 2.0 * np.linalg.norm(reference.x[-samples_in(2.0):], axis=1).max()
-    why = not_converged(trace, records, values, trace.t[-1] - 2.0, band=band)
+    why = not_converged_at_end(trace, records, values, band=band)
     assert_converged(why)

@@ -22,9 +22,10 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, ROOT, TooBusy, assert_converged, excused, job_environment,
-                      main_job, not_converged, offline_run, plant_samples, realtime_values,
-                      run_main_job, samples_in, settle_deadline, timing_faults, wait_for)
+from .harness import (RATE_HZ, ROOT, HostTooBusy, assert_converged, excused,
+                      job_environment, main_job, not_converged, not_converged_at_end,
+                      offline_run, plant_samples, realtime_values, run_main_job, samples_in,
+                      settle_deadline, timing_faults, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -97,8 +98,8 @@ def test_composed_main_job_converges_in_realtime(tmp_path):
     # one process for the three nodes: a host too slow for that at this rate (CI saw 1588
     # of 2000) cannot judge the loop
     if not document['loop']['samples'] > 0.875 * samples_in(8.0):
-        assert_converged(TooBusy(f"{document['loop']['samples']} samples in 8 s, fewer than "
-                                 f'{0.875 * samples_in(8.0):g}'), stdout)
+        raise HostTooBusy(f"{document['loop']['samples']} samples in 8 s, fewer than "
+                          f'{0.875 * samples_in(8.0):g} | {stdout}')
     run = load_run(out / 'bag')
     why = not_converged(run.trace, run.records, run.params, settle_deadline(1))
     assert_converged(why, stdout)
@@ -232,9 +233,10 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
     wait_for(lambda: plant_process.poll() is not None, 60, 'the 10 s run to end')
     # the plant's own topic: a plant its host starved of 2 s of its 10 s (CI saw 1350 of
     # 2500 samples) leaves too little to judge
-    if loop.monitor.count(io.DISTURBANCE) < samples_in(8.0):
-        assert_converged(TooBusy(f'the plant sent {loop.monitor.count(io.DISTURBANCE)} samples '
-                                 f'in its 10 s run, fewer than {samples_in(8.0)}'))
+    sent = loop.monitor.count(io.DISTURBANCE)
+    if sent < samples_in(8.0):
+        raise HostTooBusy(f'the plant sent {sent} samples in its 10 s run, fewer than '
+                          f'{samples_in(8.0)}')
     ours = [u for u in commands if math.isfinite(u)]
     assert len(ours) > samples_in(3.0)
     applied = [values[1] for _, _, values in loop.monitor.records()[io.DISTURBANCE]]
@@ -262,7 +264,7 @@ def test_malformed_state_and_command_never_reach_the_actuator(loop):
         peak, size = np.max(np.abs(normal[name])), np.abs(trace[name])
         assert np.nanmax(size[ours & ~spared]) < 10.0 * peak, (name, peak)
         assert np.nanmax(size[ours]) < 100.0 * peak, (name, peak)
-    why = not_converged(trace, records, values, trace.t[ours][-1] - 2.0, only=ours)
+    why = not_converged_at_end(trace, records, values, only=ours)
     assert_converged(why)
     spinner.stop()
     assert 'ignoring a state sample with non-finite' in loop.log('controller')

@@ -24,10 +24,9 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros.sampling import SampleClock
 
-from integration.harness import LAG
+from integration.harness import BAND, LAG
 
 RATE_HZ, STALL_AT = 250.0, 6.0      # the realtime tests' rate; settled (in 3e-2) from 3.9 s
-BAND = 3e-2
 
 
 def peak_after_stall(stall, max_interval, example=1, until=7.0):
