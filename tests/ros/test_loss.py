@@ -21,7 +21,7 @@ def test_rate_zero_drops_nothing_and_a_live_change_takes_effect():
 
 def test_following_takes_the_drop_rate_and_its_live_changes():
     class Params:                      # the part of LiveParameters it uses
-        values = {'drop_rate': 0.25}
+        values = {'drop_rate': 0.25, 'drop_seed': 3}
         callbacks = []
 
         def on_change(self, callback):

@@ -15,8 +15,6 @@ Realtime: a state that arrives more than ``max_state_age`` periods later than th
 quickest of the run is skipped (SampleClock.late): after an outage a reliable link
 re-sends what it held, and a command for a state that old would act on the past.
 """
-import time
-
 from nftsmc_core.controller import Controller
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
@@ -25,8 +23,8 @@ from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
 
 
 class ControllerNode(SampledNode):
-    def __init__(self):
-        super().__init__('controller', Controller)
+    def __init__(self, **node_options):
+        super().__init__('controller', Controller, **node_options)
         self.state = None            # (stamp, x) of the newest state not yet used
         self.estimates = {}          # stamp -> Estimate, only stamps >= the newest state's
         self.last_output = None      # (stamp, diagnostics, command) for re-sent samples
@@ -56,7 +54,7 @@ class ControllerNode(SampledNode):
                 self.command_pub.publish(self.last_output[2])
             return
         # late first: a sample re-sent after a long outage must not start a new run
-        if self.clock.late(ns, time.monotonic_ns()):
+        if self.clock.late(ns, self.get_clock().now().nanoseconds):
             self.late += 1
             self.get_logger().warning(
                 f'skipping a state sample {self.clock.max_age:g}+ periods late '

@@ -209,6 +209,9 @@ SCHEMA = (
               'node receives (state, estimate, command) that it discards on arrival, as a lossy '
               'link would; 0 in normal use', '', '', ALL_NODES, low=0.0, high=1.0,
               high_open=True),
+    ParamSpec('drop_seed', 0, 'fault injection: seed of the drop_rate draws, so a lossy run can '
+              'be repeated exactly; 0 draws a fresh seed at start', '', '', ALL_NODES, low=0,
+              read_only=True),
     ParamSpec('niceness', -10, 'process priority the node asks for at start where permitted '
               '(like ros2_control\'s realtime priority); 0 leaves it', '', '', ALL_NODES,
               low=-20, high=19, read_only=True),

@@ -1,4 +1,5 @@
-"""Offline closed-loop simulator: plant + observer + controller, DESIGN §5 semantics.
+"""Offline closed-loop simulator: plant + observer + controller, with the
+discrete-time semantics of docs/theory.md §5.
 
 At t_k = k Ts the plant state x_k is sampled; the observer estimates
 (Eqs. 13, 15, filter), the controller computes u_k, the observer steps z with
@@ -17,7 +18,7 @@ from .controller import Controller
 from .observer import TSMObserver
 from .params import validate
 
-__all__ = ['SIGNALS', 'Trace', 'rk4_zoh', 'simulate', 'closed_loop_step']
+__all__ = ['SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate', 'closed_loop_step']
 
 SIGNALS = ('x1', 'x2', 'x3', 'u', 'udot', 'd', 'd_hat', 'd_hat_f', 'd_hat_f_dot', 's_o', 's',
            's_dot', 'w', 'sigma', 'saturated', 'held')
@@ -84,15 +85,40 @@ def rk4_zoh(plant, t, x, u, period, substeps):
     return x1, x2, x3
 
 
-def closed_loop_step(plant, observer, controller, t, x, period):
-    """The computations of sample k, in the order of DESIGN §5; returns the sample's signals.
+# the controller's signals of a sample it did not answer (a trace recorded from ROS has
+# nothing there either)
+_CONTROLLER_SIGNALS = ('u', 'udot', 's', 's_dot', 'w', 'sigma', 'saturated', 'held')
+
+
+@dataclass(frozen=True)
+class ControllerOutage:
+    """No controller from sample ``start`` until sample ``end`` (None: to the end of the run),
+    where a fresh one takes over, its clock starting at 0, as a restarted controller node.
+
+    Meanwhile the plant holds the last u and, once ``command_timeout`` samples went out
+    unanswered, applies ``safe_command``; the observer integrates the u the plant applies
+    (the plant node announces the safe one on ``plant_status``).  Sample ``start`` is the
+    first without a command; the safe command acts from sample start + command_timeout.
+    """
+    start: int
+    end: int = None
+
+    def covers(self, k):
+        return self.start <= k and (self.end is None or k < self.end)
+
+
+def closed_loop_step(plant, observer, controller, t, x, period, t_controller=None):
+    """The computations of sample k, in the order of docs/theory.md §5; returns the
+    sample's signals.
 
     d is the true lumped disturbance at the sampling instant, with the input then
-    held, u_(k-1) (the plant node publishes the same).
+    held, u_(k-1) (the plant node publishes the same).  ``t_controller``: the controller's
+    own time of the sample, if its clock started later than the plant's (default ``t``).
     """
     d = plant.d(x, t, controller.u)
     estimate = observer.estimate(t, x, period)
-    control = controller.step(t, x, estimate.d_hat_f, estimate.d_hat_f_dot, period)
+    control = controller.step(t if t_controller is None else t_controller, x,
+                              estimate.d_hat_f, estimate.d_hat_f_dot, period)
     observer.update(control.u)
     return {
         'x1': x[0], 'x2': x[1], 'x3': x[2], 'u': control.u, 'udot': control.u_dot,
@@ -104,7 +130,7 @@ def closed_loop_step(plant, observer, controller, t, x, period):
 
 
 def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=rk4_zoh,
-             schedule=None):
+             schedule=None, outages=()):
     """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
     The sample rate and the RK4 substeps are ``params['rate_hz']`` and
@@ -114,7 +140,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     ends at x(T).  ``integrator(plant, t, x, u, period, substeps) -> x`` moves
     the plant over one sample with u held (default :func:`rk4_zoh`).
     ``schedule`` maps a sample index k to parameter overrides that take effect,
-    all together, from sample k on (a live re-tuning, replayed offline).
+    all together, from sample k on (a live re-tuning, replayed offline).  ``outages``:
+    :class:`ControllerOutage` s, the plant's watchdog and a restarted controller replayed.
     """
     if not duration > 0:
         raise ValueError(f'duration must be > 0, got {duration}')
@@ -128,16 +155,42 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     controller.reset(np.shape(x[0]))
     buffers = {name: np.empty((n + 1,) + np.shape(x[0])) for name in record}
     schedule = dict(schedule or {})
+    applied = controller.u          # what the plant holds
+    t_origin = 0.0                  # the controller's t = 0
     for k in range(n + 1):
         if k in schedule:
             params = validate({**params, **schedule[k]})
             observer.params = controller.params = params
         t = k * period
-        sample = closed_loop_step(plant, observer, controller, t, x, period)
+        outage = next((o for o in outages if o.covers(k)), None)
+        if outage is not None:
+            timeout = params['command_timeout']
+            if timeout and k - outage.start == timeout and params['safe_command'] == 'zero':
+                applied = 0.0 * applied
+            sample = _unanswered_step(plant, observer, t, x, period, applied)
+        else:
+            if any(o.end == k for o in outages):
+                controller = Controller(plant, params)   # a fresh one, on its own clock
+                controller.reset(np.shape(x[0]))
+                t_origin = t
+            sample = closed_loop_step(plant, observer, controller, t, x, period,
+                                      t_controller=t - t_origin)
+            applied = controller.u
         for name, buffer in buffers.items():
             buffer[k] = sample[name]
         if k < n:
-            x = integrator(plant, t, x, controller.u, period, substeps)
+            x = integrator(plant, t, x, applied, period, substeps)
     meta = {'plant': plant.name, 'example': plant.example, 'duration': duration,
             'params': dict(params)}
     return Trace(np.arange(n + 1) * period, buffers, meta)
+
+
+def _unanswered_step(plant, observer, t, x, period, applied):
+    """Sample k without a controller: the observer runs on the u the plant holds."""
+    estimate = observer.estimate(t, x, period)
+    observer.update(applied)
+    nan = np.full(np.shape(x[0]), np.nan)
+    return {'x1': x[0], 'x2': x[1], 'x3': x[2], 'd': plant.d(x, t, applied),
+            'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
+            'd_hat_f_dot': estimate.d_hat_f_dot, 's_o': estimate.s_o,
+            **{name: nan for name in _CONTROLLER_SIGNALS}}

@@ -19,8 +19,8 @@ _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 
 
 class ObserverNode(SampledNode):
-    def __init__(self):
-        super().__init__('observer', TSMObserver)
+    def __init__(self, **node_options):
+        super().__init__('observer', TSMObserver, **node_options)
         self.commands = {}          # stamp -> u_k from diagnostics
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known

@@ -36,8 +36,8 @@ RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-se
 
 
 class PlantNode(Node):
-    def __init__(self):
-        super().__init__('plant', start_parameter_services=False)
+    def __init__(self, **node_options):
+        super().__init__('plant', start_parameter_services=False, **node_options)
         self.parameter_service = SafeParameterService(self)
         self.exit_status = None    # set when the run of `duration` is done (see node_main)
         self.params = LiveParameters(self, 'plant')
@@ -98,7 +98,10 @@ class PlantNode(Node):
         """Integrate with the held u up to model time t (substeps scaled to the span)."""
         span = t - self.t
         if span > 0.0:
-            substeps = max(1, math.ceil(self.params.values['substeps'] * span * self.rate_hz))
+            # a nominal span reads a rounding error off one period (t is ns / 1e9): without
+            # the allowance one sample in a few took 11 substeps instead of 10
+            substeps = max(1, math.ceil(self.params.values['substeps'] * span * self.rate_hz
+                                        - 1e-6))
             self.x = rk4_zoh(self.model, self.t, self.x, self.u, span, substeps)
             self.t = t
 
@@ -125,8 +128,12 @@ class PlantNode(Node):
             return
         now, t = self.model_time()
         self.advance_to(t)
-        self.watch_commands(now, t)
+        safe = self.watch_commands(now, t)
         self.publish_sample(now)
+        if safe is not None:
+            # after the sample: the interval up to it ran on the old u, which the observer
+            # integrates on this sample, and on the safe u from the next
+            self.publish_status('safe', **safe)
         duration = self.params.values['duration']
         if duration and t >= duration:
             self.get_logger().info(f'realtime run of {duration:g} s done')
@@ -201,15 +208,16 @@ class PlantNode(Node):
         self.u = self.actuator(u)
 
     def watch_commands(self, now, t):
-        """Apply the safe command once no valid command came for ``command_timeout``."""
+        """Apply the safe command once no valid command came for ``command_timeout``
+        samples; returns the fields of the ``safe`` status to publish then, else None."""
         p = self.params.values
         if self.last_command_ns is None:
-            return                                   # armed by the first command
+            return None                              # armed by the first command
         # counted in samples the plant sent, not in wall time: a stall of the plant's own
         # process is not the controller's silence
         silent = (now - self.last_command_ns) / 1e9
         if self.safe or not p['command_timeout'] or self.unanswered < p['command_timeout']:
-            return
+            return None
         self.safe = True
         self.timeouts += 1
         if p['safe_command'] == 'zero':
@@ -218,9 +226,8 @@ class PlantNode(Node):
             f'no command for {silent * 1e3:.1f} ms (command_timeout = '
             f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
             f'{p["safe_command"]} (u = {self.u:g})', throttle_duration_sec=1.0)
-        self.publish_status(
-            'safe', reason='no command', silent_ms=silent * 1e3, t=t,
-            safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts)
+        return dict(reason='no command', silent_ms=silent * 1e3, t=t,
+                    safe_command=p['safe_command'], u=self.u, timeouts=self.timeouts)
 
     def drain(self, executor, limit=1.0):
         """Before the node goes, let every reliable reader acknowledge the last samples: a

@@ -3,7 +3,8 @@
 Parameter ``drop_rate``: each loop message a node receives (state, estimate,
 command) is discarded on arrival with that probability, independently — the
 loss a best-effort link shows under interference.  Used by the message-loss
-test and ``nftsmc bench-loss``; 0 (nothing dropped) in normal use.
+tests and ``nftsmc bench-loss``; 0 (nothing dropped) in normal use.  ``drop_seed`` makes
+the draws repeatable (the deterministic tests lose the same messages every run).
 """
 import random
 
@@ -19,7 +20,7 @@ class InjectedLoss:
     @classmethod
     def following(cls, params):
         """The loss at the ``drop_rate`` of a node's LiveParameters, changed with it."""
-        loss = cls(params.values['drop_rate'])
+        loss = cls(params.values['drop_rate'], params.values['drop_seed'] or None)
         params.on_change(lambda values: setattr(loss, 'rate', values['drop_rate']))
         return loss
 

@@ -19,8 +19,8 @@ class SampledNode(Node):
     from the next sample on.  ``exit_status`` stays None: the node runs until stopped.
     """
 
-    def __init__(self, kind, core_class):
-        super().__init__(kind, start_parameter_services=False)
+    def __init__(self, kind, core_class, **node_options):
+        super().__init__(kind, start_parameter_services=False, **node_options)
         self.parameter_service = SafeParameterService(self)
         self.exit_status = None
         self.params = LiveParameters(self, kind)

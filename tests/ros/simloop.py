@@ -1,0 +1,386 @@
+"""The loop on a clock the test drives: the real plant, observer and controller nodes in this
+process, on one executor the test steps, with faults at given samples.
+
+Time is an input here, as ros2_controllers passes ``update(time, period)`` to a controller
+under test.  Every node reads its ROS clock, and the harness owns that clock (an rclpy
+TimeSource attached to each node's clock, ROS time active).  :meth:`SimLoop.step` moves it
+one period on: the plant's timer fires, and every message that follows from it is handed
+over before the step returns.  Messages still cross DDS between the nodes (this process, a
+domain of its own), but each subscription's callback is behind a :class:`Gate`: the harness
+waits until DDS has brought every subscription everything published to it, then calls the
+callbacks one message at a time in the order the messages were published.  So a run depends
+on nothing the host does: the same schedule gives the same trace, bit for bit, on a fast
+machine and a slow one, and assertions count samples.
+
+A fault schedule is plain calls between steps: :meth:`silence` and :meth:`resume` a node (it
+hears nothing and its timers stop, as a stopped process), :meth:`destroy` and :meth:`start`
+one (a killed process and its replacement), :meth:`cut` and :meth:`restore` links (lost, or
+held and delivered late as a reliable link re-sends after an outage), :meth:`inject` foreign
+or corrupt messages, :meth:`set_parameters` through the nodes' parameter services, and
+``drop_rate`` with ``drop_seed`` for seeded loss inside the nodes.
+
+The wall clock appears once: :data:`GUARD`, the time after which a step that cannot finish
+(a deadlock in the code under test) fails instead of hanging the suite.
+"""
+import collections
+import itertools
+import os
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy
+from rclpy.time_source import TimeSource
+from rosgraph_msgs.msg import Clock as ClockMessage
+
+from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_controller.controller_node import ControllerNode
+from nftsmc_core.params import for_example, specs_for, validate
+from nftsmc_observer.observer_node import ObserverNode
+from nftsmc_plant.plant_node import PlantNode
+from nftsmc_ros import interface as io
+
+from integration.harness import new_domain
+
+__all__ = ['SimLoop', 'Stuck', 'GUARD', 'START_NS']
+
+NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
+LOOP_TOPICS = (*io.FIELDS, io.COMMAND, io.PLANT_STATUS)
+GUARD = float(os.environ.get("SIMLOOP_GUARD", 30.0))                 # s of wall time a step may take before it is a deadlock
+START_NS = 1_000_000_000     # the simulated clock's reading when the harness starts
+
+
+class Stuck(AssertionError):
+    """A step could not finish: a message never came, or the plant's timer never fired."""
+
+
+def _topic(name):
+    return name.lstrip('/')
+
+
+class Gate:
+    """One subscription's link: DDS hands it the messages, the harness hands them on."""
+
+    def __init__(self, loop, node, subscription):
+        self.loop, self.node, self.subscription = loop, node, subscription
+        self.topic = _topic(subscription.topic_name)
+        self.latched = subscription.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        # the first publication this subscription will be given: a latched one starts with
+        # the last message its writer still holds
+        self.base = len(loop.sequence[self.topic]) - (loop.history[self.topic] if self.latched
+                                                       else 0)
+        self.received = 0
+        self.inbox = collections.deque()      # (sequence number, message)
+        self.held = []                        # messages of a held link, in order
+        self.last = -1                        # sequence number of the last message received
+        self.callback = subscription.callback
+        subscription.callback = self.arrive
+
+    def arrive(self, msg):
+        if self.latched:      # a reader that matches late gets only the last message
+            seq = self.loop.latched_number(self.topic, msg.data, self.last)
+        else:
+            seq = self.loop.sequence[self.topic][self.base + self.received]
+        self.received += 1
+        self.last = seq
+        mode = self.loop.link_state(self.node, self.topic)
+        if mode == 'hold':
+            self.held.append((seq, msg))
+        elif mode == 'open':
+            self.inbox.append((seq, msg))
+        # 'drop' and a silenced node: lost
+
+    def complete(self):
+        if self.latched:      # given the last message of the writer that holds one
+            return not self.loop.history[self.topic] or \
+                self.last == self.loop.sequence[self.topic][-1]
+        return self.base + self.received >= len(self.loop.sequence[self.topic])
+
+
+class SimLoop:
+    """The three nodes with the schema parameters ``values`` (Example 1 by default) on a
+    simulated clock at ``values['rate_hz']``; samples count from the plant's first."""
+
+    def __init__(self, example=1, nodes=('observer', 'controller', 'plant'), **changes):
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.values = validate({**for_example(example), **changes})
+        self.example = example
+        # each node starts with the scenario's values of its parameters, as from a params file
+        self.overrides = {name: {spec.name: self.values[spec.name] for spec in specs_for(name)}
+                          for name in NODES}
+        self.period_ns = round(1e9 / self.values['rate_hz'])
+        self.now_ns = START_NS
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=new_domain())
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.time_source = TimeSource()
+        self.time_source.ros_time_is_active = True
+        self._set_clock()
+        self.sequence = {topic: [] for topic in LOOP_TOPICS}   # global numbers, per topic
+        self.history = {topic: 0 for topic in LOOP_TOPICS}     # what a late joiner gets
+        self.records = {topic: [] for topic in LOOP_TOPICS}    # (stamp, sim ns, values)
+        self._numbers = itertools.count()
+        self.nodes, self.gates, self.silent, self.links = {}, [], set(), {}
+        self.ticks = 0                      # plant timer callbacks run
+        self.tester = rclpy.create_node('sim_loop_tester', context=self.context)
+        self._clock_of(self.tester)
+        self.executor.add_node(self.tester)
+        self._injectors = {}
+        self._clients = {}
+        for name in nodes:
+            self.start(name)
+
+    # --- the clock ------------------------------------------------------------
+    def _set_clock(self):
+        msg = ClockMessage()
+        msg.clock.sec, msg.clock.nanosec = divmod(self.now_ns, 1_000_000_000)
+        self.time_source.clock_callback(msg)
+
+    def _clock_of(self, node):
+        self.time_source.attach_clock(node.get_clock())
+
+    @property
+    def samples(self):
+        """State samples the plants have published so far (each with its disturbance)."""
+        return len(self.records[io.DISTURBANCE])
+
+    def step(self, count=1):
+        """Move the clock ``count`` periods on, one at a time; each one lets the plant's timer
+        fire (if the plant runs) and every message that follows be delivered."""
+        for _ in range(count):
+            self.now_ns += self.period_ns
+            self._set_clock()
+            plant = self.nodes.get('plant')
+            if plant is not None and 'plant' not in self.silent:
+                ticks = self.ticks
+                self._spin_until(lambda: self.ticks > ticks, 'the plant timer to fire')
+            self.settle()
+
+    def run_until(self, condition, limit, what):
+        """Step until ``condition()``; at most ``limit`` steps (then fail with ``what``)."""
+        for _ in range(limit):
+            if condition():
+                return
+            self.step()
+        if not condition():
+            raise AssertionError(f'{what} did not happen within {limit} samples')
+
+    def stall(self, periods):
+        """The whole host stops for ``periods`` periods: the clock jumps, nothing runs."""
+        self.now_ns += (periods - 1) * self.period_ns
+        self.step()
+
+    # --- delivery ---------------------------------------------------------------
+    def _spin_until(self, condition, what):
+        deadline = time.monotonic() + GUARD
+        while not condition():
+            if time.monotonic() > deadline:
+                raise Stuck(f'timed out after {GUARD:g} s of wall time waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def settle(self):
+        """Deliver everything in flight, one message at a time in publication order."""
+        while True:
+            self._spin_until(lambda: all(g.complete() for g in self.gates),
+                             'DDS to deliver what was published')
+            pending = [g for g in self.gates if g.inbox]
+            if not pending:
+                return
+            gate = min(pending, key=lambda g: g.inbox[0][0])
+            _, msg = gate.inbox.popleft()
+            gate.callback(msg)
+
+    def latched_number(self, topic, data, after):
+        """The sequence number of the latched message ``data`` received after number ``after``."""
+        for seq, (_, _, recorded) in zip(self.sequence[topic], self.records[topic]):
+            if seq > after and recorded == data:
+                return seq
+        raise AssertionError(f'{topic}: a message nobody published here: {data!r}')
+
+    def _wait_matched(self):
+        def matched():
+            for node in self.nodes.values():
+                for pub in node.publishers:
+                    topic = _topic(pub.topic_name)
+                    if topic in LOOP_TOPICS and pub.get_subscription_count() != \
+                            sum(g.topic == topic for g in self.gates):
+                        return False
+            return all(g.subscription.get_publisher_count() >= self._writers(g.topic)
+                       for g in self.gates)
+        self._spin_until(matched, 'publishers and subscriptions to match')
+
+    def _writers(self, topic):
+        return sum(_topic(p.topic_name) == topic for n in [*self.nodes.values(),
+                                                           *self._injectors.values()]
+                   for p in n.publishers)
+
+    # --- nodes ------------------------------------------------------------------
+    def start(self, name, **changes):
+        """Create node ``name`` (again: a restarted process) with its start parameters and
+        ``changes``; returns once its topics are matched."""
+        if name in self.nodes:
+            raise ValueError(f'{name} runs already')
+        self.overrides[name].update(changes)
+        if name == 'plant':       # the run starts once the loop's other nodes listen
+            self.overrides[name]['wait_for_subscribers'] = sum(
+                n in self.nodes for n in ('observer', 'controller'))
+        overrides = [Parameter(k, value=list(v) if isinstance(v, tuple) else v)
+                     for k, v in self.overrides[name].items()]
+        node = self._observed(NODES[name], name)(context=self.context,
+                                                 parameter_overrides=overrides)
+        self._clock_of(node)
+        self.nodes[name] = node
+        self.executor.add_node(node)
+        self._wait_matched()
+        self.settle()            # e.g. the latched plant_status a new node is given
+        return node
+
+    def _observed(self, node_class, name):
+        """``node_class`` whose loop publishers are recorded, whose loop subscriptions are
+        gated and whose timers are counted as they are made (the plant publishes its first
+        status in its constructor)."""
+        loop = self
+
+        class Observed(node_class):
+            def create_publisher(self, msg_type, topic, *args, **kwargs):
+                pub = super().create_publisher(msg_type, topic, *args, **kwargs)
+                if _topic(topic) in LOOP_TOPICS:
+                    loop._record(pub, _topic(topic))
+                return pub
+
+            def create_subscription(self, msg_type, topic, *args, **kwargs):
+                sub = super().create_subscription(msg_type, topic, *args, **kwargs)
+                if _topic(topic) in LOOP_TOPICS:
+                    loop.gates.append(Gate(loop, name, sub))
+                return sub
+
+            def create_timer(self, period, callback, *args, **kwargs):
+                # on the simulated clock from the start: a timer made on the system clock
+                # keeps its deadline when the clock is switched
+                loop._clock_of(self)
+
+                def counted():
+                    loop.ticks += 1
+                    callback()
+                return super().create_timer(period, counted if name == 'plant' else callback,
+                                            *args, **kwargs)
+
+        Observed.__name__ = node_class.__name__
+        return Observed
+
+    def _record(self, pub, topic):
+        publish = pub.publish
+
+        def recorded(msg):
+            self.sequence[topic].append(next(self._numbers))
+            if topic in io.FIELDS:
+                values = io.unpack(msg)
+                self.records[topic].append((io.stamp_ns(msg), self.now_ns, values))
+            else:
+                self.records[topic].append((None, self.now_ns, msg.data))
+            if topic == io.PLANT_STATUS:
+                self.history[topic] = 1       # latched, depth 1
+            publish(msg)
+        pub.publish = recorded
+
+    def destroy(self, name):
+        """Node ``name`` ends as a killed process does: nothing of it is left."""
+        node = self.nodes.pop(name)
+        self.gates = [g for g in self.gates if g.node != name]
+        if name == 'plant':
+            self.history[io.PLANT_STATUS] = 0     # its latched status went with it
+        self.executor.remove_node(node)
+        node.destroy_node()
+        self.silent.discard(name)
+        self._wait_matched()
+
+    def silence(self, name):
+        """Node ``name`` stops as a stopped process: it hears nothing, its timers stop."""
+        self.silent.add(name)
+        for timer in self.nodes[name].timers:
+            timer.cancel()
+
+    def resume(self, name):
+        self.silent.discard(name)
+        for timer in self.nodes[name].timers:
+            timer.reset()
+
+    # --- links --------------------------------------------------------------------
+    def cut(self, node, topics=LOOP_TOPICS, hold=False):
+        """What ``node`` would receive on ``topics`` is lost from now on, or with ``hold``
+        kept and delivered at :meth:`restore` (a reliable link re-sending after an outage)."""
+        for topic in topics:
+            self.links[(node, topic)] = 'hold' if hold else 'drop'
+
+    def restore(self, node, topics=LOOP_TOPICS):
+        for topic in topics:
+            self.links.pop((node, topic), None)
+        for gate in self.gates:
+            if gate.node == node and gate.topic in topics:
+                gate.inbox.extend(gate.held)
+                gate.held.clear()
+        self.settle()
+
+    def link_state(self, node, topic):
+        if node in self.silent:
+            return 'drop'
+        return self.links.get((node, topic), 'open')
+
+    def inject(self, topic, msg):
+        """Publish ``msg`` on ``topic`` from a foreign node of the test, and deliver it."""
+        if topic not in self._injectors:
+            kind = {io.COMMAND: io.Float64, io.PLANT_STATUS: io.String}.get(
+                topic, io.FIELDS.get(topic, (None,))[0])
+            qos = io.CONFIG_QOS if topic == io.PLANT_STATUS else io.loop_qos('realtime', True)
+            pub = self.tester.create_publisher(kind, topic, qos)
+            self._record(pub, topic)
+            self._injectors[topic] = pub
+            self._wait_matched()
+        self._injectors[topic].publish(msg)
+        self.settle()
+
+    # --- parameters ---------------------------------------------------------------
+    def _client(self, name):
+        if name not in self._clients:
+            client = AsyncParameterClient(self.tester, name)
+            self._spin_until(client.services_are_ready, f'the parameter services of {name}')
+            self._clients[name] = client
+        return self._clients[name]
+
+    def set_parameters(self, name, atomically=False, **values):
+        """Set ``values`` on node ``name`` through its parameter services (as ``ros2 param
+        set`` does), between two samples; the SetParametersResult of each, or of all."""
+        client = self._client(name)
+        parameters = [Parameter(k, value=list(v) if isinstance(v, tuple) else v)
+                      for k, v in values.items()]
+        future = (client.set_parameters_atomically if atomically else
+                  client.set_parameters)(parameters)
+        self._spin_until(future.done, f'the parameter service of {name} to answer')
+        response = future.result()
+        self.settle()
+        return response.result if atomically else response.results
+
+    # --- results ----------------------------------------------------------------------
+    def trace(self, since=None):
+        """The run as a Trace (t from the plant's run start), from what the nodes published;
+        ``since``: only samples stamped at or after that ns."""
+        plant = {stamp for stamp, _, _ in self.records[io.DISTURBANCE]}   # no injected one
+        records = {topic: [r for r in self.records[topic] if (since is None or r[0] >= since)
+                           and (topic != io.STATE or r[0] in plant)]
+                   for topic in io.FIELDS}
+        return trace_from_records(records, self.values)
+
+    def statuses(self):
+        """Every plant_status document published, in order."""
+        return [io.read_status(data) for _, _, data in self.records[io.PLANT_STATUS]]
+
+    def close(self):
+        for name in list(self.nodes):
+            node = self.nodes.pop(name)
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        self.tester.destroy_node()
+        rclpy.try_shutdown(context=self.context)

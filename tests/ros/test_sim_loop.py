@@ -1,0 +1,51 @@
+"""The three nodes on a clock the test drives equal the offline simulator: a normal run, a
+live re-tuning and a rejected one, counted in samples."""
+import pytest
+
+from nftsmc_core.sim import SIGNALS
+
+from .conftest import assert_same_run, offline
+
+
+@pytest.mark.parametrize('example', [1, 2])
+def test_realtime_nodes_on_a_driven_clock_equal_the_offline_simulator(make_loop, example):
+    loop = make_loop(example)
+    loop.step(500)
+    assert loop.samples == 500          # one sample per period, none lost, none repeated
+    assert_same_run(loop.trace(), offline(loop, 500))
+
+
+@pytest.mark.parametrize('law', ['ftsmc', 'pole_placement', 'smc'])
+def test_every_law_runs_on_the_nodes_as_offline(make_loop, law):
+    loop = make_loop(law=law)
+    loop.step(200)
+    assert_same_run(loop.trace(), offline(loop, 200))
+
+
+@pytest.mark.parametrize('change', [{'kappa': 3.0}, {'lambda': 4.0},
+                                    {'kappa': 3.0, 'lambda': 4.0}],
+                         ids=['kappa', 'lambda', 'kappa+lambda atomically'])
+def test_a_live_change_applies_from_the_next_sample_all_at_once(make_loop, change):
+    loop = make_loop()
+    loop.step(300)
+    results = loop.set_parameters('controller', atomically=len(change) > 1, **change)
+    assert all(r.successful for r in (results if isinstance(results, list) else [results]))
+    loop.step(200)
+    # set between samples 299 and 300: sample 300 is the first computed with it (ṡ is not on
+    # a topic: the trace derives it from w and s with the λ the run started with)
+    names = [n for n in SIGNALS if n != 's_dot' or 'lambda' not in change]
+    assert_same_run(loop.trace(), offline(loop, 500, schedule={300: change}), names=names)
+
+
+@pytest.mark.parametrize('change, reason', [
+    ({'eta': 1.2}, 'eta'), ({'p0': 7}, 'p0'), ({'kappa': float('nan')}, 'kappa'),
+    ({'no_such_gain': 1.0}, 'undeclared')])
+def test_a_rejected_change_comes_back_with_its_reason_and_changes_nothing(
+        make_loop, change, reason):
+    loop = make_loop()
+    loop.step(100)
+    node = 'observer' if 'p0' in change else 'controller'
+    (result,) = loop.set_parameters(node, **change)
+    assert not result.successful and reason in result.reason
+    loop.step(100)
+    assert_same_run(loop.trace(), offline(loop, 200))
