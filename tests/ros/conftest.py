@@ -16,9 +16,9 @@ def make_loop():
     given); every loop is closed at the end of the test."""
     loops = []
 
-    def make(example=1, nodes=('observer', 'controller', 'plant'), **changes):
+    def make(example=1, nodes=('observer', 'controller', 'plant'), ros_args=(), **changes):
         changes.setdefault('rate_hz', RATE_HZ)
-        loops.append(SimLoop(example, nodes, **changes))
+        loops.append(SimLoop(example, nodes, ros_args, **changes))
         return loops[-1]
     yield make
     for loop in loops:

@@ -103,24 +103,31 @@ class SimLoop:
     """The three nodes with the schema parameters ``values`` (Example 1 by default) on a
     simulated clock at ``values['rate_hz']``; samples count from the plant's first."""
 
-    def __init__(self, example=1, nodes=('observer', 'controller', 'plant'), **changes):
+    def __init__(self, example=1, nodes=('observer', 'controller', 'plant'), ros_args=(),
+                 **changes):
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        changes.setdefault('drop_seed', 1)      # a drop_rate set later loses the same samples
         self.values = validate({**for_example(example), **changes})
         self.example = example
-        # each node starts with the scenario's values of its parameters, as from a params file
-        self.overrides = {name: {spec.name: self.values[spec.name] for spec in specs_for(name)}
+        # each node starts with the scenario's values of its parameters, as from a params
+        # file; with ``ros_args`` (e.g. a --params-file) only with ``changes`` on top of them
+        self.overrides = {name: {spec.name: self.values[spec.name] for spec in specs_for(name)
+                                 if not ros_args or spec.name in changes}
                           for name in NODES}
         self.period_ns = round(1e9 / self.values['rate_hz'])
         self.now_ns = START_NS
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=new_domain())
+        rclpy.init(context=self.context, domain_id=new_domain(),
+                   args=['--ros-args', *ros_args] if ros_args else None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.time_source = TimeSource()
         self.time_source.ros_time_is_active = True
         self._set_clock()
         self.sequence = {topic: [] for topic in LOOP_TOPICS}   # global numbers, per topic
         self.history = {topic: 0 for topic in LOOP_TOPICS}     # what a late joiner gets
-        self.records = {topic: [] for topic in LOOP_TOPICS}    # (stamp, sim ns, values)
+        # what the loop's nodes published: (stamp, sim ns, values or data); not the tests'
+        self.records = {topic: [] for topic in LOOP_TOPICS}
+        self._latched = {topic: [] for topic in LOOP_TOPICS}   # (number, data) of each
         self._numbers = itertools.count()
         self.nodes, self.gates, self.silent, self.links = {}, [], set(), {}
         self.ticks = 0                      # plant timer callbacks run
@@ -155,7 +162,7 @@ class SimLoop:
             plant = self.nodes.get('plant')
             if plant is not None and 'plant' not in self.silent:
                 ticks = self.ticks
-                self._spin_until(lambda: self.ticks > ticks, 'the plant timer to fire')
+                self.spin_until(lambda: self.ticks > ticks, 'the plant timer to fire')
             self.settle()
 
     def run_until(self, condition, limit, what):
@@ -173,7 +180,7 @@ class SimLoop:
         self.step()
 
     # --- delivery ---------------------------------------------------------------
-    def _spin_until(self, condition, what):
+    def spin_until(self, condition, what):
         deadline = time.monotonic() + GUARD
         while not condition():
             if time.monotonic() > deadline:
@@ -183,7 +190,7 @@ class SimLoop:
     def settle(self):
         """Deliver everything in flight, one message at a time in publication order."""
         while True:
-            self._spin_until(lambda: all(g.complete() for g in self.gates),
+            self.spin_until(lambda: all(g.complete() for g in self.gates),
                              'DDS to deliver what was published')
             pending = [g for g in self.gates if g.inbox]
             if not pending:
@@ -194,27 +201,26 @@ class SimLoop:
 
     def latched_number(self, topic, data, after):
         """The sequence number of the latched message ``data`` received after number ``after``."""
-        for seq, (_, _, recorded) in zip(self.sequence[topic], self.records[topic]):
-            if seq > after and recorded == data:
+        for seq, published in self._latched[topic]:
+            if seq > after and published == data:
                 return seq
         raise AssertionError(f'{topic}: a message nobody published here: {data!r}')
 
     def _wait_matched(self):
         def matched():
-            for node in self.nodes.values():
-                for pub in node.publishers:
-                    topic = _topic(pub.topic_name)
-                    if topic in LOOP_TOPICS and pub.get_subscription_count() != \
-                            sum(g.topic == topic for g in self.gates):
-                        return False
+            for pub in [p for n in self.nodes.values() for p in n.publishers] + \
+                    list(self._injectors.values()):
+                topic = _topic(pub.topic_name)
+                if topic in LOOP_TOPICS and pub.get_subscription_count() != \
+                        sum(g.topic == topic for g in self.gates):
+                    return False
             return all(g.subscription.get_publisher_count() >= self._writers(g.topic)
                        for g in self.gates)
-        self._spin_until(matched, 'publishers and subscriptions to match')
+        self.spin_until(matched, 'publishers and subscriptions to match')
 
     def _writers(self, topic):
-        return sum(_topic(p.topic_name) == topic for n in [*self.nodes.values(),
-                                                           *self._injectors.values()]
-                   for p in n.publishers)
+        return sum(_topic(p.topic_name) == topic for n in self.nodes.values()
+                   for p in n.publishers) + (topic in self._injectors)
 
     # --- nodes ------------------------------------------------------------------
     def start(self, name, **changes):
@@ -270,18 +276,19 @@ class SimLoop:
         Observed.__name__ = node_class.__name__
         return Observed
 
-    def _record(self, pub, topic):
+    def _record(self, pub, topic, injected=False):
         publish = pub.publish
 
         def recorded(msg):
-            self.sequence[topic].append(next(self._numbers))
-            if topic in io.FIELDS:
-                values = io.unpack(msg)
-                self.records[topic].append((io.stamp_ns(msg), self.now_ns, values))
-            else:
-                self.records[topic].append((None, self.now_ns, msg.data))
+            number = next(self._numbers)
+            self.sequence[topic].append(number)
             if topic == io.PLANT_STATUS:
+                self._latched[topic].append((number, msg.data))
                 self.history[topic] = 1       # latched, depth 1
+            if not injected:
+                self.records[topic].append(
+                    (io.stamp_ns(msg), self.now_ns, io.unpack(msg)) if topic in io.FIELDS
+                    else (None, self.now_ns, msg.data))
             publish(msg)
         pub.publish = recorded
 
@@ -335,7 +342,7 @@ class SimLoop:
                 topic, io.FIELDS.get(topic, (None,))[0])
             qos = io.CONFIG_QOS if topic == io.PLANT_STATUS else io.loop_qos('realtime', True)
             pub = self.tester.create_publisher(kind, topic, qos)
-            self._record(pub, topic)
+            self._record(pub, topic, injected=True)
             self._injectors[topic] = pub
             self._wait_matched()
         self._injectors[topic].publish(msg)
@@ -345,7 +352,7 @@ class SimLoop:
     def _client(self, name):
         if name not in self._clients:
             client = AsyncParameterClient(self.tester, name)
-            self._spin_until(client.services_are_ready, f'the parameter services of {name}')
+            self.spin_until(client.services_are_ready, f'the parameter services of {name}')
             self._clients[name] = client
         return self._clients[name]
 
@@ -357,7 +364,7 @@ class SimLoop:
                       for k, v in values.items()]
         future = (client.set_parameters_atomically if atomically else
                   client.set_parameters)(parameters)
-        self._spin_until(future.done, f'the parameter service of {name} to answer')
+        self.spin_until(future.done, f'the parameter service of {name} to answer')
         response = future.result()
         self.settle()
         return response.result if atomically else response.results
@@ -366,9 +373,7 @@ class SimLoop:
     def trace(self, since=None):
         """The run as a Trace (t from the plant's run start), from what the nodes published;
         ``since``: only samples stamped at or after that ns."""
-        plant = {stamp for stamp, _, _ in self.records[io.DISTURBANCE]}   # no injected one
-        records = {topic: [r for r in self.records[topic] if (since is None or r[0] >= since)
-                           and (topic != io.STATE or r[0] in plant)]
+        records = {topic: [r for r in self.records[topic] if since is None or r[0] >= since]
                    for topic in io.FIELDS}
         return trace_from_records(records, self.values)
 

@@ -4,6 +4,8 @@ import pytest
 
 from nftsmc_core.sim import SIGNALS
 
+from integration.harness import ROOT
+
 from .conftest import assert_same_run, offline
 
 
@@ -13,6 +15,17 @@ def test_realtime_nodes_on_a_driven_clock_equal_the_offline_simulator(make_loop,
     loop.step(500)
     assert loop.samples == 500          # one sample per period, none lost, none repeated
     assert_same_run(loop.trace(), offline(loop, 500))
+
+
+@pytest.mark.parametrize('example', [1, 2])
+def test_the_parameter_files_of_the_examples_start_the_nodes_with_the_papers_values(
+        make_loop, example):
+    config = ROOT / 'src' / 'nftsmc_bringup' / 'config' / f'example{example}.yaml'
+    loop = make_loop(example, ros_args=['--params-file', str(config)])
+    loop.step(200)
+    for name, node in loop.nodes.items():
+        assert node.params.values == {k: loop.values[k] for k in node.params.values}, name
+    assert_same_run(loop.trace(), offline(loop, 200))
 
 
 @pytest.mark.parametrize('law', ['ftsmc', 'pole_placement', 'smc'])

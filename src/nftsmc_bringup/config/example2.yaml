@@ -20,6 +20,7 @@ observer:
     reliability: reliable
     qos_depth: 10
     drop_rate: 0.0
+    drop_seed: 0
     niceness: -10
 controller:
   ros__parameters:
@@ -53,6 +54,7 @@ controller:
     reliability: reliable
     qos_depth: 10
     drop_rate: 0.0
+    drop_seed: 0
     niceness: -10
 plant:
   ros__parameters:
@@ -70,5 +72,6 @@ plant:
     reliability: reliable
     qos_depth: 10
     drop_rate: 0.0
+    drop_seed: 0
     niceness: -10
     duration: 0.0
