@@ -1,9 +1,9 @@
-"""The recorder as a real process next to the loop: complete bags, two readers, kill -9 and
-recovery, a live change in the analysis.  Each test runs in its own ROS domain."""
+"""The recorder as a real process next to the loop: a complete lockstep bag read by two
+readers, with a live change marked in its analysis; kill -9 and recovery.  Each test runs
+in its own ROS domain."""
 import os
 import pathlib
 import signal
-import time
 
 import numpy as np
 import pytest
@@ -20,8 +20,7 @@ from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import TYPESTORE, reindex
 from nftsmc_ros import interface as io
 
-from .harness import executable, samples_in, stop, wait_for
-from .test_loop import first_difference
+from .harness import ModelTime, executable, stop, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -33,14 +32,6 @@ def start_recorder(loop, *args, cwd=None):
                          cwd=cwd)
     wait_for(lambda: 'recording to' in loop.log('recorder'), 30, 'the recorder to start')
     return process
-
-
-def lockstep_run(loop, duration):
-    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
-    plant = loop.processes[-1]
-    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
-    assert plant.returncode == 0, loop.log('plant')
-    return plant
 
 
 def finish(loop, recorder):
@@ -81,11 +72,20 @@ def stamped_values(message):
     return stamp, (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
 
 
-def test_lockstep_bag_holds_every_published_message_and_two_readers_agree(make_loop, tmp_path):
+def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_marked(
+        make_loop, tmp_path):
     loop = make_loop('lockstep')
     recorder = start_recorder(loop, cwd=tmp_path)          # no arguments: like ros2 bag record
     duration = 2.0
-    lockstep_run(loop, duration)
+    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
+    wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 1000, 60, '1000 lockstep samples')
+    tool = ParameterTool('controller', context=loop.context)
+    successful, reason = tool.set({'kappa': 3.0})        # what `nftsmc param set` does
+    tool.close()
+    assert successful, reason
+    plant = loop.processes[-1]
+    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
+    assert plant.returncode == 0, loop.log('plant')
     finish(loop, recorder)
     (bag,) = tmp_path.glob('rosbag2_*')
     assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', f'{bag.name}_0.mcap']
@@ -98,7 +98,7 @@ def test_lockstep_bag_holds_every_published_message_and_two_readers_agree(make_l
     assert published == dict.fromkeys(STAMPED, samples)
     for topic in STAMPED + (io.COMMAND, 'clock'):
         assert counts['/' + topic] == samples, topic
-    assert counts['/config'] == 3                           # one per loop node
+    assert counts['/config'] == 4        # one per loop node at start, one after the change
     for topic in info['topics_with_message_count']:
         meta = topic['topic_metadata']
         assert meta['type_description_hash'] == TYPESTORE.hash_rihs01(meta['type'])
@@ -109,10 +109,12 @@ def test_lockstep_bag_holds_every_published_message_and_two_readers_agree(make_l
                 assert qos['durability'] == 'transient_local'
     by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
     for found in (by_rosbags, by_mcap):      # each node's whole parameter set, latched
-        configs = dict(io.read_config(message.data) for _, message in found['config'])
-        assert sorted(configs) == ['controller', 'observer', 'plant']
-        assert configs['controller']['kappa'] == for_example(1)['kappa']
-        assert configs['plant']['mode'] == 'lockstep'
+        configs = [io.read_config(message.data) for _, message in found['config']]
+        first = dict(reversed(configs))
+        assert sorted(first) == ['controller', 'observer', 'plant']
+        assert first['controller']['kappa'] == for_example(1)['kappa']
+        assert first['plant']['mode'] == 'lockstep'
+        assert dict(configs)['controller']['kappa'] == 3.0
     monitor = loop.monitor.records()
     for topic in STAMPED:
         sent = sorted((stamp, tuple(values)) for stamp, _, values in monitor[topic])
@@ -124,50 +126,8 @@ def test_lockstep_bag_holds_every_published_message_and_two_readers_agree(make_l
         assert sorted(commands) == sorted(v[0] for _, _, v in monitor[io.DIAGNOSTICS])
         assert [t for t, _ in found['state']] == sorted(t for t, _ in found['state'])
     assert [t for t, _ in by_rosbags['state']] == [t for t, _ in by_mcap['state']]
-
-
-def test_kill_9_loses_at_most_the_last_second_and_reindex_recovers(loop, tmp_path):
-    bag = tmp_path / 'bag'
-    recorder = start_recorder(loop, '-o', str(bag))
-    loop.start_loop('-p', 'duration:=8.0', subscribers=4)
-    plant = loop.processes[-1]
-    wait_for(lambda: loop.monitor.count(io.STATE) >= samples_in(4.0), 60, '4 s of loop')
-    os.killpg(recorder.pid, signal.SIGKILL)
-    killed_at = time.time_ns()
-    recorder.wait()
-    wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
-    assert not (bag / 'metadata.yaml').exists()
-    kept = reindex(bag)
-    assert kept['messages'] > 0 and (bag / 'metadata.yaml').is_file()
-    by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
-    for topic in STAMPED:
-        # from the recorder's first sample of the topic on: in realtime, samples sent
-        # before its subscription matched were never its to lose (seen: the first
-        # disturbance sample, the plant waits for its state subscribers only)
-        first = min(stamped_values(message)[0] for _, message in by_rosbags[topic])
-        wanted = {stamp for stamp, received, _ in loop.monitor.records()[topic]
-                  if received <= killed_at - 1_000_000_000 and stamp >= first}
-        assert len(wanted) > samples_in(2.0), topic
-        for found in (by_rosbags, by_mcap):
-            stamps = {stamped_values(message)[0] for _, message in found[topic]}
-            assert wanted <= stamps, (topic, len(wanted - stamps))
-    assert len(by_rosbags['state']) == len(by_mcap['state']) == kept['topics']['/state']
-
-
-def test_a_live_kappa_change_shows_in_the_analysis_at_its_sample(make_loop, tmp_path):
-    loop = make_loop('lockstep')
-    bag = tmp_path / 'bag'
-    recorder = start_recorder(loop, '-o', str(bag))
-    duration = 3.0
-    loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
-    wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 1000, 60, '1000 lockstep samples')
-    tool = ParameterTool('controller', context=loop.context)
-    successful, reason = tool.set({'kappa': 3.0})
-    tool.close()
-    assert successful, reason
-    plant = loop.processes[-1]
-    wait_for(lambda: plant.poll() is not None, 120, 'the lockstep run to end')
-    finish(loop, recorder)
+    # the analysis finds the change in the bag, marked at its sample: the run is the offline
+    # run with kappa changed there
     run = load_run(bag)
     (change,) = run.changes
     assert change['node'] == 'controller' and change['parameters'] == {'kappa': 3.0}
@@ -182,3 +142,42 @@ def test_a_live_kappa_change_shows_in_the_analysis_at_its_sample(make_loop, tmp_
     replay = simulate(EXAMPLES[1](), values, duration=duration, schedule={k: {'kappa': 3.0}})
     np.testing.assert_allclose(run.trace['u'], replay['u'], rtol=0, atol=1e-9)
     assert run.params['kappa'] == for_example(1)['kappa']      # the scenario at the start
+
+
+def test_kill_9_of_the_recorder_leaves_a_bag_that_reindex_recovers(loop, tmp_path):
+    # what a slow host cannot break: the recovered bag is a gap-free prefix of what was
+    # published, bit for bit, in both readers.  How much the flush cadence loses at most is
+    # measured without processes (tests/recorder/test_bag.py)
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(loop, '-o', str(bag))
+    model = ModelTime(loop.domain)
+    try:
+        loop.start_loop('-p', 'duration:=6.0', subscribers=4)
+        plant = loop.processes[-1]
+        wait_for(lambda: model.seconds() >= 4.0, 60, '4 s of the run')
+        os.killpg(recorder.pid, signal.SIGKILL)
+        recorder.wait()
+        wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
+    finally:
+        model.close()
+    assert not (bag / 'metadata.yaml').exists()
+    kept = reindex(bag)
+    assert kept['messages'] > 0 and (bag / 'metadata.yaml').is_file()
+    by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
+    published = loop.monitor.records()
+    for topic in STAMPED:
+        sent = sorted((stamp, tuple(values)) for stamp, _, values in published[topic])
+        got = sorted(stamped_values(message) for _, message in by_rosbags[topic])
+        assert got, topic
+        assert got == sorted(stamped_values(message) for _, message in by_mcap[topic])
+        first, last = sent.index(got[0]), sent.index(got[-1])
+        assert got == sent[first:last + 1], topic          # nothing missing in between
+    assert len(by_rosbags['state']) == kept['topics']['/state']
+
+
+def first_difference(trace, reference, names=('u', 'x1', 'x2', 'x3'), atol=1e-9):
+    """Index of the first sample where ``trace`` and ``reference`` differ beyond atol."""
+    differs = np.zeros(trace.t.size, dtype=bool)
+    for name in names:
+        differs |= ~(np.abs(trace[name] - reference[name][:trace.t.size]) <= atol)
+    return int(np.argmax(differs)) if differs.any() else None

@@ -105,7 +105,6 @@ class SimLoop:
 
     def __init__(self, example=1, nodes=('observer', 'controller', 'plant'), ros_args=(),
                  **changes):
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         changes.setdefault('drop_seed', 1)      # a drop_rate set later loses the same samples
         self.values = validate({**for_example(example), **changes})
         self.example = example
@@ -117,8 +116,19 @@ class SimLoop:
         self.period_ns = round(1e9 / self.values['rate_hz'])
         self.now_ns = START_NS
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=new_domain(),
-                   args=['--ros-args', *ros_args] if ros_args else None)
+        # discovery off (read once, by init): the nodes of this process find each other,
+        # nothing outside it does, so no other test or session on the machine can
+        # cross-talk, whatever its domain
+        before = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
+        try:
+            rclpy.init(context=self.context, domain_id=new_domain(),
+                       args=['--ros-args', *ros_args] if ros_args else None)
+        finally:
+            if before is None:
+                del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+            else:
+                os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = before
         self.executor = SingleThreadedExecutor(context=self.context)
         self.time_source = TimeSource()
         self.time_source.ros_time_is_active = True

@@ -8,7 +8,7 @@ from integration.harness import new_domain
 
 
 def test_a_lockstep_restart_drops_the_sample_of_the_old_run_that_waited(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')   # this process only
     rclpy.init(args=['--ros-args', '-p', 'mode:=lockstep'], domain_id=new_domain())
     try:
         node = ControllerNode()

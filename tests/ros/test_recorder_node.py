@@ -20,7 +20,7 @@ STATE_TYPE = 'geometry_msgs/msg/Vector3Stamped'
 
 @pytest.fixture
 def ros(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')   # this process only
     yield lambda *args: rclpy.init(args=['--ros-args', *args], domain_id=new_domain())
     rclpy.try_shutdown()
 

@@ -12,11 +12,11 @@ import pytest
 from nftsmc_core.controller import Controller
 from nftsmc_core.observer import TSMObserver
 from nftsmc_core.plants import EXAMPLES
-from nftsmc_core.sim import ControllerOutage, rk4_zoh
+from nftsmc_core.sim import ControllerOutage
 from nftsmc_ros import interface as io
-from nftsmc_ros.sampling import SampleClock
 
 from .conftest import assert_same_run, offline
+from .test_stall import stalled_run
 
 TIMEOUT = 50          # command_timeout's default, in samples
 HOLD_FROM = 10        # estimate_timeout's default
@@ -276,27 +276,6 @@ def test_seeded_message_loss_repeats_exactly_and_the_loop_converges(make_loop):
 
 # --- a stall of the whole host -------------------------------------------------------------
 
-def stalled_offline(values, stall_at, periods, samples):
-    """The stall offline: the plant integrates the long interval with u held; observer and
-    controller take (t, dt) from a SampleClock as their nodes do, which caps dt."""
-    plant, rate = EXAMPLES[1](), values['rate_hz']
-    clock = SampleClock('realtime', rate, values['max_interval'], values['restart_after'])
-    observer, controller = TSMObserver(plant, values), Controller(plant, values)
-    x, ns, rows = tuple(float(v) for v in plant.x0), 0, []
-    period_ns = round(1e9 / rate)
-    for k in range(samples):
-        t, dt = clock.advance(ns)
-        estimate = observer.estimate(t, x, dt)
-        u = float(controller.step(t, x, estimate.d_hat_f, estimate.d_hat_f_dot, dt).u)
-        observer.update(u)
-        rows.append((*x, u))
-        span_ns = period_ns * (periods if k == stall_at - 1 else 1)
-        x = rk4_zoh(plant, ns / 1e9, x, u, span_ns / 1e9,
-                    values['substeps'] * span_ns // period_ns)
-        ns += span_ns
-    return np.array(rows)
-
-
 @pytest.mark.parametrize('periods', [2, 10])
 def test_a_stall_is_integrated_by_the_plant_and_capped_at_max_interval_by_the_loop(
         make_loop, periods):
@@ -307,5 +286,5 @@ def test_a_stall_is_integrated_by_the_plant_and_capped_at_max_interval_by_the_lo
     assert stamp(loop, 300) - stamp(loop, 299) == periods * loop.period_ns
     trace = loop.trace()
     ours = np.column_stack([trace['x1'], trace['x2'], trace['x3'], trace['u']])
-    np.testing.assert_allclose(ours, stalled_offline(loop.values, 300, periods, 401),
+    np.testing.assert_allclose(ours, stalled_run(loop.values, 300, periods * loop.period_ns, 401),
                                rtol=0, atol=1e-9)

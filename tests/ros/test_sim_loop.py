@@ -50,15 +50,22 @@ def test_a_live_change_applies_from_the_next_sample_all_at_once(make_loop, chang
     assert_same_run(loop.trace(), offline(loop, 500, schedule={300: change}), names=names)
 
 
-@pytest.mark.parametrize('change, reason', [
-    ({'eta': 1.2}, 'eta'), ({'p0': 7}, 'p0'), ({'kappa': float('nan')}, 'kappa'),
-    ({'no_such_gain': 1.0}, 'undeclared')])
-def test_a_rejected_change_comes_back_with_its_reason_and_changes_nothing(
-        make_loop, change, reason):
+REJECTED = [({'eta': 1.2}, 'eta'), ({'gamma': -1.0}, 'gamma'), ({'kappa': 'abc'}, 'type'),
+            ({'p0': 7}, 'p0'), ({'eta': 0.5}, 'eta'), ({'law': 'pid'}, 'law'),
+            ({'kappa': 2.0, 'eta': 1.5}, 'eta'), ({'model': 'example2'}, 'read-only'),
+            ({'kappa': float('nan')}, 'kappa'), ({'no_such_gain': 1.0}, 'undeclared')]
+
+
+def test_rejected_changes_come_back_with_their_reason_and_change_nothing(make_loop):
     loop = make_loop()
     loop.step(100)
-    node = 'observer' if 'p0' in change else 'controller'
-    (result,) = loop.set_parameters(node, **change)
-    assert not result.successful and reason in result.reason
-    loop.step(100)
-    assert_same_run(loop.trace(), offline(loop, 200))
+    for change, word in REJECTED:
+        node = 'observer' if 'p0' in change else 'controller'
+        result = loop.set_parameters(node, atomically=True, **change)
+        assert not result.successful and word in result.reason, (change, result.reason)
+        loop.step(10)            # rejected between two samples, ten apart
+    for name in ('controller', 'observer'):
+        node = loop.nodes[name]
+        assert node.params.values == {k: loop.values[k] for k in node.params.values}
+    samples = 100 + 10 * len(REJECTED)
+    assert_same_run(loop.trace(), offline(loop, samples))
