@@ -48,7 +48,7 @@ __all__ = ['SimLoop', 'Stuck', 'GUARD', 'START_NS']
 
 NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
 LOOP_TOPICS = (*io.FIELDS, io.COMMAND, io.PLANT_STATUS)
-GUARD = float(os.environ.get("SIMLOOP_GUARD", 30.0))                 # s of wall time a step may take before it is a deadlock
+GUARD = 30.0                 # s of wall time a step may take before it is a deadlock
 START_NS = 1_000_000_000     # the simulated clock's reading when the harness starts
 
 
@@ -67,10 +67,8 @@ class Gate:
         self.loop, self.node, self.subscription = loop, node, subscription
         self.topic = _topic(subscription.topic_name)
         self.latched = subscription.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-        # the first publication this subscription will be given: a latched one starts with
-        # the last message its writer still holds
-        self.base = len(loop.sequence[self.topic]) - (loop.history[self.topic] if self.latched
-                                                       else 0)
+        # the first publication this subscription will be given (volatile: none before it)
+        self.base = len(loop.sequence[self.topic])
         self.received = 0
         self.inbox = collections.deque()      # (sequence number, message)
         self.held = []                        # messages of a held link, in order
@@ -134,7 +132,7 @@ class SimLoop:
         self.time_source.ros_time_is_active = True
         self._set_clock()
         self.sequence = {topic: [] for topic in LOOP_TOPICS}   # global numbers, per topic
-        self.history = {topic: 0 for topic in LOOP_TOPICS}     # what a late joiner gets
+        self.history = {topic: 0 for topic in LOOP_TOPICS}     # latched messages held
         # what the loop's nodes published: (stamp, sim ns, values or data); not the tests'
         self.records = {topic: [] for topic in LOOP_TOPICS}
         self._latched = {topic: [] for topic in LOOP_TOPICS}   # (number, data) of each
@@ -198,7 +196,8 @@ class SimLoop:
             self.executor.spin_once(timeout_sec=0.05)
 
     def settle(self):
-        """Deliver everything in flight, one message at a time in publication order."""
+        """Deliver everything in flight, one message at a time in publication order (one
+        message's subscribers in the order their subscriptions were made)."""
         while True:
             self.spin_until(lambda: all(g.complete() for g in self.gates),
                              'DDS to deliver what was published')

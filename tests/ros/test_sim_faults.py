@@ -133,11 +133,6 @@ def test_without_the_observer_the_law_runs_on_no_estimate_from_the_start(make_lo
 
 # --- the plant restarts -------------------------------------------------------------------
 
-def fresh_run(loop, samples):
-    """The offline run of the scenario from the start: what a new plant run must equal."""
-    return offline(loop, samples)
-
-
 @pytest.mark.parametrize('gap, restart_after', [(300, 1.0), (1, 1.0), (1, 30.0)],
                          ids=['after restart_after', 'at once', 'at once, long restart_after'])
 def test_a_restarted_plant_runs_exactly_as_a_fresh_loop(make_loop, gap, restart_after):
@@ -149,7 +144,7 @@ def test_a_restarted_plant_runs_exactly_as_a_fresh_loop(make_loop, gap, restart_
     loop.start('plant')
     loop.step(400)
     first = stamp(loop, 300)                     # the new plant's first sample
-    assert_same_run(loop.trace(since=first), fresh_run(loop, 400))
+    assert_same_run(loop.trace(since=first), offline(loop, 400))
     assert len(statuses(loop, 'running', 'run starts')) == 2
 
 
@@ -163,7 +158,7 @@ def test_without_its_status_an_immediate_restart_is_not_told(make_loop):
     loop.destroy('plant')
     loop.start('plant')
     loop.step(400)
-    differs = np.abs(loop.trace(since=stamp(loop, 300))['u'] - fresh_run(loop, 400)['u'])
+    differs = np.abs(loop.trace(since=stamp(loop, 300))['u'] - offline(loop, 400)['u'])
     assert differs[0] > 1e-3
 
 

@@ -16,7 +16,6 @@ stepping.
 """
 import json
 import math
-import time
 import uuid
 
 from rclpy.clock import Clock, ClockType
@@ -233,9 +232,9 @@ class PlantNode(Node):
         """Before the node goes, let every reliable reader acknowledge the last samples: a
         writer that goes first takes them along, and a recorder that lagged then missed
         the run's last state (once, on a slow host: 10000 of 10001 lockstep states)."""
-        deadline = time.monotonic() + limit        # in all: a stopped node goes in time
-        for publisher in (self.state_pub, self.disturbance_pub, self.status_pub):
-            left = deadline - time.monotonic()
+        deadline = self.steady.now().nanoseconds + limit * 1e9   # in all: a stopped node
+        for publisher in (self.state_pub, self.disturbance_pub, self.status_pub):  # goes in time
+            left = (deadline - self.steady.now().nanoseconds) / 1e9
             if left <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
                 return
 

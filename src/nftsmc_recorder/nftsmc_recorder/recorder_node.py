@@ -22,6 +22,7 @@ import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -48,6 +49,7 @@ class Recorder(Node):
         super().__init__('nftsmc_recorder', start_parameter_services=False)
         self.parameter_service = SafeParameterService(self)
         self.exit_status = None
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         output = self.declare_parameter('output', output or '', ParameterDescriptor(
             description="bag folder to create ('' = rosbag2_<date>-<time> in the current "
                         'directory)', read_only=True)).value
@@ -112,14 +114,14 @@ class Recorder(Node):
         type_hash = str(publishers[0].topic_type_hash)
         self.queue.append((topic, msgtype, [rosbags_qos(q) for q in offered],
                            type_hash if type_hash.startswith('RIHS01_') else None))
-        queue, limit = self.queue, self.max_backlog
+        queue, limit, clock = self.queue, self.max_backlog, self.get_clock()
 
         def keep(data, _topic=topic):
             self.received += 1
             if len(queue) >= limit:
                 self.dropped += 1
             else:
-                queue.append((_topic, time.time_ns(), data))
+                queue.append((_topic, clock.now().nanoseconds, data))
         # No message_lost event callback: under a flood, EventsExecutor hung in that event's
         # take_data (measured with rclpy 7.1.6), so middleware losses are not counted here.
         self.subscriptions_by_topic[topic] = self.create_subscription(kind, topic, keep, qos,
@@ -135,7 +137,7 @@ class Recorder(Node):
             self.exit_status = 1
 
     def _drain_until_stopped(self):
-        next_flush = time.monotonic() + self.flush_period
+        next_flush = self._steady_s() + self.flush_period
         warned_at = 0
         while True:
             stopping = self._stopping.is_set()
@@ -151,10 +153,10 @@ class Recorder(Node):
                     self.written += 1
             if oldest is not None:        # how long the oldest of this batch waited
                 self.peak_backlog_age = max(self.peak_backlog_age,
-                                            (time.time_ns() - oldest) / 1e9)
-            if time.monotonic() >= next_flush or stopping:
+                                            (self.get_clock().now().nanoseconds - oldest) / 1e9)
+            if self._steady_s() >= next_flush or stopping:
                 self.bag.flush()
-                next_flush = time.monotonic() + self.flush_period
+                next_flush = self._steady_s() + self.flush_period
                 if self.peak_backlog > max(warned_at * 2, 10_000) or (
                         self.peak_backlog_age > 1.0 and not warned_at):
                     warned_at = max(self.peak_backlog, 1)
@@ -169,12 +171,17 @@ class Recorder(Node):
         """Take the messages DDS still holds for us: dispatch until ``quiet`` s pass
         without one (at most ``limit`` s), so a stop right after the loop's last
         sample still records it."""
-        deadline = time.monotonic() + limit
-        last, quiet_since = self.received, time.monotonic()
-        while time.monotonic() < deadline and time.monotonic() - quiet_since < quiet:
+        deadline = self._steady_s() + limit
+        last, quiet_since = self.received, self._steady_s()
+        while self._steady_s() < deadline and self._steady_s() - quiet_since < quiet:
             executor.spin_once(timeout_sec=0.02)
             if self.received != last:
-                last, quiet_since = self.received, time.monotonic()
+                last, quiet_since = self.received, self._steady_s()
+
+    def _steady_s(self):
+        """Seconds on the steady clock: the writer's flush cadence and the drain's wait are
+        the disk's and the process's deadlines, never sim time."""
+        return self.steady.now().nanoseconds / 1e9
 
     def close_bag(self):
         """Write everything queued, close the bag with complete metadata, say so."""
