@@ -15,7 +15,8 @@ from nftsmc_core.controller import Controller
 from nftsmc_core.metrics import SETTLE_THRESHOLD, compute_metrics, settle_time
 from nftsmc_core.observer import TSMObserver
 from nftsmc_core.plants import Plant, example1, example2
-from nftsmc_core.sim import SIGNALS, Trace, closed_loop_step, rk4_zoh, simulate
+from nftsmc_core.sim import (SIGNALS, ControllerOutage, Trace, closed_loop_step, rk4_zoh,
+                             simulate)
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 TS = 1e-3
@@ -342,3 +343,34 @@ def test_the_core_imports_and_runs_with_rclpy_unimportable():
                             capture_output=True, text=True, timeout=120, cwd=REPO)
     assert result.returncode == 0, result.stderr
     assert 'without rclpy' in result.stdout
+
+
+def _input_plant():
+    """Example 1's nominal model whose disturbance is the input the plant holds: d = u, so
+    a trace's d shows what the plant applied."""
+    example = example1()
+    return Plant(name='held_input', f=example.f, b=example.b, d=lambda x, t, u: u + 0.0 * x[0],
+                 x0=example.x0, grad_f=example.grad_f)
+
+
+@pytest.mark.parametrize('safe_command, timeout', [('zero', 10.0), ('zero', 10.5),
+                                                   ('hold', 10.0)])
+def test_a_controller_outage_holds_then_applies_the_safe_command_past_command_timeout(
+        safe_command, timeout):
+    params = schema.validate({**schema.for_example(1), 'rate_hz': 250.0,
+                              'command_timeout': timeout, 'safe_command': safe_command})
+    start, end = 100, 150
+    trace = simulate(_input_plant(), params, duration=200 / 250.0,
+                     outages=[ControllerOutage(start, end)])
+    last = trace['u'][start - 1]
+    safe_from = start + int(np.ceil(timeout))      # the plant fires once that many went out
+    held = trace['d'][start:end + 1]               # the u each sample was taken with
+    expected = np.where(np.arange(start, end + 1) < safe_from, last,
+                        0.0 if safe_command == 'zero' else last)
+    np.testing.assert_array_equal(held, expected)
+    assert np.all(np.isnan(trace['u'][start:end])) and np.isfinite(trace['u'][end])
+    # a fresh controller answers sample `end`: u_(k-1) = 0 and no integrator state
+    fresh = Controller(_input_plant(), params)
+    estimate = (trace['d_hat_f'][end], trace['d_hat_f_dot'][end])
+    first = fresh.step(0.0, tuple(trace.x[end]), *estimate, 1 / 250.0)
+    assert trace['u'][end] == pytest.approx(float(first.u), abs=1e-12)

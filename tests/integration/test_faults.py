@@ -1,5 +1,6 @@
 """A real node process killed with SIGKILL and started again: the plant applies its safe
-command, a new controller process takes over, the loop converges.  Judged on facts a slow
+command, a new controller process takes over, the loop converges; SIGTERM ends the others
+cleanly.  Judged on facts a slow
 host cannot break; the watchdog's exact sample and the replay of the outage are tested on a
 driven clock (tests/ros/test_sim_faults.py)."""
 import os
@@ -57,6 +58,10 @@ def test_a_killed_controller_process_gives_the_safe_command_and_a_new_one_takes_
         wait_for(lambda: status.has('running', 'commands back'), 60, 'commands to come back')
         wait_for(lambda: plant.poll() is not None, 120, 'the run to end')
         assert plant.returncode == 0, loop.log('plant')
+        for process in loop.processes:   # observer and controller run on: SIGTERM ends them
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+                assert process.wait(60) == 0, ' '.join(process.args)
     finally:
         model.close()
         status.close()

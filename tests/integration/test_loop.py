@@ -1,6 +1,6 @@
 """The stack as real processes, judged on what a slow host cannot break: the README's main
-job closes the loop and converges below a loose band; lockstep equals the offline simulator;
-the composed mode runs and stops cleanly on Ctrl-C.  Behaviour and control quality are
+job closes the loop, converges below a loose band and stops cleanly on Ctrl-C; lockstep
+equals the offline simulator; the composed mode runs to its end.  Behaviour and control quality are
 tested exactly on a driven clock (tests/ros).  Each test runs in its own ROS domain and
 kills what it starts."""
 import json
@@ -30,20 +30,41 @@ def read_trace_csv(path):
     return header, np.loadtxt(path, delimiter=',', skiprows=1)
 
 
-def test_the_main_job_closes_the_loop_and_converges(tmp_path):
-    # the README's main job (Example 1, four processes, recorded and analysed) at RATE_HZ
-    out, stdout = run_main_job(tmp_path, '--duration', '10')
+def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_path):
+    # the README's main job (Example 1, four processes, recorded and analysed) at RATE_HZ,
+    # stopped by Ctrl-C once the plant's own clock is past the deadline
+    out = tmp_path / 'out'
+    env = job_environment()
+    model = ModelTime(int(env['ROS_DOMAIN_ID']))
+    job = subprocess.Popen(main_job('run', '--duration', '60', '--rate', f'{RATE_HZ:g}',
+                                    '--out', str(out)),
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           start_new_session=True)
+    try:
+        wait_for(lambda: model.seconds() >= DEADLINE + 2.0, 120, 'the run to pass the deadline')
+        children = children_of(job.pid)
+        recorder = [pid for pid in children if 'recorder_node' in cmdline(pid)]
+        assert len(children) == 4 and len(recorder) == 1
+        job.send_signal(signal.SIGINT)           # the job alone, not its process group
+        stdout, stderr = job.communicate(timeout=120)
+    finally:
+        model.close()
+        if job.poll() is None:
+            os.killpg(job.pid, signal.SIGKILL)
+    assert job.returncode == 130, stderr
+    assert not any(alive(pid) for pid in children)
     document = json.loads((out / 'metrics.json').read_text())
     assert document['node_exit_codes'] == {'plant': 0, 'observer': 0, 'controller': 0,
                                            'recorder': 0}
+    # the interrupted run's bag was closed with its metadata, and analysed
+    assert (out / 'bag' / 'metadata.yaml').is_file()
+    for name in ('trace.csv', 'fig1_states.png', 'observer_ex1.png'):
+        assert (out / name).is_file(), name
     run = load_run(out / 'bag')
     answered = np.isfinite(run.trace['u'])
     assert answered.mean() > 0.5, 'the loop did not close'
-    u = run.trace['u'][answered]
-    assert np.all(np.abs(u) <= for_example(1)['u_max'])
+    assert np.all(np.abs(run.trace['u'][answered]) <= for_example(1)['u_max'])
     assert not_converged(run.trace, DEADLINE) is None, stdout
-    for name in ('trace.csv', 'fig1_states.png', 'observer_ex1.png'):
-        assert (out / name).is_file(), name
 
 
 def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path):
@@ -89,30 +110,11 @@ def alive(pid):
         return False
 
 
-def test_composed_job_converges_and_stops_cleanly_on_ctrl_c(tmp_path):
-    out = tmp_path / 'out'
-    env = job_environment()
-    model = ModelTime(int(env['ROS_DOMAIN_ID']))
-    job = subprocess.Popen(main_job('run', '--composed', '--duration', '60', '--rate',
-                                    f'{RATE_HZ:g}', '--out', str(out)),
-                           env=env, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True, start_new_session=True)
-    try:
-        # stopped once the plant's own clock is past the deadline, however long that takes
-        wait_for(lambda: model.seconds() >= DEADLINE + 2.0, 120, 'the run to pass the deadline')
-        children = children_of(job.pid)
-        assert len(children) == 2              # the composed loop and the recorder
-        job.send_signal(signal.SIGINT)           # the job alone, not its process group
-        stdout, stderr = job.communicate(timeout=120)
-    finally:
-        model.close()
-        if job.poll() is None:
-            os.killpg(job.pid, signal.SIGKILL)
-    assert job.returncode == 130, stderr
-    assert not any(alive(pid) for pid in children)
-    codes = json.loads((out / 'metrics.json').read_text())['node_exit_codes']
-    assert codes == {'loop': 0, 'recorder': 0}
-    # the interrupted run's bag was closed with its metadata, and analysed
-    assert (out / 'bag' / 'metadata.yaml').is_file() and (out / 'trace.csv').is_file()
+def test_the_composed_job_runs_to_its_end_and_converges(tmp_path):
+    out, stdout = run_main_job(tmp_path, '--composed', '--duration', '10')
+    document = json.loads((out / 'metrics.json').read_text())
+    assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
+    assert (out / 'loop.log').is_file() and not (out / 'plant.log').exists()
     run = load_run(out / 'bag')
+    assert np.isfinite(run.trace['u']).mean() > 0.5, 'the loop did not close'
     assert not_converged(run.trace, DEADLINE) is None, stdout

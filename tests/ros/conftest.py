@@ -13,7 +13,8 @@ RATE_HZ = 250.0      # behaviour is counted in samples: any rate shows it, a low
 @pytest.fixture
 def make_loop():
     """``make_loop(example=1, **parameters)`` -> a started SimLoop at RATE_HZ (unless
-    given); every loop is closed at the end of the test."""
+    given); every loop is checked for non-finite commands and closed at the end of the
+    test."""
     loops = []
 
     def make(example=1, nodes=('observer', 'controller', 'plant'), ros_args=(), **changes):
@@ -21,8 +22,16 @@ def make_loop():
         loops.append(SimLoop(example, nodes, ros_args, **changes))
         return loops[-1]
     yield make
-    for loop in loops:
-        loop.close()
+    try:
+        for loop in loops:         # whatever the test did: never a non-finite command
+            commands = [values[0] for _, _, values in loop.records['diagnostics']]
+            commands += [data for _, _, data in loop.records['command']]
+            held = [values[1] for _, _, values in loop.records['disturbance']]
+            assert all(np.isfinite(commands)) and all(np.isfinite(held)), \
+                'a non-finite command was published or applied'
+    finally:
+        for loop in loops:
+            loop.close()
 
 
 def offline(loop, samples, **kwargs):

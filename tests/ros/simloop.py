@@ -12,12 +12,12 @@ callbacks one message at a time in the order the messages were published.  So a 
 on nothing the host does: the same schedule gives the same trace, bit for bit, on a fast
 machine and a slow one, and assertions count samples.
 
-A fault schedule is plain calls between steps: :meth:`silence` and :meth:`resume` a node (it
-hears nothing and its timers stop, as a stopped process), :meth:`destroy` and :meth:`start`
-one (a killed process and its replacement), :meth:`cut` and :meth:`restore` links (lost, or
-held and delivered late as a reliable link re-sends after an outage), :meth:`inject` foreign
-or corrupt messages, :meth:`set_parameters` through the nodes' parameter services, and
-``drop_rate`` with ``drop_seed`` for seeded loss inside the nodes.
+A fault schedule is plain calls between steps: :meth:`destroy` and :meth:`start` a node (a
+killed process and its replacement), :meth:`cut` and :meth:`restore` what a node receives
+(lost: a silenced link or sender; or held and delivered late, as a reliable link re-sends
+after an outage), :meth:`stall` the whole host, :meth:`inject` foreign or corrupt messages,
+:meth:`set_parameters` through the nodes' parameter services, and ``drop_rate`` with
+``drop_seed`` for seeded loss inside the nodes.
 
 The wall clock appears once: :data:`GUARD`, the time after which a step that cannot finish
 (a deadlock in the code under test) fails instead of hanging the suite.
@@ -60,6 +60,12 @@ def _topic(name):
     return name.lstrip('/')
 
 
+def _identity(msg):
+    """What tells one loop message from another: its stamp and values, or its data (as
+    text: a NaN equals itself there)."""
+    return repr((io.stamp_ns(msg), io.unpack(msg)) if hasattr(msg, 'header') else msg.data)
+
+
 class Gate:
     """One subscription's link: DDS hands it the messages, the harness hands them on."""
 
@@ -80,7 +86,11 @@ class Gate:
         if self.latched:      # a reader that matches late gets only the last message
             seq = self.loop.latched_number(self.topic, msg.data, self.last)
         else:
-            seq = self.loop.sequence[self.topic][self.base + self.received]
+            index = self.base + self.received
+            seq = self.loop.sequence[self.topic][index]
+            if _identity(msg) != self.loop.identity[self.topic][index]:
+                raise AssertionError(f'{self.topic}: DDS delivered message {index} out of '
+                                     'order or lost one: the harness cannot order this run')
         self.received += 1
         self.last = seq
         mode = self.loop.link_state(self.node, self.topic)
@@ -88,7 +98,7 @@ class Gate:
             self.held.append((seq, msg))
         elif mode == 'open':
             self.inbox.append((seq, msg))
-        # 'drop' and a silenced node: lost
+        # 'drop': lost
 
     def complete(self):
         if self.latched:      # given the last message of the writer that holds one
@@ -132,12 +142,13 @@ class SimLoop:
         self.time_source.ros_time_is_active = True
         self._set_clock()
         self.sequence = {topic: [] for topic in LOOP_TOPICS}   # global numbers, per topic
+        self.identity = {topic: [] for topic in LOOP_TOPICS}   # _identity of each, in order
         self.history = {topic: 0 for topic in LOOP_TOPICS}     # latched messages held
         # what the loop's nodes published: (stamp, sim ns, values or data); not the tests'
         self.records = {topic: [] for topic in LOOP_TOPICS}
         self._latched = {topic: [] for topic in LOOP_TOPICS}   # (number, data) of each
         self._numbers = itertools.count()
-        self.nodes, self.gates, self.silent, self.links = {}, [], set(), {}
+        self.nodes, self.gates, self.links = {}, [], {}
         self.ticks = 0                      # plant timer callbacks run
         self.tester = rclpy.create_node('sim_loop_tester', context=self.context)
         self._clock_of(self.tester)
@@ -167,8 +178,7 @@ class SimLoop:
         for _ in range(count):
             self.now_ns += self.period_ns
             self._set_clock()
-            plant = self.nodes.get('plant')
-            if plant is not None and 'plant' not in self.silent:
+            if 'plant' in self.nodes:
                 ticks = self.ticks
                 self.spin_until(lambda: self.ticks > ticks, 'the plant timer to fire')
             self.settle()
@@ -291,6 +301,7 @@ class SimLoop:
         def recorded(msg):
             number = next(self._numbers)
             self.sequence[topic].append(number)
+            self.identity[topic].append(_identity(msg))
             if topic == io.PLANT_STATUS:
                 self._latched[topic].append((number, msg.data))
                 self.history[topic] = 1       # latched, depth 1
@@ -309,19 +320,7 @@ class SimLoop:
             self.history[io.PLANT_STATUS] = 0     # its latched status went with it
         self.executor.remove_node(node)
         node.destroy_node()
-        self.silent.discard(name)
         self._wait_matched()
-
-    def silence(self, name):
-        """Node ``name`` stops as a stopped process: it hears nothing, its timers stop."""
-        self.silent.add(name)
-        for timer in self.nodes[name].timers:
-            timer.cancel()
-
-    def resume(self, name):
-        self.silent.discard(name)
-        for timer in self.nodes[name].timers:
-            timer.reset()
 
     # --- links --------------------------------------------------------------------
     def cut(self, node, topics=LOOP_TOPICS, hold=False):
@@ -340,8 +339,6 @@ class SimLoop:
         self.settle()
 
     def link_state(self, node, topic):
-        if node in self.silent:
-            return 'drop'
         return self.links.get((node, topic), 'open')
 
     def inject(self, topic, msg):

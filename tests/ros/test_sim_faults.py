@@ -41,6 +41,20 @@ def stamp(loop, k):
     return loop.records[io.DISTURBANCE][k][0]
 
 
+def answers(loop):
+    """{stamp: u} of the controller's commands (the last one for a stamp re-sent)."""
+    return {stamp: values[0] for stamp, _, values in loop.records[io.DIAGNOSTICS]}
+
+
+def assert_held_between_commands(loop, samples):
+    """On each of ``samples`` the plant holds the command answering the sample before, or,
+    where none came, what it held before (ZOH): exactly."""
+    u, answered = applied(loop), answers(loop)
+    for j in samples:
+        before = answered.get(stamp(loop, j - 1))
+        assert u[j] == (u[j - 1] if before is None else before), j
+
+
 def statuses(loop, state=None, reason=None):
     return [s for s in loop.statuses() if (state is None or s['state'] == state)
             and (reason is None or s.get('reason') == reason)]
@@ -116,10 +130,28 @@ def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_s
     # sample on each state is paired with its estimate again
     assert by_sample[back] & source == io.FLAG_NO_ESTIMATE
     assert all(f is not None and not f & source for f in by_sample[back + 1:])
-    # commands never stopped for as long as the plant's watchdog waits
+    # commands never stopped for as long as the plant's watchdog waits; it held the last
+    # command over the samples the controller did not answer, and applied each other
     assert not statuses(loop, 'safe')
-    trace = loop.trace()
-    assert np.all(np.isfinite(trace['u'][back:]))
+    assert np.all(applied(loop)[killed:killed + HOLD_FROM + 1] == applied(loop)[killed])
+    assert_held_between_commands(loop, range(1, end))
+
+
+def test_a_controller_that_never_saw_an_estimate_waits_and_the_plant_is_never_safe(make_loop):
+    # the estimate fallback is armed by the first estimate, the watchdog by the first command
+    loop = make_loop(nodes=('controller', 'plant'))
+    loop.step(2 * (HOLD_FROM + HOLD_FOR))
+    assert loop.samples == 2 * (HOLD_FROM + HOLD_FOR) and not loop.records[io.DIAGNOSTICS]
+    assert not statuses(loop, 'safe') and np.all(applied(loop) == 0.0)
+
+
+def test_the_plant_clips_a_command_to_its_actuator_range(make_loop):
+    loop = make_loop(u_limit=1.0)
+    loop.step(200)
+    u, answered = applied(loop), answers(loop)
+    commanded = np.array([answered[stamp(loop, j - 1)] for j in range(1, 200)])
+    assert np.max(np.abs(commanded)) > 1.0              # Example 1 asks for more at first
+    np.testing.assert_array_equal(u[1:200], np.clip(commanded, -1.0, 1.0))
 
 
 def test_without_the_observer_the_law_runs_on_no_estimate_from_the_start(make_loop):
@@ -196,7 +228,7 @@ def test_a_cut_link_gives_the_safe_command_and_a_new_run_after_restart_after(mak
     restore_link(loop)
     loop.step(200)
     u = applied(loop)
-    assert np.all(u[cut + TIMEOUT:restored] == 0.0)
+    assert np.all(u[cut:cut + TIMEOUT] == u[cut]) and np.all(u[cut + TIMEOUT:restored] == 0.0)
     (safe,) = statuses(loop, 'safe')
     period = 1.0 / loop.values['rate_hz']
     assert safe['t'] == pytest.approx((cut + TIMEOUT) * period, abs=1e-9)
@@ -260,9 +292,12 @@ def test_seeded_message_loss_repeats_exactly_and_the_loop_converges(make_loop):
     assert not np.array_equal(np.isnan(other['u']), np.isnan(first['u'][:300]))
     dropped = {name: node.loss.dropped for name, node in loop.nodes.items()}
     assert all(count > 0 for count in dropped.values()), dropped
-    # a sample the controller did not answer is a held command, never a non-finite one
-    u = applied(loop)
-    assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= loop.values['u_max'])
+    # the plant holds a command until a newer one reaches it: on each sample it holds the
+    # command answering the sample before, or (that one lost, or none made) what it held
+    u, answered = applied(loop), answers(loop)
+    for j in range(1, u.size):
+        assert u[j] in (u[j - 1], answered.get(stamp(loop, j - 1))), j
+    assert np.all(np.abs(u) <= loop.values['u_max'])
     unanswered = np.isnan(first['u'])
     assert 0 < unanswered.sum() < 0.2 * unanswered.size
     norm = np.linalg.norm(first.x, axis=1)

@@ -1,7 +1,8 @@
 """Parameter fuzz against the running loop on a driven clock: thousands of random set requests
 (wrong types, out of range, unknown names, malformed messages, bursts) through the nodes'
 parameter services between samples.  No crash, a reason for every rejection, nothing invalid
-accepted, and every sample still answered with a finite command within u_max."""
+accepted, never a non-finite command, and the loop answers every sample again once the
+scenario's gains are set back."""
 import math
 
 import numpy as np
@@ -119,9 +120,9 @@ def test_thousands_of_random_parameter_requests(make_loop):
                 else:
                     accepted += 1
                     changed = request.parameters if atomic else [request.parameters[i]]
+                    # use_sim_time too is refused while running: the node keeps its clock
                     invalid_accepted += [(target, p.name, p.value) for p in changed
-                                         if p.name != 'use_sim_time'
-                                         and not accepted_value_is_valid(target, p)]
+                                         if not accepted_value_is_valid(target, p)]
         loop.step(1)
     assert replies == REQUESTS and rejected > REQUESTS // 2 and accepted > 0
     assert invalid_accepted == []

@@ -53,7 +53,8 @@ def test_a_live_change_applies_from_the_next_sample_all_at_once(make_loop, chang
 REJECTED = [({'eta': 1.2}, 'eta'), ({'gamma': -1.0}, 'gamma'), ({'kappa': 'abc'}, 'type'),
             ({'p0': 7}, 'p0'), ({'eta': 0.5}, 'eta'), ({'law': 'pid'}, 'law'),
             ({'kappa': 2.0, 'eta': 1.5}, 'eta'), ({'model': 'example2'}, 'read-only'),
-            ({'kappa': float('nan')}, 'kappa'), ({'no_such_gain': 1.0}, 'undeclared')]
+            ({'kappa': float('nan')}, 'kappa'), ({'no_such_gain': 1.0}, 'undeclared'),
+            ({'use_sim_time': False}, 'use_sim_time')]
 
 
 def test_rejected_changes_come_back_with_their_reason_and_change_nothing(make_loop):

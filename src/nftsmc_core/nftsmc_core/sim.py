@@ -107,15 +107,17 @@ class ControllerOutage:
         return self.start <= k and (self.end is None or k < self.end)
 
 
-def closed_loop_step(plant, observer, controller, t, x, period, t_controller=None):
+def closed_loop_step(plant, observer, controller, t, x, period, t_controller=None,
+                     u_held=None):
     """The computations of sample k, in the order of docs/theory.md §5; returns the
     sample's signals.
 
     d is the true lumped disturbance at the sampling instant, with the input then
     held, u_(k-1) (the plant node publishes the same).  ``t_controller``: the controller's
-    own time of the sample, if its clock started later than the plant's (default ``t``).
+    own time of the sample, if its clock started later than the plant's (default ``t``);
+    ``u_held``: the u the plant holds, if not the controller's last (default ``controller.u``).
     """
-    d = plant.d(x, t, controller.u)
+    d = plant.d(x, t, controller.u if u_held is None else u_held)
     estimate = observer.estimate(t, x, period)
     control = controller.step(t if t_controller is None else t_controller, x,
                               estimate.d_hat_f, estimate.d_hat_f_dot, period)
@@ -157,6 +159,7 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     schedule = dict(schedule or {})
     applied = controller.u          # what the plant holds
     t_origin = 0.0                  # the controller's t = 0
+    safe = False                    # the plant's watchdog has fired in this outage
     for k in range(n + 1):
         if k in schedule:
             params = validate({**params, **schedule[k]})
@@ -164,17 +167,21 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
         t = k * period
         outage = next((o for o in outages if o.covers(k)), None)
         if outage is not None:
+            # the plant node's watchdog: it counts the samples it sent unanswered
             timeout = params['command_timeout']
-            if timeout and k - outage.start == timeout and params['safe_command'] == 'zero':
-                applied = 0.0 * applied
+            if timeout and not safe and k - outage.start >= timeout:
+                safe = True
+                if params['safe_command'] == 'zero':
+                    applied = 0.0 * applied
             sample = _unanswered_step(plant, observer, t, x, period, applied)
         else:
+            safe = False
             if any(o.end == k for o in outages):
                 controller = Controller(plant, params)   # a fresh one, on its own clock
                 controller.reset(np.shape(x[0]))
                 t_origin = t
             sample = closed_loop_step(plant, observer, controller, t, x, period,
-                                      t_controller=t - t_origin)
+                                      t_controller=t - t_origin, u_held=applied)
             applied = controller.u
         for name, buffer in buffers.items():
             buffer[k] = sample[name]

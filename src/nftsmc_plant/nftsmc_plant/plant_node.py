@@ -51,7 +51,7 @@ class PlantNode(Node):
         self.u = 0.0
         self.k = 0                 # lockstep sample index
         self.t = 0.0               # model time of self.x
-        self.start_ns = None       # realtime: wall time of t = 0
+        self.start_ns = None       # realtime: the ROS time of t = 0
         self.run_id = uuid.uuid4().hex[:12]
         publisher_qos = io.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
@@ -82,7 +82,7 @@ class PlantNode(Node):
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
         self.refusals_logged = {}     # kind of refusal -> when it was last logged
         self.started = False
-        self.last_command_ns = None   # realtime: wall time of the last valid command (the
+        self.last_command_ns = None   # realtime: ROS time of the last valid command (the
         #                               watchdog is armed by the first one)
         self.unanswered = 0           # states published since the last valid command
         self.safe = False
@@ -97,8 +97,8 @@ class PlantNode(Node):
         """Integrate with the held u up to model time t (substeps scaled to the span)."""
         span = t - self.t
         if span > 0.0:
-            # a nominal span reads a rounding error off one period (t is ns / 1e9): without
-            # the allowance one sample in a few took 11 substeps instead of 10
+            # a nominal span is one period up to the rounding of t = ns / 1e9: the allowance
+            # keeps its ceiling at `substeps`, not one more
             substeps = max(1, math.ceil(self.params.values['substeps'] * span * self.rate_hz
                                         - 1e-6))
             self.x = rk4_zoh(self.model, self.t, self.x, self.u, span, substeps)

@@ -91,6 +91,11 @@ class LiveParameters:
 
     def _check(self, parameters):
         # rclpy lets a parameter named '' through to this callback as if declared
+        if any(p.name == 'use_sim_time' for p in parameters):
+            # the clock every sample is timed on: switching it mid-run would reset no node
+            # but break each one's intervals (a node is started with the clock it runs on)
+            return SetParametersResult(successful=False, reason='use_sim_time is fixed at '
+                                       'start: restart the node with the clock it should use')
         undeclared = [p.name for p in parameters if not self._node.has_parameter(p.name)]
         if undeclared:
             return SetParametersResult(successful=False, reason='undeclared parameter(s): '
