@@ -50,6 +50,10 @@ def test_launch_file_starts_the_three_node_executables_with_existing_config():
     # composed:=true starts the one-process executable instead of the three
     assert 'composed' in console_scripts('nftsmc_bringup')
     assert "package='nftsmc_bringup', executable='composed'" in text
+    # Jazzy's PathJoinSubstitution normalizes each element to one substitution: a nested
+    # list there fails the whole launch ("Failed to normalize given item of type list")
+    for joined in re.findall(r'PathJoinSubstitution\(\s*\[(.*?)\]\s*\)', text, re.S):
+        assert '[' not in joined.replace('PythonExpression([', ''), joined
     choices = re.search(r"'example', default_value='1', choices=\[(.*?)\]", text).group(1)
     for example in re.findall(r"'(\d)'", choices):
         assert (SRC / 'nftsmc_bringup' / 'config' / f'example{example}.yaml').is_file()

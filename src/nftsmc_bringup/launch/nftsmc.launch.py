@@ -24,8 +24,10 @@ from launch_ros.substitutions import FindPackageShare
 def generate_launch_description():
     example = LaunchConfiguration('example')
     mode = LaunchConfiguration('mode')
-    params_file = PathJoinSubstitution(
-        [FindPackageShare('nftsmc_bringup'), 'config', ['example', example, '.yaml']])
+    # one substitution per path element: Jazzy's PathJoinSubstitution (launch 3.4) takes
+    # text or a Substitution there, not a list to concatenate
+    params_file = PathJoinSubstitution([FindPackageShare('nftsmc_bringup'), 'config',
+                                        PythonExpression(["'example", example, ".yaml'"])])
     record = LaunchConfiguration('record')
     overrides = {'mode': mode,
                  'use_sim_time': PythonExpression(["'", mode, "' == 'lockstep'"])}
