@@ -75,7 +75,9 @@ def stamped_values(message):
 def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_marked(
         make_loop, tmp_path):
     loop = make_loop('lockstep')
-    recorder = start_recorder(loop, cwd=tmp_path)          # no arguments: like ros2 bag record
+    # no output argument: like ros2 bag record; at the loop's priority, as the main job's
+    # lockstep recorder (starved of CPU for a second, a recorder loses samples in DDS)
+    recorder = start_recorder(loop, '--ros-args', '-p', 'niceness:=-10', cwd=tmp_path)
     duration = 2.0
     loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
     wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 1000, 60, '1000 lockstep samples')

@@ -183,7 +183,14 @@ def main_job(values, params_file, out, env, duration, composed=False):
                     raise _StartFailure(f'the recorder ended at start: '
                                         f'{_last_line(os.path.join(out, "recorder.log"))}')
                 baseline = {n: cpu_seconds(p.pid) for n, p in started.items()}
-            extra = ('-p', f'output:={bag}') if node == RECORDER[2] else ()
+            extra = ()
+            if node == RECORDER[2]:
+                extra = ('-p', f'output:={bag}')
+                if values['mode'] == 'lockstep':
+                    # the loop waits for every sample: no deadline to protect, while a
+                    # recorder starved behind other load for a second loses samples in
+                    # DDS (seen beside two CPU hogs at niceness 10): the loop's priority
+                    extra += ('-p', f'niceness:={values["niceness"]}')
             started[node], log = start_process(
                 node_command(package, executable, params_file, extra), env,
                 os.path.join(out, f'{node}.log'))
