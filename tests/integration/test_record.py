@@ -95,11 +95,15 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
     assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in info['topics_with_message_count']}
-    published = {topic: loop.monitor.count(topic) for topic in STAMPED}
+    # every sample of the run, once or more: the lockstep plant re-sends a sample whose
+    # command has not come within 0.5 s (a loaded host), and the nodes answer it again
     samples = int(duration * 1000) + 1
-    assert published == dict.fromkeys(STAMPED, samples)
-    for topic in STAMPED + (io.COMMAND, 'clock'):
-        assert counts['/' + topic] == samples, topic
+    monitor = loop.monitor.records()
+    for topic in STAMPED:
+        assert len({stamp for stamp, _, _ in monitor[topic]}) == samples, topic
+        assert counts['/' + topic] == loop.monitor.count(topic), topic
+    assert counts['/command'] == counts['/diagnostics']     # published together
+    assert counts['/clock'] == counts['/state']             # one /clock per state sent
     assert counts['/config'] == 4        # one per loop node at start, one after the change
     for topic in info['topics_with_message_count']:
         meta = topic['topic_metadata']
@@ -117,7 +121,6 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
         assert first['controller']['kappa'] == for_example(1)['kappa']
         assert first['plant']['mode'] == 'lockstep'
         assert dict(configs)['controller']['kappa'] == 3.0
-    monitor = loop.monitor.records()
     for topic in STAMPED:
         sent = sorted((stamp, tuple(values)) for stamp, _, values in monitor[topic])
         for found in (by_rosbags, by_mcap):

@@ -141,9 +141,10 @@ class Recorder(Node):
         warned_at = 0
         while True:
             stopping = self._stopping.is_set()
-            self.peak_backlog = max(self.peak_backlog, len(self.queue))
             oldest = None
             while self.queue:
+                # measured at each message: a writer that never catches up stays in here
+                self.peak_backlog = max(self.peak_backlog, len(self.queue))
                 item = self.queue.popleft()
                 if len(item) == 4:
                     self.bag.add_topic(*item)
