@@ -183,15 +183,6 @@ class SimLoop:
                 self.spin_until(lambda: self.ticks > ticks, 'the plant timer to fire')
             self.settle()
 
-    def run_until(self, condition, limit, what):
-        """Step until ``condition()``; at most ``limit`` steps (then fail with ``what``)."""
-        for _ in range(limit):
-            if condition():
-                return
-            self.step()
-        if not condition():
-            raise AssertionError(f'{what} did not happen within {limit} samples')
-
     def stall(self, periods):
         """The whole host stops for ``periods`` periods: the clock jumps, nothing runs."""
         self.now_ns += (periods - 1) * self.period_ns
