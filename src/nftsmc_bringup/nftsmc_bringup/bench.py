@@ -18,7 +18,13 @@ solve_ivp
     rtol 1e-8, atol 1e-10) with u_k held.  It starts from the paper's x(0), so
     its trajectory is also an accuracy cross-check of the single run.
 
-The output is a markdown block (table, cross-checks, machine) for
+per sample
+    The cost of one sample in a ROS node, for each example: the controller's
+    ``step``, the observer's ``estimate`` + ``update`` and the plant's RK4 substeps,
+    best of 7 ``timeit`` repeats, on Python floats (the nodes' path) and, for
+    comparison, on 0-d numpy arrays (the batch path on one run).
+
+The output is a markdown block (tables, cross-checks, machine) for
 docs/benchmarks.md.  Wall times are single measurements on whatever else the
 machine is doing; they are figures for the docs, not a timed test.
 """
@@ -32,6 +38,8 @@ import numpy as np
 __all__ = ['add_parser', 'IvpZoh', 'SPEEDUP_GOAL', 'IVP_OPTIONS', 'X0_SPREAD']
 
 SPEEDUP_GOAL = 100.0
+# µs per sample on this project's reference machine (docs/benchmarks.md)
+SAMPLE_GOALS_US = {'controller': 20.0, 'plant': 40.0}
 IVP_OPTIONS = {'method': 'RK45', 'rtol': 1e-8, 'atol': 1e-10}
 X0_SPREAD = 0.5   # half-width of the uniform box around the paper's x(0)
 EXAMPLE = 1
@@ -126,7 +134,57 @@ def _bench(args):
     nfev_per_sample = integrator.nfev / max(ivp.t.size - 1, 1)
     print(_report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per_sample,
                   args, load))
+    print()
+    print(_per_sample_report())
     return 0
+
+
+def _per_sample_us(example, as_arrays, number=2000):
+    """{part: µs per sample} of one run of ``example`` at a mid-transient state."""
+    import timeit
+    from nftsmc_core.controller import Controller
+    from nftsmc_core.observer import TSMObserver
+    from nftsmc_core.params import for_example
+    from nftsmc_core.plants import EXAMPLES
+    from nftsmc_core.sim import rk4_zoh
+    params, plant = for_example(example), EXAMPLES[example]()
+    cast = np.asarray if as_arrays else float
+    x = tuple(cast(v) for v in (0.1, -0.2, 0.3))
+    t, dt, u = cast(0.5), cast(1.0 / params['rate_hz']), cast(0.2)
+    controller, observer = Controller(plant, params), TSMObserver(plant, params)
+    observer.reset(x[2])
+
+    def observe():
+        observer.estimate(t, x, dt)
+        observer.update(u)
+
+    parts = {
+        'controller': lambda: controller.step(t, x, cast(0.1), cast(0.01), dt),
+        'observer': observe,
+        'plant': lambda: rk4_zoh(plant, t, x, u, dt, params['substeps']),
+    }
+    return {name: 1e6 * min(timeit.repeat(call, number=number, repeat=7)) / number
+            for name, call in parts.items()}
+
+
+def _per_sample_report():
+    """The per-sample table: floats (the nodes) and numpy (0-d arrays), with the goals."""
+    from nftsmc_core.params import for_example
+    lines = ['### Per sample, one run (µs, best of 7 timeit repeats)', '',
+             '| example | part | floats (nodes) | numpy 0-d | goal |', '|---|---|---:|---:|---:|']
+    verdicts = []
+    for example in (1, 2):
+        fast, numpy_path = _per_sample_us(example, False), _per_sample_us(example, True)
+        for name, us in fast.items():
+            goal = SAMPLE_GOALS_US.get(name)
+            lines.append(f'| {example} | {name} | {us:.1f} | {numpy_path[name]:.1f} | '
+                         + (f'≤ {goal:g}' if goal else '') + ' |')
+            if goal:
+                verdicts.append(us <= goal)
+    params = for_example(1)
+    lines += ['', f'Plant: {params["substeps"]} RK4 substeps per sample. Goals '
+              + ('met.' if all(verdicts) else 'NOT met.')]
+    return '\n'.join(lines)
 
 
 def _timed(function, *args, **kwargs):

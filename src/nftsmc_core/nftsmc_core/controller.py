@@ -13,12 +13,17 @@ u_k and report u̇_k = (u_k - u_(k-1)) / Ts.  The command is clipped to
 ±u_max; the clip is the anti-windup: the integrator state is u itself, so it
 is held at the limit while saturated.  A non-finite command is never output:
 the controller holds u_(k-1) and flags the sample.
+
+One run (Python floats) is computed with ``math`` (:data:`~.functions.FLOATS`),
+a batch with numpy; both are the same code, :meth:`Controller._compute`.
 """
 from dataclasses import dataclass
+import functools
+import math
 
 import numpy as np
 
-from .functions import sig, switch
+from .functions import FLOAT_ERRORS, FLOATS, NUMPY, floats
 
 __all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_placement_u',
            'smc_u', 'pole_placement_gains', 'state_surface']
@@ -29,12 +34,12 @@ def state_surface(x, c1, c0):
     return x[2] + c1 * x[1] + c0 * x[0]
 
 
-def _reaching(sigma, p):
+def _reaching(sigma, p, ops):
     """κ sig(σ)^η + γ σ, the reaching law of Eqs. 21, 27 (sgn -> sat with Φ > 0, Eq. 32)."""
-    return p['kappa'] * np.abs(sigma) ** p['eta'] * switch(sigma, p['phi']) + p['gamma'] * sigma
+    return p['kappa'] * ops.abs(sigma) ** p['eta'] * ops.switch(sigma, p['phi']) + p['gamma'] * sigma
 
 
-def nftsmc_udot(s, s_dot, s_ddot_free, b, p):
+def nftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
     """u̇ of the corrected NFTSMC (Eqs. 26-27, DESIGN §4).
 
     ``s_ddot_free`` is s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
@@ -50,14 +55,14 @@ def nftsmc_udot(s, s_dot, s_ddot_free, b, p):
     """
     eta, mu = p['eta'], p['mu']
     w = s_dot + p['lambda'] * s
-    sigma = s + sig(w, 1.0 / eta) / mu                                  # Eq. 26
-    factor = np.maximum(np.abs(w), p['w_min']) ** (1.0 - 1.0 / eta)     # bounded singular factor
-    w_dot = -mu * eta * factor * (s_dot + _reaching(sigma, p))
+    sigma = s + ops.sig(w, 1.0 / eta) / mu                              # Eq. 26
+    factor = ops.maximum(ops.abs(w), p['w_min']) ** (1.0 - 1.0 / eta)  # bounded singular factor
+    w_dot = -mu * eta * factor * (s_dot + _reaching(sigma, p, ops))
     # s̈ = ẇ - λ ṡ = s_ddot_free + b u̇, solved for u̇
     return (w_dot - p['lambda'] * s_dot - s_ddot_free) / b, w, sigma
 
 
-def ftsmc_udot(s, s_dot, s_ddot_free, b, p):
+def ftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
     """u̇ of the FTSMC, Eqs. 20-21, on the state surface, unbounded as printed.
 
     σ = ṡ + λ s + μ sig(s)^η                                          (Eq. 20)
@@ -68,17 +73,23 @@ def ftsmc_udot(s, s_dot, s_ddot_free, b, p):
     """
     eta = p['eta']
     w = s_dot + p['lambda'] * s
-    sigma = w + p['mu'] * sig(s, eta)                                   # Eq. 20
-    with np.errstate(divide='ignore', invalid='ignore'):
-        singular = p['mu'] * eta * np.abs(s) ** (eta - 1.0)            # Eq. 21, unbounded
-        s_ddot = -_reaching(sigma, p) - (p['lambda'] + singular) * s_dot
+    sigma = w + p['mu'] * ops.sig(s, eta)                               # Eq. 20
+    with ops.errors():
+        singular = p['mu'] * eta * ops.abs(s) ** (eta - 1.0)           # Eq. 21, unbounded
+        s_ddot = -_reaching(sigma, p, ops) - (p['lambda'] + singular) * s_dot
         return (s_ddot - s_ddot_free) / b, w, sigma
 
 
 def pole_placement_gains(poles):
     """k̄ = (k̄0, k̄1, k̄2) with s³ + k̄2 s² + k̄1 s + k̄0 = Π (s - p_i) (Eq. 4)."""
+    return _characteristic_coefficients(tuple(poles))
+
+
+@functools.lru_cache(maxsize=16)
+def _characteristic_coefficients(poles):
+    # cached: a live change of pp_poles is a new key, and np.poly costs 20 µs per sample
     coefficients = np.real(np.poly(poles))
-    return coefficients[3], coefficients[2], coefficients[1]
+    return float(coefficients[3]), float(coefficients[2]), float(coefficients[1])
 
 
 def pole_placement_u(x, f, b, d_hat_f, p):
@@ -87,10 +98,17 @@ def pole_placement_u(x, f, b, d_hat_f, p):
     return (-f - k0 * x[0] - k1 * x[1] - k2 * x[2] - d_hat_f) / b
 
 
-def smc_u(x, s, f, b, d_hat_f, p):
+def smc_u(x, s, f, b, d_hat_f, p, ops=NUMPY):
     """Classic SMC: u = b⁻¹ (-f - d̂_f - c1 x3 - c0 x2 - λ s - K sgn(s)); chatters by design."""
     return (-f - d_hat_f - p['c1'] * x[2] - p['c0'] * x[1] - p['lambda'] * s
-            - p['smc_gain'] * switch(s, p['phi'])) / b
+            - p['smc_gain'] * ops.switch(s, p['phi'])) / b
+
+
+def _finite(output, state):
+    """Every value of a FLOATS sample finite (a NaN or inf anywhere makes the sum so)."""
+    u, v, (f, b) = state
+    return math.isfinite(u + v + f + b + output.u_dot + output.s + output.s_dot + output.w
+                         + output.sigma)
 
 
 @dataclass(frozen=True)
@@ -117,72 +135,94 @@ class Controller:
     def __init__(self, plant, params):
         self.plant = plant
         self.params = params
-        self.u = np.zeros(())   # u(0^-) = 0; broadcasts against a batch
-        self.v = None           # integrator of the smooth part of u̇ (see step)
-        self._previous = None   # (f, b) of the last sample, for Remark 3
+        self.reset()
 
     def reset(self, shape=()):
-        """u(0^-) = 0 and no derivative history."""
-        self.u = np.zeros(shape)
-        self.v = None
-        self._previous = None
+        """u(0^-) = 0 and no derivative history; ``shape`` () is one run (floats)."""
+        self.u = 0.0 if shape == () else np.zeros(shape)
+        self.v = None           # integrator of the smooth part of u̇ (see _compute)
+        self._previous = None   # (f, b) of the last sample, for Remark 3
 
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
         """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
+        if floats(t, dt, d_hat_f, d_hat_f_dot, self.u, *x):
+            try:
+                output, state = self._compute(t, x, d_hat_f, d_hat_f_dot, dt, FLOATS)
+            except FLOAT_ERRORS:
+                output = None
+            if output is not None and _finite(output, state):
+                return self._commit(output, state)
+        # a batch, or a run whose sample left the finite floats: numpy defines the result
+        with NUMPY.errors():
+            output, state = self._compute(t, x, d_hat_f, d_hat_f_dot, dt, NUMPY)
+        if isinstance(self.u, float):   # one run stays on floats after a wild sample
+            state = (float(state[0]), float(state[1]),
+                     tuple(float(g) for g in state[2]) if state[2] is not None else None)
+        return self._commit(output, state)
+
+    def _commit(self, output, state):
+        self.u, self.v, self._previous = state
+        return output
+
+    def _compute(self, t, x, d_hat_f, d_hat_f_dot, dt, ops):
+        """(ControlOutput, new state (u, v, (f, b))) of sample k; changes nothing."""
         p = self.params
+        plant = self.plant.scalar if ops is FLOATS and self.plant.scalar else self.plant
         if not p['use_observer']:
             d_hat_f = d_hat_dot = 0.0
         else:
             d_hat_dot = d_hat_f_dot
         u_prev = self.u
-        # A wild input (NaN, 1e200) must end as a held command, never as an exception.
-        with np.errstate(all='ignore'):
-            f = self.plant.f(x, t)
-            b = self.plant.b(x, t)
-            x3_dot = f + b * u_prev + d_hat_f              # model of x3' with the estimate
-            s = state_surface(x, p['c1'], p['c0'])
-            s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
-            f_dot, b_dot = self._derivatives(t, x, f, b, x3_dot, dt)
-            # The estimate's share of u̇, -d̂_f'/b, is applied as its integral -d̂_f/b
-            # (predicted one sample ahead) instead of being integrated: identical to
-            # u_k = u_(k-1) + dt u̇_k for a uniform dt, and free of the random walk that
-            # jittered, measured intervals would otherwise integrate (docs/theory.md §5).
-            compensation = (d_hat_f + dt * d_hat_dot) / b
-            v_prev = u_prev + d_hat_f / b if self.v is None else self.v
-            law = p['law']
-            if law in ('nftsmc', 'ftsmc'):
-                s_ddot_free = f_dot + b_dot * u_prev + p['c1'] * x3_dot + p['c0'] * x[2]
-                udot_law = nftsmc_udot if law == 'nftsmc' else ftsmc_udot
-                v_dot, w, sigma = udot_law(s, s_dot, s_ddot_free, b, p)
-                # d/dt(d̂_f/b) = d̂_f'/b - d̂_f ḃ/b²: the part of -d̂_f'/b that is not in the integral
-                u_raw = v_prev + dt * (v_dot - d_hat_f * b_dot / b ** 2) - compensation
-            else:
-                u_raw = (pole_placement_u(x, f, b, d_hat_f, p) if law == 'pole_placement'
-                         else smc_u(x, s, f, b, d_hat_f, p))
-                w = s_dot + p['lambda'] * s
-                sigma = s
-            held = ~np.isfinite(u_raw)
-            u_raw = np.where(held, u_prev, u_raw)
-            u = np.clip(u_raw, -p['u_max'], p['u_max'])
-            saturated = np.abs(u_raw) > p['u_max']
-            u_dot = (u - u_prev) / dt
-            # back-calculated integrator: held at the limit while saturated (no windup)
-            self.v = np.where(held | ~np.isfinite(compensation), v_prev, u + compensation)
-        self.u = u
-        return ControlOutput(u, u_dot, s, s_dot, w, sigma, saturated, held)
-
-    def _derivatives(self, t, x, f, b, x3_dot, dt):
-        """ḟ, ḃ: analytic along the model, or Remark 3's delayed difference (g(t) - g(t-h))/h."""
-        if self.params['derivative_mode'] == 'analytic':
-            f_dot = self.plant.time_derivative('f', x, t, x3_dot)
-            b_dot = self.plant.time_derivative('b', x, t, x3_dot)
-        elif self._previous is None:
-            f_dot = b_dot = 0.0 * f     # no history yet at the first sample
+        f = plant.f(x, t)
+        b = plant.b(x, t)
+        x3_dot = f + b * u_prev + d_hat_f              # model of x3' with the estimate
+        s = state_surface(x, p['c1'], p['c0'])
+        s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
+        f_dot, b_dot, previous = self._derivatives(plant, t, x, f, b, x3_dot, dt, ops)
+        # The estimate's share of u̇, -d̂_f'/b, is applied as its integral -d̂_f/b
+        # (predicted one sample ahead) instead of being integrated: identical to
+        # u_k = u_(k-1) + dt u̇_k for a uniform dt, and free of the random walk that
+        # jittered, measured intervals would otherwise integrate (docs/theory.md §5).
+        compensation = (d_hat_f + dt * d_hat_dot) / b
+        v_prev = u_prev + d_hat_f / b if self.v is None else self.v
+        law = p['law']
+        if law in ('nftsmc', 'ftsmc'):
+            s_ddot_free = f_dot + b_dot * u_prev + p['c1'] * x3_dot + p['c0'] * x[2]
+            udot_law = nftsmc_udot if law == 'nftsmc' else ftsmc_udot
+            v_dot, w, sigma = udot_law(s, s_dot, s_ddot_free, b, p, ops)
+            # d/dt(d̂_f/b) = d̂_f'/b - d̂_f ḃ/b²: the part of -d̂_f'/b that is not in the integral
+            u_raw = v_prev + dt * (v_dot - d_hat_f * b_dot / b ** 2) - compensation
         else:
-            f_dot = (f - self._previous[0]) / dt
-            b_dot = (b - self._previous[1]) / dt
+            u_raw = (pole_placement_u(x, f, b, d_hat_f, p) if law == 'pole_placement'
+                     else smc_u(x, s, f, b, d_hat_f, p, ops))
+            w = s_dot + p['lambda'] * s
+            sigma = s
+        if ops is FLOATS:   # finite here, or step() recomputes the sample with numpy
+            u = ops.clip(u_raw, -p['u_max'], p['u_max'])
+            output = ControlOutput(u, (u - u_prev) / dt, s, s_dot, w, sigma,
+                                   abs(u_raw) > p['u_max'], False)
+            return output, (u, u + compensation, previous)
+        held = ~np.isfinite(u_raw)
+        u_raw = np.where(held, u_prev, u_raw)
+        u = np.clip(u_raw, -p['u_max'], p['u_max'])
+        saturated = np.abs(u_raw) > p['u_max']
+        # back-calculated integrator: held at the limit while saturated (no windup)
+        v = np.where(held | ~np.isfinite(compensation), v_prev, u + compensation)
+        return ControlOutput(u, (u - u_prev) / dt, s, s_dot, w, sigma, saturated, held), \
+            (u, v, previous)
+
+    def _derivatives(self, plant, t, x, f, b, x3_dot, dt, ops):
+        """(ḟ, ḃ, history): analytic along the model, or Remark 3's delayed difference
+        (g(t) - g(t-h))/h with the new (f, b) history."""
+        if self.params['derivative_mode'] == 'analytic':
+            return (plant.time_derivative('f', x, t, x3_dot),
+                    plant.time_derivative('b', x, t, x3_dot), (f, b))
+        if self._previous is None:
+            return 0.0 * f, 0.0 * b, (f, b)     # no history yet at the first sample
+        f_dot = (f - self._previous[0]) / dt
+        b_dot = (b - self._previous[1]) / dt
+        if ops is NUMPY:
             # keep the last finite history, so one bad sample costs one held command
             f = np.where(np.isfinite(f), f, self._previous[0])
             b = np.where(np.isfinite(b), b, self._previous[1])
-        self._previous = (f, b)
-        return f_dot, b_dot
+        return f_dot, b_dot, (f, b)

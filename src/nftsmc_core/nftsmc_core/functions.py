@@ -1,11 +1,20 @@
-"""Elementary nonlinearities of the paper, vectorised over numpy arrays.
+"""Elementary nonlinearities of the paper, for a batch (numpy) and for one run (floats).
 
-All functions are odd and elementwise, so they work unchanged on one run
-(scalars) and on a batch of runs (arrays).
+All functions are odd and elementwise.  The laws are written once against an
+*ops* namespace: :data:`NUMPY` works on arrays and on scalars alike (a batch of
+runs), :data:`FLOATS` on Python floats with the ``math`` module, about ten
+times cheaper per call for the one run of a ROS node.  The two agree on finite
+values; where an intermediate value is not finite, ``math`` may raise or
+``min``/``max`` may order a NaN differently, so the callers recompute such a
+sample with :data:`NUMPY`, whose IEEE semantics define the result.
 """
+from contextlib import nullcontext
+import math
+from types import SimpleNamespace
+
 import numpy as np
 
-__all__ = ['sgn', 'sat', 'sig', 'switch']
+__all__ = ['sgn', 'sat', 'sig', 'switch', 'NUMPY', 'FLOATS', 'FLOAT_ERRORS', 'floats']
 
 
 def sgn(a):
@@ -29,3 +38,39 @@ def switch(a, phi):
 def sig(a, r):
     """Signed power sig(a)^r = |a|^r sgn(a): the real odd root the paper writes a^(p/q)."""
     return np.abs(a) ** r * np.sign(a)
+
+
+def _sgn1(a):
+    return float((a > 0.0) - (a < 0.0))
+
+
+def _clip1(a, low, high):
+    return low if a < low else high if a > high else a
+
+
+def _switch1(a, phi):
+    return _sgn1(a) if phi == 0.0 else _clip1(a / phi, -1.0, 1.0)
+
+
+def _sig1(a, r):
+    return abs(a) ** r * _sgn1(a)
+
+
+NUMPY = SimpleNamespace(abs=np.abs, sgn=sgn, sig=sig, switch=switch, maximum=np.maximum,
+                        clip=np.clip, sqrt=np.sqrt, sin=np.sin, cos=np.cos,
+                        errors=lambda: np.errstate(all='ignore'))
+FLOATS = SimpleNamespace(abs=abs, sgn=_sgn1, sig=_sig1, switch=_switch1, maximum=max,
+                         clip=_clip1, sqrt=math.sqrt, sin=math.sin, cos=math.cos,
+                         errors=nullcontext)
+
+# What FLOATS raises where NUMPY returns inf or NaN (0.0 ** -1, 1e200 ** 2, math.sin(inf)).
+FLOAT_ERRORS = (ArithmeticError, ValueError)
+
+
+def floats(*values):
+    """True if every value is a Python float (not np.float64, whose operators are numpy's):
+    one run, FLOATS applies."""
+    for value in values:
+        if type(value) is not float:
+            return False
+    return True

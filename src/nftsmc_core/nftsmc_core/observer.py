@@ -16,26 +16,29 @@ completes the previous step with the interval dt = t_k - t_(k-1),
 then returns d̂_k, d̂_f,k and d̂_f',k.  :meth:`TSMObserver.update` records the
 command u_k that z' of sample k uses.  With a fixed dt = Ts this is exactly
 z_(k+1) = z_k + Ts z'_k; with a measured dt (realtime ROS mode) it integrates
-over the interval that really passed.
+over the interval that really passed.  One run (Python floats) is computed with
+``math``, a batch with numpy, by the same code (:meth:`TSMObserver._compute`).
 """
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
-from .functions import sig, switch
+from .functions import FLOAT_ERRORS, FLOATS, NUMPY, floats
 
 __all__ = ['ObserverEstimate', 'TSMObserver', 'observer_injection']
 
 
-def observer_injection(s_o, f, params):
+def observer_injection(s_o, f, params, ops=NUMPY):
     """The common part of Eqs. 14 and 15: -k s_o - β sgn - ε sig^(p0/q0) - |f| sgn.
 
     With Φ_o > 0 the sgn of both switching terms becomes sat(s_o/Φ_o) (Eq. 32).
     """
-    switching = switch(s_o, params['phi_o'])
+    switching = ops.switch(s_o, params['phi_o'])
     return (-params['k'] * s_o - params['beta'] * switching
-            - params['epsilon'] * sig(s_o, params['p0'] / params['q0'])
-            - np.abs(f) * switching)
+            - params['epsilon'] * ops.sig(s_o, params['p0'] / params['q0'])
+            - ops.abs(f) * switching)
 
 
 @dataclass(frozen=True)
@@ -71,24 +74,50 @@ class TSMObserver:
         if x3 is None:
             self.z = self.d_hat_f = None
             return
-        self.z = np.array(x3, dtype=float)
-        self.d_hat_f = np.zeros_like(self.z)
+        if np.ndim(x3) == 0:
+            self.z, self.d_hat_f = float(x3), 0.0     # one run: floats, FLOATS applies
+        else:
+            self.z = np.array(x3, dtype=float)
+            self.d_hat_f = np.zeros_like(self.z)
 
     def estimate(self, t, x, dt):
         """Advance (z, d̂_f) over ``dt`` from the previous sample, then estimate at x_k (Eqs. 13, 15)."""
         if self.z is None:
             self.reset(x[2])
+        if floats(t, dt, self.z, *x) and (self._last is None or floats(*self._last)):
+            try:
+                estimate, state = self._compute(t, x, dt, FLOATS)
+            except FLOAT_ERRORS:
+                estimate = None
+            if estimate is not None and math.isfinite(sum(state[:2]) + sum(state[2])
+                                                      + estimate.d_hat_f_dot + estimate.s_o):
+                return self._commit(estimate, state)
+        # a batch, or a run whose sample left the finite floats: numpy defines the result
+        with NUMPY.errors():
+            estimate, state = self._compute(t, x, dt, NUMPY)
+        if isinstance(self.z, float):   # one run stays on floats after a wild sample
+            state = (float(state[0]), float(state[1]), tuple(float(v) for v in state[2]))
+        return self._commit(estimate, state)
+
+    def _commit(self, estimate, state):
+        self.z, self.d_hat_f, self._last = state
+        return estimate
+
+    def _compute(self, t, x, dt, ops):
+        """(ObserverEstimate, new state (z, d̂_f, last)) of sample k; changes nothing."""
         p = self.params
+        plant = self.plant.scalar if ops is FLOATS and self.plant.scalar else self.plant
+        z, d_hat_f = self.z, self.d_hat_f
         if self._last is not None:
             d_hat, f, b, u = self._last
-            self.z = self.z + dt * (d_hat + f + b * u)                     # Eq. 14: z' = d̂ + f + b u
-            self.d_hat_f = self.d_hat_f + dt * (d_hat - self.d_hat_f) / p['tau_d']
-        f = self.plant.f(x, t)
-        s_o = self.z - x[2]                                               # Eq. 13
-        d_hat = observer_injection(s_o, f, p) - f                         # Eq. 15
-        d_hat_f_dot = (d_hat - self.d_hat_f) / p['tau_d']
-        self._last = (d_hat, f, self.plant.b(x, t), 0.0 * d_hat)
-        return ObserverEstimate(s_o, d_hat, self.d_hat_f, d_hat_f_dot)
+            z = z + dt * (d_hat + f + b * u)                                # Eq. 14: z' = d̂ + f + b u
+            d_hat_f = d_hat_f + dt * (d_hat - d_hat_f) / p['tau_d']
+        f = plant.f(x, t)
+        s_o = z - x[2]                                                    # Eq. 13
+        d_hat = observer_injection(s_o, f, p, ops) - f                    # Eq. 15
+        d_hat_f_dot = (d_hat - d_hat_f) / p['tau_d']
+        last = (d_hat, f, plant.b(x, t), 0.0 * d_hat)
+        return ObserverEstimate(s_o, d_hat, d_hat_f, d_hat_f_dot), (z, d_hat_f, last)
 
     def update(self, u):
         """Record u_k, the command held after sample k, for z' of that sample (Eq. 14)."""

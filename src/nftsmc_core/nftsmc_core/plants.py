@@ -6,12 +6,16 @@
 is the lumped uncertainty Δf + Δb u + d0, known only to the simulator.  All
 functions take ``x`` as a sequence (x1, x2, x3) whose items are scalars or
 equally shaped arrays (a batch of runs), so one definition serves both.
+A plant may also carry a ``scalar`` twin, the same model in Python floats and
+``math``, which one run (a ROS node, a single simulation) uses instead: numpy
+costs about a microsecond per call on a scalar.
 
 A user-defined plant is a :class:`Plant` built from plain functions and loaded
 with ``load_plant('package.module:attribute')``.
 """
 from dataclasses import dataclass, field
 import importlib
+import math
 from typing import Callable
 
 import numpy as np
@@ -22,6 +26,13 @@ __all__ = ['Plant', 'example1', 'example2', 'EXAMPLES', 'load_plant']
 def _zero_gradient(x, t):
     zero = np.zeros_like(np.asarray(x[0], dtype=float))
     return zero, zero, zero, zero
+
+
+_ZERO_GRADIENT = (0.0, 0.0, 0.0, 0.0)
+
+
+def _zero_gradient_scalar(x, t):
+    return _ZERO_GRADIENT
 
 
 @dataclass(frozen=True)
@@ -43,6 +54,10 @@ class Plant:
         If omitted, central differences of ``f``/``b`` are used.
     example : int or None
         Paper example number (1 or 2), or None for a user plant.
+    scalar : Plant, optional
+        The same model for one run: functions of Python floats, equal to these
+        on finite values, which may raise where numpy returns inf or NaN (the
+        callers then fall back to these).  None: one run uses these.
     """
 
     name: str
@@ -54,6 +69,7 @@ class Plant:
     grad_b: Callable | None = None
     example: int | None = None
     info: dict = field(default_factory=dict)
+    scalar: 'Plant | None' = None
 
     def __post_init__(self):
         if len(self.x0) != 3:
@@ -61,7 +77,11 @@ class Plant:
 
     def rhs(self, t, x, u):
         """Time derivative of the true state (Eq. 2) with input ``u`` held."""
-        return (x[1], x[2], self.f(x, t) + self.b(x, t) * u + self.d(x, t, u))
+        return (x[1], x[2], self.acceleration(t, x, u))
+
+    def acceleration(self, t, x, u):
+        """x3' = f + b u + d (Eq. 2), the one derivative of the chain that is not a state."""
+        return self.f(x, t) + self.b(x, t) * u + self.d(x, t, u)
 
     def gradient(self, which, x, t):
         """Partial derivatives of ``f`` or ``b`` (``which`` in 'f', 'b')."""
@@ -105,13 +125,25 @@ def example1(phase=0.0):
 
     # sin(10t + φ) expanded, so a batch of phases costs no array sin per evaluation
     a, b = 0.6 * np.cos(phase), 0.6 * np.sin(phase)
+    if np.ndim(phase) == 0:
+        a, b = float(a), float(b)
 
     def d(x, t, u):
         return (0.39 * np.sin(x[0] * x[1] + x[2] * np.sqrt(t))
                 + (a * np.sin(10.0 * t) + b * np.cos(10.0 * t)))
 
-    return Plant('example1', f, _unit_gain, d, (-1.0, 1.5, 1.0), grad_f, _zero_gradient,
-                 example=1)
+    def grad_f_scalar(x, t):
+        return -2.0 + x[1], -4.0 + x[0], -3.0, 0.0
+
+    def d_scalar(x, t, u):
+        return (0.39 * math.sin(x[0] * x[1] + x[2] * math.sqrt(t))
+                + (a * math.sin(10.0 * t) + b * math.cos(10.0 * t)))
+
+    x0 = (-1.0, 1.5, 1.0)
+    scalar = (Plant('example1', f, _unit_gain, d_scalar, x0, grad_f_scalar,
+                    _zero_gradient_scalar, example=1) if np.ndim(phase) == 0 else None)
+    return Plant('example1', f, _unit_gain, d, x0, grad_f, _zero_gradient, example=1,
+                 scalar=scalar)
 
 
 LURE_P = 1.5
@@ -137,8 +169,26 @@ def example2(phase=0.0):
     def d(x, t, u):
         return a * np.cos(5.0 * t) + b * np.sin(5.0 * t)
 
-    return Plant('example2', f, _unit_gain, d, (0.5, 1.0, 1.0), grad_f, _zero_gradient,
-                 example=2)
+    def f_scalar(x, t):
+        lure = LURE_P * x[0]
+        return -6.8 * x[0] - 3.9 * x[1] - x[2] + 12.0 * (-1.0 if lure < -1.0 else
+                                                         1.0 if lure > 1.0 else lure)
+
+    def grad_f_scalar(x, t):
+        inside = abs(x[0]) < 1.0 / LURE_P
+        return -6.8 + 12.0 * LURE_P * inside, -3.9, -1.0, 0.0
+
+    def d_scalar(x, t, u):
+        return a * math.cos(5.0 * t) + b * math.sin(5.0 * t)
+
+    x0 = (0.5, 1.0, 1.0)
+    scalar = None
+    if np.ndim(phase) == 0:
+        a, b = float(a), float(b)
+        scalar = Plant('example2', f_scalar, _unit_gain, d_scalar, x0, grad_f_scalar,
+                       _zero_gradient_scalar, example=2)
+    return Plant('example2', f, _unit_gain, d, x0, grad_f, _zero_gradient, example=2,
+                 scalar=scalar)
 
 
 def _unit_gain(x, t):

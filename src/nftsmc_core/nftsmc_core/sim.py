@@ -11,10 +11,12 @@ simulator sample for sample.
 """
 from dataclasses import dataclass, field
 import csv
+import math
 
 import numpy as np
 
 from .controller import Controller
+from .functions import FLOAT_ERRORS, floats
 from .observer import TSMObserver
 from .params import validate
 
@@ -65,19 +67,35 @@ def rk4_zoh(plant, t, x, u, period, substeps):
     """Integrate the plant over [t, t + period] with u held, by ``substeps`` RK4 steps.
 
     Written out per state: the chain x1' = x2, x2' = x3 is kept symbolic, so a
-    batch pays numpy calls only for what the states really need.
+    batch pays numpy calls only for what the states really need.  One run (Python
+    floats) uses the plant's ``scalar`` twin; a sample that leaves the finite floats
+    there is integrated again by the numpy model, which defines the result.
     """
+    if plant.scalar is not None and floats(t, u, *x):
+        try:
+            x_next = _rk4(plant.scalar, t, x, u, period, substeps)
+        except FLOAT_ERRORS:
+            x_next = None
+        if x_next is not None and math.isfinite(sum(x_next)):
+            return x_next
+        with np.errstate(all='ignore'):
+            return tuple(float(v) for v in _rk4(plant, t, x, u, period, substeps))
+    return _rk4(plant, t, x, u, period, substeps)
+
+
+def _rk4(plant, t, x, u, period, substeps):
     h = period / substeps
     x1, x2, x3 = x
+    acceleration = plant.acceleration
     for i in range(substeps):
         ti = t + i * h
-        _, _, a3 = plant.rhs(ti, (x1, x2, x3), u)
+        a3 = acceleration(ti, (x1, x2, x3), u)
         b1, b2 = x2 + h / 2 * x3, x3 + h / 2 * a3
-        _, _, b3 = plant.rhs(ti + h / 2, (x1 + h / 2 * x2, b1, b2), u)
+        b3 = acceleration(ti + h / 2, (x1 + h / 2 * x2, b1, b2), u)
         c1, c2 = x2 + h / 2 * b2, x3 + h / 2 * b3
-        _, _, c3 = plant.rhs(ti + h / 2, (x1 + h / 2 * b1, c1, c2), u)
+        c3 = acceleration(ti + h / 2, (x1 + h / 2 * b1, c1, c2), u)
         d1, d2 = x2 + h * c2, x3 + h * c3
-        _, _, d3 = plant.rhs(ti + h, (x1 + h * c1, d1, d2), u)
+        d3 = acceleration(ti + h, (x1 + h * c1, d1, d2), u)
         # k1..k4 of x1 are (x2, b1, c1, d1) and of x2 are (x3, b2, c2, d2)
         x1, x2, x3 = (x1 + h / 6 * (x2 + 2 * b1 + 2 * c1 + d1),
                       x2 + h / 6 * (x3 + 2 * b2 + 2 * c2 + d2),
@@ -151,6 +169,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     period = 1.0 / rate_hz
     n = int(round(duration * rate_hz))
     x = tuple(np.asarray(v, dtype=float) for v in (plant.x0 if x0 is None else x0))
+    if np.ndim(x[0]) == 0:
+        x = tuple(float(v) for v in x)      # one run: floats, the math fast path
     observer = TSMObserver(plant, params)
     controller = Controller(plant, params)
     observer.reset(x[2])
