@@ -43,14 +43,16 @@ def serialize(message):
     return TYPESTORE.serialize_cdr(message, message.__msgtype__)
 
 
-def write_bag(path, trace, values, skip=(), change=None, safe=None):
+def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None):
     """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time);
-    ``safe = (k0, k1)``: the plant says safe at sample k0 and running again at k1."""
+    ``safe = (k0, k1)``: the plant says safe at sample k0 and running again at k1;
+    ``names``: {topic: the name it is written under} (an older recording)."""
     bag = BagWriter(path)
+    names = names or {}
     types = {io.STATE: 'geometry_msgs/msg/Vector3Stamped',
              io.DISTURBANCE: 'geometry_msgs/msg/Vector3Stamped',
              io.ESTIMATE: 'geometry_msgs/msg/TwistStamped',
-             io.DIAGNOSTICS: 'geometry_msgs/msg/TwistStamped',
+             io.CONTROLLER_STATE: 'geometry_msgs/msg/TwistStamped',
              io.COMMAND: 'std_msgs/msg/Float64', io.CONFIG: 'std_msgs/msg/String',
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
              io.PLANT_STATUS: 'std_msgs/msg/String'}
@@ -63,7 +65,7 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None):
                                               t=float(trace.t[safe[1]]))
     for topic, msgtype in types.items():
         if topic not in skip:
-            bag.add_topic('/' + topic, msgtype)
+            bag.add_topic('/' + names.get(topic, topic), msgtype)
     if io.CONFIG not in skip:
         for node in ('plant', 'observer', 'controller'):
             bag.write('/config', START, serialize(T['std_msgs/msg/String'](
@@ -76,12 +78,12 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None):
             io.DISTURBANCE: vector3(ns, (trace['d'][k], 0.0, t)),
             io.ESTIMATE: twist(ns, (trace['d_hat_f'][k], trace['d_hat_f_dot'][k],
                                     trace['d_hat'][k], trace['s_o'][k], 0.0, 0.0)),
-            io.DIAGNOSTICS: twist(ns, (trace['u'][k], trace['udot'][k], trace['s'][k],
+            io.CONTROLLER_STATE: twist(ns, (trace['u'][k], trace['udot'][k], trace['s'][k],
                                        trace['sigma'][k], trace['w'][k], flags)),
             io.COMMAND: T['std_msgs/msg/Float64'](trace['u'][k])}
         for i, (topic, message) in enumerate(messages.items()):
             if topic not in skip:
-                bag.write('/' + topic, log + i * 10, serialize(message))
+                bag.write('/' + names.get(topic, topic), log + i * 10, serialize(message))
         if k % 250 == 249:
             bag.flush()                            # as the recorder does, every 0.25 s
         if k in statuses and io.PLANT_STATUS not in skip:
@@ -123,6 +125,16 @@ def test_a_bag_of_an_offline_run_analyses_back_to_that_run(tmp_path, lockstep):
         np.testing.assert_array_equal(run.trace[name], trace[name], err_msg=name)
     # ṡ is not sent; the analysis derives it as w - λ s
     np.testing.assert_allclose(run.trace['s_dot'], trace['s_dot'], rtol=0, atol=1e-12)
+
+
+def test_an_older_bag_with_the_controller_state_on_diagnostics_analyses_the_same(
+        tmp_path, lockstep):
+    values, trace = lockstep
+    run = load_run(write_bag(tmp_path / 'bag', trace, values,
+                             names={io.CONTROLLER_STATE: 'diagnostics'}))
+    assert run.missing == [] and run.counts[io.CONTROLLER_STATE] == trace.t.size
+    for name in ('u', 's', 'sigma', 'saturated'):
+        np.testing.assert_array_equal(run.trace[name], trace[name], err_msg=name)
 
 
 def test_the_plants_safe_periods_are_read_from_the_bag_and_noted(tmp_path, lockstep):

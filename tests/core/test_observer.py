@@ -277,3 +277,24 @@ def test_observer_tracks_example_1_lumped_disturbance_in_closed_loop(closed_loop
     assert rms < 0.15
     # and the estimate is informative: its error is far smaller than d itself
     assert rms < 0.25 * np.sqrt(np.mean(trace['d'][after] ** 2))
+
+
+state = st.floats(-3.0, 3.0)
+
+
+@PROPERTY
+@given(st.tuples(state, state, state), st.tuples(state, state, state), st.floats(-10, 10),
+       st.floats(1e-4, 1e-2), st.sampled_from((1, 2)))
+def test_an_observer_resumed_from_anothers_sample_makes_its_next_estimate_to_the_bit(
+        x0, x1, u, ts, example):
+    # what the controller does with the observer's estimate of sample k-1 (its z, d̂_f, d̂)
+    p = schema.for_example(example)
+    plant = (example1, example2)[example - 1]()
+    observer = TSMObserver(plant, p)
+    observer.reset(x0[2])
+    before = observer.estimate(0.0, x0, ts)
+    observer.update(u)
+    resumed = TSMObserver(plant, p)
+    resumed.resume(observer.z, before.d_hat_f, before.d_hat, plant.f(x0, 0.0),
+                   plant.b(x0, 0.0), u)
+    assert resumed.estimate(ts, x1, ts) == observer.estimate(ts, x1, ts)

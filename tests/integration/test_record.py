@@ -24,7 +24,7 @@ from .harness import ModelTime, executable, stop, wait_for
 
 pytestmark = pytest.mark.integration
 
-STAMPED = tuple(io.FIELDS)          # state, disturbance, estimate, diagnostics
+STAMPED = tuple(io.FIELDS)          # state, disturbance, estimate, controller_state
 
 
 def start_recorder(loop, *args, cwd=None):
@@ -80,7 +80,7 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
     recorder = start_recorder(loop, '--ros-args', '-p', 'niceness:=-10', cwd=tmp_path)
     duration = 2.0
     loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
-    wait_for(lambda: loop.monitor.count(io.DIAGNOSTICS) >= 1000, 60, '1000 lockstep samples')
+    wait_for(lambda: loop.monitor.count(io.CONTROLLER_STATE) >= 1000, 60, '1000 lockstep samples')
     tool = ParameterTool('controller', context=loop.context)
     successful, reason = tool.set({'kappa': 3.0})        # what `nftsmc param set` does
     tool.close()
@@ -102,7 +102,7 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
     for topic in STAMPED:
         assert len({stamp for stamp, _, _ in monitor[topic]}) == samples, topic
         assert counts['/' + topic] == loop.monitor.count(topic), topic
-    assert counts['/command'] == counts['/diagnostics']     # published together
+    assert '/command' not in counts      # its u is the controller_state's, stamped
     assert counts['/clock'] == counts['/state']             # one /clock per state sent
     assert counts['/config'] == 4        # one per loop node at start, one after the change
     for topic in info['topics_with_message_count']:
@@ -127,8 +127,6 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
             got = sorted(stamped_values(message) for _, message in found[topic])
             assert got == sent, topic            # the same floats, bit for bit
     for found in (by_rosbags, by_mcap):
-        commands = [message.data for _, message in found[io.COMMAND]]
-        assert sorted(commands) == sorted(v[0] for _, _, v in monitor[io.DIAGNOSTICS])
         assert [t for t, _ in found['state']] == sorted(t for t, _ in found['state'])
     assert [t for t, _ in by_rosbags['state']] == [t for t, _ in by_mcap['state']]
     # the analysis finds the change in the bag, marked at its sample: the run is the offline

@@ -24,7 +24,7 @@ def make_loop():
     yield make
     try:
         for loop in loops:         # whatever the test did: never a non-finite command
-            commands = [values[0] for _, _, values in loop.records['diagnostics']]
+            commands = [values[0] for _, _, values in loop.records['controller_state']]
             commands += [data for _, _, data in loop.records['command']]
             held = [values[1] for _, _, values in loop.records['disturbance']]
             assert all(np.isfinite(commands)) and all(np.isfinite(held)), \

@@ -22,6 +22,7 @@ after an outage), :meth:`stall` the whole host, :meth:`inject` foreign or corrup
 The wall clock appears once: :data:`GUARD`, the time after which a step that cannot finish
 (a deadlock in the code under test) fails instead of hanging the suite.
 """
+import bisect
 import collections
 import itertools
 import os
@@ -31,7 +32,6 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy
 from rclpy.time_source import TimeSource
 from rosgraph_msgs.msg import Clock as ClockMessage
 
@@ -47,7 +47,8 @@ from integration.harness import new_domain
 __all__ = ['SimLoop', 'Stuck', 'GUARD', 'START_NS']
 
 NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
-LOOP_TOPICS = (*io.FIELDS, io.COMMAND, io.PLANT_STATUS)
+LOOP_TOPICS = (*io.FIELDS, io.COMMAND, io.PLANT_STATUS, io.CONFIG)
+LATCHED = (io.PLANT_STATUS, io.CONFIG)    # transient-local: a late reader gets each writer's last
 GUARD = 30.0                 # s of wall time a step may take before it is a deadlock
 START_NS = 1_000_000_000     # the simulated clock's reading when the harness starts
 
@@ -72,19 +73,23 @@ class Gate:
     def __init__(self, loop, node, subscription):
         self.loop, self.node, self.subscription = loop, node, subscription
         self.topic = _topic(subscription.topic_name)
-        self.latched = subscription.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        self.latched = self.topic in LATCHED
         # the first publication this subscription will be given (volatile: none before it)
         self.base = len(loop.sequence[self.topic])
         self.received = 0
+        # latched: the last message of each writer now, and every one published from now
+        self.owed = set(loop.latest[self.topic].values()) if self.latched else set()
+        self.base_number = loop.last_number
+        self.got = set()
         self.inbox = collections.deque()      # (sequence number, message)
         self.held = []                        # messages of a held link, in order
-        self.last = -1                        # sequence number of the last message received
         self.callback = subscription.callback
         subscription.callback = self.arrive
 
     def arrive(self, msg):
-        if self.latched:      # a reader that matches late gets only the last message
-            seq = self.loop.latched_number(self.topic, msg.data, self.last)
+        if self.latched:      # writers' streams interleave: placed by number, in order
+            seq = self.loop.latched_number(self.topic, msg.data, self)
+            self.got.add(seq)
         else:
             index = self.base + self.received
             seq = self.loop.sequence[self.topic][index]
@@ -92,18 +97,22 @@ class Gate:
                 raise AssertionError(f'{self.topic}: DDS delivered message {index} out of '
                                      'order or lost one: the harness cannot order this run')
         self.received += 1
-        self.last = seq
         mode = self.loop.link_state(self.node, self.topic)
         if mode == 'hold':
             self.held.append((seq, msg))
         elif mode == 'open':
-            self.inbox.append((seq, msg))
+            bisect.insort(self.inbox, (seq, msg), key=lambda item: item[0])
         # 'drop': lost
 
+    def due(self):
+        """Latched: the numbers this subscription is owed (those of live writers)."""
+        live = set(self.loop.latest[self.topic].values())
+        return {n for n in self.owed if n in live} | {
+            n for n, _, _ in self.loop._latched[self.topic] if n > self.base_number}
+
     def complete(self):
-        if self.latched:      # given the last message of the writer that holds one
-            return not self.loop.history[self.topic] or \
-                self.last == self.loop.sequence[self.topic][-1]
+        if self.latched:
+            return self.due() <= self.got
         return self.base + self.received >= len(self.loop.sequence[self.topic])
 
 
@@ -143,10 +152,11 @@ class SimLoop:
         self._set_clock()
         self.sequence = {topic: [] for topic in LOOP_TOPICS}   # global numbers, per topic
         self.identity = {topic: [] for topic in LOOP_TOPICS}   # _identity of each, in order
-        self.history = {topic: 0 for topic in LOOP_TOPICS}     # latched messages held
+        self.latest = {topic: {} for topic in LATCHED}    # writer -> number of its last
         # what the loop's nodes published: (stamp, sim ns, values or data); not the tests'
         self.records = {topic: [] for topic in LOOP_TOPICS}
-        self._latched = {topic: [] for topic in LOOP_TOPICS}   # (number, data) of each
+        self._latched = {topic: [] for topic in LATCHED}   # (number, data, writer) of each
+        self.last_number = -1
         self._numbers = itertools.count()
         self.nodes, self.gates, self.links = {}, [], {}
         self.ticks = 0                      # plant timer callbacks run
@@ -209,10 +219,11 @@ class SimLoop:
             _, msg = gate.inbox.popleft()
             gate.callback(msg)
 
-    def latched_number(self, topic, data, after):
-        """The sequence number of the latched message ``data`` received after number ``after``."""
-        for seq, published in self._latched[topic]:
-            if seq > after and published == data:
+    def latched_number(self, topic, data, gate):
+        """The number of the latched message ``data`` that ``gate`` is owed and lacks."""
+        owed = gate.due()
+        for seq, published, _ in self._latched[topic]:
+            if seq in owed and seq not in gate.got and published == data:
                 return seq
         raise AssertionError(f'{topic}: a message nobody published here: {data!r}')
 
@@ -263,7 +274,7 @@ class SimLoop:
             def create_publisher(self, msg_type, topic, *args, **kwargs):
                 pub = super().create_publisher(msg_type, topic, *args, **kwargs)
                 if _topic(topic) in LOOP_TOPICS:
-                    loop._record(pub, _topic(topic))
+                    loop._record(pub, _topic(topic), name)
                 return pub
 
             def create_subscription(self, msg_type, topic, *args, **kwargs):
@@ -286,16 +297,16 @@ class SimLoop:
         Observed.__name__ = node_class.__name__
         return Observed
 
-    def _record(self, pub, topic, injected=False):
+    def _record(self, pub, topic, writer, injected=False):
         publish = pub.publish
 
         def recorded(msg):
-            number = next(self._numbers)
+            number = self.last_number = next(self._numbers)
             self.sequence[topic].append(number)
             self.identity[topic].append(_identity(msg))
-            if topic == io.PLANT_STATUS:
-                self._latched[topic].append((number, msg.data))
-                self.history[topic] = 1       # latched, depth 1
+            if topic in LATCHED:
+                self._latched[topic].append((number, msg.data, writer))
+                self.latest[topic][writer] = number       # latched, depth 1
             if not injected:
                 self.records[topic].append(
                     (io.stamp_ns(msg), self.now_ns, io.unpack(msg)) if topic in io.FIELDS
@@ -307,8 +318,8 @@ class SimLoop:
         """Node ``name`` ends as a killed process does: nothing of it is left."""
         node = self.nodes.pop(name)
         self.gates = [g for g in self.gates if g.node != name]
-        if name == 'plant':
-            self.history[io.PLANT_STATUS] = 0     # its latched status went with it
+        for latest in self.latest.values():
+            latest.pop(name, None)                # its latched messages went with it
         self.executor.remove_node(node)
         node.destroy_node()
         self._wait_matched()
@@ -335,11 +346,11 @@ class SimLoop:
     def inject(self, topic, msg):
         """Publish ``msg`` on ``topic`` from a foreign node of the test, and deliver it."""
         if topic not in self._injectors:
-            kind = {io.COMMAND: io.Float64, io.PLANT_STATUS: io.String}.get(
+            kind = {io.COMMAND: io.Float64, io.PLANT_STATUS: io.String, io.CONFIG: io.String}.get(
                 topic, io.FIELDS.get(topic, (None,))[0])
-            qos = io.CONFIG_QOS if topic == io.PLANT_STATUS else io.loop_qos('realtime', True)
+            qos = io.CONFIG_QOS if topic in LATCHED else io.loop_qos('realtime', True)
             pub = self.tester.create_publisher(kind, topic, qos)
-            self._record(pub, topic, injected=True)
+            self._record(pub, topic, 'tester', injected=True)
             self._injectors[topic] = pub
             self._wait_matched()
         self._injectors[topic].publish(msg)

@@ -34,14 +34,14 @@ def flood(loop):
         loop.inject(io.COMMAND, Float64(data=u))
     # the plant's stamped command input: non-finite, foreign, an answer to a state 1 s old,
     # one stamped 1 s ahead, one from before the run
-    refused = [foreign(io.pack(io.DIAGNOSTICS, now, (MARKER,))),
-               io.pack(io.DIAGNOSTICS, now - 10**9, (MARKER,)),
-               io.pack(io.DIAGNOSTICS, now + 10**9, (MARKER,)),
-               io.pack(io.DIAGNOSTICS, 0, (MARKER,))]
+    refused = [foreign(io.pack(io.CONTROLLER_STATE, now, (MARKER,))),
+               io.pack(io.CONTROLLER_STATE, now - 10**9, (MARKER,)),
+               io.pack(io.CONTROLLER_STATE, now + 10**9, (MARKER,)),
+               io.pack(io.CONTROLLER_STATE, 0, (MARKER,))]
     for u in (math.nan, math.inf):
-        loop.inject(io.DIAGNOSTICS, io.pack(io.DIAGNOSTICS, now, (u,)))
+        loop.inject(io.CONTROLLER_STATE, io.pack(io.CONTROLLER_STATE, now, (u,)))
     for msg in refused:
-        loop.inject(io.DIAGNOSTICS, msg)
+        loop.inject(io.CONTROLLER_STATE, msg)
     return len(refused)
 
 

@@ -32,8 +32,8 @@ def applied(loop):
 
 
 def flags(loop):
-    """{stamp: diagnostics flags} of every command the controller published."""
-    return {stamp: int(values[5]) for stamp, _, values in loop.records[io.DIAGNOSTICS]}
+    """{stamp: controller_state flags} of every command the controller published."""
+    return {stamp: int(values[5]) for stamp, _, values in loop.records[io.CONTROLLER_STATE]}
 
 
 def stamp(loop, k):
@@ -43,7 +43,7 @@ def stamp(loop, k):
 
 def answers(loop):
     """{stamp: u} of the controller's commands (the last one for a stamp re-sent)."""
-    return {stamp: values[0] for stamp, _, values in loop.records[io.DIAGNOSTICS]}
+    return {stamp: values[0] for stamp, _, values in loop.records[io.CONTROLLER_STATE]}
 
 
 def assert_held_between_commands(loop, samples):
@@ -116,9 +116,12 @@ def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_s
     source = io.FLAG_HELD_ESTIMATE | io.FLAG_NO_ESTIMATE
     by_sample = [seen.get(stamp(loop, k)) for k in range(end)]
     assert all(f is not None and not f & source for f in by_sample[:killed])
-    # the controller waits for the estimate of each state until estimate_timeout samples
-    # went unanswered: no command for those
-    assert by_sample[killed:killed + HOLD_FROM] == [None] * HOLD_FROM
+    # the sample it was killed on is still answered as ever: the controller completes the
+    # observer's step from its estimate of the sample before (docs/theory.md §6)
+    assert by_sample[killed] is not None and not by_sample[killed] & source
+    # then it waits for the estimate of each state until estimate_timeout samples after
+    # the last estimate: no command for those
+    assert by_sample[killed + 1:killed + HOLD_FROM] == [None] * (HOLD_FROM - 1)
     # then the last estimate (of sample killed - 1) while it is at most
     # estimate_timeout + estimate_hold periods old, then none
     assert all(f & source == io.FLAG_HELD_ESTIMATE
@@ -133,7 +136,7 @@ def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_s
     # commands never stopped for as long as the plant's watchdog waits; it held the last
     # command over the samples the controller did not answer, and applied each other
     assert not statuses(loop, 'safe')
-    assert np.all(applied(loop)[killed:killed + HOLD_FROM + 1] == applied(loop)[killed])
+    assert np.all(applied(loop)[killed + 1:killed + HOLD_FROM + 1] == applied(loop)[killed + 1])
     assert_held_between_commands(loop, range(1, end))
 
 
@@ -141,7 +144,7 @@ def test_a_controller_that_never_saw_an_estimate_waits_and_the_plant_is_never_sa
     # the estimate fallback is armed by the first estimate, the watchdog by the first command
     loop = make_loop(nodes=('controller', 'plant'))
     loop.step(2 * (HOLD_FROM + HOLD_FOR))
-    assert loop.samples == 2 * (HOLD_FROM + HOLD_FOR) and not loop.records[io.DIAGNOSTICS]
+    assert loop.samples == 2 * (HOLD_FROM + HOLD_FOR) and not loop.records[io.CONTROLLER_STATE]
     assert not statuses(loop, 'safe') and np.all(applied(loop) == 0.0)
 
 
@@ -197,7 +200,7 @@ def test_without_its_status_an_immediate_restart_is_not_told(make_loop):
 # --- a cut link -----------------------------------------------------------------------------
 
 PLANT_SIDE = {'observer': [io.STATE, io.PLANT_STATUS], 'controller': [io.STATE, io.PLANT_STATUS],
-              'plant': [io.DIAGNOSTICS]}
+              'plant': [io.CONTROLLER_STATE]}
 
 
 def cut_link(loop, hold=False):
@@ -262,9 +265,9 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
     # now the commands: cut the plant's input and let it re-send 100 of them at once
     loop.step(50)
     cut = loop.samples
-    loop.cut('plant', [io.DIAGNOSTICS], hold=True)
+    loop.cut('plant', [io.CONTROLLER_STATE], hold=True)
     loop.step(100)
-    loop.restore('plant', [io.DIAGNOSTICS])
+    loop.restore('plant', [io.CONTROLLER_STATE])
     assert plant.refused == 100 - (STALE + 1)        # 99..51 periods old
     loop.step(1)
     # the freshest of them is the one held from the next sample on
@@ -273,7 +276,7 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
 
 def command(loop, ns):
     """u of the controller's (last) command answering the state stamped ``ns``."""
-    return [values[0] for s, _, values in loop.records[io.DIAGNOSTICS] if s == ns][-1]
+    return [values[0] for s, _, values in loop.records[io.CONTROLLER_STATE] if s == ns][-1]
 
 
 # --- message loss, seeded -------------------------------------------------------------------

@@ -134,7 +134,7 @@ def test_thousands_of_random_parameter_requests(make_loop):
     assert loop.samples == 100 + math.ceil(REQUESTS / BURST)
     applied = [values[1] for _, _, values in loop.records['disturbance']]
     assert all(math.isfinite(u) for u in applied)
-    commands = [values[0] for _, _, values in loop.records['diagnostics']]
+    commands = [values[0] for _, _, values in loop.records['controller_state']]
     assert all(math.isfinite(u) for u in commands)
     # the scenario's gains set back through the same services: the loop answers again
     for name in targets:

@@ -3,6 +3,7 @@ live re-tuning and a rejected one, counted in samples."""
 import pytest
 
 from nftsmc_core.sim import SIGNALS
+from nftsmc_ros import interface as io
 
 from integration.harness import ROOT
 
@@ -15,6 +16,29 @@ def test_realtime_nodes_on_a_driven_clock_equal_the_offline_simulator(make_loop,
     loop.step(500)
     assert loop.samples == 500          # one sample per period, none lost, none repeated
     assert_same_run(loop.trace(), offline(loop, 500))
+
+
+def test_the_controller_answers_a_state_without_waiting_for_its_estimate(make_loop):
+    # two messages in sequence per sample: state -> controller -> plant; the estimate of
+    # the sample travels beside them and the controller completes it (docs/theory.md §6)
+    loop = make_loop()
+    loop.step(100)
+    loop.cut('controller', [io.ESTIMATE], hold=True)
+    answered = len(loop.records[io.CONTROLLER_STATE])
+    loop.step(1)
+    assert len(loop.records[io.CONTROLLER_STATE]) == answered + 1
+    assert loop.records[io.CONTROLLER_STATE][-1][0] == loop.records[io.STATE][-1][0]
+    loop.restore('controller', [io.ESTIMATE])
+    loop.step(99)
+    assert_same_run(loop.trace(), offline(loop, 200))
+
+
+def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(make_loop):
+    loop = make_loop()
+    loop.step(300)
+    assert loop.set_parameters('observer', beta=2.5, k=4.0)[0].successful
+    loop.step(200)
+    assert_same_run(loop.trace(), offline(loop, 500, schedule={300: {'beta': 2.5, 'k': 4.0}}))
 
 
 @pytest.mark.parametrize('example', [1, 2])

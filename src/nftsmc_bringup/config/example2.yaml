@@ -16,6 +16,7 @@ observer:
     max_interval: 3.0
     restart_after: 1.0
     input_limit: 1000000.0
+    command_source: stamped
     mode: realtime
     reliability: reliable
     qos_depth: 10

@@ -2,7 +2,7 @@
 
 Samples are identified by the stamp of the state they come from; every other
 topic is joined to the state of the same stamp.  A sample whose estimate,
-diagnostics or disturbance is missing gets NaN there, never a neighbour's value.
+controller_state or disturbance is missing gets NaN there, never a neighbour's value.
 """
 import numpy as np
 from rclpy.serialization import deserialize_message
@@ -75,14 +75,14 @@ def decode_records(raw):
 
 def timing_series(records):
     """Per state sample: stamp (ns), period to the previous stamp and state-to-command
-    latency (ms, NaN where no diagnostics came), and whether the command was late.
+    latency (ms, NaN where no controller_state came), and whether the command was late.
 
-    Latency is the diagnostics' arrival (where the records were taken) minus the
+    Latency is the controller_state's arrival (where the records were taken) minus the
     stamp of its state sample; a command is late if it arrived after the next
     state's stamp.
     """
     stamps = state_stamps(records)
-    arrival = {stamp: received for stamp, received, _ in records.get('diagnostics', [])}
+    arrival = {stamp: received for stamp, received, _ in records.get('controller_state', [])}
     received = np.array([arrival.get(stamp, -1) for stamp in stamps], dtype=np.int64)
     answered = received >= 0
     latency = np.where(answered, (received - stamps) / 1e6, np.nan)

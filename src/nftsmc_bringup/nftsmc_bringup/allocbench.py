@@ -1,6 +1,6 @@
 """``nftsmc bench-alloc``: what a new message per sample costs against one reused.
 
-Each way fills a stamped loop message (TwistStamped, as the estimate and the diagnostics)
+Each way fills a stamped loop message (TwistStamped, as the estimate and the controller_state)
 and publishes it on a publisher of the loop's QoS, in this one process, with no subscriber:
 CPU time per message, the ways interleaved and repeated so that a busy machine shows as
 spread rather than as a difference.  The nodes reuse one message per topic
@@ -58,9 +58,9 @@ def measure(messages, repeats):
         values = (0.1, 0.2, 0.3, 0.4, 0.5, 6.0)
         reused = io.TwistStamped()
         ways = {
-            WAYS[0]: lambda k: publisher.publish(io.pack(io.DIAGNOSTICS, k, values)),
-            WAYS[1]: lambda k: publisher.publish(io.pack(io.DIAGNOSTICS, k, values, reused)),
-            WAYS[2]: lambda k: io.pack(io.DIAGNOSTICS, k, values),
+            WAYS[0]: lambda k: publisher.publish(io.pack(io.CONTROLLER_STATE, k, values)),
+            WAYS[1]: lambda k: publisher.publish(io.pack(io.CONTROLLER_STATE, k, values, reused)),
+            WAYS[2]: lambda k: io.pack(io.CONTROLLER_STATE, k, values),
             WAYS[3]: lambda k: publisher.publish(reused),
         }
         per_way = {way: [] for way in ways}

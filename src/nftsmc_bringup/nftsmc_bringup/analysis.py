@@ -35,12 +35,14 @@ EXPECTED_TOPICS = {
     io.STATE: 'nothing can be analysed',
     io.DISTURBANCE: 'the true d and the observer error are unknown',
     io.ESTIMATE: 'the observer signals are empty',
-    io.DIAGNOSTICS: 'u, s, sigma and the loop timing are empty',
-    io.COMMAND: 'the command stream is not in the record',
+    io.CONTROLLER_STATE: 'u, s, sigma and the loop timing are empty',
     io.CONFIG: 'the scenario is assumed (schema defaults of the example)',
     'parameter_events': 'tuning changes are not marked',
     io.PLANT_STATUS: "the plant's safe-command periods are unknown",
 }
+# topics of older recordings, (name, type) -> today's name (docs/recording.md); a real
+# diagnostic_msgs/DiagnosticArray on /diagnostics is someone else's and stays as it is
+RENAMED_TOPICS = {('diagnostics', 'geometry_msgs/msg/TwistStamped'): io.CONTROLLER_STATE}
 
 
 @dataclass
@@ -61,6 +63,11 @@ class RecordedRun:
         return {f'example{n}': n for n in EXAMPLES}.get(self.params['model'])
 
 
+def _topic(connection):
+    topic = connection.topic.lstrip('/')
+    return RENAMED_TOPICS.get((topic, connection.msgtype), topic)
+
+
 def load_run(path, example=None):
     """Read the bag at ``path`` into a :class:`RecordedRun`; CliError on a bad bag."""
     try:
@@ -71,9 +78,9 @@ def load_run(path, example=None):
     configs, events, statuses, counts = [], [], [], {}
     try:
         custom = dict(reader.storage.metadata.custom or {})
-        recorded = {connection.topic.lstrip('/') for connection in reader.connections}
+        recorded = {_topic(connection) for connection in reader.connections}
         for connection, received, data in reader.messages():
-            topic = connection.topic.lstrip('/')
+            topic = _topic(connection)
             counts[topic] = counts.get(topic, 0) + 1
             if topic in raw:
                 raw[topic].append((received, bytes(data)))

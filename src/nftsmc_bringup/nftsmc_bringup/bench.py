@@ -326,7 +326,7 @@ def _cpu_model():
 
 
 def _bench_record(args):
-    """Write ``samples`` loop samples (state, disturbance, estimate, diagnostics, command:
+    """Write ``samples`` loop samples (state, disturbance, estimate, controller_state, command:
     the loop's real message sizes) through BagWriter with a flush every 0.25 s, as the
     recorder's writer thread does, and print the rates."""
     import tempfile
@@ -336,7 +336,7 @@ def _bench_record(args):
     topics = {'/state': io.state_message(1, (1.0, 2.0, 3.0)),
               '/disturbance': io.disturbance_message(1, 0.1, 0.2, 0.3),
               '/estimate': io.pack(io.ESTIMATE, 1, range(6)),
-              '/diagnostics': io.pack(io.DIAGNOSTICS, 1, range(6)),
+              '/controller_state': io.pack(io.CONTROLLER_STATE, 1, range(6)),
               '/command': io.command_message(1.0)}
     payloads = [(topic, serialize_message(msg)) for topic, msg in topics.items()]
     types = {topic: f'{type(msg).__module__.split(".")[0]}/msg/{type(msg).__name__}'

@@ -41,7 +41,7 @@ class Monitor(Node):
         return decode_records({topic: list(items) for topic, items in self.raw.items()})
 
     def publishers_ready(self):
-        return all(self.count_publishers(topic) > 0 for topic in (io.ESTIMATE, io.DIAGNOSTICS))
+        return all(self.count_publishers(topic) > 0 for topic in (io.ESTIMATE, io.CONTROLLER_STATE))
 
 
 class Spinner:

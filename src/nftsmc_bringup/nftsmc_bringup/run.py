@@ -164,7 +164,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
                 for number in (signal.SIGINT, signal.SIGTERM)}      # ignored (a `&` job)
     # In lockstep the monitor counts the answers still in flight after the plant's last
     # sample; in realtime it only watches the graph (every subscription costs the loop CPU)
-    watched = (io.DIAGNOSTICS,) if values['mode'] == 'lockstep' else ()
+    watched = (io.CONTROLLER_STATE,) if values['mode'] == 'lockstep' else ()
     monitor = Monitor(values['mode'], topics=watched)
     spinner = Spinner(monitor)
     bag = os.path.join(out, 'bag')
@@ -175,7 +175,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
     try:
         for package, executable, node in (RECORDER,) + loop_nodes:
             if node == 'plant':
-                _wait_until(lambda: _ready_to_record(monitor, len(watched))
+                _wait_until(lambda: _ready_to_record(monitor, values, len(watched))
                             or _any_ended(started.values()), 30.0)
             # (composed: the plant's wait_for_subscribers counts the recorder's state reader)
             if node in ('plant', 'loop'):
@@ -199,8 +199,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: _any_ended(loop), limit)   # the plant ends a good run
         count = -1
-        while count != monitor.count(io.DIAGNOSTICS):   # let what is in flight arrive
-            count = monitor.count(io.DIAGNOSTICS)
+        while count != monitor.count(io.CONTROLLER_STATE):   # let what is in flight arrive
+            count = monitor.count(io.CONTROLLER_STATE)
             time.sleep(0.1)
     except KeyboardInterrupt:
         interrupted = True
@@ -302,13 +302,16 @@ def _complete_bag(bag):
     return [f'the recorder did not close the bag; rebuilt it ({kept["messages"]} messages)']
 
 
-def _ready_to_record(monitor, monitoring):
+def _ready_to_record(monitor, values, monitoring):
     """Observer and controller are up, and the recorder subscribed to their outputs."""
     from nftsmc_ros import interface as io
+    # controller_state: the recorder, the monitor if it counts, and the observer unless it
+    # takes a bare command
+    readers = 1 + monitoring + (values['mode'] == 'lockstep'
+                                or values['command_source'] == 'stamped')
     return (monitor.publishers_ready()
             and monitor.count_subscribers(io.ESTIMATE) >= 2        # controller, recorder
-            and monitor.count_subscribers(io.DIAGNOSTICS) >= 1 + monitoring   # recorder
-            and monitor.count_subscribers(io.COMMAND) >= 1)        # recorder
+            and monitor.count_subscribers(io.CONTROLLER_STATE) >= readers)
 
 
 def _interrupt(signum, frame):

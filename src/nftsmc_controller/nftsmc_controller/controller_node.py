@@ -1,9 +1,16 @@
 """Controller node: the law chosen by parameter on state + estimate, publishes u.
 
-Pairs ``state`` and ``estimate`` by stamp — never a newer state with an older
-estimate — and computes u_k for the newest complete pair; older unpaired samples
-are dropped (realtime acts on the freshest inputs).  Publishes ``diagnostics``
-(stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
+Acts on state k the moment it arrives: it completes the observer's step itself, from
+the observer's estimate of the sample before (its z, d̂_f and raw d̂), its own f, b and
+u of that sample, and x_k, with the observer's parameters as the observer last
+published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md §6).  That
+is the estimate the observer publishes for k, to the last bit, without waiting for it:
+the estimate travels beside the state, so a sample costs two messages in sequence, not
+three.  On a run's first sample, after a sample it did not answer, or until the
+observer's parameters are known, it waits for the estimate of k itself.  Older unpaired
+samples are dropped (realtime acts on the freshest inputs).  Publishes
+``controller_state`` (stamped: u, u̇, s, σ, w, flags) and then ``command``
+(std_msgs/Float64 u).
 
 Realtime fallback when the observer falls silent: once the newest estimate is
 ``estimate_timeout`` periods older than the state, the law stops waiting and runs
@@ -15,31 +22,38 @@ Realtime: a state that arrives more than ``max_state_age`` periods later than th
 quickest of the run is skipped (SampleClock.late): after an outage a reliable link
 re-sends what it held, and a command for a state that old would act on the past.
 """
+from nftsmc_core import params as schema
 from nftsmc_core.controller import Controller
+from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
+
+RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
 
 class ControllerNode(SampledNode):
     def __init__(self, **node_options):
         super().__init__('controller', Controller, **node_options)
         self.state = None            # (stamp, x) of the newest state not yet used
-        self.estimates = {}          # stamp -> Estimate, only stamps >= the newest state's
-        self.last_output = None      # (stamp, diagnostics, command) for re-sent samples
+        self.estimates = {}          # stamp -> Estimate, only stamps >= the last answered
+        self.last_output = None      # (stamp, controller_state, command) for re-sent samples
         self.newest_estimate = None  # (stamp, Estimate) of the newest estimate received;
         #                              None until the first (the fallback is armed by it)
         self.fallback = None         # None, 'held' or 'none' (realtime, observer silent)
         self.dropped = 0             # state samples in a row overtaken while waiting
         self.late = 0                # state samples skipped as too late (max_state_age)
-        self.diagnostics_pub = self.create_publisher(io.TwistStamped, io.DIAGNOSTICS,
+        self.controller_state_pub = self.create_publisher(io.TwistStamped, io.CONTROLLER_STATE,
                                                      self.publisher_qos)
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.publisher_qos)
         # filled anew for each sample (io.pack); last_output refers to them until the next
-        self.diagnostics_msg, self.command_msg = io.TwistStamped(), io.Float64()
+        self.controller_state_msg, self.command_msg = io.TwistStamped(), io.Float64()
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
         self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
+        # the observer's parameters, to complete its step (every node publishes on config)
+        self.next_estimate = None    # a TSMObserver with them, once known
+        self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
 
     def on_state(self, msg):
         if self.loss.drop():
@@ -50,7 +64,7 @@ class ControllerNode(SampledNode):
         ns, x, kind = sample
         if kind == REPEAT:
             if self.last_output and self.last_output[0] == ns:
-                self.diagnostics_pub.publish(self.last_output[1])
+                self.controller_state_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
             return
         # late first: a sample re-sent after a long outage must not start a new run
@@ -69,7 +83,8 @@ class ControllerNode(SampledNode):
         if self.state is not None:
             self.dropped += 1                        # it waited for its estimate in vain
         self.state = (ns, x)
-        self.estimates = {s: e for s, e in self.estimates.items() if s >= ns}
+        oldest = ns if self.clock.last_ns is None else self.clock.last_ns
+        self.estimates = {s: e for s, e in self.estimates.items() if s >= oldest}
         self.try_compute()
 
     def on_estimate(self, msg):
@@ -88,10 +103,10 @@ class ControllerNode(SampledNode):
         if self.newest_estimate is None or ns > self.newest_estimate[0]:
             self.newest_estimate = (ns, estimate)    # the observer is alive
         if self.clock.last_ns is not None and ns <= self.clock.last_ns:
-            if ns == self.clock.last_ns:
-                self.dropped = 0    # the observer answered the sample just used: it keeps
-            return                  # up within a period, wait for it again from the next
-        self.estimates[ns] = estimate
+            if ns < self.clock.last_ns:
+                return              # older than any sample still to answer
+            self.dropped = 0        # the observer answered the sample just used: it keeps
+        self.estimates[ns] = estimate   # up within a period, wait for it again from the next
         self.try_compute()
 
     def start_new_run(self, floor_ns=None, keep=None):
@@ -109,15 +124,58 @@ class ControllerNode(SampledNode):
             self.newest_estimate = (keep or floor_ns or 0, None)  # nothing of this run to hold
         self.dropped = 0
 
+    def on_config(self, msg):
+        try:
+            node, values = io.read_config(msg.data)
+            if node != 'observer':
+                return
+            values = schema.validate(values, node='observer')
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a config message: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        if values['model'] != self.core.params['model']:
+            self.get_logger().warning(f"the observer runs model {values['model']!r}: waiting "
+                                      'for its estimate of each sample',
+                                      throttle_duration_sec=1.0)
+            self.next_estimate = None
+        elif self.next_estimate is None:
+            self.next_estimate = TSMObserver(self.core.plant, values)
+        else:
+            self.next_estimate.params = values
+
+    def estimate_source(self, ns):
+        """How the observer's estimate for the state stamped ``ns`` is had: RECEIVED (its
+        estimate of ``ns`` came first), COMPLETED (its step completed here from its
+        estimate of the last sample answered: see the module docstring) or None (wait)."""
+        if ns in self.estimates:
+            return RECEIVED
+        if self.next_estimate is not None and self.clock.last_ns in self.estimates and \
+                self.core.sample_model is not None:
+            return COMPLETED
+        return None
+
+    def observer_estimate(self, source, ns, previous, t, x, dt):
+        """(d̂_f, d̂_f') for the state stamped ``ns``; ``previous``: the last sample answered."""
+        if source == RECEIVED:
+            estimate = self.estimates[ns]
+            return estimate.d_hat_f, estimate.d_hat_f_dot
+        before = self.estimates[previous]
+        f, b = self.core.sample_model
+        self.next_estimate.resume(before.z, before.d_hat_f, before.d_hat, f, b, self.core.u)
+        estimate = self.next_estimate.estimate(t, x, dt)
+        return estimate.d_hat_f, estimate.d_hat_f_dot
+
     def try_compute(self):
         if self.state is None:
             return
         ns, x = self.state
         p = self.core.params
         use_observer = p['use_observer']
-        estimate = self.estimates.pop(ns, None)
+        found = self.estimate_source(ns) if use_observer else None
+        held = None
         source = 0 if use_observer else io.FLAG_NO_ESTIMATE
-        if use_observer and estimate is not None:
+        if found is not None:
             self._fall_back(None)
             self.dropped = 0
         elif use_observer:
@@ -130,21 +188,25 @@ class ControllerNode(SampledNode):
                 return
             # (a negative age is an estimate stamped after this state: not one to hold)
             if newest[1] is not None and 0 <= age <= p['estimate_timeout'] + p['estimate_hold']:
-                estimate, source = newest[1], io.FLAG_HELD_ESTIMATE
+                held, source = newest[1], io.FLAG_HELD_ESTIMATE
                 self._fall_back('held', age)
             else:
                 source = io.FLAG_NO_ESTIMATE
                 self._fall_back('none', age)
         self.state = None      # (``dropped`` stays: a lagging observer is not waited for
-        t, dt = self.clock.advance(ns)   # again until it answers within a period)
-        d_hat_f, d_hat_f_dot = (estimate.d_hat_f, estimate.d_hat_f_dot) if estimate else (0., 0.)
+        previous = self.clock.last_ns    # again until it answers within a period)
+        t, dt = self.clock.advance(ns)
+        if found is not None:
+            d_hat_f, d_hat_f_dot = self.observer_estimate(found, ns, previous, t, x, dt)
+        else:
+            d_hat_f, d_hat_f_dot = (held.d_hat_f, held.d_hat_f_dot) if held else (0.0, 0.0)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
         flags = ((io.FLAG_SATURATED if control.saturated else 0)
                  | (io.FLAG_HELD if control.held else 0) | source)
-        diagnostics = io.diagnostics_message(ns, control, flags, self.diagnostics_msg)
+        controller_state = io.controller_state_message(ns, control, flags, self.controller_state_msg)
         command = io.command_message(control.u, self.command_msg)
-        self.last_output = (ns, diagnostics, command)
-        self.diagnostics_pub.publish(diagnostics)
+        self.last_output = (ns, controller_state, command)
+        self.controller_state_pub.publish(controller_state)
         self.command_pub.publish(command)
 
 

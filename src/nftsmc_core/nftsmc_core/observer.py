@@ -119,6 +119,14 @@ class TSMObserver:
         last = (d_hat, f, plant.b(x, t), 0.0 * d_hat)
         return ObserverEstimate(s_o, d_hat, d_hat_f, d_hat_f_dot), (z, d_hat_f, last)
 
+    def resume(self, z, d_hat_f, d_hat, f, b, u):
+        """Continue another observer from its sample k-1: its z and d̂_f after that sample's
+        estimate, the raw d̂ it estimated, f and b at that sample and the command u_(k-1)
+        (Eq. 14 integrates it).  The next :meth:`estimate` is then the one that observer
+        makes at sample k, to the last bit (docs/theory.md §6)."""
+        self.z, self.d_hat_f = z, d_hat_f
+        self._last = (d_hat, f, b, u)
+
     def update(self, u):
         """Record u_k, the command held after sample k, for z' of that sample (Eq. 14)."""
         if self._last is None:

@@ -170,11 +170,12 @@ SCHEMA = (
               'arrives more than this many periods later than the quickest of the run (its '
               'command would answer the past: e.g. what a reliable link re-sends after an '
               'outage); 0: never skip', '', '', CONTROLLER, low=0.0),
-    ParamSpec('command_source', 'stamped', "realtime: the plant's command input: stamped (u of "
-              "the controller's diagnostics, which carry the stamp of the state they answer, so "
-              'a command for an old state can be refused) or bare (std_msgs/Float64 command, '
-              'for a controller that publishes nothing else: its age is unknown)', '', '',
-              PLANT, choices=('stamped', 'bare'), read_only=True),
+    ParamSpec('command_source', 'stamped', "realtime: the command input of plant and observer: "
+              "stamped (u of the controller's controller_state, which carries the stamp of "
+              'the state it answers, so the plant can refuse a command for an old state and '
+              'the observer integrates the u of each sample) or bare (std_msgs/Float64 '
+              'command, for a controller that publishes nothing else: its age is unknown)',
+              '', '', PLANT + OBSERVER, choices=('stamped', 'bare'), read_only=True),
     ParamSpec('command_max_age', 50.0, 'realtime, stamped commands: the plant refuses a command '
               'that answers a state it sent more than this many periods ago (e.g. one a '
               'reliable link re-sends after an outage); 0: any age', '', '', PLANT, low=0.0),
@@ -184,7 +185,7 @@ SCHEMA = (
               low=0.0),
     ParamSpec('safe_command', 'zero', 'what the plant applies when commands stop: zero (u = 0) '
               'or hold (the last u)', '', '', PLANT, choices=('zero', 'hold')),
-    ParamSpec('timing_stats', False, 'realtime: the plant also takes diagnostics and measures '
+    ParamSpec('timing_stats', False, 'realtime: the plant also measures '
               'state-to-command latency as it sees it (for benchmarks; costs a subscription)',
               '', '', PLANT, read_only=True),
     ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', PLANT,
@@ -199,7 +200,7 @@ SCHEMA = (
     ParamSpec('u_limit', 100.0, 'actuator range of the simulated plant: a command beyond '
               '±u_limit is applied clipped', '', '', PLANT, low=0.0, low_open=True),
     ParamSpec('reliability', 'reliable', 'realtime: QoS reliability of the loop topics (state, '
-              'estimate, command, diagnostics): reliable re-sends a lost sample, best_effort '
+              'estimate, command, controller_state): reliable re-sends a lost sample, best_effort '
               'does not (a late sample is worth nothing to a loop); give every node the same',
               '', '', ALL_NODES, choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('qos_depth', 10, 'realtime: keep-last depth of the loop subscriptions (1: only '

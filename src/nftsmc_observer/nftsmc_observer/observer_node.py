@@ -1,11 +1,13 @@
 """TSM disturbance observer node: Eqs. 13-15 on each state sample.
 
 Subscribes to ``state`` and to the command u that Eq. 14 integrates; publishes
-``estimate`` with the stamp of the state sample it was computed from.  In lockstep
-it reads u_k from the controller's stamped ``diagnostics`` and waits, for sample
-k, until the command of sample k-1 is known, so it reproduces the offline
-simulator exactly; in realtime it uses the latest ``command`` (or, while the plant says
-it applies its safe command, that u) and the measured interval between stamps.
+``estimate`` with the stamp of the state sample it was computed from.  u_k is read
+from the controller's stamped ``controller_state``: in lockstep the observer waits,
+for sample k, until the command of sample k-1 is known, so it reproduces the offline
+simulator exactly; in realtime it takes the command of sample k-1 if it came, else
+the latest u (while the plant says it applies its safe command, that u), and the
+measured interval between stamps.  With ``command_source: bare`` (realtime, a
+controller that publishes only ``command``) it takes the latest ``command``.
 """
 import math
 
@@ -21,19 +23,20 @@ _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 class ObserverNode(SampledNode):
     def __init__(self, **node_options):
         super().__init__('observer', TSMObserver, **node_options)
-        self.commands = {}          # stamp -> u_k from diagnostics
+        self.commands = {}          # stamp -> u_k from controller_state
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
         self.last_output = None     # (stamp, message) for re-sent samples
         self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
         self.estimate_msg = io.TwistStamped()   # filled anew for each sample (io.pack)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
-        if self.clock.lockstep:   # the command of each sample, identified by its stamp
-            self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
-                                     self.qos)
-        else:                     # the latest command is all realtime can use
+        if self.clock.lockstep or self.params.values['command_source'] == 'stamped':
+            # the command of each sample, identified by its stamp
+            self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+                                     self.on_controller_state, self.qos)
+        else:                     # the latest command is all a bare one tells
             self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
-            # ... unless the plant says it applies its safe command instead: on_plant_status
+        # ... unless the plant says it applies its safe command instead: on_plant_status
 
     def on_state(self, msg):
         if self.loss.drop():
@@ -74,13 +77,24 @@ class ObserverNode(SampledNode):
             self.latest_u = float(u)
             self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
-    def on_diagnostics(self, msg):
-        diagnostics = io.read_diagnostics(msg)
-        if diagnostics is None:
+    def on_controller_state(self, msg):
+        if not self.clock.lockstep and self.loss.drop():
+            return
+        answer = io.read_controller_state(msg, self.core.params['input_limit'])
+        if answer is None or msg.header.frame_id != io.FRAME_ID:
+            self.get_logger().warning('ignoring a command that is non-finite, beyond '
+                                      f'±input_limit or of frame {msg.header.frame_id!r}',
+                                      throttle_duration_sec=1.0)
             return
         ns = io.stamp_ns(msg)
-        self.commands[ns] = diagnostics.u
-        self.latest_u = diagnostics.u
+        newest = self.clock.last_ns
+        if newest is not None and ns > newest + self.clock.max_interval * self.clock.period * 1e9:
+            self.get_logger().warning('ignoring a command for a state not yet sampled',
+                                      throttle_duration_sec=1.0)
+            return
+        # the first answer to a sample counts: the controller re-sends the same one
+        self.commands.setdefault(ns, answer.u)
+        self.latest_u = answer.u
         if len(self.commands) > _KEEP:
             self.commands.pop(next(iter(self.commands)))
         if self.waiting is not None and ns == self.clock.last_ns:

@@ -5,13 +5,13 @@ the estimate), ``plant_status`` (latched JSON: running, safe and why, ended) and
 lockstep, ``/clock``.
 
 Command input, realtime: by default (``command_source: stamped``) u is taken from the
-controller's ``diagnostics``, whose stamp is the plant's own time of the state it answers,
+controller's ``controller_state``, whose stamp is the plant's own time of the state it answers,
 so a command for a state more than ``command_max_age`` periods old (re-sent by a reliable
 link after an outage), from the future or of a foreign frame is refused; with
 ``command_source: bare`` from ``command`` (std_msgs/Float64), whose age cannot be known.
 u is applied the moment it arrives and held (ZOH).  Watchdog: no valid command for
 ``command_timeout`` samples and the plant applies ``safe_command`` (zero or hold) until
-commands return.  In lockstep the plant waits for the diagnostics of sample k before
+commands return.  In lockstep the plant waits for the controller_state of sample k before
 stepping.
 """
 import json
@@ -62,13 +62,13 @@ class PlantNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         if self.lockstep:
             self.clock_pub = self.create_publisher(ClockMessage, '/clock', self.qos)
-            self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_lockstep_command,
+            self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_lockstep_command,
                                      self.qos)
             self.last_sent = None
             self.create_timer(0.01, self.lockstep_watchdog, clock=self.steady)
         else:
             if p['command_source'] == 'stamped':
-                self.create_subscription(io.TwistStamped, io.DIAGNOSTICS,
+                self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
                                          self.on_stamped_command, self.qos)
             else:
                 self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
@@ -77,7 +77,7 @@ class PlantNode(Node):
         if not self.lockstep and p['timing_stats']:
             self.timing = PlantTiming(self.rate_hz)
             if p['command_source'] == 'bare':
-                self.create_subscription(io.TwistStamped, io.DIAGNOSTICS, self.on_diagnostics,
+                self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_controller_state,
                                          self.qos)
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
         self.refusals_logged = {}     # kind of refusal -> when it was last logged
@@ -144,11 +144,11 @@ class PlantNode(Node):
                                 refused_commands=self.refused)
             self.exit_status = 0
 
-    def on_diagnostics(self, msg):
+    def on_controller_state(self, msg):
         self.timing.answered_at(io.stamp_ns(msg), self.get_clock().now().nanoseconds)
 
     def on_stamped_command(self, msg):
-        """u of the controller's diagnostics, if it answers one of this plant's recent states.
+        """u of the controller's controller_state, if it answers one of this plant's recent states.
 
         The stamp is the plant's own time of the state the command answers, so its age
         needs no common clock: a command for a state more than ``command_max_age`` periods
@@ -274,11 +274,11 @@ class PlantNode(Node):
         if self.exit_status is not None or self.last_sent is None \
                 or io.stamp_ns(msg) != self.sample_ns(self.k):
             return                              # not the command of the awaited sample
-        diagnostics = io.read_diagnostics(msg)
-        if diagnostics is None:
+        controller_state = io.read_controller_state(msg)
+        if controller_state is None:
             self.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
             return
-        self.u = self.actuator(diagnostics.u)
+        self.u = self.actuator(controller_state.u)
         duration = self.params.values['duration']
         if duration and self.k * self.period >= duration - 0.5 * self.period:
             self.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')

@@ -12,14 +12,14 @@ computed from.
 | `estimate`    | geometry_msgs/TwistStamped   | linear.x = d̂_f, linear.y = d̂_f', linear.z = d̂ (raw),   |
 |               |                              | angular.x = s_o, angular.y = z                           |
 | `command`     | std_msgs/Float64             | data = u                                                 |
-| `diagnostics` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
+| `controller_state` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
 |               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
 | `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value}}         |
 | `plant_status`| std_msgs/String (latched)    | JSON {"state": "running", "safe" or "ended", ...}        |
 
 ``plant_status`` in realtime also says when a run starts (reason ``run starts``, with
 ``run``, an id, and ``first_stamp``, the stamp of its first sample): observer and
-controller start a new run on it.  The plant applies the u of ``diagnostics`` (whose
+controller start a new run on it.  The plant applies the u of ``controller_state`` (whose
 stamp says which of its states the command answers, so it can refuse an old one), or
 with ``command_source: bare`` the u of ``command``.
 
@@ -35,23 +35,24 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 
-__all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'DIAGNOSTICS', 'CONFIG', 'FRAME_ID',
-           'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'config_message', 'read_config',
+__all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
+           'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
+           'config_message', 'read_config',
            'PLANT_STATUS', 'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD',
            'FLAG_NO_ESTIMATE',
            'FLAG_HELD_ESTIMATE', 'stamp_ns',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
-           'estimate_message', 'read_estimate', 'read_command', 'diagnostics_message',
-           'read_diagnostics',
-           'command_message', 'Estimate', 'Diagnostics']
+           'estimate_message', 'read_estimate', 'read_command', 'controller_state_message',
+           'read_controller_state',
+           'command_message', 'Estimate', 'ControllerState']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
-COMMAND, DIAGNOSTICS = 'command', 'diagnostics'
+COMMAND, CONTROLLER_STATE = 'command', 'controller_state'
 CONFIG = 'config'
 PLANT_STATUS = 'plant_status'
 FRAME_ID = 'nftsmc_state'     # header.frame_id of every stamped output
 
-# Diagnostics flags (angular.z, a small integer stored as a double).
+# controller_state flags (angular.z, a small integer stored as a double).
 FLAG_SATURATED = 1      # |u| was clipped to u_max
 FLAG_HELD = 2           # the law gave a non-finite u; u_(k-1) was held
 FLAG_NO_ESTIMATE = 4    # the law ran with d̂ ≡ 0
@@ -93,6 +94,12 @@ def node_qos(params, publisher=False):
 CONFIG_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+# a reader of every node's config: one latched message per writer, so depth > 1
+CONFIG_READER_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def config_message(node, values):
@@ -141,10 +148,10 @@ FIELDS = {
     STATE: (Vector3Stamped, ('x1', 'x2', 'x3')),
     DISTURBANCE: (Vector3Stamped, ('d', 'u_held', 't_model')),
     ESTIMATE: (TwistStamped, ('d_hat_f', 'd_hat_f_dot', 'd_hat', 's_o', 'z', None)),
-    DIAGNOSTICS: (TwistStamped, ('u', 'udot', 's', 'sigma', 'w', 'flags')),
+    CONTROLLER_STATE: (TwistStamped, ('u', 'udot', 's', 'sigma', 'w', 'flags')),
 }
 Estimate = namedtuple('Estimate', [n for n in FIELDS[ESTIMATE][1] if n])
-Diagnostics = namedtuple('Diagnostics', FIELDS[DIAGNOSTICS][1])
+ControllerState = namedtuple('ControllerState', FIELDS[CONTROLLER_STATE][1])
 
 
 def pack(topic, ns, values, into=None):
@@ -212,18 +219,19 @@ def read_command(msg, limit=math.inf):
     return msg.data if _finite(msg.data, limit=limit) else None
 
 
-def diagnostics_message(ns, control, flags, into=None):
-    return pack(DIAGNOSTICS, ns, (control.u, control.u_dot, control.s, control.sigma,
+def controller_state_message(ns, control, flags, into=None):
+    return pack(CONTROLLER_STATE, ns, (control.u, control.u_dot, control.s, control.sigma,
                                   control.w, flags), into)
 
 
-def read_diagnostics(msg):
-    """:class:`Diagnostics` of a diagnostics message, or None if u is NaN/Inf."""
+def read_controller_state(msg, limit=math.inf):
+    """:class:`ControllerState` of a controller_state message, or None if u is NaN/Inf or
+    beyond ±limit."""
     values = unpack(msg)
-    if not math.isfinite(values[0]):
+    if not _finite(values[0], limit=limit):
         return None
     flags = int(values[5]) if math.isfinite(values[5]) else 0
-    return Diagnostics(*values[:5], flags)
+    return ControllerState(*values[:5], flags)
 
 
 def command_message(u, into=None):

@@ -22,7 +22,7 @@ class PlantTiming:
             self.sent += 1
 
     def answered_at(self, stamp_ns, now_ns):
-        """The answer (diagnostics) of the sample stamped ``stamp_ns`` arrived at ``now_ns``;
+        """The answer (controller_state) of the sample stamped ``stamp_ns`` arrived at ``now_ns``;
         it is late if the plant had already sent a newer state."""
         if self.answered < self._latency.size:
             self._latency[self.answered] = (now_ns - stamp_ns) / 1e6
