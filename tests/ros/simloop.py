@@ -61,10 +61,22 @@ def _topic(name):
     return name.lstrip('/')
 
 
-def _identity(msg):
-    """What tells one loop message from another: its stamp and values, or its data (as
-    text: a NaN equals itself there)."""
-    return repr((io.stamp_ns(msg), io.unpack(msg)) if hasattr(msg, 'header') else msg.data)
+def _fields(topic, msg):
+    """(stamp, frame_id, values) of a stamped loop message, or (None, None, data), whether
+    it is a message object or serialized bytes (the nodes publish and take those)."""
+    if isinstance(msg, bytes):
+        if topic == io.COMMAND:
+            return None, None, io.decode_command(msg)
+        return io.decode(msg)
+    if hasattr(msg, 'header'):
+        return io.stamp_ns(msg), msg.header.frame_id, io.unpack(msg)
+    return None, None, msg.data
+
+
+def _identity(topic, msg):
+    """What tells one loop message from another: its stamp, frame and values, or its data
+    (as text: a NaN equals itself there)."""
+    return repr(_fields(topic, msg))
 
 
 class Gate:
@@ -93,7 +105,7 @@ class Gate:
         else:
             index = self.base + self.received
             seq = self.loop.sequence[self.topic][index]
-            if _identity(msg) != self.loop.identity[self.topic][index]:
+            if _identity(self.topic, msg) != self.loop.identity[self.topic][index]:
                 raise AssertionError(f'{self.topic}: DDS delivered message {index} out of '
                                      'order or lost one: the harness cannot order this run')
         self.received += 1
@@ -303,14 +315,13 @@ class SimLoop:
         def recorded(msg):
             number = self.last_number = next(self._numbers)
             self.sequence[topic].append(number)
-            self.identity[topic].append(_identity(msg))
+            self.identity[topic].append(_identity(topic, msg))
             if topic in LATCHED:
                 self._latched[topic].append((number, msg.data, writer))
                 self.latest[topic][writer] = number       # latched, depth 1
             if not injected:
-                self.records[topic].append(
-                    (io.stamp_ns(msg), self.now_ns, io.unpack(msg)) if topic in io.FIELDS
-                    else (None, self.now_ns, msg.data))
+                stamp, _, values = _fields(topic, msg)
+                self.records[topic].append((stamp, self.now_ns, values))
             publish(msg)
         pub.publish = recorded
 

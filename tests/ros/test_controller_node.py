@@ -13,13 +13,13 @@ def test_a_lockstep_restart_drops_the_sample_of_the_old_run_that_waited(monkeypa
     try:
         node = ControllerNode()
         for k in range(3):                        # samples 0..2 computed, 3 waits
-            node.on_estimate(io.estimate_message(k * 1_000_000, io.Estimate(0, 0, 0, 0, 0), 0))
-            node.on_state(io.state_message(k * 1_000_000, (-1.0, 1.5, 1.0)))
-        node.on_state(io.state_message(3_000_000, (-1.0, 1.5, 1.0)))
+            node.on_estimate(io.encode(io.ESTIMATE, k * 1_000_000, (0, 0, 0, 0, 0)))
+            node.on_state(io.encode(io.STATE, k * 1_000_000, (-1.0, 1.5, 1.0)))
+        node.on_state(io.encode(io.STATE, 3_000_000, (-1.0, 1.5, 1.0)))
         assert node.state[0] == 3_000_000 and node.clock.last_ns == 2_000_000
-        node.on_state(io.state_message(0, (0.5, 1.0, 1.0)))          # new plant run
+        node.on_state(io.encode(io.STATE, 0, (0.5, 1.0, 1.0)))          # new plant run
         assert node.state[0] == 0 and node.last_output is None     # waits for its estimate
-        node.on_estimate(io.estimate_message(0, io.Estimate(0, 0, 0, 0, 0), 0))
+        node.on_estimate(io.encode(io.ESTIMATE, 0, (0, 0, 0, 0, 0)))
         assert node.last_output[0] == 0 and node.clock.last_ns == 0
         node.destroy_node()
     finally:

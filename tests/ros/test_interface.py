@@ -23,3 +23,16 @@ def test_bench_alloc_measures_every_way():
     assert set(per_way) == set(WAYS)
     assert all(len(v) == 2 and all(math.isfinite(x) and x > 0 for x in v)
                for v in per_way.values())
+
+
+def test_the_wire_form_of_every_topic_is_the_message_rclpy_would_send():
+    from rclpy.serialization import deserialize_message, serialize_message
+    for topic, (kind, names) in io.FIELDS.items():
+        values = [0.5 * (j - 2) for j in range(len(names))]
+        ns = 1_700_000_000_123_456_789
+        sent = io.encode(topic, ns, values[:4])        # the rest 0.0, as pack fills it
+        assert deserialize_message(sent, kind) == io.pack(topic, ns, values[:4]), topic
+        assert io.decode(serialize_message(io.pack(topic, ns, values))) == (
+            ns, io.FRAME_ID, tuple(values)), topic
+    assert deserialize_message(io.encode_command(-1.25), io.Float64).data == -1.25
+    assert io.decode_command(serialize_message(io.command_message(3.5))) == 3.5

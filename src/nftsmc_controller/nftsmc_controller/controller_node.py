@@ -44,21 +44,21 @@ class ControllerNode(SampledNode):
         self.fallback = None         # None, 'held' or 'none' (realtime, observer silent)
         self.dropped = 0             # state samples in a row overtaken while waiting
         self.late = 0                # state samples skipped as too late (max_state_age)
-        self.controller_state_pub = self.create_publisher(io.TwistStamped, io.CONTROLLER_STATE,
-                                                     self.publisher_qos)
+        # serialized both ways (io.encode, io.decode): no message objects per sample
+        self.controller_state_pub = self.create_publisher(
+            io.TwistStamped, io.CONTROLLER_STATE, self.publisher_qos)
         self.command_pub = self.create_publisher(io.Float64, io.COMMAND, self.publisher_qos)
-        # filled anew for each sample (io.pack); last_output refers to them until the next
-        self.controller_state_msg, self.command_msg = io.TwistStamped(), io.Float64()
-        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
-        self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos)
+        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos, raw=True)
+        self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos,
+                                 raw=True)
         # the observer's parameters, to complete its step (every node publishes on config)
         self.next_estimate = None    # a TSMObserver with them, once known
         self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
 
-    def on_state(self, msg):
+    def on_state(self, data):
         if self.loss.drop():
             return
-        sample = admit_state(self, self.clock, msg)
+        sample = admit_state(self, self.clock, data)
         if sample is None:
             return                                   # the command stays as it was
         ns, x, kind = sample
@@ -87,19 +87,24 @@ class ControllerNode(SampledNode):
         self.estimates = {s: e for s, e in self.estimates.items() if s >= oldest}
         self.try_compute()
 
-    def on_estimate(self, msg):
+    def on_estimate(self, data):
         if self.loss.drop():
             return
-        estimate = io.read_estimate(msg, self.core.params['input_limit'])
-        if estimate is not None and msg.header.frame_id != io.FRAME_ID:
-            self.get_logger().warning(f'ignoring an estimate of frame {msg.header.frame_id!r}',
+        try:
+            ns, frame_id, values = io.decode(data)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a garbled estimate: {exc}',
                                       throttle_duration_sec=1.0)
             return
-        if estimate is None:
+        estimate = io.read_estimate(values, self.core.params['input_limit'])
+        if estimate is not None and frame_id != io.FRAME_ID:
+            self.get_logger().warning(f'ignoring an estimate of frame {frame_id!r}',
+                                      throttle_duration_sec=1.0)
+            return
+        if estimate is None or len(values) != 6:
             self.get_logger().warning('ignoring a non-finite estimate (or beyond ±input_limit)',
                                       throttle_duration_sec=1.0)
             return
-        ns = io.stamp_ns(msg)
         if self.newest_estimate is None or ns > self.newest_estimate[0]:
             self.newest_estimate = (ns, estimate)    # the observer is alive
         if self.clock.last_ns is not None and ns <= self.clock.last_ns:
@@ -203,8 +208,9 @@ class ControllerNode(SampledNode):
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
         flags = ((io.FLAG_SATURATED if control.saturated else 0)
                  | (io.FLAG_HELD if control.held else 0) | source)
-        controller_state = io.controller_state_message(ns, control, flags, self.controller_state_msg)
-        command = io.command_message(control.u, self.command_msg)
+        controller_state = io.encode(io.CONTROLLER_STATE, ns,
+                                     io.controller_state_values(control, flags))
+        command = io.encode_command(control.u)
         self.last_output = (ns, controller_state, command)
         self.controller_state_pub.publish(controller_state)
         self.command_pub.publish(command)

@@ -27,21 +27,22 @@ class ObserverNode(SampledNode):
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
         self.last_output = None     # (stamp, message) for re-sent samples
+        # serialized both ways (io.encode, io.decode): no message objects per sample
         self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
-        self.estimate_msg = io.TwistStamped()   # filled anew for each sample (io.pack)
-        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos)
+        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos, raw=True)
         if self.clock.lockstep or self.params.values['command_source'] == 'stamped':
             # the command of each sample, identified by its stamp
             self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
-                                     self.on_controller_state, self.qos)
+                                     self.on_controller_state, self.qos, raw=True)
         else:                     # the latest command is all a bare one tells
-            self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
+            self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos,
+                                     raw=True)
         # ... unless the plant says it applies its safe command instead: on_plant_status
 
-    def on_state(self, msg):
+    def on_state(self, data):
         if self.loss.drop():
             return
-        sample = admit_state(self, self.clock, msg)
+        sample = admit_state(self, self.clock, data)
         if sample is None:
             return
         ns, x, kind = sample
@@ -59,14 +60,19 @@ class ObserverNode(SampledNode):
             return
         self.process(ns, x)
 
-    def on_command(self, msg):
+    def on_command(self, data):
         if self.loss.drop():
             return
-        u = io.read_command(msg, self.core.params['input_limit'])
-        if u is not None:
+        try:
+            u = io.decode_command(data)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a garbled command: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        if io.read_command(u, self.core.params['input_limit']) is not None:
             self.latest_u = u
         else:
-            self.get_logger().warning(f'ignoring command {msg.data} (non-finite or beyond '
+            self.get_logger().warning(f'ignoring command {u} (non-finite or beyond '
                                       '±input_limit)', throttle_duration_sec=1.0)
 
     def on_plant_status(self, status):
@@ -77,16 +83,21 @@ class ObserverNode(SampledNode):
             self.latest_u = float(u)
             self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
-    def on_controller_state(self, msg):
+    def on_controller_state(self, data):
         if not self.clock.lockstep and self.loss.drop():
             return
-        answer = io.read_controller_state(msg, self.core.params['input_limit'])
-        if answer is None or msg.header.frame_id != io.FRAME_ID:
-            self.get_logger().warning('ignoring a command that is non-finite, beyond '
-                                      f'±input_limit or of frame {msg.header.frame_id!r}',
+        try:
+            ns, frame_id, values = io.decode(data)
+            answer = io.read_controller_state(values, self.core.params['input_limit'])
+        except (ValueError, IndexError) as exc:
+            self.get_logger().warning(f'ignoring a garbled command: {exc}',
                                       throttle_duration_sec=1.0)
             return
-        ns = io.stamp_ns(msg)
+        if answer is None or frame_id != io.FRAME_ID:
+            self.get_logger().warning('ignoring a command that is non-finite, beyond '
+                                      f'±input_limit or of frame {frame_id!r}',
+                                      throttle_duration_sec=1.0)
+            return
         newest = self.clock.last_ns
         if newest is not None and ns > newest + self.clock.max_interval * self.clock.period * 1e9:
             self.get_logger().warning('ignoring a command for a state not yet sampled',
@@ -107,9 +118,9 @@ class ObserverNode(SampledNode):
             self.core.update(self.commands.pop(previous, self.latest_u))
         t, dt = self.clock.advance(ns)
         estimate = self.core.estimate(t, x, dt)
-        msg = io.estimate_message(ns, estimate, self.core.z, self.estimate_msg)
-        self.last_output = (ns, msg)
-        self.pub.publish(msg)
+        data = io.encode(io.ESTIMATE, ns, io.estimate_values(estimate, self.core.z))
+        self.last_output = (ns, data)
+        self.pub.publish(data)
 
     def start_new_run(self, floor_ns=None):
         super().start_new_run(floor_ns)

@@ -57,28 +57,28 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
                                                      publisher_qos)
-        # filled anew for each sample (io.pack)
-        self.state_msg, self.disturbance_msg = io.Vector3Stamped(), io.Vector3Stamped()
+        # serialized both ways (io.encode, io.decode): no message objects per sample
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         if self.lockstep:
             self.clock_pub = self.create_publisher(ClockMessage, '/clock', self.qos)
-            self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_lockstep_command,
-                                     self.qos)
+            self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+                                     self.on_lockstep_command, self.qos, raw=True)
             self.last_sent = None
             self.create_timer(0.01, self.lockstep_watchdog, clock=self.steady)
         else:
             if p['command_source'] == 'stamped':
                 self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
-                                         self.on_stamped_command, self.qos)
+                                         self.on_stamped_command, self.qos, raw=True)
             else:
-                self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos)
+                self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos,
+                                         raw=True)
             self.create_timer(self.period, self.on_tick)
         self.timing = None
         if not self.lockstep and p['timing_stats']:
             self.timing = PlantTiming(self.rate_hz)
             if p['command_source'] == 'bare':
-                self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_controller_state,
-                                         self.qos)
+                self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+                                         self.on_controller_state, self.qos, raw=True)
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
         self.refusals_logged = {}     # kind of refusal -> when it was last logged
         self.started = False
@@ -144,11 +144,16 @@ class PlantNode(Node):
                                 refused_commands=self.refused)
             self.exit_status = 0
 
-    def on_controller_state(self, msg):
-        self.timing.answered_at(io.stamp_ns(msg), self.get_clock().now().nanoseconds)
+    def on_controller_state(self, data):
+        try:
+            stamp = io.decode(data)[0]
+        except ValueError:
+            return
+        self.timing.answered_at(stamp, self.get_clock().now().nanoseconds)
 
-    def on_stamped_command(self, msg):
-        """u of the controller's controller_state, if it answers one of this plant's recent states.
+    def on_stamped_command(self, data):
+        """u of the controller's controller_state, if it answers one of this plant's recent
+        states.
 
         The stamp is the plant's own time of the state the command answers, so its age
         needs no common clock: a command for a state more than ``command_max_age`` periods
@@ -157,14 +162,21 @@ class PlantNode(Node):
         if self.exit_status is not None or self.loss.drop():
             return
         now = self.get_clock().now().nanoseconds
-        stamp = io.stamp_ns(msg)
-        if self.timing is not None:
+        try:
+            stamp, frame_id, values = io.decode(data)
+        except ValueError as exc:
+            stamp, frame_id, values = now, None, ()
+            garbled = str(exc)
+        if self.timing is not None and frame_id is not None:
             self.timing.answered_at(stamp, now)
         age = (now - stamp) * self.rate_hz / 1e9
         limit = self.params.values['command_max_age']
         kind = reason = None
-        if msg.header.frame_id != io.FRAME_ID:
-            kind, reason = 'frame', f'of frame {msg.header.frame_id!r}'
+        if frame_id is None or len(values) != 6:
+            kind, reason = 'garbled', 'that is no controller_state' + (
+                f' ({garbled})' if frame_id is None else '')
+        elif frame_id != io.FRAME_ID:
+            kind, reason = 'frame', f'of frame {frame_id!r}'
         elif self.start_ns is None or stamp < self.start_ns:
             kind, reason = 'before', 'for a state from before this run'
         elif age < 0.0:
@@ -179,12 +191,18 @@ class PlantNode(Node):
                 self.get_logger().warning(f'refusing a command {reason}; holding u = '
                                           f'{self.u:g} ({self.refused} refused so far)')
             return
-        self.apply_command(msg.twist.linear.x)
+        self.apply_command(values[0])
 
-    def on_command(self, msg):
+    def on_command(self, data):
         if self.exit_status is not None or self.loss.drop():
             return
-        self.apply_command(msg.data)
+        try:
+            u = io.decode_command(data)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a garbled command: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        self.apply_command(u)
 
     def apply_command(self, u):
         """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the
@@ -270,11 +288,15 @@ class PlantNode(Node):
         self.clock_pub.publish(clock)
         self.publish_sample(ns)
 
-    def on_lockstep_command(self, msg):
+    def on_lockstep_command(self, data):
+        try:
+            stamp, _, values = io.decode(data)
+        except ValueError:
+            return
         if self.exit_status is not None or self.last_sent is None \
-                or io.stamp_ns(msg) != self.sample_ns(self.k):
+                or stamp != self.sample_ns(self.k) or len(values) != 6:
             return                              # not the command of the awaited sample
-        controller_state = io.read_controller_state(msg)
+        controller_state = io.read_controller_state(values)
         if controller_state is None:
             self.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
             return
@@ -296,12 +318,11 @@ class PlantNode(Node):
     # --- both -------------------------------------------------------------------
     def publish_sample(self, ns):
         self.unanswered += 1
-        self.state_pub.publish(io.state_message(ns, self.x, self.state_msg))
+        self.state_pub.publish(io.encode(io.STATE, ns, self.x))
         if self.timing is not None:
             self.timing.published(ns)
         d = self.model.d(self.x, self.t, self.u)
-        self.disturbance_pub.publish(io.disturbance_message(ns, d, self.u, self.t,
-                                                            self.disturbance_msg))
+        self.disturbance_pub.publish(io.encode(io.DISTURBANCE, ns, (d, self.u, self.t)))
 
 
 def main(args=None):

@@ -35,6 +35,8 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 
+from . import cdr
+
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
            'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
            'config_message', 'read_config',
@@ -44,7 +46,8 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'C
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'estimate_message', 'read_estimate', 'read_command', 'controller_state_message',
            'read_controller_state',
-           'command_message', 'Estimate', 'ControllerState']
+           'command_message', 'Estimate', 'ControllerState', 'CODECS', 'encode', 'decode',
+           'encode_command', 'decode_command', 'estimate_values', 'controller_state_values']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, CONTROLLER_STATE = 'command', 'controller_state'
@@ -187,14 +190,47 @@ def _finite(*values, limit=math.inf):
     return all(math.isfinite(v) and abs(v) <= limit for v in values)
 
 
+# --- the wire form, which the nodes send and take -------------------------------------------
+# The loop nodes publish serialized CDR (``Publisher.publish(bytes)``) and subscribe raw
+# (``raw=True``), with the fixed layout of nftsmc_ros.cdr: one struct call each way instead
+# of rclpy's message classes (docs/benchmarks.md).  Readers with message classes (ros2 topic
+# echo, a recorder, tests) see the same messages.
+CODECS = {topic: cdr.StampedCodec(FRAME_ID, 3 if kind is Vector3Stamped else 6)
+          for topic, (kind, _) in FIELDS.items()}
+
+
+def encode(topic, ns, values):
+    """The serialized message of ``topic`` stamped ``ns`` with ``values`` in FIELDS order
+    (the rest 0.0), frame FRAME_ID."""
+    codec = CODECS[topic]
+    values = [float(v) for v in values]
+    return codec.encode(ns, values + [0.0] * (codec.n_values - len(values)))
+
+
+def decode(data):
+    """(stamp ns, frame_id, values) of a serialized stamped loop message (any frame);
+    ValueError if the bytes are not one."""
+    return cdr.decode_stamped(bytes(data))
+
+
+def encode_command(u):
+    """The serialized ``command`` (std_msgs/Float64) of u."""
+    return cdr.encode_float64(float(u))
+
+
+def decode_command(data):
+    """u of a serialized ``command``; ValueError if the bytes are not a Float64."""
+    return cdr.decode_float64(bytes(data))
+
+
+# --- the values of each topic ---------------------------------------------------------------
 def state_message(ns, x, into=None):
     return pack(STATE, ns, x, into)
 
 
-def read_state(msg, limit=math.inf):
-    """(x1, x2, x3) of a state message, or None if any value is NaN/Inf or beyond ±limit."""
-    x = unpack(msg)
-    return x if _finite(*x, limit=limit) else None
+def read_state(x, limit=math.inf):
+    """(x1, x2, x3) of a state's values, or None if any is NaN/Inf or beyond ±limit."""
+    return tuple(x) if _finite(*x, limit=limit) else None
 
 
 def disturbance_message(ns, d, u, t, into=None):
@@ -202,32 +238,39 @@ def disturbance_message(ns, d, u, t, into=None):
     return pack(DISTURBANCE, ns, (d, u, t), into)
 
 
+def estimate_values(estimate, z):
+    """The ``estimate`` values of an ObserverEstimate and the observer's z, in FIELDS order."""
+    return (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat, estimate.s_o, z)
+
+
 def estimate_message(ns, estimate, z, into=None):
-    return pack(ESTIMATE, ns, (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat,
-                               estimate.s_o, z), into)
+    return pack(ESTIMATE, ns, estimate_values(estimate, z), into)
 
 
-def read_estimate(msg, limit=math.inf):
-    """:class:`Estimate` of an estimate message, or None if d̂_f or d̂_f' is NaN/Inf or
+def read_estimate(values, limit=math.inf):
+    """:class:`Estimate` of an estimate's values, or None if d̂_f or d̂_f' is NaN/Inf or
     beyond ±limit."""
-    values = unpack(msg)[:len(Estimate._fields)]
+    values = tuple(values[:len(Estimate._fields)])
     return Estimate(*values) if _finite(*values[:2], limit=limit) else None
 
 
-def read_command(msg, limit=math.inf):
-    """u of a ``command`` message, or None if it is NaN/Inf or beyond ±limit."""
-    return msg.data if _finite(msg.data, limit=limit) else None
+def read_command(u, limit=math.inf):
+    """u of a ``command``, or None if it is NaN/Inf or beyond ±limit."""
+    return u if _finite(u, limit=limit) else None
+
+
+def controller_state_values(control, flags):
+    """The ``controller_state`` values of a ControlOutput and its flags, in FIELDS order."""
+    return (control.u, control.u_dot, control.s, control.sigma, control.w, flags)
 
 
 def controller_state_message(ns, control, flags, into=None):
-    return pack(CONTROLLER_STATE, ns, (control.u, control.u_dot, control.s, control.sigma,
-                                  control.w, flags), into)
+    return pack(CONTROLLER_STATE, ns, controller_state_values(control, flags), into)
 
 
-def read_controller_state(msg, limit=math.inf):
-    """:class:`ControllerState` of a controller_state message, or None if u is NaN/Inf or
+def read_controller_state(values, limit=math.inf):
+    """:class:`ControllerState` of a controller_state's values, or None if u is NaN/Inf or
     beyond ±limit."""
-    values = unpack(msg)
     if not _finite(values[0], limit=limit):
         return None
     flags = int(values[5]) if math.isfinite(values[5]) else 0

@@ -35,20 +35,26 @@ __all__ = ['SampleClock', 'admit_state', 'NEW', 'REPEAT', 'RESTART', 'STALE']
 NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
 
 
-def admit_state(node, clock, msg):
-    """The gate of a state sample into the observer or the controller.
+def admit_state(node, clock, data):
+    """The gate of a state sample (serialized, a raw subscription's bytes) into the observer
+    or the controller.
 
-    Returns (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a sample
-    with non-finite values or values beyond ±``input_limit``, a foreign frame or a stale
-    stamp (logged, throttled).
+    Returns (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a message that
+    is not a state, has non-finite values or values beyond ±``input_limit``, a foreign
+    frame or a stale stamp (logged, throttled).
     """
-    x = io.read_state(msg, node.params.values['input_limit'])
-    if x is None or msg.header.frame_id != io.FRAME_ID:
-        node.get_logger().warning('ignoring a state sample with non-finite values (or beyond '
-                                  f'±input_limit) or frame {msg.header.frame_id!r}',
+    try:
+        ns, frame_id, values = io.decode(data)
+    except ValueError as exc:
+        node.get_logger().warning(f'ignoring a garbled state message: {exc}',
                                   throttle_duration_sec=1.0)
         return None
-    ns = io.stamp_ns(msg)
+    x = io.read_state(values, node.params.values['input_limit'])
+    if x is None or frame_id != io.FRAME_ID or len(x) != 3:
+        node.get_logger().warning('ignoring a state sample with non-finite values (or beyond '
+                                  f'±input_limit) or frame {frame_id!r}',
+                                  throttle_duration_sec=1.0)
+        return None
     kind = clock.classify(ns)
     if kind == STALE:
         node.get_logger().warning('ignoring a state sample older than the last one used',
