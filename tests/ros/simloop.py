@@ -65,9 +65,11 @@ def _fields(topic, msg):
     """(stamp, frame_id, values) of a stamped loop message, or (None, None, data), whether
     it is a message object or serialized bytes (the nodes publish and take those)."""
     if isinstance(msg, bytes):
-        if topic == io.COMMAND:
-            return None, None, io.decode_command(msg)
-        return io.decode(msg)
+        try:
+            return (None, None, io.decode_command(msg)) if topic == io.COMMAND else \
+                io.decode(msg)
+        except ValueError:        # garbage a test injected
+            return None, None, msg
     if hasattr(msg, 'header'):
         return io.stamp_ns(msg), msg.header.frame_id, io.unpack(msg)
     return None, None, msg.data

@@ -10,6 +10,7 @@ from nftsmc_ros import interface as io
 from .conftest import assert_same_run, offline
 
 MARKER = 50.0        # u of each finite stamped command the plant must refuse
+TRAILER = bytes(8)   # after a whole message: rmw sends it, the nodes' decoder refuses it
 BAD_STATES = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf),
               (1e300, 0.0, 0.0), (1e10, 1e10, 1e10), (0.0, 0.0, -2e6)]
 
@@ -32,6 +33,10 @@ def flood(loop):
     loop.inject(io.ESTIMATE, foreign(io.pack(io.ESTIMATE, following, (5.0, 5.0, 0.0, 0.0, 0.0))))
     for u in (math.nan, math.inf, -math.inf, 1e300):       # the observer's command input
         loop.inject(io.COMMAND, Float64(data=u))
+    # bytes that are no message of ours, on each stamped raw input (the plant counts its
+    # refusal); rmw_fastrtps itself refuses to send a Float64 of the wrong size
+    for topic in (io.STATE, io.ESTIMATE, io.CONTROLLER_STATE):
+        loop.inject(topic, io.encode(topic, following, (MARKER,)) + TRAILER)
     # the plant's stamped command input: non-finite, foreign, an answer to a state 1 s old,
     # one stamped 1 s ahead, one from before the run
     refused = [foreign(io.pack(io.CONTROLLER_STATE, now, (MARKER,))),
@@ -42,7 +47,7 @@ def flood(loop):
         loop.inject(io.CONTROLLER_STATE, io.pack(io.CONTROLLER_STATE, now, (u,)))
     for msg in refused:
         loop.inject(io.CONTROLLER_STATE, msg)
-    return len(refused)
+    return len(refused) + 1
 
 
 def test_bad_input_on_every_topic_changes_nothing_and_each_refusal_is_counted(make_loop):

@@ -28,7 +28,7 @@ from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
-from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
+from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 
 RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
@@ -90,12 +90,10 @@ class ControllerNode(SampledNode):
     def on_estimate(self, data):
         if self.loss.drop():
             return
-        try:
-            ns, frame_id, values = io.decode(data)
-        except ValueError as exc:
-            self.get_logger().warning(f'ignoring a garbled estimate: {exc}',
-                                      throttle_duration_sec=1.0)
+        message = decoded(self, data, 'estimate')
+        if message is None:
             return
+        ns, frame_id, values = message
         estimate = io.read_estimate(values, self.core.params['input_limit'])
         if estimate is not None and frame_id != io.FRAME_ID:
             self.get_logger().warning(f'ignoring an estimate of frame {frame_id!r}',

@@ -15,7 +15,7 @@ from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
-from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
+from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 
 _KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
 
@@ -63,11 +63,8 @@ class ObserverNode(SampledNode):
     def on_command(self, data):
         if self.loss.drop():
             return
-        try:
-            u = io.decode_command(data)
-        except ValueError as exc:
-            self.get_logger().warning(f'ignoring a garbled command: {exc}',
-                                      throttle_duration_sec=1.0)
+        u = decoded(self, data, 'command', io.decode_command)
+        if u is None:
             return
         if io.read_command(u, self.core.params['input_limit']) is not None:
             self.latest_u = u
@@ -86,13 +83,12 @@ class ObserverNode(SampledNode):
     def on_controller_state(self, data):
         if not self.clock.lockstep and self.loss.drop():
             return
-        try:
-            ns, frame_id, values = io.decode(data)
-            answer = io.read_controller_state(values, self.core.params['input_limit'])
-        except (ValueError, IndexError) as exc:
-            self.get_logger().warning(f'ignoring a garbled command: {exc}',
-                                      throttle_duration_sec=1.0)
+        message = decoded(self, data, 'controller_state')
+        if message is None:
             return
+        ns, frame_id, values = message
+        answer = io.read_controller_state(values, self.core.params['input_limit']) \
+            if len(values) == 6 else None
         if answer is None or frame_id != io.FRAME_ID:
             self.get_logger().warning('ignoring a command that is non-finite, beyond '
                                       f'±input_limit or of frame {frame_id!r}',

@@ -29,6 +29,7 @@ from nftsmc_ros import interface as io
 from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters, SafeParameterService
+from nftsmc_ros.sampling import decoded
 from nftsmc_ros.timing import PlantTiming
 
 RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-sending a sample
@@ -196,13 +197,9 @@ class PlantNode(Node):
     def on_command(self, data):
         if self.exit_status is not None or self.loss.drop():
             return
-        try:
-            u = io.decode_command(data)
-        except ValueError as exc:
-            self.get_logger().warning(f'ignoring a garbled command: {exc}',
-                                      throttle_duration_sec=1.0)
-            return
-        self.apply_command(u)
+        u = decoded(self, data, 'command', io.decode_command)
+        if u is not None:
+            self.apply_command(u)
 
     def apply_command(self, u):
         """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the

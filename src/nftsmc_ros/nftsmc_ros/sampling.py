@@ -30,9 +30,19 @@ arrivals (a plant restarted on a host whose clock differs) becomes the new short
 
 from . import interface as io
 
-__all__ = ['SampleClock', 'admit_state', 'NEW', 'REPEAT', 'RESTART', 'STALE']
+__all__ = ['SampleClock', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART', 'STALE']
 
 NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
+
+
+def decoded(node, data, what, decode=io.decode):
+    """``decode(data)`` of a raw message, or None, logged (throttled), if it is garbled."""
+    try:
+        return decode(data)
+    except ValueError as exc:
+        node.get_logger().warning(f'ignoring a garbled {what}: {exc}',
+                                  throttle_duration_sec=1.0)
+        return None
 
 
 def admit_state(node, clock, data):
@@ -43,12 +53,10 @@ def admit_state(node, clock, data):
     is not a state, has non-finite values or values beyond ±``input_limit``, a foreign
     frame or a stale stamp (logged, throttled).
     """
-    try:
-        ns, frame_id, values = io.decode(data)
-    except ValueError as exc:
-        node.get_logger().warning(f'ignoring a garbled state message: {exc}',
-                                  throttle_duration_sec=1.0)
+    message = decoded(node, data, 'state message')
+    if message is None:
         return None
+    ns, frame_id, values = message
     x = io.read_state(values, node.params.values['input_limit'])
     if x is None or frame_id != io.FRAME_ID or len(x) != 3:
         node.get_logger().warning('ignoring a state sample with non-finite values (or beyond '
