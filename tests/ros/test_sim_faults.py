@@ -103,6 +103,27 @@ def test_the_watchdog_is_armed_by_the_first_command(make_loop):
 
 # --- the observer dies -----------------------------------------------------------------
 
+def test_an_observer_that_lags_integrates_the_u_the_plant_applied_on_every_sample(make_loop):
+    # its states held for longer than estimate_timeout: meanwhile the controller answers
+    # on the observer's last estimate, so its commands come before their states do
+    loop = make_loop()
+    integrated = []
+    observer = loop.nodes['observer']
+    update = observer.core.update
+    observer.core.update = lambda u: (integrated.append(u), update(u))
+    lag = HOLD_FROM + 10
+    loop.step(100)
+    loop.cut('observer', [io.STATE], hold=True)
+    loop.step(lag)
+    assert integrated[-1] == applied(loop)[99]          # nothing since sample 99's state
+    loop.restore('observer', [io.STATE])
+    loop.step(20)
+    # Eq. 14 over the interval after sample j uses the u the plant held over it: the one
+    # it had when it took sample j + 1
+    u = applied(loop)
+    assert integrated[-(lag + 20):] == list(u[100:100 + lag + 20])
+    assert any(f & io.FLAG_HELD_ESTIMATE for f in flags(loop).values())   # it did lag
+
 def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_samples(
         make_loop):
     loop = make_loop()

@@ -139,23 +139,28 @@ def _rss_mib(pid):
     return None
 
 
-def _loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, overrides=()):
+def _loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, overrides=(),
+              recorder=False):
     """One run of the three nodes; the plant's timing summary, CPU per node, wall time.
 
     ``composed``: the three in one process (its CPU is reported as ``loop``).
+    ``recorder``: the recorder too, started first as in the main job, into ``work``.
     ``on_poll(processes)`` is called about every 10 ms while the run lasts."""
     from .cli import resolve_params
-    from .run import (COMPOSED, NODES, cpu_seconds, cpu_used_since, node_command,
+    from .run import (COMPOSED, NODES, RECORDER, cpu_seconds, cpu_used_since, node_command,
                       stop_processes, start_process, write_node_params)
     values = resolve_params(1, None, None, None, rate, [
         f'mode={mode}', f'duration={duration}', 'timing_stats=true', *overrides])
     name = f'{mode}{rate:g}{"_composed" if composed else ""}'
     params = write_node_params(values, os.path.join(work, f'{name}.yaml'))
     logs, processes, streams = {}, {}, []
-    for package, executable, node in COMPOSED if composed else NODES:
+    for package, executable, node in ((RECORDER,) if recorder else ()) + (
+            COMPOSED if composed else NODES):
         logs[node] = os.path.join(work, f'{name}_{node}.log')
-        processes[node], stream = start_process(node_command(package, executable, params),
-                                                env, logs[node])
+        extra = ('-p', f'output:={os.path.join(work, name + "_bag")}') if node == RECORDER[2] \
+            else ()
+        processes[node], stream = start_process(
+            node_command(package, executable, params, extra), env, logs[node])
         streams.append(stream)
     plant_name = 'loop' if composed else 'plant'    # the process the plant runs in
     plant = processes[plant_name]
@@ -220,6 +225,31 @@ def _timing_row(label, t, floor, cpu, duration):
                         for n, share in sorted(shares.items())) + ' |')
 
 
+# at 1 kHz, three processes (docs/benchmarks.md)
+GOALS = {'p99 / floor': 1.5, 'late': 0.01, 'loop nodes, cores': 0.6, 'recorder, cores': 0.15}
+
+
+def _goals(floor, rows, duration):
+    """The goal lines: each 1 kHz figure against its goal, met or not."""
+    if '1000 Hz' not in rows or 'latency_p99_ms' not in rows['1000 Hz'][0]:
+        return ['Goals: no 1 kHz run with timing.']
+    timing, cpu = rows['1000 Hz']
+    recorder = rows.get('1000 Hz + recorder', ({}, {}))[1].get('recorder')
+    found = {'p99 / floor': timing['latency_p99_ms'] / floor['latency_p99_ms'],
+             'late': timing['late_fraction'],
+             'loop nodes, cores': sum(cpu.values()) / duration,
+             'recorder, cores': float('nan') if recorder is None else recorder / duration}
+    lines = ['| goal, 1 kHz, three processes | measured | goal | met |', '|---|---:|---:|---|']
+    for name, goal in GOALS.items():
+        value = found[name]
+        if name == 'late':
+            shown, limit, met = f'{value:.2%}', f'< {goal:.0%}', value < goal
+        else:
+            shown, limit, met = f'{value:.2f}', f'≤ {goal:g}', value <= goal
+        lines.append(f'| {name} | {shown} | {limit} | {"yes" if met else "no"} |')
+    return lines
+
+
 def _bench_loop(args):
     env = _env()
     with tempfile.TemporaryDirectory() as work:
@@ -228,6 +258,9 @@ def _bench_loop(args):
         for rate in args.rates:
             timing, cpu, _, _ = _loop_run(rate, args.duration, 'realtime', env, work)
             rows.append((f'{rate:g} Hz', timing, cpu))
+        timing, cpu, _, _ = _loop_run(1000.0, args.duration, 'realtime', env, work,
+                                      recorder=True)
+        rows.append(('1000 Hz + recorder', timing, cpu))
         for label, overrides, executor, composed in VARIANTS:
             timing, cpu, _, _ = _loop_run(1000.0, args.duration, 'realtime',
                                           dict(env, NFTSMC_EXECUTOR=executor), work,
@@ -246,7 +279,8 @@ def _bench_loop(args):
     lines.append(_timing_row('floor (ping-pong)', floor, floor, floor_cpu, args.duration))
     for label, t, cpu in rows:
         lines.append(_timing_row(label, t, floor, cpu, args.duration))
-    lines.append('')
+    lines += ['', *_goals(floor, dict((label, (t, cpu)) for label, t, cpu in rows),
+                          args.duration), '']
     for label, stamps, text in lockstep:
         steps = re.search(r'lockstep run of .* done \((\d+) steps\)', text)
         if steps and len(stamps) == 2:

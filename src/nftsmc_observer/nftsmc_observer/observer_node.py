@@ -17,7 +17,10 @@ from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 
-_KEEP = 32   # commands remembered by stamp (lockstep needs one; realtime none)
+_KEEP = 1000   # commands kept by stamp until their state is processed (1 s at 1 kHz)
+# periods a command may come before its state: an observer that lags further is one the
+# controller stopped waiting for long since (estimate_timeout + estimate_hold, 60)
+AHEAD = 100
 
 
 class ObserverNode(SampledNode):
@@ -95,13 +98,11 @@ class ObserverNode(SampledNode):
                                       throttle_duration_sec=1.0)
             return
         newest = self.clock.last_ns
-        if newest is not None and ns > newest + self.clock.max_interval * self.clock.period * 1e9:
-            self.get_logger().warning('ignoring a command for a state not yet sampled',
-                                      throttle_duration_sec=1.0)
-            return
-        # the first answer to a sample counts: the controller re-sends the same one
+        if newest is not None and (ns < newest or ns > newest + AHEAD * self.clock.period * 1e9):
+            return      # for a sample integrated already, or for none this run will have
+        # the first answer to a sample counts: the controller re-sends the same one.  It may
+        # come before its state does (this node lags): it waits here until that is processed
         self.commands.setdefault(ns, answer.u)
-        self.latest_u = answer.u
         if len(self.commands) > _KEEP:
             self.commands.pop(next(iter(self.commands)))
         if self.waiting is not None and ns == self.clock.last_ns:
@@ -111,7 +112,10 @@ class ObserverNode(SampledNode):
     def process(self, ns, x):
         previous = self.clock.last_ns
         if previous is not None:
-            self.core.update(self.commands.pop(previous, self.latest_u))
+            # the command of the sample before; if it was lost, the plant held the one
+            # before it (ZOH), and so does Eq. 14 here
+            self.latest_u = self.commands.pop(previous, self.latest_u)
+            self.core.update(self.latest_u)
         t, dt = self.clock.advance(ns)
         estimate = self.core.estimate(t, x, dt)
         data = io.encode(io.ESTIMATE, ns, io.estimate_values(estimate, self.core.z))

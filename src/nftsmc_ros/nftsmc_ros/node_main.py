@@ -1,4 +1,5 @@
 """The ``main`` every node executable shares (Jazzy's shutdown handling)."""
+import gc
 import os
 import signal
 import sys
@@ -98,6 +99,11 @@ def run_nodes(node_classes, args=None):
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
+        # what start-up made (modules, nodes) lives as long as the process: out of the
+        # collector's sight, a full collection no longer scans it (about 10 ms here, ten
+        # periods at 1 kHz, each time one ran)
+        gc.collect()
+        gc.freeze()
 
         def ended():
             return next((n.exit_status for n in nodes if n.exit_status is not None), None)
