@@ -29,6 +29,7 @@ def _zero_gradient(x, t):
 
 
 _ZERO_GRADIENT = (0.0, 0.0, 0.0, 0.0)
+_sin, _cos, _sqrt = math.sin, math.cos, math.sqrt   # the scalar twins' hot path
 
 
 def _zero_gradient_scalar(x, t):
@@ -136,8 +137,8 @@ def example1(phase=0.0):
         return -2.0 + x[1], -4.0 + x[0], -3.0, 0.0
 
     def d_scalar(x, t, u):
-        return (0.39 * math.sin(x[0] * x[1] + x[2] * math.sqrt(t))
-                + (a * math.sin(10.0 * t) + b * math.cos(10.0 * t)))
+        return 0.39 * _sin(x[0] * x[1] + x[2] * _sqrt(t)) + (a * _sin(10.0 * t)
+                                                              + b * _cos(10.0 * t))
 
     x0 = (-1.0, 1.5, 1.0)
     scalar = (Plant('example1', f, _unit_gain, d_scalar, x0, grad_f_scalar,
@@ -179,7 +180,7 @@ def example2(phase=0.0):
         return -6.8 + 12.0 * LURE_P * inside, -3.9, -1.0, 0.0
 
     def d_scalar(x, t, u):
-        return a * math.cos(5.0 * t) + b * math.sin(5.0 * t)
+        return a * _cos(5.0 * t) + b * _sin(5.0 * t)
 
     x0 = (0.5, 1.0, 1.0)
     scalar = None
