@@ -6,8 +6,8 @@ u of that sample, and x_k, with the observer's parameters as the observer last
 published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md §6).  That
 is the estimate the observer publishes for k, to the last bit, without waiting for it:
 the estimate travels beside the state, so a sample costs two messages in sequence, not
-three.  On a run's first sample, after a sample it did not answer, or until the
-observer's parameters are known, it waits for the estimate of k itself.  Older unpaired
+three.  On a run's first sample, after a sample the observer took and it missed, or
+until the observer's parameters are known, it waits for the estimate of k itself.  Older unpaired
 samples are dropped (realtime acts on the freshest inputs).  Publishes
 ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and then ``command``
 (std_msgs/Float64 u).
@@ -153,10 +153,15 @@ class ControllerNode(SampledNode):
         estimate of the last sample answered: see the module docstring) or None (wait)."""
         if ns in self.estimates:
             return RECEIVED
-        if self.next_estimate is not None and self.clock.last_ns in self.estimates and \
-                self.core.sample_model is not None:
-            return COMPLETED
-        return None
+        previous = self.clock.last_ns
+        if self.next_estimate is None or previous not in self.estimates or \
+                self.core.sample_model is None:
+            return None
+        # an estimate between the two: the observer took a sample this controller missed,
+        # whose state it does not have to complete the step from; the estimate of k is exact
+        if any(previous < stamp < ns for stamp in self.estimates):
+            return None
+        return COMPLETED
 
     def observer_estimate(self, source, ns, previous, t, x, dt):
         """(d̂_f, d̂_f') for the state stamped ``ns``; ``previous``: the last sample answered."""
