@@ -37,6 +37,11 @@ def flood(loop):
     # refusal); rmw_fastrtps itself refuses to send a Float64 of the wrong size
     for topic in (io.STATE, io.ESTIMATE, io.CONTROLLER_STATE):
         loop.inject(topic, io.encode(topic, following, (MARKER,)) + TRAILER)
+    # and the other stamped layout: six values on state, three on the twist topics
+    loop.inject(io.STATE, io.encode(io.ESTIMATE, following, (MARKER,)))
+    for topic in (io.ESTIMATE, io.CONTROLLER_STATE):
+        loop.inject(topic, io.encode(io.STATE, following if topic == io.ESTIMATE else now,
+                                     (MARKER,)))
     # the plant's stamped command input: non-finite, foreign, an answer to a state 1 s old,
     # one stamped 1 s ahead, one from before the run
     refused = [foreign(io.pack(io.CONTROLLER_STATE, now, (MARKER,))),
@@ -47,7 +52,7 @@ def flood(loop):
         loop.inject(io.CONTROLLER_STATE, io.pack(io.CONTROLLER_STATE, now, (u,)))
     for msg in refused:
         loop.inject(io.CONTROLLER_STATE, msg)
-    return len(refused) + 1
+    return len(refused) + 2
 
 
 def test_bad_input_on_every_topic_changes_nothing_and_each_refusal_is_counted(make_loop):

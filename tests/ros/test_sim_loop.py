@@ -31,6 +31,27 @@ def test_the_controller_answers_a_state_without_waiting_for_its_estimate(make_lo
     loop.restore('controller', [io.ESTIMATE])
     loop.step(99)
     assert_same_run(loop.trace(), offline(loop, 200))
+    # every completed estimate was the observer's own, when that came
+    assert loop.nodes['controller'].mismatched == 0
+
+
+def test_after_a_state_it_missed_the_controller_waits_for_the_estimate_of_the_next(make_loop):
+    # the observer took sample 100, the controller lost it, and that estimate comes late:
+    # completing sample 101 from sample 99 would skip the observer's step 100
+    loop = make_loop()
+    loop.step(100)
+    loop.cut('controller', [io.STATE])
+    loop.cut('controller', [io.ESTIMATE], hold=True)
+    loop.step(1)
+    loop.restore('controller', [io.STATE])
+    answered = len(loop.records[io.CONTROLLER_STATE])
+    loop.step(1)
+    assert len(loop.records[io.CONTROLLER_STATE]) == answered      # 101 waits
+    loop.restore('controller', [io.ESTIMATE])                      # ... for its estimate
+    assert loop.records[io.CONTROLLER_STATE][-1][0] == loop.records[io.STATE][-1][0]
+    loop.step(50)
+    controller = loop.nodes['controller']
+    assert controller.mismatched == 0 and controller.completed[0] == loop.records[io.STATE][-1][0]
 
 
 def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(make_loop):

@@ -40,7 +40,9 @@ def add_parser(commands):
 
 
 # --- the two ping-pong processes ------------------------------------------------------
-def _pingpong(role, rate_hz, duration):
+def _pingpong(role, rate_hz, duration, raw=False):
+    """One side of the floor; ``raw``: serialized bytes both ways, as the loop nodes send
+    and take them (else message objects)."""
     import rclpy
     from rclpy.node import Node
     from nftsmc_ros import interface as io
@@ -54,7 +56,7 @@ def _pingpong(role, rate_hz, duration):
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     if role == 'pong':
         echo = node.create_publisher(io.Vector3Stamped, PONG, qos)
-        node.create_subscription(io.Vector3Stamped, PING, echo.publish, qos)
+        node.create_subscription(io.Vector3Stamped, PING, echo.publish, qos, raw=raw)
     else:
         from nftsmc_ros.timing import PlantTiming
         out = node.create_publisher(io.Vector3Stamped, PING, qos)
@@ -64,18 +66,22 @@ def _pingpong(role, rate_hz, duration):
         clock = node.get_clock()
 
         def back(msg):
-            timing.answered_at(io.stamp_ns(msg), clock.now().nanoseconds)
+            stamp = io.decode(msg)[0] if raw else io.stamp_ns(msg)
+            timing.answered_at(stamp, clock.now().nanoseconds)
 
         def tick():
             if count[0] < int(rate_hz * duration):
                 now = clock.now().nanoseconds
-                io.set_stamp(message, now)
-                out.publish(message)
+                if raw:
+                    out.publish(io.encode(io.STATE, now, (1.0, 2.0, 3.0)))
+                else:
+                    io.set_stamp(message, now)
+                    out.publish(message)
                 timing.published(now)
                 count[0] += 1
             else:
                 stop.append(1)
-        node.create_subscription(io.Vector3Stamped, PONG, back, qos)
+        node.create_subscription(io.Vector3Stamped, PONG, back, qos, raw=raw)
         while (out.get_subscription_count() < 1 or node.count_publishers(PONG) < 1) \
                 and not stop:              # both directions of the echo matched
             time.sleep(0.01)
@@ -106,13 +112,14 @@ def _env():
     return env
 
 
-def _floor(duration, env):
+def _floor(duration, env, raw=False):
     """The ping's timing summary (PlantTiming: the plant's own figures) and CPU per side."""
     me = [sys.executable, '-m', 'nftsmc_bringup.loopbench']
-    pong = subprocess.Popen(me + ['pong', '1000', str(duration)], env=env,
+    way = ['raw'] if raw else []
+    pong = subprocess.Popen(me + ['pong', '1000', str(duration)] + way, env=env,
                             stdout=subprocess.PIPE, text=True)
     try:
-        result = subprocess.run(me + ['ping', '1000', str(duration)], env=env,
+        result = subprocess.run(me + ['ping', '1000', str(duration)] + way, env=env,
                                 capture_output=True, text=True, timeout=duration + 60)
     finally:
         pong.send_signal(signal.SIGINT)
@@ -226,23 +233,31 @@ def _timing_row(label, t, floor, cpu, duration):
 
 
 # at 1 kHz, three processes (docs/benchmarks.md)
-GOALS = {'p99 / floor': 1.5, 'late': 0.01, 'loop nodes, cores': 0.6, 'recorder, cores': 0.15}
+GOALS = {'p99 / floor': 1.5, 'p99 / floor of bytes': 1.5, 'p99 / floor, with the recorder': 1.5,
+         'late': 0.01, 'late, with the recorder': 0.01, 'loop nodes, cores': 0.6,
+         'recorder, cores': 0.15}
 
 
-def _goals(floor, rows, duration):
-    """The goal lines: each 1 kHz figure against its goal, met or not."""
+def _goals(floor, floor_raw, rows, duration):
+    """The goal lines: each 1 kHz figure against its goal, met or not; the p99 also against
+    the floor of serialized bytes, and with the recorder running."""
     if '1000 Hz' not in rows or 'latency_p99_ms' not in rows['1000 Hz'][0]:
         return ['Goals: no 1 kHz run with timing.']
     timing, cpu = rows['1000 Hz']
     recorder = rows.get('1000 Hz + recorder', ({}, {}))[1].get('recorder')
+    with_recorder = rows.get('1000 Hz + recorder', ({}, {}))[0]
     found = {'p99 / floor': timing['latency_p99_ms'] / floor['latency_p99_ms'],
+             'p99 / floor of bytes': timing['latency_p99_ms'] / floor_raw['latency_p99_ms'],
+             'p99 / floor, with the recorder': with_recorder.get(
+                 'latency_p99_ms', float('nan')) / floor['latency_p99_ms'],
+             'late, with the recorder': with_recorder.get('late_fraction', float('nan')),
              'late': timing['late_fraction'],
              'loop nodes, cores': sum(cpu.values()) / duration,
              'recorder, cores': float('nan') if recorder is None else recorder / duration}
     lines = ['| goal, 1 kHz, three processes | measured | goal | met |', '|---|---:|---:|---|']
     for name, goal in GOALS.items():
         value = found[name]
-        if name == 'late':
+        if name.startswith('late'):
             shown, limit, met = f'{value:.2%}', f'< {goal:.0%}', value < goal
         else:
             shown, limit, met = f'{value:.2f}', f'≤ {goal:g}', value <= goal
@@ -254,6 +269,7 @@ def _bench_loop(args):
     env = _env()
     with tempfile.TemporaryDirectory() as work:
         floor = _floor(args.duration, env)
+        floor_raw = _floor(args.duration, env, raw=True)
         rows = []
         for rate in args.rates:
             timing, cpu, _, _ = _loop_run(rate, args.duration, 'realtime', env, work)
@@ -277,9 +293,11 @@ def _bench_loop(args):
              '|---|---|---:|---|---|---|---:|---|']
     floor_cpu = {n: seconds for n, seconds in floor['cpu'].items()}
     lines.append(_timing_row('floor (ping-pong)', floor, floor, floor_cpu, args.duration))
+    lines.append(_timing_row('floor, serialized bytes', floor_raw, floor,
+                             floor_raw['cpu'], args.duration))
     for label, t, cpu in rows:
         lines.append(_timing_row(label, t, floor, cpu, args.duration))
-    lines += ['', *_goals(floor, dict((label, (t, cpu)) for label, t, cpu in rows),
+    lines += ['', *_goals(floor, floor_raw, dict((label, (t, cpu)) for label, t, cpu in rows),
                           args.duration), '']
     for label, stamps, text in lockstep:
         steps = re.search(r'lockstep run of .* done \((\d+) steps\)', text)
@@ -336,4 +354,4 @@ def _bench_soak(args):
 
 
 if __name__ == '__main__':
-    _pingpong(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]))
+    _pingpong(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), raw=sys.argv[4:] == ['raw'])

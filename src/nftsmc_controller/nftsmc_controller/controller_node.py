@@ -1,16 +1,18 @@
 """Controller node: the law chosen by parameter on state + estimate, publishes u.
 
 Acts on state k the moment it arrives: it completes the observer's step itself, from
-the observer's estimate of the sample before (its z, d̂_f and raw d̂), its own f, b and
-u of that sample, and x_k, with the observer's parameters as the observer last
-published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md §6).  That
-is the estimate the observer publishes for k, to the last bit, without waiting for it:
-the estimate travels beside the state, so a sample costs two messages in sequence, not
-three.  On a run's first sample, after a sample the observer took and it missed, or
-until the observer's parameters are known, it waits for the estimate of k itself.  Older unpaired
-samples are dropped (realtime acts on the freshest inputs).  Publishes
-``controller_state`` (stamped: u, u̇, s, σ, w, flags) and then ``command``
-(std_msgs/Float64 u).
+the observer's estimate of the sample it answered just before (its z, d̂_f and raw d̂),
+its own f, b and u of that sample, and x_k, with the observer's parameters as the
+observer last published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md
+§6).  That is the estimate the observer publishes for k, without waiting for it: the
+estimate travels beside the state, so a sample costs two messages in sequence, not three.
+When the observer's own estimate of k comes, a completed one that differs is logged and
+counted (``mismatched``).  It waits for the estimate of k itself on a run's first sample,
+after a state it did not answer (lost, late, overtaken: the observer may have taken it),
+while a value it would complete from is not finite within ±input_limit, and until the
+observer's parameters are known.  Older unpaired samples are dropped (realtime acts on
+the freshest inputs).  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and
+then ``command`` (std_msgs/Float64 u).
 
 Realtime fallback when the observer falls silent: once the newest estimate is
 ``estimate_timeout`` periods older than the state, the law stops waiting and runs
@@ -30,7 +32,6 @@ from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 
-RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
 
 class ControllerNode(SampledNode):
@@ -53,6 +54,9 @@ class ControllerNode(SampledNode):
                                  raw=True)
         # the observer's parameters, to complete its step (every node publishes on config)
         self.next_estimate = None    # a TSMObserver with them, once known
+        self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
+        self.mismatched = 0          # completed estimates that were not the observer's
+        self.admitted_before = self.admitted_newest = None   # the last two states admitted
         self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
 
     def on_state(self, data):
@@ -67,6 +71,7 @@ class ControllerNode(SampledNode):
                 self.controller_state_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
             return
+        self.admitted_before, self.admitted_newest = self.admitted_newest, ns
         # late first: a sample re-sent after a long outage must not start a new run
         if self.clock.late(ns, self.get_clock().now().nanoseconds):
             self.late += 1
@@ -105,6 +110,7 @@ class ControllerNode(SampledNode):
             return
         if self.newest_estimate is None or ns > self.newest_estimate[0]:
             self.newest_estimate = (ns, estimate)    # the observer is alive
+        self.check_completed(ns, estimate)
         if self.clock.last_ns is not None and ns <= self.clock.last_ns:
             if ns < self.clock.last_ns:
                 return              # older than any sample still to answer
@@ -134,8 +140,10 @@ class ControllerNode(SampledNode):
                 return
             values = schema.validate(values, node='observer')
         except ValueError as exc:
+            # (an observer of another version, say): its estimates are waited for
             self.get_logger().warning(f'ignoring a config message: {exc}',
                                       throttle_duration_sec=1.0)
+            self.next_estimate = None
             return
         if values['model'] != self.core.params['model']:
             self.get_logger().warning(f"the observer runs model {values['model']!r}: waiting "
@@ -147,32 +155,53 @@ class ControllerNode(SampledNode):
         else:
             self.next_estimate.params = values
 
-    def estimate_source(self, ns):
-        """How the observer's estimate for the state stamped ``ns`` is had: RECEIVED (its
-        estimate of ``ns`` came first), COMPLETED (its step completed here from its
-        estimate of the last sample answered: see the module docstring) or None (wait)."""
+    def estimate_for(self, ns, x):
+        """(d̂_f, d̂_f') of the observer for the state ``x`` stamped ``ns``, or None to wait:
+        its estimate of ``ns`` if that came first, else its step completed here."""
         if ns in self.estimates:
-            return RECEIVED
-        previous = self.clock.last_ns
-        if self.next_estimate is None or previous not in self.estimates or \
-                self.core.sample_model is None:
-            return None
-        # an estimate between the two: the observer took a sample this controller missed,
-        # whose state it does not have to complete the step from; the estimate of k is exact
-        if any(previous < stamp < ns for stamp in self.estimates):
-            return None
-        return COMPLETED
-
-    def observer_estimate(self, source, ns, previous, t, x, dt):
-        """(d̂_f, d̂_f') for the state stamped ``ns``; ``previous``: the last sample answered."""
-        if source == RECEIVED:
             estimate = self.estimates[ns]
             return estimate.d_hat_f, estimate.d_hat_f_dot
-        before = self.estimates[previous]
+        return self.complete(ns, x)
+
+    def complete(self, ns, x):
+        """The observer's estimate of sample ``ns``, completed from its estimate of the sample
+        just before, which this controller answered (docs/theory.md §6); None if there is
+        no such pair, or a value of it is not finite within ±input_limit."""
+        previous, observer = self.clock.last_ns, self.next_estimate
+        if observer is None or self.core.sample_model is None or previous not in self.estimates:
+            return None
+        # only the next sample: one this controller missed (lost, late, overtaken) may have
+        # been the observer's, and it lacks that sample's state to complete from
+        if self.admitted_before != previous or ns - previous > 1.5 * self.clock.period * 1e9:
+            return None
+        before, limit = self.estimates[previous], self.core.params['input_limit']
+        if not io.finite(before.z, before.d_hat, limit=limit):
+            return None
+        t, _ = self.clock.peek(ns)
+        # the interval the observer integrates: its own cap on it
+        dt = self.clock.period if self.clock.lockstep else min(
+            (ns - previous) * 1e-9, observer.params['max_interval'] * self.clock.period)
         f, b = self.core.sample_model
-        self.next_estimate.resume(before.z, before.d_hat_f, before.d_hat, f, b, self.core.u)
-        estimate = self.next_estimate.estimate(t, x, dt)
-        return estimate.d_hat_f, estimate.d_hat_f_dot
+        observer.resume(before.z, before.d_hat_f, before.d_hat, f, b, self.core.u)
+        estimate = observer.estimate(t, x, dt)
+        values = (float(estimate.d_hat_f), float(estimate.d_hat_f_dot))
+        if not io.finite(*values, limit=limit):
+            return None
+        self.completed = (ns, values)
+        return values
+
+    def check_completed(self, ns, estimate):
+        """Count an estimate completed here that differs from the observer's own: its
+        parameters or inputs were not the observer's (a change in flight, a lost command)."""
+        if self.completed is None or self.completed[0] != ns:
+            return
+        own = (estimate.d_hat_f, estimate.d_hat_f_dot)
+        if any(abs(a - b) > 1e-9 * (1.0 + abs(b)) for a, b in zip(self.completed[1], own)):
+            self.mismatched += 1
+            self.get_logger().warning(
+                f'the estimate completed here differed from the observer\'s by '
+                f'{max(abs(a - b) for a, b in zip(self.completed[1], own)):.3g} '
+                f'({self.mismatched} so far)', throttle_duration_sec=1.0)
 
     def try_compute(self):
         if self.state is None:
@@ -180,7 +209,7 @@ class ControllerNode(SampledNode):
         ns, x = self.state
         p = self.core.params
         use_observer = p['use_observer']
-        found = self.estimate_source(ns) if use_observer else None
+        found = self.estimate_for(ns, x) if use_observer else None
         held = None
         source = 0 if use_observer else io.FLAG_NO_ESTIMATE
         if found is not None:
@@ -202,10 +231,9 @@ class ControllerNode(SampledNode):
                 source = io.FLAG_NO_ESTIMATE
                 self._fall_back('none', age)
         self.state = None      # (``dropped`` stays: a lagging observer is not waited for
-        previous = self.clock.last_ns    # again until it answers within a period)
-        t, dt = self.clock.advance(ns)
+        t, dt = self.clock.advance(ns)   # again until it answers within a period)
         if found is not None:
-            d_hat_f, d_hat_f_dot = self.observer_estimate(found, ns, previous, t, x, dt)
+            d_hat_f, d_hat_f_dot = found
         else:
             d_hat_f, d_hat_f_dot = (held.d_hat_f, held.d_hat_f_dot) if held else (0.0, 0.0)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)

@@ -151,7 +151,8 @@ class Controller:
 
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
         """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
-        if floats(t, dt, d_hat_f, d_hat_f_dot, self.u, *x):
+        # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
+        if self.plant.scalar is not None and floats(t, dt, d_hat_f, d_hat_f_dot, self.u, *x):
             try:
                 output, state = self._compute(t, x, d_hat_f, d_hat_f_dot, dt, FLOATS)
             except FLOAT_ERRORS:
@@ -173,7 +174,7 @@ class Controller:
     def _compute(self, t, x, d_hat_f, d_hat_f_dot, dt, ops):
         """(ControlOutput, new state (u, v, (f, b))) of sample k; changes nothing."""
         p = self.params
-        plant = self.plant.scalar if ops is FLOATS and self.plant.scalar else self.plant
+        plant = self.plant.scalar if ops is FLOATS else self.plant
         if not p['use_observer']:
             d_hat_f = d_hat_dot = 0.0
         else:

@@ -84,7 +84,9 @@ class TSMObserver:
         """Advance (z, d̂_f) over ``dt`` from the previous sample, then estimate at x_k (Eqs. 13, 15)."""
         if self.z is None:
             self.reset(x[2])
-        if floats(t, dt, self.z, *x) and (self._last is None or floats(*self._last)):
+        # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
+        if self.plant.scalar is not None and floats(t, dt, self.z, *x) and (
+                self._last is None or floats(*self._last)):
             try:
                 estimate, state = self._compute(t, x, dt, FLOATS)
             except FLOAT_ERRORS:
@@ -106,7 +108,7 @@ class TSMObserver:
     def _compute(self, t, x, dt, ops):
         """(ObserverEstimate, new state (z, d̂_f, last)) of sample k; changes nothing."""
         p = self.params
-        plant = self.plant.scalar if ops is FLOATS and self.plant.scalar else self.plant
+        plant = self.plant.scalar if ops is FLOATS else self.plant
         z, d_hat_f = self.z, self.d_hat_f
         if self._last is not None:
             d_hat, f, b, u = self._last
@@ -122,8 +124,9 @@ class TSMObserver:
     def resume(self, z, d_hat_f, d_hat, f, b, u):
         """Continue another observer from its sample k-1: its z and d̂_f after that sample's
         estimate, the raw d̂ it estimated, f and b at that sample and the command u_(k-1)
-        (Eq. 14 integrates it).  The next :meth:`estimate` is then the one that observer
-        makes at sample k, to the last bit (docs/theory.md §6)."""
+        (Eq. 14 integrates it).  With the same parameters and interval, the next
+        :meth:`estimate` is then the one that observer makes at sample k, to the last bit
+        (docs/theory.md §6)."""
         self.z, self.d_hat_f = z, d_hat_f
         self._last = (d_hat, f, b, u)
 

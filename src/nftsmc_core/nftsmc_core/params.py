@@ -207,8 +207,8 @@ SCHEMA = (
               'the freshest sample waits to be taken)', '', '', ALL_NODES, low=1, high=1000,
               read_only=True),
     ParamSpec('drop_rate', 0.0, 'fault injection, realtime: share of the loop messages this '
-              'node receives (state, estimate, command) that it discards on arrival, as a lossy '
-              'link would; 0 in normal use', '', '', ALL_NODES, low=0.0, high=1.0,
+              'node receives (state, estimate, controller_state, command) that it discards on '
+              'arrival, as a lossy link would; 0 in normal use', '', '', ALL_NODES, low=0.0, high=1.0,
               high_open=True),
     ParamSpec('drop_seed', 0, 'fault injection: seed of the drop_rate draws, so a lossy run can '
               'be repeated exactly; 0 draws a fresh seed at start', '', '', ALL_NODES, low=0,

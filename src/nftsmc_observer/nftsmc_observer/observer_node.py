@@ -18,8 +18,9 @@ from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 
 _KEEP = 1000   # commands kept by stamp until their state is processed (1 s at 1 kHz)
-# periods a command may come before its state: an observer that lags further is one the
-# controller stopped waiting for long since (estimate_timeout + estimate_hold, 60)
+# periods a command may come before its state; one stamped further ahead is for no state
+# this run will have soon (a foreign writer): by then the controller has stopped waiting
+# for this observer (estimate_timeout + estimate_hold periods, 60 by default)
 AHEAD = 100
 
 
@@ -125,7 +126,9 @@ class ObserverNode(SampledNode):
     def start_new_run(self, floor_ns=None):
         super().start_new_run(floor_ns)
         self.core.reset()           # z(0) = x3(0) of the new run's first sample
-        self.commands.clear()
+        # commands of the new run that came before its states stay
+        self.commands = {s: u for s, u in self.commands.items()
+                         if floor_ns is not None and s >= floor_ns}
         self.latest_u = 0.0
         self.waiting = None
         self.last_output = None

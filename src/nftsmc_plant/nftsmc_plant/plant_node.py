@@ -146,11 +146,9 @@ class PlantNode(Node):
             self.exit_status = 0
 
     def on_controller_state(self, data):
-        try:
-            stamp = io.decode(data)[0]
-        except ValueError:
-            return
-        self.timing.answered_at(stamp, self.get_clock().now().nanoseconds)
+        message = decoded(self, data, 'controller_state')
+        if message is not None:
+            self.timing.answered_at(message[0], self.get_clock().now().nanoseconds)
 
     def on_stamped_command(self, data):
         """u of the controller's controller_state, if it answers one of this plant's recent
@@ -286,10 +284,10 @@ class PlantNode(Node):
         self.publish_sample(ns)
 
     def on_lockstep_command(self, data):
-        try:
-            stamp, _, values = io.decode(data)
-        except ValueError:
+        message = decoded(self, data, 'controller_state')
+        if message is None:
             return
+        stamp, _, values = message
         if self.exit_status is not None or self.last_sent is None \
                 or stamp != self.sample_ns(self.k) or len(values) != 6:
             return                              # not the command of the awaited sample

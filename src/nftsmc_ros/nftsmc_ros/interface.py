@@ -47,7 +47,8 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'C
            'estimate_message', 'read_estimate', 'read_command', 'controller_state_message',
            'read_controller_state',
            'command_message', 'Estimate', 'ControllerState', 'CODECS', 'encode', 'decode',
-           'encode_command', 'decode_command', 'estimate_values', 'controller_state_values']
+           'encode_command', 'decode_command', 'estimate_values', 'controller_state_values',
+           'finite']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, CONTROLLER_STATE = 'command', 'controller_state'
@@ -185,7 +186,7 @@ def unpack(msg):
     return (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
 
 
-def _finite(*values, limit=math.inf):
+def finite(*values, limit=math.inf):
     """All values finite and within ±``limit``."""
     return all(math.isfinite(v) and abs(v) <= limit for v in values)
 
@@ -229,8 +230,9 @@ def state_message(ns, x, into=None):
 
 
 def read_state(x, limit=math.inf):
-    """(x1, x2, x3) of a state's values, or None if any is NaN/Inf or beyond ±limit."""
-    return tuple(x) if _finite(*x, limit=limit) else None
+    """(x1, x2, x3) of a state's values, or None if they are not three or any is NaN/Inf or
+    beyond ±limit."""
+    return tuple(x) if len(x) == 3 and finite(*x, limit=limit) else None
 
 
 def disturbance_message(ns, d, u, t, into=None):
@@ -248,15 +250,17 @@ def estimate_message(ns, estimate, z, into=None):
 
 
 def read_estimate(values, limit=math.inf):
-    """:class:`Estimate` of an estimate's values, or None if d̂_f or d̂_f' is NaN/Inf or
-    beyond ±limit."""
+    """:class:`Estimate` of an estimate's six values, or None if they are not six or d̂_f or
+    d̂_f' is NaN/Inf or beyond ±limit."""
+    if len(values) != 6:
+        return None
     values = tuple(values[:len(Estimate._fields)])
-    return Estimate(*values) if _finite(*values[:2], limit=limit) else None
+    return Estimate(*values) if finite(*values[:2], limit=limit) else None
 
 
 def read_command(u, limit=math.inf):
     """u of a ``command``, or None if it is NaN/Inf or beyond ±limit."""
-    return u if _finite(u, limit=limit) else None
+    return u if finite(u, limit=limit) else None
 
 
 def controller_state_values(control, flags):
@@ -269,9 +273,9 @@ def controller_state_message(ns, control, flags, into=None):
 
 
 def read_controller_state(values, limit=math.inf):
-    """:class:`ControllerState` of a controller_state's values, or None if u is NaN/Inf or
-    beyond ±limit."""
-    if not _finite(values[0], limit=limit):
+    """:class:`ControllerState` of a controller_state's six values, or None if they are not
+    six or u is NaN/Inf or beyond ±limit."""
+    if len(values) != 6 or not finite(values[0], limit=limit):
         return None
     flags = int(values[5]) if math.isfinite(values[5]) else 0
     return ControllerState(*values[:5], flags)

@@ -58,10 +58,10 @@ def admit_state(node, clock, data):
         return None
     ns, frame_id, values = message
     x = io.read_state(values, node.params.values['input_limit'])
-    if x is None or frame_id != io.FRAME_ID or len(x) != 3:
-        node.get_logger().warning('ignoring a state sample with non-finite values (or beyond '
-                                  f'±input_limit) or frame {frame_id!r}',
-                                  throttle_duration_sec=1.0)
+    if x is None or frame_id != io.FRAME_ID:
+        node.get_logger().warning(f'ignoring a state message of {len(values)} values, '
+                                  'non-finite values (or beyond ±input_limit) or frame '
+                                  f'{frame_id!r}', throttle_duration_sec=1.0)
         return None
     kind = clock.classify(ns)
     if kind == STALE:
@@ -142,15 +142,20 @@ class SampleClock:
             return 'lockstep sample 0 again'
         return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
+    def peek(self, ns):
+        """The (t, dt) that :meth:`advance` would give the sample stamped ``ns``; changes
+        nothing."""
+        if self.lockstep:
+            return round(ns * self.rate_hz / 1e9) * self.period, self.period
+        t = 0.0 if self.origin_ns is None else (ns - self.origin_ns) / 1e9
+        dt = self.period if self.last_ns is None else min(
+            (ns - self.last_ns) / 1e9, self.max_interval * self.period)
+        return t, dt
+
     def advance(self, ns):
         """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""
-        if self.lockstep:
-            t, dt = round(ns * self.rate_hz / 1e9) * self.period, self.period
-        else:
-            if self.origin_ns is None:
-                self.origin_ns = ns
-            t = (ns - self.origin_ns) / 1e9
-            dt = self.period if self.last_ns is None else min(
-                (ns - self.last_ns) / 1e9, self.max_interval * self.period)
+        t, dt = self.peek(ns)
+        if self.origin_ns is None and not self.lockstep:
+            self.origin_ns = ns
         self.last_ns = ns
         return t, dt
