@@ -173,6 +173,9 @@ def test_kill_9_of_the_recorder_leaves_a_bag_that_reindex_recovers(loop, tmp_pat
         got = sorted(stamped_values(message) for _, message in by_rosbags[topic])
         assert got, topic
         assert got == sorted(stamped_values(message) for _, message in by_mcap[topic])
+        # the witness subscribes volatile and may match a topic after its first samples
+        # (the plant waits for its state readers only): judged from the first it saw
+        got = [message for message in got if message[0] >= sent[0][0]]
         first, last = sent.index(got[0]), sent.index(got[-1])
         assert got == sent[first:last + 1], topic          # nothing missing in between
     assert len(by_rosbags['state']) == kept['topics']['/state']
