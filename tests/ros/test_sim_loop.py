@@ -35,6 +35,26 @@ def test_the_controller_answers_a_state_without_waiting_for_its_estimate(make_lo
     assert loop.nodes['controller'].mismatched == 0
 
 
+def test_a_completion_goes_through_the_states_the_controller_took_without_answering(
+        make_loop):
+    # the observer's estimates of samples 100-102 come late: 101 is overtaken by 102 while
+    # both wait, and 102 is completed from 100 through 101, on the u the plant held
+    loop = make_loop()
+    loop.step(100)
+    loop.cut('controller', [io.ESTIMATE], hold=True)
+    loop.step(3)
+    answered = {stamp for stamp, _, _ in loop.records[io.CONTROLLER_STATE]}
+    stamps = [stamp for stamp, _, _ in loop.records[io.STATE]]
+    assert stamps[100] in answered and not {stamps[101], stamps[102]} & answered
+    loop.restore('controller', [io.ESTIMATE])
+    answered = [stamp for stamp, _, _ in loop.records[io.CONTROLLER_STATE]]
+    assert answered[-1] == stamps[102] and stamps[101] not in answered
+    controller = loop.nodes['controller']
+    assert controller.completed[0] == stamps[102] and controller.mismatched == 0
+    loop.step(50)
+    assert controller.mismatched == 0
+
+
 def test_after_a_state_it_missed_the_controller_waits_for_the_estimate_of_the_next(make_loop):
     # the observer took sample 100, the controller lost it, and that estimate comes late:
     # completing sample 101 from sample 99 would skip the observer's step 100

@@ -1,18 +1,19 @@
 """Controller node: the law chosen by parameter on state + estimate, publishes u.
 
 Acts on state k the moment it arrives: it completes the observer's step itself, from
-the observer's estimate of the sample it answered just before (its z, d̂_f and raw d̂),
+the observer's estimate of the last sample it answered (its z, d̂_f and raw d̂),
 its own f, b and u of that sample, and x_k, with the observer's parameters as the
 observer last published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md
 §6).  That is the estimate the observer publishes for k, without waiting for it: the
 estimate travels beside the state, so a sample costs two messages in sequence, not three.
 When the observer's own estimate of k comes, a completed one that differs is logged and
-counted (``mismatched``).  It waits for the estimate of k itself on a run's first sample,
-after a state it did not answer (lost, late, overtaken: the observer may have taken it),
-while a value it would complete from is not finite within ±input_limit, and until the
-observer's parameters are known.  Older unpaired samples are dropped (realtime acts on
-the freshest inputs).  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and
-then ``command`` (std_msgs/Float64 u).
+counted (``mismatched``).  States it took without answering them (overtaken while it
+waited, skipped as late) are steps of the completion.  It waits for the estimate of k
+itself on a run's first sample, after a gap of over 1.5 periods (a state it lost, which the
+observer may have taken), while a value it would complete from is not finite within
+±input_limit, and until the observer's parameters are known.  Older unpaired samples
+are dropped (realtime acts on the freshest inputs).  Publishes ``controller_state``
+(stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
 
 Realtime fallback when the observer falls silent: once the newest estimate is
 ``estimate_timeout`` periods older than the state, the law stops waiting and runs
@@ -31,6 +32,8 @@ from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
+
+SEEN = 100   # states kept for a completion: past that the controller is in a fallback anyway
 
 
 
@@ -56,7 +59,7 @@ class ControllerNode(SampledNode):
         self.next_estimate = None    # a TSMObserver with them, once known
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
         self.mismatched = 0          # completed estimates that were not the observer's
-        self.admitted_before = self.admitted_newest = None   # the last two states admitted
+        self.seen = []               # (stamp, x) of the states since the last answered
         self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
 
     def on_state(self, data):
@@ -71,9 +74,9 @@ class ControllerNode(SampledNode):
                 self.controller_state_pub.publish(self.last_output[1])
                 self.command_pub.publish(self.last_output[2])
             return
-        self.admitted_before, self.admitted_newest = self.admitted_newest, ns
         # late first: a sample re-sent after a long outage must not start a new run
         if self.clock.late(ns, self.get_clock().now().nanoseconds):
+            self.remember(ns, x)
             self.late += 1
             self.get_logger().warning(
                 f'skipping a state sample {self.clock.max_age:g}+ periods late '
@@ -83,6 +86,7 @@ class ControllerNode(SampledNode):
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
                                    'controller reset', throttle_duration_sec=1.0)
             self.start_new_run(keep=ns)
+        self.remember(ns, x)
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
         if self.state is not None:
@@ -91,6 +95,12 @@ class ControllerNode(SampledNode):
         oldest = ns if self.clock.last_ns is None else self.clock.last_ns
         self.estimates = {s: e for s, e in self.estimates.items() if s >= oldest}
         self.try_compute()
+
+    def remember(self, ns, x):
+        """Keep a state admitted since the last one answered: the observer takes it too, and
+        a completion goes through it (at most SEEN of them, then the oldest go)."""
+        self.seen.append((ns, x))
+        del self.seen[:-SEEN]
 
     def on_estimate(self, data):
         if self.loss.drop():
@@ -123,6 +133,7 @@ class ControllerNode(SampledNode):
         stamped ``keep`` (its first sample, if it came before the state) stays."""
         super().start_new_run(floor_ns)
         self.core.reset()
+        self.seen = []
         self.state = None                        # a sample of the old run waits no more
         if floor_ns is not None:                 # every estimate of the new run so far
             self.estimates = {s: e for s, e in self.estimates.items() if s >= floor_ns}
@@ -164,26 +175,29 @@ class ControllerNode(SampledNode):
         return self.complete(ns, x)
 
     def complete(self, ns, x):
-        """The observer's estimate of sample ``ns``, completed from its estimate of the sample
-        just before, which this controller answered (docs/theory.md §6); None if there is
-        no such pair, or a value of it is not finite within ±input_limit."""
+        """The observer's estimate of sample ``ns``, completed from its estimate of the last
+        sample this controller answered, through the states it took since without answering
+        them (docs/theory.md §6); None if there is no such estimate, a state between may
+        be missing, or a value is not finite within ±input_limit."""
         previous, observer = self.clock.last_ns, self.next_estimate
         if observer is None or self.core.sample_model is None or previous not in self.estimates:
-            return None
-        # only the next sample: one this controller missed (lost, late, overtaken) may have
-        # been the observer's, and it lacks that sample's state to complete from
-        if self.admitted_before != previous or ns - previous > 1.5 * self.clock.period * 1e9:
             return None
         before, limit = self.estimates[previous], self.core.params['input_limit']
         if not io.finite(before.z, before.d_hat, limit=limit):
             return None
-        t, _ = self.clock.peek(ns)
-        # the interval the observer integrates: its own cap on it
-        dt = self.clock.period if self.clock.lockstep else min(
-            (ns - previous) * 1e-9, observer.params['max_interval'] * self.clock.period)
+        steps = [s for s in self.seen if previous < s[0] < ns] + [(ns, x)]
+        stamps = [previous] + [stamp for stamp, _ in steps]
+        # a gap over 1.5 periods may hide a state this controller lost and the observer took
+        if any(b - a > 1.5 * self.clock.period * 1e9 for a, b in zip(stamps, stamps[1:])):
+            return None
         f, b = self.core.sample_model
-        observer.resume(before.z, before.d_hat_f, before.d_hat, f, b, self.core.u)
-        estimate = observer.estimate(t, x, dt)
+        u = self.core.u            # what the plant held over each state not answered
+        observer.resume(before.z, before.d_hat_f, before.d_hat, f, b, u)
+        cap = observer.params['max_interval'] * self.clock.period   # the observer's own
+        for (stamp, state), last in zip(steps, stamps):
+            dt = self.clock.period if self.clock.lockstep else min((stamp - last) * 1e-9, cap)
+            estimate = observer.estimate(self.clock.peek(stamp)[0], state, dt)
+            observer.update(u)
         values = (float(estimate.d_hat_f), float(estimate.d_hat_f_dot))
         if not io.finite(*values, limit=limit):
             return None
@@ -232,6 +246,7 @@ class ControllerNode(SampledNode):
                 self._fall_back('none', age)
         self.state = None      # (``dropped`` stays: a lagging observer is not waited for
         t, dt = self.clock.advance(ns)   # again until it answers within a period)
+        self.seen = [s for s in self.seen if s[0] > ns]
         if found is not None:
             d_hat_f, d_hat_f_dot = found
         else:
