@@ -55,23 +55,26 @@ def test_a_completion_goes_through_the_states_the_controller_took_without_answer
     assert controller.mismatched == 0
 
 
-def test_after_a_state_it_missed_the_controller_waits_for_the_estimate_of_the_next(make_loop):
-    # the observer took sample 100, the controller lost it, and that estimate comes late:
-    # completing sample 101 from sample 99 would skip the observer's step 100
+def test_a_state_only_the_controller_lost_is_one_longer_step_and_is_counted(make_loop):
+    # the observer took sample 100, the controller lost it and that estimate comes late: it
+    # completes 101 from 99 over the two periods (it lacks state 100), answering at once;
+    # the observer's own estimate of 101 then shows the difference, counted once
     loop = make_loop()
     loop.step(100)
     loop.cut('controller', [io.STATE])
     loop.cut('controller', [io.ESTIMATE], hold=True)
     loop.step(1)
     loop.restore('controller', [io.STATE])
-    answered = len(loop.records[io.CONTROLLER_STATE])
     loop.step(1)
-    assert len(loop.records[io.CONTROLLER_STATE]) == answered      # 101 waits
-    loop.restore('controller', [io.ESTIMATE])                      # ... for its estimate
-    assert loop.records[io.CONTROLLER_STATE][-1][0] == loop.records[io.STATE][-1][0]
-    loop.step(50)
+    stamps = [stamp for stamp, _, _ in loop.records[io.STATE]]
+    assert loop.records[io.CONTROLLER_STATE][-1][0] == stamps[101]
     controller = loop.nodes['controller']
-    assert controller.mismatched == 0 and controller.completed[0] == loop.records[io.STATE][-1][0]
+    assert controller.mismatched == 0
+    loop.restore('controller', [io.ESTIMATE])
+    assert controller.mismatched == 1
+    loop.step(50)
+    assert controller.mismatched == 1
+    assert controller.completed[0] == loop.records[io.STATE][-1][0]
 
 
 def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(make_loop):

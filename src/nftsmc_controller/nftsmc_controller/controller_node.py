@@ -1,17 +1,17 @@
 """Controller node: the law chosen by parameter on state + estimate, publishes u.
 
 Acts on state k the moment it arrives: it completes the observer's step itself, from
-the observer's estimate of the last sample it answered (its z, d̂_f and raw d̂),
-its own f, b and u of that sample, and x_k, with the observer's parameters as the
-observer last published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md
-§6).  That is the estimate the observer publishes for k, without waiting for it: the
+the observer's estimate of the sample before (its z, d̂_f and raw d̂), that sample's
+state, its own u, and x_k, with the observer's parameters as the observer last
+published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md §6).  That is the estimate the observer publishes for k, without waiting for it: the
 estimate travels beside the state, so a sample costs two messages in sequence, not three.
 When the observer's own estimate of k comes, a completed one that differs is logged and
-counted (``mismatched``).  States it took without answering them (overtaken while it
-waited, skipped as late) are steps of the completion.  It waits for the estimate of k
-itself on a run's first sample, after a gap of over 1.5 periods (a state it lost, which the
-observer may have taken), while a value it would complete from is not finite within
-±input_limit, and until the observer's parameters are known.  Older unpaired samples
+counted (``mismatched``).  It starts from the observer's newest estimate of a state it
+holds (the last it answered, or one it took since without answering: overtaken while it
+waited, skipped as late) and goes through the states it took after that one; a state it
+lost is one longer interval of the chain.  It waits for the estimate of k itself when it
+holds no state with an estimate (a run's first sample), while a value it would complete
+from is not finite within ±input_limit, and until the observer's parameters are known.  Older unpaired samples
 are dropped (realtime acts on the freshest inputs).  Publishes ``controller_state``
 (stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
 
@@ -59,7 +59,7 @@ class ControllerNode(SampledNode):
         self.next_estimate = None    # a TSMObserver with them, once known
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
         self.mismatched = 0          # completed estimates that were not the observer's
-        self.seen = []               # (stamp, x) of the states since the last answered
+        self.seen = []               # (stamp, x) of the last answered state and those since
         self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
 
     def on_state(self, data):
@@ -98,7 +98,7 @@ class ControllerNode(SampledNode):
 
     def remember(self, ns, x):
         """Keep a state admitted since the last one answered: the observer takes it too, and
-        a completion goes through it (at most SEEN of them, then the oldest go)."""
+        a completion starts from it or goes through it (at most SEEN, then the oldest go)."""
         self.seen.append((ns, x))
         del self.seen[:-SEEN]
 
@@ -175,29 +175,32 @@ class ControllerNode(SampledNode):
         return self.complete(ns, x)
 
     def complete(self, ns, x):
-        """The observer's estimate of sample ``ns``, completed from its estimate of the last
-        sample this controller answered, through the states it took since without answering
-        them (docs/theory.md §6); None if there is no such estimate, a state between may
-        be missing, or a value is not finite within ±input_limit."""
-        previous, observer = self.clock.last_ns, self.next_estimate
-        if observer is None or self.core.sample_model is None or previous not in self.estimates:
+        """The observer's estimate of sample ``ns``, completed from its newest estimate of a
+        state this controller holds (the last it answered, or one it took since), through
+        the states it took after that one (docs/theory.md §6); None if there is none, or
+        a value is not finite within ±input_limit.  A state it lost is one longer interval
+        of that chain."""
+        observer, limit = self.next_estimate, self.core.params['input_limit']
+        held = [s for s in self.seen if s[0] < ns]
+        starts = [i for i, (stamp, _) in enumerate(held) if stamp in self.estimates]
+        if observer is None or not starts:
             return None
-        before, limit = self.estimates[previous], self.core.params['input_limit']
+        first, state = held[starts[-1]]
+        before = self.estimates[first]
         if not io.finite(before.z, before.d_hat, limit=limit):
             return None
-        steps = [s for s in self.seen if previous < s[0] < ns] + [(ns, x)]
-        stamps = [previous] + [stamp for stamp, _ in steps]
-        # a gap over 1.5 periods may hide a state this controller lost and the observer took
-        if any(b - a > 1.5 * self.clock.period * 1e9 for a, b in zip(stamps, stamps[1:])):
-            return None
-        f, b = self.core.sample_model
-        u = self.core.u            # what the plant held over each state not answered
-        observer.resume(before.z, before.d_hat_f, before.d_hat, f, b, u)
+        plant = self.core.plant.scalar or self.core.plant
+        t = self.clock.peek(first)[0]
+        u = self.core.u    # what the plant held since: no command answered these states
+        observer.resume(before.z, before.d_hat_f, before.d_hat, plant.f(state, t),
+                        plant.b(state, t), u)
         cap = observer.params['max_interval'] * self.clock.period   # the observer's own
-        for (stamp, state), last in zip(steps, stamps):
+        last = first
+        for stamp, state in held[starts[-1] + 1:] + [(ns, x)]:
             dt = self.clock.period if self.clock.lockstep else min((stamp - last) * 1e-9, cap)
             estimate = observer.estimate(self.clock.peek(stamp)[0], state, dt)
             observer.update(u)
+            last = stamp
         values = (float(estimate.d_hat_f), float(estimate.d_hat_f_dot))
         if not io.finite(*values, limit=limit):
             return None
@@ -246,7 +249,7 @@ class ControllerNode(SampledNode):
                 self._fall_back('none', age)
         self.state = None      # (``dropped`` stays: a lagging observer is not waited for
         t, dt = self.clock.advance(ns)   # again until it answers within a period)
-        self.seen = [s for s in self.seen if s[0] > ns]
+        self.seen = [(ns, x)] + [s for s in self.seen if s[0] > ns]   # from this one on
         if found is not None:
             d_hat_f, d_hat_f_dot = found
         else:
