@@ -26,7 +26,8 @@ def test_a_lockstep_restart_drops_the_sample_of_the_old_run_that_waited(monkeypa
         rclpy.try_shutdown()
 
 
-def test_the_controller_completes_from_the_newest_estimate_of_a_state_it_holds(monkeypatch):
+def test_the_controller_completes_the_observers_step_unless_it_missed_a_sample_it_took(
+        monkeypatch):
     from nftsmc_core import params as schema
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')
     rclpy.init(domain_id=new_domain())
@@ -37,17 +38,17 @@ def test_the_controller_completes_from_the_newest_estimate_of_a_state_it_holds(m
         node.on_config(io.config_message('observer', observer))
         ms = 1_000_000
         estimate = (0.1, 0.0, 0.1, 0.0, 1.0)
-        for k in range(3):                   # a run's first states, before any estimate
-            node.on_state(io.encode(io.STATE, k * ms, (-1.0, 1.5, 1.0)))
-        assert node.last_output is None
+        node.on_state(io.encode(io.STATE, 0, (-1.0, 1.5, 1.0)))
+        assert node.last_output is None                 # a run's first sample waits
         node.on_estimate(io.encode(io.ESTIMATE, 0, estimate))
-        # the newest state answered at once, through the two it took after sample 0
-        assert node.last_output[0] == 2 * ms and node.completed[0] == 2 * ms
-        assert node.fallback is None
-        node.on_estimate(io.encode(io.ESTIMATE, 2 * ms, estimate))
-        node.on_estimate(io.encode(io.ESTIMATE, 3 * ms, estimate))   # a state it lost
-        node.on_state(io.encode(io.STATE, 4 * ms, (-1.0, 1.5, 1.0)))
-        assert node.last_output[0] == 4 * ms and node.completed[0] == 4 * ms
+        node.on_state(io.encode(io.STATE, ms, (-1.0, 1.5, 1.0)))
+        assert node.last_output[0] == ms                # completed: no estimate of it yet
+        for k in (1, 2):                                # the observer took sample 2 ...
+            node.on_estimate(io.encode(io.ESTIMATE, k * ms, estimate))
+        node.on_state(io.encode(io.STATE, 3 * ms, (-1.0, 1.5, 1.0)))   # ... this one not
+        assert node.last_output[0] == ms                # so it waits for the estimate of 3
+        node.on_estimate(io.encode(io.ESTIMATE, 3 * ms, estimate))
+        assert node.last_output[0] == 3 * ms
         node.destroy_node()
     finally:
         rclpy.try_shutdown()

@@ -35,10 +35,11 @@ def test_the_controller_answers_a_state_without_waiting_for_its_estimate(make_lo
     assert loop.nodes['controller'].mismatched == 0
 
 
-def test_a_completion_goes_through_the_states_the_controller_took_without_answering(
+def test_a_state_overtaken_while_waiting_is_one_longer_step_of_the_completion_counted(
         make_loop):
     # the observer's estimates of samples 100-102 come late: 101 is overtaken by 102 while
-    # both wait, and 102 is completed from 100 through 101, on the u the plant held
+    # both wait, and 102 is completed from 100 over the two periods as soon as the estimate
+    # of 100 is there; the observer's own estimate of 102 then shows the difference
     loop = make_loop()
     loop.step(100)
     loop.cut('controller', [io.ESTIMATE], hold=True)
@@ -50,9 +51,9 @@ def test_a_completion_goes_through_the_states_the_controller_took_without_answer
     answered = [stamp for stamp, _, _ in loop.records[io.CONTROLLER_STATE]]
     assert answered[-1] == stamps[102] and stamps[101] not in answered
     controller = loop.nodes['controller']
-    assert controller.completed[0] == stamps[102] and controller.mismatched == 0
+    assert controller.completed[0] == stamps[102] and controller.mismatched == 1
     loop.step(50)
-    assert controller.mismatched == 0
+    assert controller.mismatched == 1
 
 
 def test_a_state_only_the_controller_lost_is_one_longer_step_and_is_counted(make_loop):

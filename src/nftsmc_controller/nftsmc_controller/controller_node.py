@@ -1,19 +1,18 @@
 """Controller node: the law chosen by parameter on state + estimate, publishes u.
 
 Acts on state k the moment it arrives: it completes the observer's step itself, from
-the observer's estimate of the sample before (its z, d̂_f and raw d̂), that sample's
-state, its own u, and x_k, with the observer's parameters as the observer last
-published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md §6).  That is the estimate the observer publishes for k, without waiting for it: the
-estimate travels beside the state, so a sample costs two messages in sequence, not three.
-When the observer's own estimate of k comes, a completed one that differs is logged and
-counted (``mismatched``).  It starts from the observer's newest estimate of a state it
-holds (the last it answered, or one it took since without answering: overtaken while it
-waited, skipped as late) and goes through the states it took after that one; a state it
-lost is one longer interval of the chain.  It waits for the estimate of k itself when it
-holds no state with an estimate (a run's first sample), while a value it would complete
-from is not finite within ±input_limit, and until the observer's parameters are known.  Older unpaired samples
-are dropped (realtime acts on the freshest inputs).  Publishes ``controller_state``
-(stamped: u, u̇, s, σ, w, flags) and then ``command`` (std_msgs/Float64 u).
+the observer's estimate of the last sample it answered (its z, d̂_f and raw d̂), its own
+f, b and u of that sample, and x_k, with the observer's parameters as the observer last
+published them on ``config`` (Eqs. 13-15, the same code: docs/theory.md §6).  That is
+the estimate the observer publishes for k, without waiting for it: the estimate travels
+beside the state, so a sample costs two messages in sequence, not three.  When the
+observer's own estimate of k comes, a completed one that differs is logged and counted
+(``mismatched``).  It waits for the estimate of k itself on a run's first sample, when
+the observer has estimated a state between that it did not answer, while z or d̂ of the
+estimate it would complete from is not finite within ±input_limit, and until the
+observer's parameters are known.  Older unpaired samples are dropped (realtime acts on
+the freshest inputs).  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags)
+and then ``command`` (std_msgs/Float64 u).
 
 Realtime fallback when the observer falls silent: once the newest estimate is
 ``estimate_timeout`` periods older than the state, the law stops waiting and runs
@@ -33,8 +32,7 @@ from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 
-SEEN = 100   # states kept for a completion: past that the controller is in a fallback anyway
-
+RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
 
 class ControllerNode(SampledNode):
@@ -59,7 +57,6 @@ class ControllerNode(SampledNode):
         self.next_estimate = None    # a TSMObserver with them, once known
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
         self.mismatched = 0          # completed estimates that were not the observer's
-        self.seen = []               # (stamp, x) of the last answered state and those since
         self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
 
     def on_state(self, data):
@@ -76,7 +73,6 @@ class ControllerNode(SampledNode):
             return
         # late first: a sample re-sent after a long outage must not start a new run
         if self.clock.late(ns, self.get_clock().now().nanoseconds):
-            self.remember(ns, x)
             self.late += 1
             self.get_logger().warning(
                 f'skipping a state sample {self.clock.max_age:g}+ periods late '
@@ -86,7 +82,6 @@ class ControllerNode(SampledNode):
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
                                    'controller reset', throttle_duration_sec=1.0)
             self.start_new_run(keep=ns)
-        self.remember(ns, x)
         if self.state is not None and ns < self.state[0]:
             return                                   # overtaken by a newer sample
         if self.state is not None:
@@ -95,12 +90,6 @@ class ControllerNode(SampledNode):
         oldest = ns if self.clock.last_ns is None else self.clock.last_ns
         self.estimates = {s: e for s, e in self.estimates.items() if s >= oldest}
         self.try_compute()
-
-    def remember(self, ns, x):
-        """Keep a state admitted since the last one answered: the observer takes it too, and
-        a completion starts from it or goes through it (at most SEEN, then the oldest go)."""
-        self.seen.append((ns, x))
-        del self.seen[:-SEEN]
 
     def on_estimate(self, data):
         if self.loss.drop():
@@ -133,7 +122,6 @@ class ControllerNode(SampledNode):
         stamped ``keep`` (its first sample, if it came before the state) stays."""
         super().start_new_run(floor_ns)
         self.core.reset()
-        self.seen = []
         self.state = None                        # a sample of the old run waits no more
         if floor_ns is not None:                 # every estimate of the new run so far
             self.estimates = {s: e for s, e in self.estimates.items() if s >= floor_ns}
@@ -166,58 +154,48 @@ class ControllerNode(SampledNode):
         else:
             self.next_estimate.params = values
 
-    def estimate_for(self, ns, x):
-        """(d̂_f, d̂_f') of the observer for the state ``x`` stamped ``ns``, or None to wait:
-        its estimate of ``ns`` if that came first, else its step completed here."""
+    def estimate_source(self, ns):
+        """How the observer's estimate for the state stamped ``ns`` is had: RECEIVED (its
+        estimate of ``ns`` came first), COMPLETED (its step completed here from its
+        estimate of the last sample answered: see the module docstring) or None (wait)."""
         if ns in self.estimates:
+            return RECEIVED
+        previous = self.clock.last_ns
+        if self.next_estimate is None or previous not in self.estimates or \
+                self.core.sample_model is None:
+            return None
+        before = self.estimates[previous]
+        if not io.finite(before.z, before.d_hat, limit=self.core.params['input_limit']):
+            return None
+        # the observer estimated a state between that this controller did not answer (it
+        # lacks that sample's f, u): its estimate of ns is on its way
+        if any(previous < stamp < ns for stamp in self.estimates):
+            return None
+        return COMPLETED
+
+    def observer_estimate(self, source, ns, previous, t, x, dt):
+        """(d̂_f, d̂_f') for the state stamped ``ns``; ``previous``: the last sample answered."""
+        if source == RECEIVED:
             estimate = self.estimates[ns]
             return estimate.d_hat_f, estimate.d_hat_f_dot
-        return self.complete(ns, x)
-
-    def complete(self, ns, x):
-        """The observer's estimate of sample ``ns``, completed from its newest estimate of a
-        state this controller holds (the last it answered, or one it took since), through
-        the states it took after that one (docs/theory.md §6); None if there is none, or
-        a value is not finite within ±input_limit.  A state it lost is one longer interval
-        of that chain."""
-        observer, limit = self.next_estimate, self.core.params['input_limit']
-        held = [s for s in self.seen if s[0] < ns]
-        starts = [i for i, (stamp, _) in enumerate(held) if stamp in self.estimates]
-        if observer is None or not starts:
-            return None
-        first, state = held[starts[-1]]
-        before = self.estimates[first]
-        if not io.finite(before.z, before.d_hat, limit=limit):
-            return None
-        plant = self.core.plant.scalar or self.core.plant
-        t = self.clock.peek(first)[0]
-        u = self.core.u    # what the plant held since: no command answered these states
-        observer.resume(before.z, before.d_hat_f, before.d_hat, plant.f(state, t),
-                        plant.b(state, t), u)
-        cap = observer.params['max_interval'] * self.clock.period   # the observer's own
-        last = first
-        for stamp, state in held[starts[-1] + 1:] + [(ns, x)]:
-            dt = self.clock.period if self.clock.lockstep else min((stamp - last) * 1e-9, cap)
-            estimate = observer.estimate(self.clock.peek(stamp)[0], state, dt)
-            observer.update(u)
-            last = stamp
-        values = (float(estimate.d_hat_f), float(estimate.d_hat_f_dot))
-        if not io.finite(*values, limit=limit):
-            return None
-        self.completed = (ns, values)
-        return values
+        before = self.estimates[previous]
+        f, b = self.core.sample_model
+        self.next_estimate.resume(before.z, before.d_hat_f, before.d_hat, f, b, self.core.u)
+        estimate = self.next_estimate.estimate(t, x, dt)
+        self.completed = (ns, (float(estimate.d_hat_f), float(estimate.d_hat_f_dot)))
+        return self.completed[1]
 
     def check_completed(self, ns, estimate):
         """Count an estimate completed here that differs from the observer's own: its
-        parameters or inputs were not the observer's (a change in flight, a lost command)."""
+        inputs were not the observer's (a lost or late command, a state it did not answer,
+        a change in flight)."""
         if self.completed is None or self.completed[0] != ns:
             return
         own = (estimate.d_hat_f, estimate.d_hat_f_dot)
         if any(abs(a - b) > 1e-9 * (1.0 + abs(b)) for a, b in zip(self.completed[1], own)):
             self.mismatched += 1
             self.get_logger().warning(
-                f'the estimate completed here differed from the observer\'s by '
-                f'{max(abs(a - b) for a, b in zip(self.completed[1], own)):.3g} '
+                'an estimate completed here differed from the observer\'s '
                 f'({self.mismatched} so far)', throttle_duration_sec=1.0)
 
     def try_compute(self):
@@ -226,7 +204,7 @@ class ControllerNode(SampledNode):
         ns, x = self.state
         p = self.core.params
         use_observer = p['use_observer']
-        found = self.estimate_for(ns, x) if use_observer else None
+        found = self.estimate_source(ns) if use_observer else None
         held = None
         source = 0 if use_observer else io.FLAG_NO_ESTIMATE
         if found is not None:
@@ -248,10 +226,10 @@ class ControllerNode(SampledNode):
                 source = io.FLAG_NO_ESTIMATE
                 self._fall_back('none', age)
         self.state = None      # (``dropped`` stays: a lagging observer is not waited for
-        t, dt = self.clock.advance(ns)   # again until it answers within a period)
-        self.seen = [(ns, x)] + [s for s in self.seen if s[0] > ns]   # from this one on
+        previous = self.clock.last_ns    # again until it answers within a period)
+        t, dt = self.clock.advance(ns)
         if found is not None:
-            d_hat_f, d_hat_f_dot = found
+            d_hat_f, d_hat_f_dot = self.observer_estimate(found, ns, previous, t, x, dt)
         else:
             d_hat_f, d_hat_f_dot = (held.d_hat_f, held.d_hat_f_dot) if held else (0.0, 0.0)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)

@@ -143,6 +143,12 @@ class Controller:
         self.v = None           # integrator of the smooth part of u̇ (see _compute)
         self._previous = None   # (f, b) of the last sample, for Remark 3
 
+    @property
+    def sample_model(self):
+        """(f, b) of the last sample (None before the first): what the observer's Eq. 14
+        integrated over the interval since (docs/theory.md §6)."""
+        return self._previous
+
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
         """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
