@@ -103,7 +103,7 @@ class ControllerNode(SampledNode):
             self.get_logger().warning(f'ignoring an estimate of frame {frame_id!r}',
                                       throttle_duration_sec=1.0)
             return
-        if estimate is None or len(values) != 6:
+        if estimate is None:
             self.get_logger().warning('ignoring a non-finite estimate (or beyond ±input_limit)',
                                       throttle_duration_sec=1.0)
             return

@@ -2,14 +2,14 @@
 
 All functions are odd and elementwise.  The laws are written once against an
 *ops* namespace: :data:`NUMPY` works on arrays and on scalars alike (a batch of
-runs), :data:`FLOATS` on Python floats with the ``math`` module, about ten
-times cheaper per call for the one run of a ROS node.  The two agree on finite
-values; where an intermediate value is not finite, ``math`` may raise or
-``min``/``max`` may order a NaN differently, so the callers recompute such a
-sample with :data:`NUMPY`, whose IEEE semantics define the result.
+runs), :data:`FLOATS` on Python floats with builtins, about ten times cheaper per
+call for the one run of a ROS node.  The two agree on finite values; where an
+intermediate value is not finite, float arithmetic (or ``math`` in the plants'
+scalar twins) may raise or ``min``/``max`` may order a NaN differently, so the
+callers recompute such a sample with :data:`NUMPY`, whose IEEE semantics define
+the result.
 """
 from contextlib import nullcontext
-import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -56,11 +56,9 @@ def _sig1(a, r):
     return abs(a) ** r * _sgn1(a)
 
 
-NUMPY = SimpleNamespace(abs=np.abs, sgn=sgn, sig=sig, switch=switch, maximum=np.maximum,
-                        clip=np.clip, sqrt=np.sqrt, sin=np.sin, cos=np.cos,
+NUMPY = SimpleNamespace(abs=np.abs, sig=sig, switch=switch, maximum=np.maximum, clip=np.clip,
                         errors=lambda: np.errstate(all='ignore'))
-FLOATS = SimpleNamespace(abs=abs, sgn=_sgn1, sig=_sig1, switch=_switch1, maximum=max,
-                         clip=_clip1, sqrt=math.sqrt, sin=math.sin, cos=math.cos,
+FLOATS = SimpleNamespace(abs=abs, sig=_sig1, switch=_switch1, maximum=max, clip=_clip1,
                          errors=nullcontext)
 
 # What FLOATS raises where NUMPY returns inf or NaN (0.0 ** -1, 1e200 ** 2, math.sin(inf)).

@@ -91,8 +91,7 @@ class ObserverNode(SampledNode):
         if message is None:
             return
         ns, frame_id, values = message
-        answer = io.read_controller_state(values, self.core.params['input_limit']) \
-            if len(values) == 6 else None
+        answer = io.read_controller_state(values, self.core.params['input_limit'])
         if answer is None or frame_id != io.FRAME_ID:
             self.get_logger().warning('ignoring a command that is non-finite, beyond '
                                       f'±input_limit or of frame {frame_id!r}',

@@ -142,20 +142,15 @@ class SampleClock:
             return 'lockstep sample 0 again'
         return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
-    def peek(self, ns):
-        """The (t, dt) that :meth:`advance` would give the sample stamped ``ns``; changes
-        nothing."""
-        if self.lockstep:
-            return round(ns * self.rate_hz / 1e9) * self.period, self.period
-        t = 0.0 if self.origin_ns is None else (ns - self.origin_ns) / 1e9
-        dt = self.period if self.last_ns is None else min(
-            (ns - self.last_ns) / 1e9, self.max_interval * self.period)
-        return t, dt
-
     def advance(self, ns):
         """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""
-        t, dt = self.peek(ns)
-        if self.origin_ns is None and not self.lockstep:
-            self.origin_ns = ns
+        if self.lockstep:
+            t, dt = round(ns * self.rate_hz / 1e9) * self.period, self.period
+        else:
+            if self.origin_ns is None:
+                self.origin_ns = ns
+            t = (ns - self.origin_ns) / 1e9
+            dt = self.period if self.last_ns is None else min(
+                (ns - self.last_ns) / 1e9, self.max_interval * self.period)
         self.last_ns = ns
         return t, dt
