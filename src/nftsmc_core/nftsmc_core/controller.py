@@ -14,7 +14,7 @@ u_k and report u̇_k = (u_k - u_(k-1)) / Ts.  The command is clipped to
 is held at the limit while saturated.  A non-finite command is never output:
 the controller holds u_(k-1) and flags the sample.
 
-One run (Python floats) is computed with ``math`` (:data:`~.functions.FLOATS`),
+One run (Python floats) is computed with float arithmetic (:data:`~.functions.FLOATS`),
 a batch with numpy; both are the same code, :meth:`Controller._compute`.
 """
 from dataclasses import dataclass
@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .functions import FLOAT_ERRORS, FLOATS, NUMPY, floats
+from .functions import FLOATS, NUMPY, floats, floats_first
 
 __all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_placement_u',
            'smc_u', 'pole_placement_gains', 'state_surface']
@@ -104,9 +104,9 @@ def smc_u(x, s, f, b, d_hat_f, p, ops=NUMPY):
             - p['smc_gain'] * ops.switch(s, p['phi'])) / b
 
 
-def _finite(output, state):
+def _finite(result):
     """Every value of a FLOATS sample finite (a NaN or inf anywhere makes the sum so)."""
-    u, v, (f, b) = state
+    output, (u, v, (f, b)) = result
     return math.isfinite(u + v + f + b + output.u_dot + output.s + output.s_dot + output.w
                          + output.sigma)
 
@@ -152,17 +152,11 @@ class Controller:
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
         """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
-        if self.plant.scalar is not None and floats(t, dt, d_hat_f, d_hat_f_dot, self.u, *x):
-            try:
-                output, state = self._compute(t, x, d_hat_f, d_hat_f_dot, dt, FLOATS)
-            except FLOAT_ERRORS:
-                output = None
-            if output is not None and _finite(output, state):
-                return self._commit(output, state)
-        # a batch, or a run whose sample left the finite floats: numpy defines the result
-        with NUMPY.errors():
-            output, state = self._compute(t, x, d_hat_f, d_hat_f_dot, dt, NUMPY)
-        if isinstance(self.u, float):   # one run stays on floats after a wild sample
+        (output, state), ops = floats_first(
+            functools.partial(self._compute, t, x, d_hat_f, d_hat_f_dot, dt),
+            _finite,
+            self.plant.scalar is not None and floats(t, dt, d_hat_f, d_hat_f_dot, self.u, *x))
+        if ops is NUMPY and isinstance(self.u, float):   # one run stays on floats
             state = (float(state[0]), float(state[1]),
                      tuple(float(g) for g in state[2]) if state[2] is not None else None)
         return self._commit(output, state)

@@ -14,7 +14,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-__all__ = ['sgn', 'sat', 'sig', 'switch', 'NUMPY', 'FLOATS', 'FLOAT_ERRORS', 'floats']
+__all__ = ['sgn', 'sat', 'sig', 'switch', 'NUMPY', 'FLOATS', 'FLOAT_ERRORS', 'floats',
+           'floats_first']
 
 
 def sgn(a):
@@ -63,6 +64,21 @@ FLOATS = SimpleNamespace(abs=abs, sig=_sig1, switch=_switch1, maximum=max, clip=
 
 # What FLOATS raises where NUMPY returns inf or NaN (0.0 ** -1, 1e200 ** 2, math.sin(inf)).
 FLOAT_ERRORS = (ArithmeticError, ValueError)
+
+
+def floats_first(compute, finite, eligible=True):
+    """(``compute(FLOATS)``, FLOATS) if ``eligible`` (one run, on floats) and it raises none
+    of FLOAT_ERRORS and ``finite(result)`` holds; else (``compute(NUMPY)``, NUMPY) with
+    numpy's warnings off: numpy defines the result of a batch and of a wild sample."""
+    if eligible:
+        try:
+            result = compute(FLOATS)
+        except FLOAT_ERRORS:
+            result = None
+        if result is not None and finite(result):
+            return result, FLOATS
+    with NUMPY.errors():
+        return compute(NUMPY), NUMPY
 
 
 def floats(*values):

@@ -21,11 +21,12 @@ over the interval that really passed.  One run (Python floats) is computed with
 """
 from dataclasses import dataclass
 
+import functools
 import math
 
 import numpy as np
 
-from .functions import FLOAT_ERRORS, FLOATS, NUMPY, floats
+from .functions import FLOATS, NUMPY, floats, floats_first
 
 __all__ = ['ObserverEstimate', 'TSMObserver', 'observer_injection']
 
@@ -39,6 +40,12 @@ def observer_injection(s_o, f, params, ops=NUMPY):
     return (-params['k'] * s_o - params['beta'] * switching
             - params['epsilon'] * ops.sig(s_o, params['p0'] / params['q0'])
             - ops.abs(f) * switching)
+
+
+def _finite(result):
+    """Every value of a FLOATS sample finite (a NaN or inf anywhere makes the sum so)."""
+    estimate, (z, d_hat_f, last) = result
+    return math.isfinite(z + d_hat_f + sum(last) + estimate.d_hat_f_dot + estimate.s_o)
 
 
 @dataclass(frozen=True)
@@ -85,19 +92,11 @@ class TSMObserver:
         if self.z is None:
             self.reset(x[2])
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
-        if self.plant.scalar is not None and floats(t, dt, self.z, *x) and (
-                self._last is None or floats(*self._last)):
-            try:
-                estimate, state = self._compute(t, x, dt, FLOATS)
-            except FLOAT_ERRORS:
-                estimate = None
-            if estimate is not None and math.isfinite(sum(state[:2]) + sum(state[2])
-                                                      + estimate.d_hat_f_dot + estimate.s_o):
-                return self._commit(estimate, state)
-        # a batch, or a run whose sample left the finite floats: numpy defines the result
-        with NUMPY.errors():
-            estimate, state = self._compute(t, x, dt, NUMPY)
-        if isinstance(self.z, float):   # one run stays on floats after a wild sample
+        (estimate, state), ops = floats_first(
+            functools.partial(self._compute, t, x, dt), _finite,
+            self.plant.scalar is not None and floats(t, dt, self.z, *x) and (
+                self._last is None or floats(*self._last)))
+        if ops is NUMPY and isinstance(self.z, float):   # one run stays on floats
             state = (float(state[0]), float(state[1]), tuple(float(v) for v in state[2]))
         return self._commit(estimate, state)
 

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from .controller import Controller
-from .functions import FLOAT_ERRORS, floats
+from .functions import FLOATS, floats, floats_first
 from .observer import TSMObserver
 from .params import validate
 
@@ -72,14 +72,11 @@ def rk4_zoh(plant, t, x, u, period, substeps):
     there is integrated again by the numpy model, which defines the result.
     """
     if plant.scalar is not None and floats(t, u, *x):
-        try:
-            x_next = _rk4(plant.scalar, t, x, u, period, substeps)
-        except FLOAT_ERRORS:
-            x_next = None
-        if x_next is not None and math.isfinite(sum(x_next)):
-            return x_next
-        with np.errstate(all='ignore'):
-            return tuple(float(v) for v in _rk4(plant, t, x, u, period, substeps))
+        x_next, ops = floats_first(
+            lambda ops: _rk4(plant.scalar if ops is FLOATS else plant, t, x, u, period,
+                             substeps),
+            lambda x_next: math.isfinite(sum(x_next)))
+        return x_next if ops is FLOATS else tuple(float(v) for v in x_next)
     return _rk4(plant, t, x, u, period, substeps)
 
 
