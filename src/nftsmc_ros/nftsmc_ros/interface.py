@@ -158,17 +158,22 @@ Estimate = namedtuple('Estimate', [n for n in FIELDS[ESTIMATE][1] if n])
 ControllerState = namedtuple('ControllerState', FIELDS[CONTROLLER_STATE][1])
 
 
+def _fields_of(topic, values):
+    """``values`` as floats in FIELDS order, the unused fields 0.0."""
+    values = [float(v) for v in values]
+    return values + [0.0] * (len(FIELDS[topic][1]) - len(values))
+
+
 def pack(topic, ns, values, into=None):
     """The message of ``topic`` stamped ``ns`` carrying ``values`` in FIELDS order.
 
-    ``into``: a message of the topic's type to fill and return instead of a new one.  A
-    node that publishes every period reuses one (rclpy serializes it in ``publish``):
-    building a new TwistStamped was 12-35 % of the CPU of a fill-and-publish in two runs
-    here (``nftsmc bench-alloc``, docs/benchmarks.md).  One place in a node fills each
-    such message, right before publishing it.
+    ``into``: a message of the topic's type to fill and return instead of a new one, for
+    code that publishes message objects every period (the loop nodes publish bytes:
+    :func:`encode`): building a new TwistStamped was 12-35 % of the CPU of a
+    fill-and-publish in two runs here (``nftsmc bench-alloc``, docs/benchmarks.md).
     """
-    kind, names = FIELDS[topic]
-    values = [float(v) for v in values] + [0.0] * (len(names) - len(values))
+    kind = FIELDS[topic][0]
+    values = _fields_of(topic, values)
     msg = set_stamp(kind() if into is None else into, ns)
     if kind is Vector3Stamped:
         msg.vector.x, msg.vector.y, msg.vector.z = values
@@ -203,9 +208,7 @@ CODECS = {topic: cdr.StampedCodec(FRAME_ID, 3 if kind is Vector3Stamped else 6)
 def encode(topic, ns, values):
     """The serialized message of ``topic`` stamped ``ns`` with ``values`` in FIELDS order
     (the rest 0.0), frame FRAME_ID."""
-    codec = CODECS[topic]
-    values = [float(v) for v in values]
-    return codec.encode(ns, values + [0.0] * (codec.n_values - len(values)))
+    return CODECS[topic].encode(ns, _fields_of(topic, values))
 
 
 def decode(data):
