@@ -242,7 +242,7 @@ def test_direct_laws_report_udot_as_the_backward_difference(law):
     controller.u = np.array(0.4)
     x = (0.3, -0.2, 0.1)
     out = controller.step(0.2, x, 0.1, 0.0, TS)
-    f = example1().f(x, 0.2)
+    f = example1().f(0.2, x)
     expected = (pole_placement_u(x, f, 1.0, 0.1, p) if law == 'pole_placement'
                 else smc_u(x, state_surface(x, 4.0, 4.0), f, 1.0, 0.1, p))
     np.testing.assert_allclose(out.u, expected, rtol=1e-12)
@@ -266,9 +266,9 @@ def test_delayed_mode_uses_the_backward_difference_of_f_and_zero_at_the_first_sa
     first = controller.step(0.0, x0, 0.0, 0.0, TS)
     second = controller.step(TS, x1, 0.0, 0.0, TS)
     for out, x, f_dot, u_prev in ((first, x0, 0.0, 0.0),
-                                  (second, x1, (plant.f(x1, TS) - plant.f(x0, 0.0)) / TS,
+                                  (second, x1, (plant.f(TS, x1) - plant.f(0.0, x0)) / TS,
                                    first.u)):
-        f = plant.f(x, 0.0)
+        f = plant.f(0.0, x)
         x3_dot = f + u_prev
         s = state_surface(x, 4.0, 4.0)
         s_dot = x3_dot + 4 * x[2] + 4 * x[1]

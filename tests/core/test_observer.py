@@ -20,8 +20,8 @@ def params_with(**values):
 
 def hand_sample(plant, p, t, x, z, d_hat_f, u, ts):
     """Eqs. 13-15 and the filter of DESIGN §2/§5 in plain Python, for one sample."""
-    f = plant.f(x, t)
-    b = plant.b(x, t)
+    f = plant.f(t, x)
+    b = plant.b(t, x)
     s_o = z - x[2]                                                     # Eq. 13
     sgn = (s_o > 0) - (s_o < 0)
     if p['phi_o'] > 0:                                                 # Eq. 32
@@ -111,7 +111,7 @@ def test_the_input_cancels_out_of_the_observer_error_dynamics():
         observer.estimate(0.1, x, ts)
         observer.update(u)
         following = observer.estimate(0.1 + ts, x, ts)
-        steps.append(following.s_o - ts * plant.b(x, 0.1) * u)
+        steps.append(following.s_o - ts * plant.b(0.1, x) * u)
     np.testing.assert_allclose(steps, steps[0], rtol=1e-13, atol=1e-15)
 
 
@@ -148,7 +148,7 @@ def test_the_injection_opposes_s_o(x, s_o):
         observer.reset(x[2])
         observer.z = np.array(x[2] + sign * s_o)
         estimate = observer.estimate(0.0, x, 1e-3)
-        rates.append(estimate.d_hat - plant.d(x, 0.0, 0.0))
+        rates.append(estimate.d_hat - plant.d(0.0, x, 0.0))
     # d = -0.8 cos(0) = -0.8 and β = 1 > 0.8, so s_o > 0 falls and s_o < 0 rises
     assert rates[0] < 0 < rates[1]
 
@@ -160,13 +160,13 @@ SINE_AMPLITUDE, SINE_OMEGA = 0.5, 3.0   # d = a sin(ω t), |d| <= 0.5 < β = 1 (
 
 def sine_plant():
     """A stable third-order plant of Eq. 2 with f, b known and d = a sin(ω t) in closed form."""
-    def f(x, t):
+    def f(t, x):
         return -1.0 * x[0] - 3.0 * x[1] - 3.0 * x[2]           # poles at -1, -1, -1
 
-    def b(x, t):
+    def b(t, x):
         return 2.0 + 0.0 * np.asarray(x[0], dtype=float)
 
-    def d(x, t, u):
+    def d(t, x, u):
         return SINE_AMPLITUDE * np.sin(SINE_OMEGA * t) + 0.0 * np.asarray(x[0], dtype=float)
 
     return Plant('sine', f, b, d, (0.1, 0.0, 0.0))
@@ -188,8 +188,8 @@ def run_open_loop_observer(plant, p, duration):
         estimate = observer.estimate(t, x, ts)
         u = known_input(t)
         observer.update(u)
-        rows.append((t, estimate.s_o, estimate.d_hat, estimate.d_hat_f, plant.d(x, t, u),
-                     plant.f(x, t)))
+        rows.append((t, estimate.s_o, estimate.d_hat, estimate.d_hat_f, plant.d(t, x, u),
+                     plant.f(t, x)))
         x = rk4_zoh(plant, t, x, u, ts, p['substeps'])
     return {name: np.array(column) for name, column in
             zip(('t', 's_o', 'd_hat', 'd_hat_f', 'd', 'f'), zip(*rows))}
@@ -295,6 +295,6 @@ def test_an_observer_resumed_from_anothers_sample_makes_its_next_estimate_to_the
     before = observer.estimate(0.0, x0, ts)
     observer.update(u)
     resumed = TSMObserver(plant, p)
-    resumed.resume(observer.z, before.d_hat_f, before.d_hat, plant.f(x0, 0.0),
-                   plant.b(x0, 0.0), u)
+    resumed.resume(observer.z, before.d_hat_f, before.d_hat, plant.f(0.0, x0),
+                   plant.b(0.0, x0), u)
     assert resumed.estimate(ts, x1, ts) == observer.estimate(ts, x1, ts)

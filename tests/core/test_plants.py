@@ -12,7 +12,7 @@ POINTS = [((-1.0, 1.5, 1.0), 0.0), ((0.3, -0.2, 0.7), 0.25), ((1.2, 2.0, -3.0), 
           ((-2.5, 0.4, 0.1), 4.0), ((0.05, 0.01, -0.02), 9.3)]
 
 
-def paper_example1(x, t, phase=0.0):
+def paper_example1(t, x, phase=0.0):
     """Eq. 33 written out independently: (f, b, Δf + d0)."""
     x1, x2, x3 = x
     f = -3 * x3 - 4 * x2 - 2 * x1 + x1 * x2
@@ -20,7 +20,7 @@ def paper_example1(x, t, phase=0.0):
     return f, 1.0, d
 
 
-def paper_example2(x, t, phase=0.0):
+def paper_example2(t, x, phase=0.0):
     """Eqs. 34-35 written out independently, with the piecewise X(x1) of Eq. 35."""
     x1, x2, x3 = x
     P = 1.5
@@ -35,10 +35,10 @@ def paper_example2(x, t, phase=0.0):
 @pytest.mark.parametrize('phase', [0.0, 1.3])
 def test_example_models_match_the_papers_equations(factory, reference, x, t, phase):
     plant = factory(phase=phase)
-    f, b, d = reference(x, t, phase)
-    np.testing.assert_allclose(plant.f(x, t), f, rtol=1e-14, atol=1e-14)
-    np.testing.assert_allclose(plant.b(x, t), b, rtol=0, atol=0)
-    np.testing.assert_allclose(plant.d(x, t, 0.7), d, rtol=1e-14, atol=1e-14)
+    f, b, d = reference(t, x, phase)
+    np.testing.assert_allclose(plant.f(t, x), f, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(plant.b(t, x), b, rtol=0, atol=0)
+    np.testing.assert_allclose(plant.d(t, x, 0.7), d, rtol=1e-14, atol=1e-14)
 
 
 @pytest.mark.parametrize('x1, expected', [(0.0, 0.0), (0.5, 0.75), (-0.5, -0.75),
@@ -46,7 +46,7 @@ def test_example_models_match_the_papers_equations(factory, reference, x, t, pha
 def test_example2_lure_nonlinearity_is_p_x1_inside_and_sgn_outside(x1, expected):
     # f(x1, 0, 0) = -6.8 x1 + 12 X(x1)
     plant = example2()
-    np.testing.assert_allclose(plant.f((x1, 0.0, 0.0), 0.0), -6.8 * x1 + 12 * expected,
+    np.testing.assert_allclose(plant.f(0.0, (x1, 0.0, 0.0)), -6.8 * x1 + 12 * expected,
                                rtol=1e-14, atol=1e-14)
 
 
@@ -64,7 +64,7 @@ def test_rhs_is_the_chain_of_integrators_of_eq_2(factory, x, t):
     u = -0.8
     x1_dot, x2_dot, x3_dot = plant.rhs(t, x, u)
     assert (x1_dot, x2_dot) == (x[1], x[2])
-    np.testing.assert_allclose(x3_dot, plant.f(x, t) + plant.b(x, t) * u + plant.d(x, t, u),
+    np.testing.assert_allclose(x3_dot, plant.f(t, x) + plant.b(t, x) * u + plant.d(t, x, u),
                                rtol=1e-14)
 
 
@@ -78,10 +78,10 @@ def test_analytic_gradients_agree_with_central_differences(factory, x, t):
         hi, lo = list(x), list(x)
         hi[i] += h
         lo[i] -= h
-        expected.append((plant.f(hi, t) - plant.f(lo, t)) / (2 * h))
-    expected.append((plant.f(x, t + h) - plant.f(x, t - h)) / (2 * h) if t > 0 else 0.0)
-    np.testing.assert_allclose(plant.gradient('f', x, t), expected, rtol=1e-6, atol=1e-6)
-    np.testing.assert_allclose(plant.gradient('b', x, t), (0, 0, 0, 0), atol=0)
+        expected.append((plant.f(t, hi) - plant.f(t, lo)) / (2 * h))
+    expected.append((plant.f(t + h, x) - plant.f(t - h, x)) / (2 * h) if t > 0 else 0.0)
+    np.testing.assert_allclose(plant.gradient('f', t, x), expected, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(plant.gradient('b', t, x), (0, 0, 0, 0), atol=0)
 
 
 @pytest.mark.parametrize('factory', [example1, example2])
@@ -92,36 +92,68 @@ def test_time_derivative_is_the_derivative_along_the_given_flow(factory, x, t):
     v = np.array([x[1], x[2], x3_dot])
     h = 1e-6
     ahead, behind = np.array(x) + h * v, np.array(x) - h * v
-    expected = (plant.f(ahead, t) - plant.f(behind, t)) / (2 * h)  # ∂f/∂t = 0 for both examples
-    np.testing.assert_allclose(plant.time_derivative('f', x, t, x3_dot), expected,
+    expected = (plant.f(t, ahead) - plant.f(t, behind)) / (2 * h)  # ∂f/∂t = 0 for both examples
+    np.testing.assert_allclose(plant.time_derivative('f', t, x, x3_dot), expected,
                                rtol=1e-6, atol=1e-6)
 
 
 def time_varying_plant(with_gradients):
     """f = x1 x3 + sin(2 t) x2, b = 2 + cos(x1): gradients known in closed form."""
-    def f(x, t):
+    def f(t, x):
         return x[0] * x[2] + np.sin(2 * t) * x[1]
 
-    def b(x, t):
+    def b(t, x):
         return 2.0 + np.cos(x[0])
 
-    def grad_f(x, t):
+    def grad_f(t, x):
         return x[2], np.sin(2 * t), x[0], 2 * np.cos(2 * t) * x[1]
 
-    def grad_b(x, t):
+    def grad_b(t, x):
         return -np.sin(x[0]), 0.0, 0.0, 0.0
 
-    return Plant('tv', f, b, lambda x, t, u: 0.0, (0.0, 0.0, 0.0),
+    return Plant('tv', f, b, lambda t, x, u: 0.0, (0.0, 0.0, 0.0),
                  grad_f if with_gradients else None, grad_b if with_gradients else None)
 
 
 @pytest.mark.parametrize('which', ['f', 'b'])
 @pytest.mark.parametrize('x, t', POINTS)
 def test_a_plant_without_gradients_falls_back_to_numerical_differences(which, x, t):
-    exact = time_varying_plant(with_gradients=True).gradient(which, x, t)
-    numeric = time_varying_plant(with_gradients=False).gradient(which, x, t)
+    exact = time_varying_plant(with_gradients=True).gradient(which, t, x)
+    numeric = time_varying_plant(with_gradients=False).gradient(which, t, x)
     # central differences in x (error ~h^2), forward in t (error ~h = 1e-6)
     np.testing.assert_allclose(numeric, exact, rtol=1e-5, atol=1e-5)
+
+
+def time_first_plant(calls):
+    """A plant whose f, b, d record what they are called with: (name, t, x[, u])."""
+    def f(t, x):
+        calls.append(('f', t, tuple(x)))
+        return -x[0] - x[1] - x[2] + 0.1 * np.sin(t)
+
+    def b(t, x):
+        calls.append(('b', t, tuple(x)))
+        return 1.0 + 0.0 * t
+
+    def d(t, x, u):
+        calls.append(('d', t, tuple(x), u))
+        return 0.2 * np.cos(t) + 0.0 * u
+
+    return Plant('spy', f, b, d, (0.1, 0.2, 0.3))
+
+
+def test_every_plant_method_calls_the_model_time_first_then_state_then_input():
+    calls = []
+    plant = time_first_plant(calls)
+    t, x, u = 0.75, (0.1, -0.2, 0.3), -0.4
+    plant.rhs(t, x, u)
+    plant.gradient('f', t, x)
+    plant.time_derivative('b', t, x, 0.9)
+    assert {call[0] for call in calls} == {'f', 'b', 'd'}
+    for call in calls:
+        assert call[1] == pytest.approx(t, abs=1e-5), call     # t, or t + h (∂/∂t)
+        assert np.shape(call[2]) == (3,), call
+        np.testing.assert_allclose(call[2], x, atol=1e-5)     # x, or x ± h (∂/∂x_i)
+    assert [call[3] for call in calls if call[0] == 'd'] == [u]
 
 
 def test_plant_models_work_elementwise_on_a_batch_of_states():
@@ -129,20 +161,20 @@ def test_plant_models_work_elementwise_on_a_batch_of_states():
     plant = example1(phase=phases)
     xs = np.array([p[0] for p in POINTS[:3]]).T          # shape (3, N)
     t = 0.6
-    f, d = plant.f(xs, t), plant.d(xs, t, 0.0)
+    f, d = plant.f(t, xs), plant.d(t, xs, 0.0)
     assert f.shape == d.shape == (3,)
     for i, phase in enumerate(phases):
         single = example1(phase=phase)
         column = tuple(xs[:, i])
-        np.testing.assert_allclose(f[i], single.f(column, t), rtol=1e-15)
-        np.testing.assert_allclose(d[i], single.d(column, t, 0.0), rtol=1e-14)
-    assert np.broadcast(plant.b(xs, t), f).shape == (3,)
+        np.testing.assert_allclose(f[i], single.f(t, column), rtol=1e-15)
+        np.testing.assert_allclose(d[i], single.d(t, column, 0.0), rtol=1e-14)
+    assert np.broadcast(plant.b(t, xs), f).shape == (3,)
 
 
 @pytest.mark.parametrize('x0', [(1.0, 2.0), (1.0, 2.0, 3.0, 4.0), ()])
 def test_plant_rejects_an_initial_state_without_three_values(x0):
     with pytest.raises(ValueError, match='x0'):
-        Plant('bad', lambda x, t: 0.0, lambda x, t: 1.0, lambda x, t, u: 0.0, x0)
+        Plant('bad', lambda t, x: 0.0, lambda t, x: 1.0, lambda t, x, u: 0.0, x0)
 
 
 @pytest.mark.parametrize('spec, example', [('example1', 1), ('example2', 2), ('1', 1), ('2', 2)])
@@ -158,8 +190,8 @@ def user_plant_module(tmp_path, monkeypatch):
         from nftsmc_core.plants import Plant
 
         def make():
-            return Plant('user', lambda x, t: -x[0], lambda x, t: 2.0,
-                         lambda x, t, u: 0.0, (0.1, 0.2, 0.3))
+            return Plant('user', lambda t, x: -x[0], lambda t, x: 2.0,
+                         lambda t, x, u: 0.0, (0.1, 0.2, 0.3))
 
         PLANT = make()
         NOT_A_PLANT = 42

@@ -173,7 +173,7 @@ def test_one_sample_by_hand_equals_closed_loop_step(x, z_offset, d_hat_f, u_prev
                  'u'):
         np.testing.assert_allclose(sample[name], expected[name], rtol=1e-10, atol=1e-10,
                                    err_msg=name)
-    np.testing.assert_allclose(sample['d'], plant.d(x, t, expected['u']), rtol=1e-14)
+    np.testing.assert_allclose(sample['d'], plant.d(t, x, expected['u']), rtol=1e-14)
     assert controller.u == sample['u']
 
     # the plant holds u_k over [t_k, t_k + Ts) and integrates with RK4 substeps ...
@@ -284,7 +284,7 @@ def test_trace_csv_refuses_a_batch(tmp_path):
 
 def test_rk4_zoh_is_exact_for_the_triple_integrator():
     # f = 0, b = 1, d = 0, u held: x1 is a cubic in t, which RK4 integrates exactly
-    plant = Plant('chain', lambda x, t: 0.0, lambda x, t: 1.0, lambda x, t, u: 0.0, (0, 0, 0))
+    plant = Plant('chain', lambda t, x: 0.0, lambda t, x: 1.0, lambda t, x, u: 0.0, (0, 0, 0))
     x0, u, period = (0.3, -0.2, 0.5), 1.7, 0.37
     x = rk4_zoh(plant, 0.0, x0, u, period, 3)
     tt = period
@@ -345,11 +345,35 @@ def test_the_core_imports_and_runs_with_rclpy_unimportable():
     assert 'without rclpy' in result.stdout
 
 
+def test_the_closed_loop_calls_every_plant_function_time_first():
+    # observer, controller (ḟ, ḃ by central differences), disturbance and RK4 substeps
+    calls = []
+
+    def f(t, x):
+        calls.append((t, x))
+        return -x[0] - 3.0 * x[1] - 3.0 * x[2]
+
+    def b(t, x):
+        calls.append((t, x))
+        return 1.0 + 0.0 * t
+
+    def d(t, x, u):
+        calls.append((t, x))
+        return 0.1 * np.sin(t) + 0.0 * u
+
+    duration = 0.01
+    simulate(Plant('spy', f, b, d, (0.1, 0.0, 0.0)), schema.for_example(1), duration=duration)
+    assert len(calls) > 40
+    for t, x in calls:
+        assert np.ndim(t) == 0 and -1e-12 <= t <= duration + 1e-5, t
+        assert len(x) == 3 and all(np.ndim(v) == 0 for v in x), x
+
+
 def _input_plant():
     """Example 1's nominal model whose disturbance is the input the plant holds: d = u, so
     a trace's d shows what the plant applied."""
     example = example1()
-    return Plant(name='held_input', f=example.f, b=example.b, d=lambda x, t, u: u + 0.0 * x[0],
+    return Plant(name='held_input', f=example.f, b=example.b, d=lambda t, x, u: u + 0.0 * x[0],
                  x0=example.x0, grad_f=example.grad_f)
 
 

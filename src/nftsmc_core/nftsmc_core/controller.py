@@ -174,8 +174,8 @@ class Controller:
         else:
             d_hat_dot = d_hat_f_dot
         u_prev = self.u
-        f = plant.f(x, t)
-        b = plant.b(x, t)
+        f = plant.f(t, x)
+        b = plant.b(t, x)
         x3_dot = f + b * u_prev + d_hat_f              # model of x3' with the estimate
         s = state_surface(x, p['c1'], p['c0'])
         s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
@@ -216,8 +216,8 @@ class Controller:
         """(ḟ, ḃ, history): analytic along the model, or Remark 3's delayed difference
         (g(t) - g(t-h))/h with the new (f, b) history."""
         if self.params['derivative_mode'] == 'analytic':
-            return (plant.time_derivative('f', x, t, x3_dot),
-                    plant.time_derivative('b', x, t, x3_dot), (f, b))
+            return (plant.time_derivative('f', t, x, x3_dot),
+                    plant.time_derivative('b', t, x, x3_dot), (f, b))
         if self._previous is None:
             return 0.0 * f, 0.0 * b, (f, b)     # no history yet at the first sample
         f_dot = (f - self._previous[0]) / dt

@@ -113,11 +113,11 @@ class TSMObserver:
             d_hat, f, b, u = self._last
             z = z + dt * (d_hat + f + b * u)                                # Eq. 14: z' = d̂ + f + b u
             d_hat_f = d_hat_f + dt * (d_hat - d_hat_f) / p['tau_d']
-        f = plant.f(x, t)
+        f = plant.f(t, x)
         s_o = z - x[2]                                                    # Eq. 13
         d_hat = observer_injection(s_o, f, p, ops) - f                    # Eq. 15
         d_hat_f_dot = (d_hat - d_hat_f) / p['tau_d']
-        last = (d_hat, f, plant.b(x, t), 0.0 * d_hat)
+        last = (d_hat, f, plant.b(t, x), 0.0 * d_hat)
         return ObserverEstimate(s_o, d_hat, d_hat_f, d_hat_f_dot), (z, d_hat_f, last)
 
     def resume(self, z, d_hat_f, d_hat, f, b, u):

@@ -1,14 +1,22 @@
 """Plant models of the class of Eq. 2 and the paper's two examples.
 
-    x1' = x2,   x2' = x3,   x3' = f(x, t) + b(x, t) u + d(x, t, u)
+    x1' = x2,   x2' = x3,   x3' = f(t, x) + b(t, x) u + d(t, x, u)
 
 ``f`` and ``b`` are the nominal model, known to observer and controller; ``d``
-is the lumped uncertainty Δf + Δb u + d0, known only to the simulator.  All
-functions take ``x`` as a sequence (x1, x2, x3) whose items are scalars or
-equally shaped arrays (a batch of runs), so one definition serves both.
-A plant may also carry a ``scalar`` twin, the same model in Python floats and
-``math``, which one run (a ROS node, a single simulation) uses instead: numpy
-costs about a microsecond per call on a scalar.
+is the lumped uncertainty Δf + Δb u + d0, known only to the simulator.
+
+Every function of a plant takes time first, then the state, then the input, as
+python-control's ``updfcn(t, x, u, params)`` does: ``f(t, x)``, ``b(t, x)``,
+``d(t, x, u)``, ``grad_f(t, x)``, ``grad_b(t, x)``, and the methods
+``rhs(t, x, u)``, ``acceleration(t, x, u)``, ``gradient(which, t, x)``,
+``time_derivative(which, t, x, x3_dot)``.  Nothing checks the order: a function
+written as ``f(x, t)`` receives the time as its state.
+
+``x`` is a sequence (x1, x2, x3) whose items are scalars or equally shaped
+arrays (a batch of runs), so one definition serves both.  A plant may also
+carry a ``scalar`` twin, the same model in Python floats and ``math``, which
+one run (a ROS node, a single simulation) uses instead: on a scalar, numpy's
+per-call overhead costs more than the arithmetic.
 
 A user-defined plant is a :class:`Plant` built from plain functions and loaded
 with ``load_plant('package.module:attribute')``.
@@ -23,7 +31,7 @@ import numpy as np
 __all__ = ['Plant', 'example1', 'example2', 'EXAMPLES', 'load_plant']
 
 
-def _zero_gradient(x, t):
+def _zero_gradient(t, x):
     zero = np.zeros_like(np.asarray(x[0], dtype=float))
     return zero, zero, zero, zero
 
@@ -32,7 +40,7 @@ _ZERO_GRADIENT = (0.0, 0.0, 0.0, 0.0)
 _sin, _cos, _sqrt = math.sin, math.cos, math.sqrt   # the scalar twins' hot path
 
 
-def _zero_gradient_scalar(x, t):
+def _zero_gradient_scalar(t, x):
     return _ZERO_GRADIENT
 
 
@@ -40,17 +48,20 @@ def _zero_gradient_scalar(x, t):
 class Plant:
     """A third-order plant in the form of Eq. 2.
 
+    Every callable takes the time first, then the state (and the input):
+    ``(t, x)`` or ``(t, x, u)``, as in python-control.
+
     Parameters
     ----------
     name : str
         Label used in traces and figures.
-    f, b : callable (x, t) -> value
+    f, b : callable (t, x) -> value
         Nominal drift and input gain (|b| >= δ > 0).
-    d : callable (x, t, u) -> value
+    d : callable (t, x, u) -> value
         Lumped uncertainty, seen only by the plant simulator.
     x0 : tuple of 3 floats
         Default initial state.
-    grad_f, grad_b : callable (x, t) -> (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t), optional
+    grad_f, grad_b : callable (t, x) -> (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t), optional
         Analytic partial derivatives for the analytic ḟ, ḃ of the controller.
         If omitted, central differences of ``f``/``b`` are used.
     example : int or None
@@ -82,22 +93,22 @@ class Plant:
 
     def acceleration(self, t, x, u):
         """x3' = f + b u + d (Eq. 2), the one derivative of the chain that is not a state."""
-        return self.f(x, t) + self.b(x, t) * u + self.d(x, t, u)
+        return self.f(t, x) + self.b(t, x) * u + self.d(t, x, u)
 
-    def gradient(self, which, x, t):
+    def gradient(self, which, t, x):
         """Partial derivatives of ``f`` or ``b`` (``which`` in 'f', 'b')."""
         grad = self.grad_f if which == 'f' else self.grad_b
         if grad is not None:
-            return grad(x, t)
-        return _central_difference(self.f if which == 'f' else self.b, x, t)
+            return grad(t, x)
+        return _central_difference(self.f if which == 'f' else self.b, t, x)
 
-    def time_derivative(self, which, x, t, x3_dot):
+    def time_derivative(self, which, t, x, x3_dot):
         """Analytic d/dt of ``f`` or ``b`` along x' = (x2, x3, x3_dot)."""
-        g1, g2, g3, gt = self.gradient(which, x, t)
+        g1, g2, g3, gt = self.gradient(which, t, x)
         return g1 * x[1] + g2 * x[2] + g3 * x3_dot + gt
 
 
-def _central_difference(fun, x, t, h=1e-6):
+def _central_difference(fun, t, x, h=1e-6):
     """Numerical (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t); forward in t, since f may need t >= 0."""
     x = [np.asarray(xi, dtype=float) for xi in x]
     grads = []
@@ -105,8 +116,8 @@ def _central_difference(fun, x, t, h=1e-6):
         hi, lo = list(x), list(x)
         hi[i] = x[i] + h
         lo[i] = x[i] - h
-        grads.append((fun(hi, t) - fun(lo, t)) / (2.0 * h))
-    grads.append((fun(x, t + h) - fun(x, t)) / h)
+        grads.append((fun(t, hi) - fun(t, lo)) / (2.0 * h))
+    grads.append((fun(t + h, x) - fun(t, x)) / h)
     return tuple(grads)
 
 
@@ -117,10 +128,10 @@ def example1(phase=0.0):
     Δf = 0.39 sin(x1 x2 + x3 √t), d0 = 0.6 sin(10 t + phase), x(0) = (-1, 1.5, 1).
     ``phase`` (scalar or per-run array) shifts d0 for Monte-Carlo batches.
     """
-    def f(x, t):
+    def f(t, x):
         return -3.0 * x[2] - 4.0 * x[1] - 2.0 * x[0] + x[0] * x[1]
 
-    def grad_f(x, t):
+    def grad_f(t, x):
         ones = np.ones_like(np.asarray(x[0], dtype=float))
         return -2.0 + x[1], -4.0 + x[0], -3.0 * ones, 0.0 * ones
 
@@ -129,14 +140,14 @@ def example1(phase=0.0):
     if np.ndim(phase) == 0:
         a, b = float(a), float(b)
 
-    def d(x, t, u):
+    def d(t, x, u):
         return (0.39 * np.sin(x[0] * x[1] + x[2] * np.sqrt(t))
                 + (a * np.sin(10.0 * t) + b * np.cos(10.0 * t)))
 
-    def grad_f_scalar(x, t):
+    def grad_f_scalar(t, x):
         return -2.0 + x[1], -4.0 + x[0], -3.0, 0.0
 
-    def d_scalar(x, t, u):
+    def d_scalar(t, x, u):
         return 0.39 * _sin(x[0] * x[1] + x[2] * _sqrt(t)) + (a * _sin(10.0 * t)
                                                               + b * _cos(10.0 * t))
 
@@ -156,30 +167,30 @@ def example2(phase=0.0):
     f = -6.8 x1 - 3.9 x2 - x3 + 12 X(x1), X(x1) = P x1 if |x1| < 1/P else sgn(x1),
     P = 1.5, b = 1, d0 = -0.8 cos(5 t + phase), x(0) = (0.5, 1, 1).
     """
-    def f(x, t):
+    def f(t, x):
         # X(x1) of Eq. 35 is exactly clip(P x1, -1, 1).
         return -6.8 * x[0] - 3.9 * x[1] - x[2] + 12.0 * np.clip(LURE_P * x[0], -1.0, 1.0)
 
-    def grad_f(x, t):
+    def grad_f(t, x):
         inside = np.abs(x[0]) < 1.0 / LURE_P
         ones = np.ones_like(np.asarray(x[0], dtype=float))
         return -6.8 + 12.0 * LURE_P * inside, -3.9 * ones, -1.0 * ones, 0.0 * ones
 
     a, b = -0.8 * np.cos(phase), 0.8 * np.sin(phase)   # -0.8 cos(5t + φ), expanded
 
-    def d(x, t, u):
+    def d(t, x, u):
         return a * np.cos(5.0 * t) + b * np.sin(5.0 * t)
 
-    def f_scalar(x, t):
+    def f_scalar(t, x):
         lure = LURE_P * x[0]
         return -6.8 * x[0] - 3.9 * x[1] - x[2] + 12.0 * (-1.0 if lure < -1.0 else
                                                          1.0 if lure > 1.0 else lure)
 
-    def grad_f_scalar(x, t):
+    def grad_f_scalar(t, x):
         inside = abs(x[0]) < 1.0 / LURE_P
         return -6.8 + 12.0 * LURE_P * inside, -3.9, -1.0, 0.0
 
-    def d_scalar(x, t, u):
+    def d_scalar(t, x, u):
         return a * _cos(5.0 * t) + b * _sin(5.0 * t)
 
     x0 = (0.5, 1.0, 1.0)
@@ -192,7 +203,7 @@ def example2(phase=0.0):
                  scalar=scalar)
 
 
-def _unit_gain(x, t):
+def _unit_gain(t, x):
     return 1.0   # broadcasts against a batch; no per-call array
 
 

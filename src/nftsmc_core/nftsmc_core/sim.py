@@ -132,7 +132,7 @@ def closed_loop_step(plant, observer, controller, t, x, period, t_controller=Non
     own time of the sample, if its clock started later than the plant's (default ``t``);
     ``u_held``: the u the plant holds, if not the controller's last (default ``controller.u``).
     """
-    d = plant.d(x, t, controller.u if u_held is None else u_held)
+    d = plant.d(t, x, controller.u if u_held is None else u_held)
     estimate = observer.estimate(t, x, period)
     control = controller.step(t if t_controller is None else t_controller, x,
                               estimate.d_hat_f, estimate.d_hat_f_dot, period)
@@ -214,7 +214,7 @@ def _unanswered_step(plant, observer, t, x, period, applied):
     estimate = observer.estimate(t, x, period)
     observer.update(applied)
     nan = np.full(np.shape(x[0]), np.nan)
-    return {'x1': x[0], 'x2': x[1], 'x3': x[2], 'd': plant.d(x, t, applied),
+    return {'x1': x[0], 'x2': x[1], 'x3': x[2], 'd': plant.d(t, x, applied),
             'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
             'd_hat_f_dot': estimate.d_hat_f_dot, 's_o': estimate.s_o,
             **{name: nan for name in _CONTROLLER_SIGNALS}}

@@ -316,7 +316,7 @@ class PlantNode(Node):
         self.state_pub.publish(io.encode(io.STATE, ns, self.x))
         if self.timing is not None:
             self.timing.published(ns)
-        d = self.model.d(self.x, self.t, self.u)
+        d = self.model.d(self.t, self.x, self.u)
         self.disturbance_pub.publish(io.encode(io.DISTURBANCE, ns, (d, self.u, self.t)))
 
 
