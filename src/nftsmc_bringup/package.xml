@@ -3,7 +3,7 @@
 <package format="3">
   <name>nftsmc_bringup</name>
   <version>0.1.0</version>
-  <description>Entry points of the NFTSMC stack: the nftsmc command (run, simulate, compare, bench, param), the launch file and the parameter files of Examples 1 and 2.</description>
+  <description>Entry points of the NFTSMC stack: the launch file, the parameter files of Examples 1 and 2, the composed executable and the nftsmc command (run, simulate, analyze, compare, record, param).</description>
   <maintainer email="maintainers@nftsmc.invalid">NFTSMC maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <exec_depend>nftsmc_observer</exec_depend>
   <exec_depend>nftsmc_controller</exec_depend>
   <exec_depend>nftsmc_recorder</exec_depend>
+  <exec_depend>nftsmc_analysis</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
@@ -20,8 +21,6 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

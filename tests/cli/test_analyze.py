@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from nftsmc_bringup import cli
-from nftsmc_bringup.analysis import load_run, write_analysis
+from nftsmc_analysis.recording import load_run, write_analysis
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
@@ -270,7 +270,7 @@ def test_an_output_that_cannot_be_written_gives_one_line(tmp_path, lockstep):
 def test_summary_of_a_run_without_any_command_says_so():
     # a run interrupted before the first command (seen: Ctrl-C early on a slow machine)
     # printed a TypeError instead of its summary
-    from nftsmc_bringup.run import summary_lines
+    from nftsmc_analysis.recording import summary_lines
     from nftsmc_core.metrics import compute_metrics
     values = for_example(1)
     trace = simulate(EXAMPLES[1](), values, duration=0.01)

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from nftsmc_bringup import cli
+from nftsmc_bringup.api.scenario import load_params_file, parse_override, resolve_params
 from nftsmc_core import params as schema
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 ENV = {**os.environ, 'PYTHONPATH': os.pathsep.join(
-    [str(REPO / 'src' / 'nftsmc_core'), str(REPO / 'src' / 'nftsmc_bringup')])}
+    [str(REPO / 'src' / name) for name in ('nftsmc_core', 'nftsmc_bringup', 'nftsmc_analysis')])}
 
 REQUIRED_COLUMNS = ('t', 'x1', 'x2', 'x3', 'u', 'udot', 'd', 'd_hat', 'd_hat_f', 's_o', 's',
                     'sigma')
@@ -99,10 +100,8 @@ def test_bad_simulate_input_prints_one_error_line_and_exits_2(args, files, capsy
 
 
 @pytest.mark.parametrize('argv', [[], ['fly'], ['simulate', '--law'],
-                                  ['bench-loss', '--drop-rates', '1.5'],
-                                  ['bench-loss', '--repeats', '0'],
-                                  ['bench-loss', '--hold', '-1'],
-                                  ['bench-alloc', '--messages', '0'],
+                                  ['bench-loop'],
+                                  ['compare-laws', '--duration', '0'],
                                   ['run', '--composed', '--duration', '0']])
 def test_bad_verbs_and_missing_values_are_user_errors_too(argv, capsys):
     status, _, err = run_main(argv, capsys)
@@ -142,21 +141,21 @@ def test_bad_input_in_a_real_process_exits_2_with_one_stderr_line(args, files, t
 # --- parameter sources ---------------------------------------------------------------------------
 
 def test_parse_override_reads_the_value_as_yaml():
-    assert cli.parse_override('kappa=1.5') == ('kappa', 1.5)
-    assert cli.parse_override('use_observer=false') == ('use_observer', False)
-    assert cli.parse_override('pp_poles=[-1, -2, -3]') == ('pp_poles', [-1, -2, -3])
-    assert cli.parse_override(' law = smc') == ('law', 'smc')
+    assert parse_override('kappa=1.5') == ('kappa', 1.5)
+    assert parse_override('use_observer=false') == ('use_observer', False)
+    assert parse_override('pp_poles=[-1, -2, -3]') == ('pp_poles', [-1, -2, -3])
+    assert parse_override(' law = smc') == ('law', 'smc')
 
 
 def test_a_ros_params_file_is_flattened_over_its_nodes(files):
-    values = cli.load_params_file(files / 'ros.yaml')
+    values = load_params_file(files / 'ros.yaml')
     assert values == {'beta': 1.25, 'tau_d': 0.02, 'kappa': 1.5, 'law': 'nftsmc'}
 
 
 @pytest.mark.parametrize('name', ['ros.yaml', 'flat.yaml'])
 def test_resolve_params_applies_a_params_file_over_the_example(files, name):
-    params = cli.resolve_params(example=2, params_file=files / name)
-    expected = cli.load_params_file(files / name)
+    params = resolve_params(example=2, params_file=files / name)
+    expected = load_params_file(files / name)
     for key, value in expected.items():
         assert params[key] == value
     untouched = set(schema.EXAMPLE_PARAMS[2]) - set(expected)
@@ -166,7 +165,7 @@ def test_resolve_params_applies_a_params_file_over_the_example(files, name):
 
 
 def test_later_sources_win_file_then_flags_then_overrides(files):
-    params = cli.resolve_params(example=1, params_file=files / 'flat.yaml', law='smc', rate=500.0,
+    params = resolve_params(example=1, params_file=files / 'flat.yaml', law='smc', rate=500.0,
                                 overrides=('kappa=2.5', 'law=ftsmc'))
     assert params['kappa'] == 2.5                 # override over file
     assert params['law'] == 'ftsmc'               # override over --law

@@ -5,8 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from nftsmc_bringup.cli import main, parse_override, read_yaml
-from nftsmc_bringup.report import write_json
+from nftsmc_analysis.report import write_json
+from nftsmc_bringup.api.scenario import parse_override, read_yaml
+from nftsmc_bringup.cli import main
 from nftsmc_core.params import for_example, validate
 
 

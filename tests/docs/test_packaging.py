@@ -104,7 +104,7 @@ def test_dockerfile_copies_what_exists_and_launches_the_bringup():
 
 @pytest.mark.parametrize('example', [1, 2])
 def test_example_parameter_files_are_generated_from_the_schema(tmp_path, example):
-    from nftsmc_bringup.run import example_config_header, write_node_params
+    from nftsmc_bringup.api.scenario import example_config_header, write_node_params
     from nftsmc_core.params import for_example
     expected = write_node_params(for_example(example), tmp_path / 'x.yaml',
                                  example_config_header(example))

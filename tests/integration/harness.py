@@ -1,21 +1,21 @@
 """Real processes for the integration tests: isolated domains, a monitor, clean teardown.
 
 Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
-parallel runs never see each other; every process a test starts is killed at
-its end (and dies with the test process through PR_SET_PDEATHSIG).
+parallel runs never see each other; the processes start as the product starts them
+(nftsmc_bringup.api.loop.LoopProcesses), and every one a test starts is killed at its
+end (and dies with the test process through PR_SET_PDEATHSIG).
 """
 import itertools
 import os
 import pathlib
-import signal
 import subprocess
 import time
 
 import numpy as np
 import rclpy
 
-from nftsmc_bringup.monitor import Monitor, Spinner
-from nftsmc_bringup.run import prepare_node_process
+from nftsmc_bringup.api.loop import LoopProcesses
+from nftsmc_bringup.api.monitor import Monitor, Spinner
 from nftsmc_ros import interface as io
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -53,13 +53,18 @@ def not_converged(trace, since, band=LOOSE):
 
 
 def sourced_environment():
-    """os.environ plus what ros2_ws/install/setup.sh exports (the colcon overlay)."""
+    """os.environ plus what ros2_ws/install/setup.sh exports (the colcon overlay).
+
+    This process finds the node executables through the same overlay (the ament index
+    of AMENT_PREFIX_PATH), as a sourced shell would."""
     setup = INSTALL / 'setup.sh'
     if not setup.is_file():
         raise RuntimeError(f'{setup} is missing: run scripts/bootstrap.sh (scripts/test.sh does)')
     out = subprocess.run(['sh', '-c', f'. "{setup}" && env -0'], capture_output=True,
                          check=True).stdout.decode()
-    return dict(item.split('=', 1) for item in out.split('\0') if '=' in item)
+    env = dict(item.split('=', 1) for item in out.split('\0') if '=' in item)
+    os.environ['AMENT_PREFIX_PATH'] = env['AMENT_PREFIX_PATH']
+    return env
 
 
 def job_environment():
@@ -103,7 +108,7 @@ class Loop:
                     'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
         self.tmp = tmp_path
         self.mode = mode
-        self.processes = []
+        self.nodes = LoopProcesses(self.env, tmp_path)
         # this process's participant must use the same discovery range as the nodes
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.context = rclpy.Context()
@@ -111,22 +116,20 @@ class Loop:
         self.monitor = Monitor(mode, context=self.context)
         self.spinner = Spinner(self.monitor)
 
-    def start(self, argv, name, cwd=None):
-        log = open(self.tmp / f'{name}.log', 'w')
-        process = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, start_new_session=True,
-                                   preexec_fn=prepare_node_process, cwd=cwd)
-        self.processes.append(process)
-        return process
+    @property
+    def processes(self):
+        return self.nodes.processes
 
-    def start_node(self, node, *ros_args):
-        """A node process; in realtime at RATE_HZ (last, so it wins over a params file)."""
-        if self.mode == 'realtime':
-            ros_args = (*ros_args, '-p', f'rate_hz:={RATE_HZ}')
-        argv = [executable(f'nftsmc_{node}', f'{node}_node')]
-        if ros_args:
-            argv += ['--ros-args', *ros_args]
-        return self.start(argv, node)
+    def _rate(self, ros_args):
+        # in realtime at RATE_HZ (last, so it wins over a params file)
+        return (*ros_args, '-p', f'rate_hz:={RATE_HZ}') if self.mode == 'realtime' else ros_args
+
+    def start_node(self, node, *ros_args, **options):
+        """A node process (recorder, observer, controller or plant); ``options`` as
+        LoopProcesses.start takes them."""
+        if node != 'recorder':
+            ros_args = self._rate(ros_args)
+        return self.nodes.start(node, *ros_args, **options)
 
     def start_loop(self, *ros_args, subscribers=3):
         """Observer and controller first; the plant once the monitor sees both.
@@ -135,16 +138,14 @@ class Loop:
         loop (a recorder the fourth), so its run starts only once they are matched too
         (discovery of a late participant can otherwise take one 3 s announcement period).
         """
-        self.start_node('observer', *ros_args)
-        self.start_node('controller', *ros_args)
-        wait_for(self.monitor.publishers_ready, 30, 'observer and controller publishers')
-        self.start_node('plant', *ros_args, '-p', f'wait_for_subscribers:={subscribers}')
+        return self.nodes.start_loop(self.monitor.publishers_ready, self._rate(ros_args),
+                                     ('-p', f'wait_for_subscribers:={subscribers}'))
 
     def log(self, name):
-        return (self.tmp / f'{name}.log').read_text()
+        return self.nodes.log(name)
 
     def close(self):
-        stop(self.processes)
+        self.nodes.stop(timeout=5.0)
         self.spinner.stop()
         self.monitor.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -174,19 +175,6 @@ class ModelTime:
         self.spinner.stop()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-
-
-def stop(processes, timeout=5.0):
-    for process in processes:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGINT)
-    deadline = time.monotonic() + timeout
-    for process in processes:
-        try:
-            process.wait(max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
 
 
 def wait_for(condition, timeout, what):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from std_msgs.msg import String
 
-from nftsmc_bringup.alignment import trace_from_records
-from nftsmc_bringup.monitor import Spinner
+from nftsmc_analysis.alignment import trace_from_records
+from nftsmc_bringup.api.monitor import Spinner
 from nftsmc_core.params import for_example
 from nftsmc_ros import interface as io
 

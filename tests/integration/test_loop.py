@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from nftsmc_bringup.analysis import load_run
+from nftsmc_analysis.recording import load_run
 from nftsmc_core.params import for_example
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate

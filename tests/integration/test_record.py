@@ -12,32 +12,32 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
 
-from nftsmc_bringup.analysis import load_run
-from nftsmc_bringup.tune import ParameterTool
+from nftsmc_analysis.recording import load_run
+from nftsmc_bringup.api.parameters import ParameterTool
+from nftsmc_bringup.api.processes import stop_processes
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import TYPESTORE, reindex
 from nftsmc_ros import interface as io
 
-from .harness import ModelTime, executable, stop, wait_for
+from .harness import ModelTime, wait_for
 
 pytestmark = pytest.mark.integration
 
 STAMPED = tuple(io.FIELDS)          # state, disturbance, estimate, controller_state
 
 
-def start_recorder(loop, *args, cwd=None):
-    process = loop.start([executable('nftsmc_recorder', 'recorder_node'), *args], 'recorder',
-                         cwd=cwd)
+def start_recorder(loop, *ros_args, args=(), cwd=None):
+    process = loop.start_node('recorder', *ros_args, args=args, cwd=cwd)
     wait_for(lambda: 'recording to' in loop.log('recorder'), 30, 'the recorder to start')
     return process
 
 
 def finish(loop, recorder):
     """SIGINT the recorder (after the loop nodes) and wait until it has closed the bag."""
-    stop([p for p in loop.processes if p is not recorder])
-    stop([recorder], timeout=30)
+    stop_processes([p for p in loop.processes if p is not recorder], 5.0)
+    stop_processes([recorder], 30.0)
     assert recorder.returncode == 0, loop.log('recorder')
 
 
@@ -77,11 +77,11 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
     loop = make_loop('lockstep')
     # no output argument: like ros2 bag record; at the loop's priority, as the main job's
     # lockstep recorder (starved of CPU for a second, a recorder loses samples in DDS)
-    recorder = start_recorder(loop, '--ros-args', '-p', 'niceness:=-10', cwd=tmp_path)
+    recorder = start_recorder(loop, '-p', 'niceness:=-10', cwd=tmp_path)
     duration = 2.0
     loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
     wait_for(lambda: loop.monitor.count(io.CONTROLLER_STATE) >= 1000, 60, '1000 lockstep samples')
-    tool = ParameterTool('controller', context=loop.context)
+    tool = ParameterTool('controller', 10.0, context=loop.context)
     successful, reason = tool.set({'kappa': 3.0})        # what `nftsmc param set` does
     tool.close()
     assert successful, reason
@@ -152,7 +152,7 @@ def test_kill_9_of_the_recorder_leaves_a_bag_that_reindex_recovers(loop, tmp_pat
     # published, bit for bit, in both readers.  How much the flush cadence loses at most is
     # measured without processes (tests/recorder/test_bag.py)
     bag = tmp_path / 'bag'
-    recorder = start_recorder(loop, '-o', str(bag))
+    recorder = start_recorder(loop, args=('-o', str(bag)))
     model = ModelTime(loop.domain)
     try:
         loop.start_loop('-p', 'duration:=6.0', subscribers=4)

@@ -11,12 +11,11 @@ import time
 
 import pytest
 
-from nftsmc_bringup.analysis import load_run
-from nftsmc_bringup.run import prepare_node_process
+from nftsmc_analysis.recording import load_run
+from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_ros import interface as io
 
-from .harness import (RATE_HZ, executable, new_domain, not_converged, sourced_environment,
-                      stop, wait_for)
+from .harness import RATE_HZ, new_domain, not_converged, sourced_environment, wait_for
 from .netns import TwoHosts, tag
 
 pytestmark = pytest.mark.integration
@@ -32,29 +31,23 @@ def hosts():
 
 
 def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_path):
-    import subprocess
     env = hosts.environment({**sourced_environment(), 'ROS_DOMAIN_ID': str(new_domain()),
                              'PYTHONUNBUFFERED': '1'})
-    processes = []
+    nodes = LoopProcesses(env, tmp_path)
+    log = nodes.log
 
-    def start(host, argv, name):
-        log = open(tmp_path / f'{name}.log', 'w')
-        processes.append(subprocess.Popen(
-            hosts.command(host, argv), env=env, stdout=log, stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=prepare_node_process))
-        return processes[-1]
-
-    def log(name):
-        return (tmp_path / f'{name}.log').read_text()
+    def start(host, name, *ros_args, args=()):
+        return nodes.start(name, *ros_args, args=args,
+                           wrap=lambda argv: hosts.command(host, argv))
 
     bag = tmp_path / 'bag'
     try:
-        start(0, [executable('nftsmc_recorder', 'recorder_node'), '-o', bag], 'recorder')
-        rate = ('--ros-args', '-p', f'rate_hz:={RATE_HZ}')
-        start(1, [executable('nftsmc_observer', 'observer_node'), *rate], 'observer')
-        start(1, [executable('nftsmc_controller', 'controller_node'), *rate], 'controller')
-        plant = start(0, [executable('nftsmc_plant', 'plant_node'), *rate, '-p',
-                          f'duration:={DURATION}', '-p', 'wait_for_subscribers:=3'], 'plant')
+        start(0, 'recorder', args=('-o', str(bag)))
+        rate = ('-p', f'rate_hz:={RATE_HZ}')
+        start(1, 'observer', *rate)
+        start(1, 'controller', *rate)
+        plant = start(0, 'plant', *rate, '-p', f'duration:={DURATION}',
+                      '-p', 'wait_for_subscribers:=3')
         wait_for(lambda: 'run starts' in log('plant'), 60, 'the plant to see observer, '
                  'controller and recorder across the link')
         started = time.monotonic()
@@ -68,8 +61,7 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
         plant.wait(DURATION + 30)
         assert plant.returncode == 0, log('plant')
     finally:
-        stop(processes[1:])         # the recorder last: it closes the bag
-        stop(processes[:1], timeout=15.0)
+        nodes.stop()                # the recorder last: it closes the bag
     run = load_run(bag)
     statuses = run.statuses
     safe = [s for s in statuses if s['state'] == 'safe' and s['t'] >= cut]

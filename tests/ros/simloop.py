@@ -35,7 +35,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time_source import TimeSource
 from rosgraph_msgs.msg import Clock as ClockMessage
 
-from nftsmc_bringup.alignment import trace_from_records
+from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode

@@ -1,7 +1,7 @@
 """The stamped messages: a reused message filled anew equals a new one, for every topic."""
 import math
 
-from nftsmc_bringup.allocbench import WAYS, measure
+from benchmarks.alloc import WAYS, measure
 from nftsmc_ros import interface as io
 
 

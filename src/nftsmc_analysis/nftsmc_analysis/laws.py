@@ -1,4 +1,4 @@
-"""``nftsmc compare-laws``: every law on both examples, one metrics table and figures.
+"""Every control law on both examples: one metrics table and figures (``nftsmc compare-laws``).
 
 The table is written into the ``comparison`` section of a markdown document
 (:mod:`.markdown`), so the prose around it (docs/comparison.md) is kept.
@@ -17,8 +17,9 @@ from nftsmc_core.plants import EXAMPLES  # noqa: E402
 from nftsmc_core.sim import simulate  # noqa: E402
 
 from .markdown import update_file  # noqa: E402
+from .report import write_figures  # noqa: E402
 
-__all__ = ['CONFIGURATIONS', 'add_parser', 'run_comparison', 'markdown',
+__all__ = ['CONFIGURATIONS', 'run_comparison', 'write_comparison_doc', 'markdown',
            'singular_factor_sweep', 'write_singularity_figure', 'write_overlays']
 
 # (label, overrides of the example's paper parameters)
@@ -33,16 +34,6 @@ CONFIGURATIONS = (
     ('pole placement, no DO', {'law': 'pole_placement', 'use_observer': False}),
     ('classic sgn-SMC, no DO', {'law': 'smc', 'use_observer': False}),
 )
-
-
-def add_parser(commands):
-    cmd = commands.add_parser('compare-laws', help='run every law on both examples; table + figures')
-    cmd.add_argument('--doc', default=os.path.join('docs', 'comparison.md'),
-                     help='markdown file whose comparison section is rewritten')
-    cmd.add_argument('--figures', default=os.path.join('docs', 'figures'),
-                     help='folder for the figures')
-    cmd.add_argument('--duration', type=float, default=10.0, help='simulated seconds')
-    cmd.set_defaults(run=_compare)
 
 
 def run_comparison(duration=10.0, configurations=CONFIGURATIONS):
@@ -150,20 +141,17 @@ def write_singularity_figure(params, out_dir):
     plt.close(fig)
 
 
-def _compare(args):
-    from .errors import CliError
-    from .report import write_figures
-    if not args.duration > 0:
-        raise CliError(f'--duration must be > 0, got {args.duration}')
-    results = run_comparison(args.duration)
-    write_overlays(results, args.figures)
-    write_singularity_figure(for_example(1), args.figures)
+def write_comparison_doc(doc, figures, duration=10.0):
+    """Run every configuration, write the figures into ``figures`` (the overlays, the
+    singularity sweep and the paper's Figures 1-6) and the table into the ``comparison``
+    section of the markdown file ``doc``."""
+    results = run_comparison(duration)
+    write_overlays(results, figures)
+    write_singularity_figure(for_example(1), figures)
     for example in EXAMPLES:
         # the paper's Figures 1-6 come from the proposed law on each example
         trace, _ = results[example, CONFIGURATIONS[0][0]]
-        write_figures(trace, args.figures)
-    rel = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)) or '.')
-    update_file(args.doc, 'comparison', markdown(results, args.duration, rel),
+        write_figures(trace, figures)
+    rel = os.path.relpath(figures, os.path.dirname(os.path.abspath(doc)) or '.')
+    update_file(doc, 'comparison', markdown(results, duration, rel),
                 'Comparison of control laws')
-    print(f'wrote the comparison table to {args.doc} and figures to {args.figures}/')
-    return 0

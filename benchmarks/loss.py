@@ -1,7 +1,7 @@
-"""``nftsmc bench-loss``: the highest message loss at which the loop still converges.
+"""The highest message loss at which the loop still converges.
 
-    nftsmc bench-loss [--drop-rates 0 0.1 ...] [--repeats N] [--duration 10] [--hold 5]
-                      [--out DIR] [NAME=VALUE ...]
+    bash scripts/bench.sh loss [--drop-rates 0 0.1 ...] [--repeats N] [--duration 10]
+                               [--hold 5] [--out DIR] [NAME=VALUE ...]
 
 Each run is the main job (``nftsmc run``, realtime, Example 1, recorded and analysed)
 with best-effort QoS on the loop topics and ``drop_rate`` set on all three nodes: every
@@ -20,15 +20,16 @@ import tempfile
 
 import numpy as np
 
-from .errors import CliError
+from nftsmc_bringup.api import CliError
+from nftsmc_bringup.api.processes import executable_argv
 
-__all__ = ['add_parser']
+from .common import parser, run
 
 DEFAULT_RATES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
 
 
-def add_parser(commands):
-    cmd = commands.add_parser('bench-loss', help='convergence under injected message loss')
+def main(argv=None):
+    cmd = parser('loss', 'convergence under injected message loss')
     cmd.add_argument('--drop-rates', type=float, nargs='+', default=list(DEFAULT_RATES))
     cmd.add_argument('--repeats', type=int, default=1, help='runs per drop rate (default 1)')
     cmd.add_argument('--duration', type=float, default=10.0,
@@ -38,11 +39,10 @@ def add_parser(commands):
     cmd.add_argument('--out', default=None, help='keep each run here (default: discard)')
     cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE',
                      help='more parameters of every run (e.g. phi=0.05)')
-    cmd.set_defaults(run=_bench_loss)
+    run(cmd, _bench_loss, argv)
 
 
 def _bench_loss(args):
-    from .run import executable_argv
     if any(not 0.0 <= r < 1.0 for r in args.drop_rates):
         raise CliError('--drop-rates must lie in [0, 1)')
     if args.repeats < 1:
@@ -106,3 +106,7 @@ def _table(rows, args):
               f'{args.duration:g} s and kept it for {args.hold:g} s: '
               + ('none' if best is None else f'{best:g}') + '.']
     return '\n'.join(lines)
+
+
+if __name__ == '__main__':
+    main()

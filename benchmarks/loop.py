@@ -1,15 +1,15 @@
-"""``nftsmc bench-loop``: the loop's timing against the floor rclpy sets on this machine.
+"""The loop's timing against the floor rclpy sets on this machine.
 
-    nftsmc bench-loop [--rates 250 500 1000] [--duration 10]
+    bash scripts/bench.sh loop [--rates 250 500 1000] [--duration 10]
 
-In one run: (1) the floor, a bare rclpy ping-pong between two processes at 1 kHz
-with the loop's QoS, message type, executor and niceness, timed as the plant times
-the loop; (2) the three nodes in realtime at each rate, timed by the plant itself
-(``timing_stats``): period jitter, state-to-command latency, commands that came
-after the next state, CPU per node; (3) at 1 kHz the variants rclpy offers (composed
-mode, best-effort, keep-last 1, SingleThreadedExecutor); (4) lockstep throughput at
-1 kHz, three processes and composed.  Every figure is also given as a ratio to the
-floor's.  A benchmark: figures for docs/, not a test.
+In one run of ``loop``: (1) the floor, a bare rclpy ping-pong between two processes at
+1 kHz with the loop's QoS, message type, executor and niceness, timed as the plant times
+the loop (:mod:`.pingpong`); (2) the three nodes in realtime at each rate, timed by the
+plant itself (``timing_stats``): period jitter, state-to-command latency, commands that
+came after the next state, CPU per node; (3) at 1 kHz with the recorder, and the variants
+rclpy offers (composed mode, best-effort, keep-last 1, SingleThreadedExecutor); (4)
+lockstep throughput at 1 kHz, three processes and composed.  Every figure is also given
+as a ratio to the floor's.  Figures for docs/benchmarks.md, not a test.
 """
 import json
 import os
@@ -20,101 +20,23 @@ import sys
 import tempfile
 import time
 
-import numpy as np
+from nftsmc_bringup.api.loop import LoopProcesses
+from nftsmc_bringup.api.scenario import resolve_params, write_node_params
 
-__all__ = ['add_parser']
-
-PING, PONG = 'nftsmc_ping', 'nftsmc_pong'
+from .common import bench_environment, parser, run
 
 
-def add_parser(commands):
-    cmd = commands.add_parser('bench-soak', help='a long realtime run: memory and rate drift')
-    cmd.add_argument('--minutes', type=float, default=10.0)
-    cmd.add_argument('--rate', type=float, default=1000.0)
-    cmd.set_defaults(run=_bench_soak)
-    cmd = commands.add_parser('bench-loop', help='loop timing against an rclpy ping-pong floor')
+def main(argv=None):
+    cmd = parser('loop', 'loop timing against an rclpy ping-pong floor')
     cmd.add_argument('--rates', type=float, nargs='+', default=[250.0, 500.0, 1000.0])
     cmd.add_argument('--duration', type=float, default=10.0,
                      help='seconds of each realtime run and of the ping-pong (default 10)')
-    cmd.set_defaults(run=_bench_loop)
-
-
-# --- the two ping-pong processes ------------------------------------------------------
-def _pingpong(role, rate_hz, duration, raw=False):
-    """One side of the floor; ``raw``: serialized bytes both ways, as the loop nodes send
-    and take them (else message objects)."""
-    import rclpy
-    from rclpy.node import Node
-    from nftsmc_ros import interface as io
-    from nftsmc_ros.node_main import limit_discovery, make_executor, raise_priority
-    limit_discovery()
-    rclpy.init()
-    node = Node(f'pingpong_{role}')
-    qos = io.loop_qos('realtime')
-    stop = []
-    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    if role == 'pong':
-        echo = node.create_publisher(io.Vector3Stamped, PONG, qos)
-        node.create_subscription(io.Vector3Stamped, PING, echo.publish, qos, raw=raw)
-    else:
-        from nftsmc_ros.timing import PlantTiming
-        out = node.create_publisher(io.Vector3Stamped, PING, qos)
-        timing = PlantTiming(rate_hz, int(rate_hz * duration) + 10)   # as the plant times
-        count = [0]                        # sent
-        message = io.state_message(0, (1.0, 2.0, 3.0))
-        clock = node.get_clock()
-
-        def back(msg):
-            stamp = io.decode(msg)[0] if raw else io.stamp_ns(msg)
-            timing.answered_at(stamp, clock.now().nanoseconds)
-
-        def tick():
-            if count[0] < int(rate_hz * duration):
-                now = clock.now().nanoseconds
-                if raw:
-                    out.publish(io.encode(io.STATE, now, (1.0, 2.0, 3.0)))
-                else:
-                    io.set_stamp(message, now)
-                    out.publish(message)
-                timing.published(now)
-                count[0] += 1
-            else:
-                stop.append(1)
-        node.create_subscription(io.Vector3Stamped, PONG, back, qos, raw=raw)
-        while (out.get_subscription_count() < 1 or node.count_publishers(PONG) < 1) \
-                and not stop:              # both directions of the echo matched
-            time.sleep(0.01)
-        node.create_timer(1.0 / rate_hz, tick)
-    raise_priority(node, -10)
-    executor = make_executor()
-    executor.add_node(node)
-    cpu = time.process_time()
-    while not stop:
-        executor.spin_once(timeout_sec=0.1)
-    cpu = time.process_time() - cpu
-    if role == 'ping':
-        end = time.monotonic() + 0.5       # the last echoes
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-        print(json.dumps({**timing.summary(), 'cpu_seconds': cpu}), flush=True)
-    else:
-        print(json.dumps({'cpu_seconds': cpu}), flush=True)
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown()
-
-
-# --- the benchmark --------------------------------------------------------------------
-def _env():
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 60)
-    return env
+    run(cmd, _bench_loop, argv)
 
 
 def _floor(duration, env, raw=False):
     """The ping's timing summary (PlantTiming: the plant's own figures) and CPU per side."""
-    me = [sys.executable, '-m', 'nftsmc_bringup.loopbench']
+    me = [sys.executable, '-m', 'benchmarks.pingpong']
     way = ['raw'] if raw else []
     pong = subprocess.Popen(me + ['pong', '1000', str(duration)] + way, env=env,
                             stdout=subprocess.PIPE, text=True)
@@ -130,71 +52,45 @@ def _floor(duration, env, raw=False):
     return floor
 
 
-def _read(path):
-    with open(path) as stream:
-        return stream.read()
-
-
-def _rss_mib(pid):
-    try:
-        with open(f'/proc/{pid}/status') as stream:
-            for line in stream:
-                if line.startswith('VmRSS:'):
-                    return int(line.split()[1]) / 1024
-    except OSError:
-        return None
-    return None
-
-
-def _loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, overrides=(),
+def loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, overrides=(),
               recorder=False):
     """One run of the three nodes; the plant's timing summary, CPU per node, wall time.
 
     ``composed``: the three in one process (its CPU is reported as ``loop``).
     ``recorder``: the recorder too, started first as in the main job, into ``work``.
     ``on_poll(processes)`` is called about every 10 ms while the run lasts."""
-    from .cli import resolve_params
-    from .run import (COMPOSED, NODES, RECORDER, cpu_seconds, cpu_used_since, node_command,
-                      stop_processes, start_process, write_node_params)
     values = resolve_params(1, None, None, None, rate, [
         f'mode={mode}', f'duration={duration}', 'timing_stats=true', *overrides])
     name = f'{mode}{rate:g}{"_composed" if composed else ""}'
     params = write_node_params(values, os.path.join(work, f'{name}.yaml'))
-    logs, processes, streams = {}, {}, []
-    for package, executable, node in ((RECORDER,) if recorder else ()) + (
-            COMPOSED if composed else NODES):
-        logs[node] = os.path.join(work, f'{name}_{node}.log')
-        extra = ('-p', f'output:={os.path.join(work, name + "_bag")}') if node == RECORDER[2] \
-            else ()
-        processes[node], stream = start_process(
-            node_command(package, executable, params, extra), env, logs[node])
-        streams.append(stream)
+    loop = LoopProcesses(env, work, params, composed, prefix=f'{name}_')
+    if recorder:
+        loop.start('recorder', '-p', f'output:={os.path.join(work, name + "_bag")}')
+    plant = loop.start_loop()
     plant_name = 'loop' if composed else 'plant'    # the process the plant runs in
-    plant = processes[plant_name]
+    processes = dict(loop.started)
     baseline = {}
     deadline = time.monotonic() + duration * (1 if mode == 'realtime' else 20) + 60
     ended = None                           # (status, rusage) of the plant, reaped here
     while ended is None and time.monotonic() < deadline:
-        if not baseline and 'run starts' in _read(logs[plant_name]):
-            baseline = {n: cpu_seconds(p.pid) or 0.0 for n, p in processes.items()}
+        if not baseline and 'run starts' in loop.log(plant_name):
+            baseline = loop.cpu_seconds()
         pid, status, usage = os.wait4(plant.pid, os.WNOHANG)
         if pid:
             ended = (status, usage)
         elif on_poll is not None:
             on_poll(processes)
         time.sleep(0.01)
-    cpu = {n: cpu_used_since(p.pid, baseline.get(n)) or 0.0
-           for n, p in processes.items() if n != plant_name}
+    now = loop.cpu_seconds()
+    cpu = {n: now.get(n, 0.0) - baseline.get(n, 0.0) for n in processes if n != plant_name}
     if ended is None:
         plant.kill()
         plant.wait()
     else:
         plant.returncode = os.waitstatus_to_exitcode(ended[0])
         cpu[plant_name] = ended[1].ru_utime + ended[1].ru_stime - baseline.get(plant_name, 0.0)
-    stop_processes([p for n, p in processes.items() if n != plant_name])
-    for stream in streams:
-        stream.close()
-    text = _read(logs[plant_name])
+    loop.stop()
+    text = loop.log(plant_name)
     found = re.search(r'timing at the plant: (\{.*\})', text)
     timing = json.loads(found.group(1)) if found else {}
     stamps = [float(m) for m in re.findall(
@@ -266,23 +162,23 @@ def _goals(floor, floor_raw, rows, duration):
 
 
 def _bench_loop(args):
-    env = _env()
+    env = bench_environment()
     with tempfile.TemporaryDirectory() as work:
         floor = _floor(args.duration, env)
         floor_raw = _floor(args.duration, env, raw=True)
         rows = []
         for rate in args.rates:
-            timing, cpu, _, _ = _loop_run(rate, args.duration, 'realtime', env, work)
+            timing, cpu, _, _ = loop_run(rate, args.duration, 'realtime', env, work)
             rows.append((f'{rate:g} Hz', timing, cpu))
-        timing, cpu, _, _ = _loop_run(1000.0, args.duration, 'realtime', env, work,
+        timing, cpu, _, _ = loop_run(1000.0, args.duration, 'realtime', env, work,
                                       recorder=True)
         rows.append(('1000 Hz + recorder', timing, cpu))
         for label, overrides, executor, composed in VARIANTS:
-            timing, cpu, _, _ = _loop_run(1000.0, args.duration, 'realtime',
+            timing, cpu, _, _ = loop_run(1000.0, args.duration, 'realtime',
                                           dict(env, NFTSMC_EXECUTOR=executor), work,
                                           composed=composed, overrides=overrides)
             rows.append((f'1000 Hz {label}', timing, cpu))
-        lockstep = [(label, *_loop_run(1000.0, args.duration, 'lockstep', env, work,
+        lockstep = [(label, *loop_run(1000.0, args.duration, 'lockstep', env, work,
                                        composed=composed)[2:])
                     for label, composed in (('processes', False), ('composed', True))]
     lines = [f'Floor: rclpy ping-pong between two processes, 1 kHz, {args.duration:g} s, the '
@@ -313,45 +209,5 @@ def _bench_loop(args):
     return 0
 
 
-def _bench_soak(args):
-    """A realtime run of ``minutes`` at ``rate``: RSS of each node every 10 s, the plant's
-    samples per minute (rate drift) and its latency summary."""
-    env = _env()
-    samples = {}                  # node -> [(s since start, RSS MiB)]
-    start = time.monotonic()
-    last = [0.0]
-
-    def sample(processes):
-        now = time.monotonic() - start
-        if now - last[0] >= 10.0:
-            last[0] = now
-            for name, process in processes.items():
-                rss = _rss_mib(process.pid)
-                if rss is not None:
-                    samples.setdefault(name, []).append((now, rss))
-    with tempfile.TemporaryDirectory() as work:
-        timing, cpu, _, _ = _loop_run(args.rate, args.minutes * 60.0, 'realtime', env, work,
-                                      sample)
-    lines = [f'Soak: {args.minutes:g} min realtime at {args.rate:g} Hz, Example 1.', '',
-             '| node | RSS at 30 s MiB | RSS at the end MiB | growth MiB | CPU |',
-             '|---|---:|---:|---:|---:|']
-    for name, rows in samples.items():
-        settled = [rss for t, rss in rows if t >= 30.0] or [rows[-1][1]]
-        lines.append(f'| {name} | {settled[0]:.1f} | {settled[-1]:.1f} | '
-                     f'{settled[-1] - settled[0]:+.1f} | '
-                     f'{cpu.get(name, float("nan")) / (args.minutes * 60):.0%} |')
-    per_minute = timing.get('samples_per_minute', [])
-    lines += ['', f'Samples per whole minute: {per_minute} (nominal {args.rate * 60:.0f}).',
-              f'Period {timing.get("period_mean_ms", float("nan")):.4f} ± '
-              f'{timing.get("period_std_ms", float("nan")):.3f} ms, latency at the plant p50 '
-              f'{timing.get("latency_p50_ms", float("nan")):.3f} / p99 '
-              f'{timing.get("latency_p99_ms", float("nan")):.3f} / max '
-              f'{timing.get("latency_max_ms", float("nan")):.1f} ms, late '
-              f'{timing.get("late_fraction", float("nan")):.2%}, unanswered '
-              f'{timing.get("unanswered_fraction", float("nan")):.2%}.']
-    print('\n'.join(lines))
-    return 0
-
-
 if __name__ == '__main__':
-    _pingpong(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), raw=sys.argv[4:] == ['raw'])
+    main()

@@ -1,4 +1,6 @@
-"""``nftsmc bench-alloc``: what a new message per sample costs against one reused.
+"""What a new message per sample costs against one reused.
+
+    bash scripts/bench.sh alloc [--messages N] [--repeats N]
 
 Each way fills a stamped loop message (TwistStamped, as the estimate and the controller_state)
 and publishes it on a publisher of the loop's QoS, in this one process, with no subscriber:
@@ -9,21 +11,25 @@ spread rather than as a difference.  The nodes reuse one message per topic
 import statistics
 import time
 
-from .errors import CliError
+import rclpy
+from rclpy.node import Node
 
-__all__ = ['add_parser']
+from nftsmc_bringup.api import CliError
+from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import limit_discovery
+
+from .common import parser, run
 
 WAYS = ('new message + publish', 'reused message + publish', 'new message only',
         'publish only')
 
 
-def add_parser(commands):
-    cmd = commands.add_parser('bench-alloc',
-                              help='CPU per published message: new message or one reused')
+def main(argv=None):
+    cmd = parser('alloc', 'CPU per published message: new message or one reused')
     cmd.add_argument('--messages', type=int, default=20000,
                      help='messages per way and repeat (default 20000)')
     cmd.add_argument('--repeats', type=int, default=3, help='repeats of all ways (default 3)')
-    cmd.set_defaults(run=_bench_alloc)
+    run(cmd, _bench_alloc, argv)
 
 
 def _bench_alloc(args):
@@ -44,10 +50,6 @@ def _bench_alloc(args):
 
 def measure(messages, repeats):
     """{way: [CPU µs per message, one per repeat]}."""
-    import rclpy
-    from rclpy.node import Node
-    from nftsmc_ros import interface as io
-    from nftsmc_ros.node_main import limit_discovery
     limit_discovery()
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -74,3 +76,7 @@ def measure(messages, repeats):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+if __name__ == '__main__':
+    main()

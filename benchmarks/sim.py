@@ -1,6 +1,6 @@
-"""The ``nftsmc bench`` verb: simulated seconds per wall second of the offline simulator.
+"""Simulated seconds per wall second of the offline simulator, and µs per sample.
 
-    nftsmc bench [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
+    bash scripts/bench.sh sim [--runs N] [--duration S] [--seed SEED] [--ivp-duration S]
 
 Three paths run on Example 1 in the same process, one after the other:
 
@@ -30,12 +30,20 @@ machine is doing; they are figures for the docs, not a timed test.
 """
 import argparse
 import os
-import platform
+import timeit
 import time
 
 import numpy as np
+import scipy.integrate  # imported before the clocks start: no path pays it
 
-__all__ = ['add_parser', 'IvpZoh', 'SPEEDUP_GOAL', 'IVP_OPTIONS', 'X0_SPREAD']
+from nftsmc_core.controller import Controller
+from nftsmc_core.metrics import SETTLE_THRESHOLD, settle_time
+from nftsmc_core.observer import TSMObserver
+from nftsmc_core.params import controller_params, for_example, observer_params
+from nftsmc_core.plants import EXAMPLES, example1
+from nftsmc_core.sim import rk4_zoh, simulate
+
+from .common import machine, parser, positive_int, run
 
 SPEEDUP_GOAL = 100.0
 # µs per sample on this project's reference machine (docs/benchmarks.md)
@@ -45,21 +53,9 @@ X0_SPREAD = 0.5   # half-width of the uniform box around the paper's x(0)
 EXAMPLE = 1
 
 
-def add_parser(commands):
-    """Register ``bench`` and ``bench-record`` on the CLI's subparsers ``commands``."""
-    cmd = commands.add_parser(
-        'bench-record', help="the recorder's bag writer: messages/s and MB/s to disk")
-    cmd.add_argument('--samples', type=_positive_int, default=100_000,
-                     help='loop samples to write, 5 messages each (default 100000)')
-    cmd.add_argument('--dir', metavar='DIR', default=None,
-                     help='where to write the bag (default a temporary folder)')
-    cmd.add_argument('--node-messages', type=_positive_int, default=50_000, metavar='N',
-                     help='messages published as fast as possible to the recorder node '
-                          '(default 50000)')
-    cmd.set_defaults(run=_bench_record)
-    cmd = commands.add_parser(
-        'bench', help='simulated seconds per wall second: single, batch and solve_ivp paths')
-    cmd.add_argument('--runs', type=_positive_int, default=1000,
+def main(argv=None):
+    cmd = parser('sim', 'simulated seconds per wall second: single, batch and solve_ivp paths')
+    cmd.add_argument('--runs', type=positive_int, default=1000,
                      help='Monte-Carlo runs of the batch path (default 1000)')
     cmd.add_argument('--duration', type=_seconds, default=10.0,
                      help='simulated seconds of the single and batch paths (default 10)')
@@ -67,17 +63,7 @@ def add_parser(commands):
                      help='seed of the random x(0) and disturbance phases (default 0)')
     cmd.add_argument('--ivp-duration', type=_seconds, default=None, metavar='S',
                      help='simulated seconds of the solve_ivp path (default: --duration)')
-    cmd.set_defaults(run=_bench)
-
-
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'must be >= 1, got {text}')
-    return value
+    run(cmd, _bench, argv)
 
 
 def _seconds(text):
@@ -94,15 +80,11 @@ def _seconds(text):
 
 
 def _params():
-    from nftsmc_core.params import for_example
     return for_example(EXAMPLE)
 
 
 def _bench(args):
     """Run the three paths and print the markdown report; returns the exit status 0."""
-    from nftsmc_core.plants import example1
-    from nftsmc_core.sim import simulate
-    import scipy.integrate  # noqa: F401  (imported before the clocks start: no path pays it)
     params = _params()
     ivp_duration = args.duration if args.ivp_duration is None else args.ivp_duration
     load = os.getloadavg()[0] if hasattr(os, 'getloadavg') else float('nan')
@@ -141,17 +123,12 @@ def _bench(args):
 
 def _per_sample_us(example, as_arrays, number=2000):
     """{part: µs per sample} of one run of ``example`` at a mid-transient state."""
-    import timeit
-    from nftsmc_core.controller import Controller
-    from nftsmc_core.observer import TSMObserver
-    from nftsmc_core.params import for_example
-    from nftsmc_core.plants import EXAMPLES
-    from nftsmc_core.sim import rk4_zoh
     params, plant = for_example(example), EXAMPLES[example]()
     cast = np.asarray if as_arrays else float
     x = tuple(cast(v) for v in (0.1, -0.2, 0.3))
     t, dt, u = cast(0.5), cast(1.0 / params['rate_hz']), cast(0.2)
-    controller, observer = Controller(plant, params), TSMObserver(plant, params)
+    controller = Controller(plant, controller_params(params))
+    observer = TSMObserver(plant, observer_params(params))
     observer.reset(x[2])
 
     def observe():
@@ -169,7 +146,6 @@ def _per_sample_us(example, as_arrays, number=2000):
 
 def _per_sample_report():
     """The per-sample table: floats (the nodes) and numpy (0-d arrays), with the goals."""
-    from nftsmc_core.params import for_example
     lines = ['### Per sample, one run (µs, best of 7 timeit repeats)', '',
              '| example | part | floats (nodes) | numpy 0-d | goal |', '|---|---|---:|---:|---:|']
     verdicts = []
@@ -200,7 +176,6 @@ def _monte_carlo(runs, seed):
     x(0) = paper x(0) + U(-X0_SPREAD, X0_SPREAD) per component, then the phases
     U(0, 2π), drawn in that order from ``numpy.random.default_rng(seed)``.
     """
-    from nftsmc_core.plants import example1
     rng = np.random.default_rng(seed)
     x0 = np.asarray(example1().x0)[:, None] + rng.uniform(-X0_SPREAD, X0_SPREAD, (3, runs))
     phase = rng.uniform(0.0, 2.0 * np.pi, runs)
@@ -213,7 +188,6 @@ def _settle_times(trace):
     ‖x‖ is built in the x1 buffer, in place, so no (n, 3, N) copy is made on
     top of the three recorded buffers; the trace's x1 is overwritten.
     """
-    from nftsmc_core.metrics import settle_time
     norm = trace['x1']
     norm *= norm
     norm += trace['x2'] ** 2
@@ -232,8 +206,7 @@ class IvpZoh:
     """
 
     def __init__(self):
-        from scipy.integrate import solve_ivp
-        self._solve = solve_ivp
+        self._solve = scipy.integrate.solve_ivp
         self.nfev = 0
 
     def __call__(self, plant, t, x, u, period, substeps):
@@ -253,7 +226,6 @@ def _plant_rhs(t, y, plant, u):
 def _report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per_sample, args,
             load):
     """The markdown block printed by ``bench``."""
-    from nftsmc_core.metrics import SETTLE_THRESHOLD
     period = 1.0 / params['rate_hz']
     settled = np.isfinite(settle)
     max_settle = f'{np.max(settle[settled]):.3f} s' if settled.any() else 'n/a'
@@ -287,7 +259,7 @@ def _report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per
         f'{int(settled.sum())}/{settle.size} runs settled (‖x‖ < {SETTLE_THRESHOLD:g} '
         f'and staying) within {args.duration:g} s, max settle time {max_settle}.',
         '',
-        'Machine: ' + _machine() + f'; load average (1 min) at start {load:.2f}.',
+        'Machine: ' + machine() + f'; load average (1 min) at start {load:.2f}.',
     ]
     return '\n'.join(lines)
 
@@ -305,117 +277,5 @@ def _tolerance(value):
     return f'{mantissa}e{int(exponent)}'
 
 
-def _machine():
-    """Python, numpy, scipy, CPU count and model, in one line."""
-    import scipy
-    return (f'Python {platform.python_version()}, numpy {np.__version__}, '
-            f'scipy {scipy.__version__}, {os.cpu_count()} CPUs ({_cpu_model()}), '
-            f'{platform.system()} {platform.machine()}')
-
-
-def _cpu_model():
-    # platform.processor() is empty on most Linux systems; /proc/cpuinfo has the name.
-    try:
-        with open('/proc/cpuinfo') as stream:
-            for line in stream:
-                if line.startswith('model name'):
-                    return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or 'unknown CPU'
-
-
-def _bench_record(args):
-    """Write ``samples`` loop samples (state, disturbance, estimate, controller_state, command:
-    the loop's real message sizes) through BagWriter with a flush every 0.25 s, as the
-    recorder's writer thread does, and print the rates."""
-    import tempfile
-    from rclpy.serialization import serialize_message
-    from nftsmc_recorder.bag import BagWriter
-    from nftsmc_ros import interface as io
-    topics = {'/state': io.state_message(1, (1.0, 2.0, 3.0)),
-              '/disturbance': io.disturbance_message(1, 0.1, 0.2, 0.3),
-              '/estimate': io.pack(io.ESTIMATE, 1, range(6)),
-              '/controller_state': io.pack(io.CONTROLLER_STATE, 1, range(6)),
-              '/command': io.command_message(1.0)}
-    payloads = [(topic, serialize_message(msg)) for topic, msg in topics.items()]
-    types = {topic: f'{type(msg).__module__.split(".")[0]}/msg/{type(msg).__name__}'
-             for topic, msg in topics.items()}
-    with tempfile.TemporaryDirectory(dir=args.dir) as folder:
-        bag = BagWriter(os.path.join(folder, 'bench'))
-        for topic, msgtype in types.items():
-            bag.add_topic(topic, msgtype)
-        start = time.perf_counter()
-        next_flush = start + 0.25
-        t = time.time_ns()
-        for k in range(args.samples):
-            for topic, data in payloads:
-                bag.write(topic, t + k * 1_000_000, data)
-            if k % 64 == 0 and time.perf_counter() >= next_flush:
-                bag.flush()
-                next_flush += 0.25
-        bag.close()
-        wall = time.perf_counter() - start
-        size = os.path.getsize(bag.storage_path)
-    messages = args.samples * len(payloads)
-    print(f'bag writer: {messages} messages ({args.samples} loop samples) in {wall:.2f} s: '
-          f'{messages / wall:,.0f} messages/s, {size / wall / 1e6:.1f} MB/s '
-          f'({size / 1e6:.1f} MB, {size / messages:.0f} B per message on disk)')
-    print(f'  headroom at 1 kHz (5 messages per sample): {messages / wall / 5000:.1f}x; '
-          f'machine: {os.cpu_count()} CPUs, Python {platform.python_version()}')
-    _bench_record_node(args.node_messages, args.dir)
-    return 0
-
-
-def _bench_record_node(count, folder):
-    """The recorder node as a process, fed by a publisher in this one as fast as rclpy can
-    (reliable, keep-last 1000, the loop's state message): messages/s it takes and writes."""
-    import subprocess
-    import tempfile
-    import rclpy
-    import yaml
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from nftsmc_ros import interface as io
-    from nftsmc_ros.node_main import limit_discovery
-    from .run import RECORDER, executable_argv, prepare_node_process, stop_processes
-    limit_discovery()
-    domain = 150 + os.getpid() % 50
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
-    with tempfile.TemporaryDirectory(dir=folder) as work:
-        bag = os.path.join(work, 'bag')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain)
-        log = open(os.path.join(work, 'recorder.log'), 'w')
-        recorder = subprocess.Popen(executable_argv(*RECORDER[:2]) + ['-o', bag], env=env,
-                                    stdout=log, stderr=subprocess.STDOUT,
-                                    preexec_fn=prepare_node_process)
-        try:
-            node = rclpy.create_node('bench_publisher', context=context)
-            publisher = node.create_publisher(io.Vector3Stamped, io.STATE, QoSProfile(
-                depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-            deadline = time.monotonic() + 30
-            while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
-                time.sleep(0.05)
-            message = io.state_message(0, (1.0, 2.0, 3.0))
-            start = time.perf_counter()
-            for k in range(count):
-                message.header.stamp.nanosec = k
-                publisher.publish(message)
-            published = time.perf_counter() - start
-        finally:
-            stop_processes([recorder], 30.0)
-            rclpy.try_shutdown(context=context)
-            log.close()
-        if recorder.returncode != 0 or not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
-            with open(os.path.join(work, 'recorder.log')) as stream:
-                print(stream.read())
-            raise RuntimeError(f'the recorder failed (exit {recorder.returncode})')
-        info = yaml.safe_load(open(os.path.join(bag, 'metadata.yaml')))[
-            'rosbag2_bagfile_information']
-        written = info['message_count']
-        span = info['duration']['nanoseconds'] / 1e9
-        size = sum(os.path.getsize(os.path.join(bag, f)) for f in os.listdir(bag))
-    print(f'recorder node: {count} state messages published in {published:.2f} s '
-          f'({count / published:,.0f}/s); {written} recorded over {span:.2f} s: '
-          f'{written / span:,.0f} messages/s, {size / span / 1e6:.2f} MB/s; '
-          f'{count - written} lost (publisher keep-last 1000 overran)')
+if __name__ == '__main__':
+    main()

@@ -23,11 +23,12 @@ from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import REINDEX_HINT, BagError, open_bag
 from nftsmc_ros import interface as io
 
+from . import RecordingError
 from .alignment import decode_records, loop_timing, timing_series, trace_from_records
-from .errors import CliError
+from .report import write_comparison, write_run
 
 __all__ = ['RecordedRun', 'load_run', 'write_analysis', 'reference_trace', 'run_timing',
-           'EXPECTED_TOPICS']
+           'compare_runs', 'summary_lines', 'EXPECTED_TOPICS']
 
 LOOP_NODES = ('plant', 'observer', 'controller')
 # what a complete recording holds, and what is lost without each
@@ -69,11 +70,11 @@ def _topic(connection):
 
 
 def load_run(path, example=None):
-    """Read the bag at ``path`` into a :class:`RecordedRun`; CliError on a bad bag."""
+    """Read the bag at ``path`` into a :class:`RecordedRun`; RecordingError on a bad bag."""
     try:
         reader = open_bag(path)
     except BagError as exc:
-        raise CliError(str(exc)) from None
+        raise RecordingError(str(exc)) from None
     raw = {topic: [] for topic in io.FIELDS}
     configs, events, statuses, counts = [], [], [], {}
     try:
@@ -91,7 +92,7 @@ def load_run(path, example=None):
             elif topic == io.PLANT_STATUS:
                 statuses.append(_status(_decode(data, String, topic).data))
     except (ReaderError, OSError, ValueError, KeyError) as exc:
-        raise CliError(f'{path}: the storage file is damaged ({str(exc).splitlines()[0]}); '
+        raise RecordingError(f'{path}: the storage file is damaged ({str(exc).splitlines()[0]}); '
                        + REINDEX_HINT.format(path=path)) from None
     finally:
         reader.close()
@@ -99,14 +100,14 @@ def load_run(path, example=None):
     missing = [topic for topic in EXPECTED_TOPICS
                if topic not in recorded or (topic != 'parameter_events' and not counts.get(topic))]
     if io.STATE in missing:
-        raise CliError(f'{path} holds no /state message: nothing to analyse '
+        raise RecordingError(f'{path} holds no /state message: nothing to analyse '
                        f'(topics: {", ".join(sorted(counts)) or "none"})')
     notes = [f'no /{topic} in the bag: {EXPECTED_TOPICS[topic]}' for topic in missing]
     params = _scenario(configs, example, notes)
     try:
         records = decode_records(raw)
     except Exception as exc:        # rclpy raises its own types for undecodable CDR
-        raise CliError(f'{path}: a loop message cannot be decoded ({type(exc).__name__}: '
+        raise RecordingError(f'{path}: a loop message cannot be decoded ({type(exc).__name__}: '
                        f'{str(exc).splitlines()[0] if str(exc) else ""})') from None
     run = RecordedRun(str(path), params, records, [], counts, missing, notes, custom)
     run.trace = trace_from_records(records, params, {
@@ -132,7 +133,7 @@ def _decode(data, kind, topic):
     try:
         return deserialize_message(bytes(data), kind)
     except Exception:                # rclpy raises its own types for undecodable CDR
-        raise CliError(f'a /{topic} message cannot be decoded as {kind.__name__}') from None
+        raise RecordingError(f'a /{topic} message cannot be decoded as {kind.__name__}') from None
 
 
 def _scenario(configs, example, notes):
@@ -162,7 +163,7 @@ def _scenario(configs, example, notes):
     try:
         return schema.validate(values)
     except ValueError as exc:
-        raise CliError(f'the scenario in the bag is not valid: {exc}') from None
+        raise RecordingError(f'the scenario in the bag is not valid: {exc}') from None
 
 
 def _changes(events, states, trace, rate_hz):
@@ -203,7 +204,6 @@ def reference_trace(run):
 
 def write_analysis(run, out, reference=True):
     """trace.csv, metrics.json and the figures of a recorded run into ``out``."""
-    from .report import write_run
     ref = reference_trace(run) if reference else None
     marks = [(c['t'], ', '.join(f'{k}={v}' for k, v in c['parameters'].items()))
              for c in run.changes]
@@ -240,3 +240,46 @@ def run_timing(run):
             timing.update(steps_per_second=steps / wall,
                           real_time_factor=steps / run.params['rate_hz'] / wall)
     return timing
+
+
+def compare_runs(paths, out):
+    """The recorded runs at ``paths`` side by side into ``out`` (compare.md, compare.json,
+    compare_states.png); returns the markdown table.  The tunings are the parameters whose
+    value differs between the runs."""
+    runs = [load_run(path) for path in paths]
+    differing = [name for name in runs[0].params
+                 if len({repr(run.params[name]) for run in runs}) > 1]
+    rows = []
+    for run in runs:
+        metrics = compute_metrics(run.trace)
+        timing = run_timing(run)
+        rows.append({'bag': run.path, 'law': run.params['law'], 'mode': run.params['mode'],
+                     'changes': len(run.changes), **{k: metrics[k] for k in (
+                         'settle_time', 'x_final_norm', 'max_abs_u',
+                         'rms_observer_error_filtered')},
+                     'latency_p99_ms': timing.get('latency_p99_ms'),
+                     'late_fraction': timing.get('late_fraction'),
+                     'parameters': {name: run.params[name] for name in differing}})
+    return write_comparison(runs, rows, out, differing)
+
+
+def summary_lines(metrics, timing, values):
+    """The lines ``run`` and ``analyze`` print about a run."""
+    settle = metrics['settle_time']
+    lines = [f'{values["model"]}, law {values["law"]}, {values["mode"]}, '
+             f'{values["rate_hz"]:g} Hz: {timing["samples"]} samples',
+             '  settle (|x| < 1e-2 and staying): '
+             + (f'{settle:.3f} s' if settle is not None else 'not settled'),
+             f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = '
+             + (f'{metrics["max_abs_u"]:.4f}' if metrics['max_abs_u'] is not None
+                else 'none (no command recorded)')]
+    if 'latency_p50_ms' in timing:
+        lines.append(f'  period {timing["period_mean_ms"]:.3f} ± {timing["period_std_ms"]:.3f} ms'
+                     f'   state->command latency at the recorder p50 '
+                     f'{timing["latency_p50_ms"]:.3f} / p99 '
+                     f'{timing["latency_p99_ms"]:.3f} / max {timing["latency_max_ms"]:.3f} ms'
+                     f'   late {timing["late_commands"]}, missing {timing["missing_commands"]}')
+    if 'steps_per_second' in timing:
+        lines.append(f'  lockstep: {timing["steps_per_second"]:.0f} steps/s '
+                     f'({timing["real_time_factor"]:.2f}x real time)')
+    return lines

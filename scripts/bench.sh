@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# A benchmark of benchmarks/: bootstrap (idempotent), then `python -m benchmarks.NAME ARGS`
+# with the workspace overlay sourced.  NAME: sim, record, loop, soak, loss or alloc;
+# --help after NAME lists its options.  Benchmarks print figures; they are not tests.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+names="sim record loop soak loss alloc"
+name=${1:-}
+if [ -z "$name" ] || [[ " $names " != *" $name "* ]]; then
+  echo "bench.sh: error: give a benchmark name, one of: $names" >&2
+  exit 2
+fi
+shift
+bash "$root/scripts/bootstrap.sh"
+cd "$root"
+set +u                      # the overlay's setup.sh reads unset variables
+. "$root/ros2_ws/install/setup.sh"
+set -u
+exec "$root/.venv/bin/python" -m "benchmarks.$name" "$@"

@@ -1,0 +1,52 @@
+"""Command-line arguments shared by verbs and benchmarks, and a parser that reports in one line."""
+import argparse
+import math
+
+from nftsmc_core.params import LAWS
+from nftsmc_core.plants import EXAMPLES
+
+from . import CliError
+from .scenario import resolve_params
+
+__all__ = ['Parser', 'positive', 'add_scenario_arguments', 'scenario_params']
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are :class:`CliError` (one line, exit status 2)."""
+
+    def error(self, message):
+        raise CliError(message)
+
+
+def positive(kind):
+    """An argparse type: a finite number of ``kind`` (int or float) > 0."""
+    def convert(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+        if not value > 0 or not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
+        return value
+    return convert
+
+
+def add_scenario_arguments(cmd):
+    """Arguments of the verbs that run a scenario (simulate, run)."""
+    source = cmd.add_mutually_exclusive_group()
+    source.add_argument('--example', type=int, choices=sorted(EXAMPLES), default=None,
+                        help='paper example (plant and its gains); default 1')
+    source.add_argument('--plant', help="user plant as 'package.module:attribute'")
+    cmd.add_argument('--law', choices=LAWS, help='control law (default nftsmc)')
+    cmd.add_argument('--rate', type=positive(float), help='sample rate in Hz (default 1000)')
+    cmd.add_argument('--params', metavar='FILE', help='parameter YAML (flat or ROS params file)')
+    cmd.add_argument('--out', metavar='DIR', help='output folder')
+    cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE', help='parameter overrides')
+
+
+def scenario_params(args, overrides=()):
+    """The validated parameters of the scenario in ``args`` (Example 1 unless a plant or
+    example is given), with ``overrides`` after the user's."""
+    example = 1 if args.example is None and args.plant is None else args.example
+    return resolve_params(example, args.plant, args.params, args.law, args.rate,
+                          [*args.overrides, *overrides])

@@ -1,0 +1,108 @@
+"""The one way to start the loop as processes: ``nftsmc run``, the benchmarks and the tests.
+
+The recorder (if any) first; observer and controller next, so they listen before the
+plant's first sample; the plant once ``ready()`` says the graph is in place (the plant
+itself also waits for ``wait_for_subscribers`` readers of its state).  Stopping goes
+the other way: the loop nodes, then the recorder, which drains its queue and closes the
+bag.  ``ros2 launch nftsmc_bringup nftsmc.launch.py`` is the stock-ROS way to the same
+processes.
+"""
+import os
+import time
+
+from .processes import EXECUTABLES, cpu_seconds, executable_argv, start_process, stop_processes
+
+__all__ = ['LoopProcesses', 'LoopStartError', 'RECORDER_STOP_TIMEOUT']
+
+RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
+
+
+class LoopStartError(Exception):
+    """The loop could not be brought up; the message names the process and why."""
+
+
+class LoopProcesses:
+    """The node processes of one run, each a child of this process in its own session.
+
+    ``params_file`` (a ROS 2 parameter file) is given to every node; ``composed`` runs
+    plant, observer and controller in one process (its name is ``loop``).  Logs go to
+    ``log_dir/<prefix><name>.log``.
+    """
+
+    def __init__(self, env, log_dir, params_file=None, composed=False, prefix=''):
+        self.env = env
+        self.log_dir = log_dir
+        self.params_file = params_file
+        self.composed = composed
+        self.prefix = prefix
+        self.started = []        # (name, process), in start order; a restart adds a row
+        self._logs = []
+
+    @property
+    def processes(self):
+        return [process for _, process in self.started]
+
+    def process(self, name):
+        """The newest process started as ``name``."""
+        return next(process for started, process in reversed(self.started) if started == name)
+
+    def log_path(self, name):
+        return os.path.join(self.log_dir, f'{self.prefix}{name}.log')
+
+    def log(self, name):
+        with open(self.log_path(name)) as stream:
+            return stream.read()
+
+    def start(self, name, *ros_args, args=(), wrap=None, cwd=None):
+        """Start node ``name`` (recorder, observer, controller, plant or loop) with
+        ``args``, then the parameter file and ``ros_args`` after ``--ros-args``;
+        ``wrap(argv)`` may prefix the command (e.g. to run it in a network namespace)."""
+        argv = executable_argv(*EXECUTABLES[name]) + list(args)
+        ros = [*(('--params-file', self.params_file) if self.params_file else ()), *ros_args]
+        if ros:
+            argv += ['--ros-args', *ros]
+        process, log = start_process(wrap(argv) if wrap else argv, self.env,
+                                     self.log_path(name), cwd)
+        self.started.append((name, process))
+        self._logs.append(log)
+        return process
+
+    def start_loop(self, ready=lambda: True, node_args=(), plant_args=(), before_plant=None,
+                   timeout=30.0):
+        """Observer and controller, then the plant once ``ready()`` (polled, no message
+        needed); composed: the one process at once.  ``before_plant()`` runs just before
+        the plant starts.  Returns the process the plant runs in."""
+        if not self.composed:
+            self.start('observer', *node_args)
+            self.start('controller', *node_args)
+            deadline = time.monotonic() + timeout
+            while not ready():
+                ended = self.ended()
+                if ended:
+                    raise LoopStartError(f'the {ended[0]} ended at start')
+                if time.monotonic() > deadline:
+                    raise LoopStartError(f'the loop was not ready within {timeout:g} s')
+                time.sleep(0.02)
+        if before_plant is not None:
+            before_plant()
+        return self.start('loop' if self.composed else 'plant', *node_args, *plant_args)
+
+    def ended(self):
+        """Names of the processes that have ended."""
+        return [name for name, process in self.started if process.poll() is not None]
+
+    def cpu_seconds(self):
+        """{name: CPU seconds so far} of the live processes (the newest of each name)."""
+        return {name: cpu_seconds(self.process(name).pid)
+                for name in dict(self.started) if self.process(name).poll() is None}
+
+    def stop(self, timeout=None):
+        """Stop the loop nodes, then the recorder; returns {name: exit code} (newest of each
+        name)."""
+        loop = [process for name, process in self.started if name != 'recorder']
+        recorder = [process for name, process in self.started if name == 'recorder']
+        stop_processes(loop, *(() if timeout is None else (timeout,)))
+        stop_processes(recorder, RECORDER_STOP_TIMEOUT if timeout is None else timeout)
+        for log in self._logs:
+            log.close()
+        return {name: self.process(name).returncode for name in dict(self.started)}

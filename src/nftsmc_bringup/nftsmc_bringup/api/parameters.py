@@ -1,0 +1,87 @@
+"""Live tuning of a running node through its standard parameter services.
+
+:class:`ParameterTool` speaks the same services as ``ros2 param``
+(rclpy.parameter_client), so either tool can tune a node the other started.
+"""
+import rclpy
+from rcl_interfaces.msg import ParameterType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+
+from nftsmc_ros.node_main import limit_discovery
+
+__all__ = ['ParameterTool']
+
+
+class ParameterTool:
+    """A short-lived node that calls one remote node's parameter services; ``timeout`` s
+    for discovery and for each answer."""
+
+    def __init__(self, remote, timeout, context=None):
+        self._own_context = context is None
+        if self._own_context:
+            limit_discovery()
+            rclpy.init()
+        self.remote = remote if remote.startswith('/') else '/' + remote
+        name = 'nftsmc_param_' + ''.join(c if c.isalnum() else '_' for c in self.remote)
+        self.node = rclpy.create_node(name.rstrip('_'), context=context,
+                                      start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.node.context)
+        self.executor.add_node(self.node)
+        self.timeout = timeout
+        self.client = AsyncParameterClient(self.node, self.remote)
+        if not self.client.wait_for_services(timeout_sec=timeout):
+            self.close()
+            raise ConnectionError(f'node {self.remote} did not answer within {timeout:g} s')
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        if self._own_context:
+            rclpy.try_shutdown()
+
+    def _call(self, future):
+        self.executor.spin_until_future_complete(future, timeout_sec=self.timeout)
+        if not future.done() or future.result() is None:
+            raise ConnectionError(f'node {self.remote} did not answer within {self.timeout:g} s')
+        return future.result()
+
+    def names(self):
+        return sorted(self._call(self.client.list_parameters()).result.names)
+
+    def get(self, names):
+        """{name: python value} (None for an undeclared name)."""
+        values = self._call(self.client.get_parameters(list(names))).values
+        return {name: _plain(parameter_value_to_python(value))
+                for name, value in zip(names, values)}
+
+    def describe(self, names):
+        return self._call(self.client.describe_parameters(list(names))).descriptors
+
+    def set(self, assignments):
+        """Set {name: value} in one atomic request; returns (successful, reason)."""
+        types = dict(zip(assignments, self._call(
+            self.client.get_parameter_types(list(assignments))).types))
+        parameters = [Parameter(name, value=_as_declared(value, types.get(name)))
+                      for name, value in assignments.items()]
+        result = self._call(self.client.set_parameters_atomically(parameters)).result
+        return result.successful, result.reason
+
+
+def _plain(value):
+    # arrays arrive as array.array or numpy; YAML and users want lists
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return [_plain(v) for v in value]
+
+
+def _as_declared(value, declared_type):
+    """Send an integer as a double to a double parameter, like a user means it."""
+    if declared_type == ParameterType.PARAMETER_DOUBLE and isinstance(value, int) \
+            and not isinstance(value, bool):
+        return float(value)
+    if declared_type == ParameterType.PARAMETER_DOUBLE_ARRAY and isinstance(value, list):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                for v in value]
+    return value

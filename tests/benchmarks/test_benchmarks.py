@@ -1,0 +1,44 @@
+"""The benchmarks stay runnable: bad options are one-line errors, and the simulator
+benchmark prints its tables (its figures themselves are not judged: they are benchmarks)."""
+import subprocess
+
+import pytest
+
+from benchmarks import alloc, loop, loss, record, sim, soak
+
+
+@pytest.mark.parametrize('main, argv', [
+    (loss.main, ['--drop-rates', '1.5']),
+    (loss.main, ['--repeats', '0']),
+    (loss.main, ['--hold', '-1']),
+    (alloc.main, ['--messages', '0']),
+    (sim.main, ['--runs', '0']),
+    (sim.main, ['--duration', '1e-9']),
+    (record.main, ['--samples', 'many']),
+    (loop.main, ['--rates']),
+    (soak.main, ['--minutes', 'x']),
+])
+def test_a_bad_option_is_one_error_line_and_exit_status_2(main, argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert len(err.splitlines()) == 1 and err.startswith('scripts/bench.sh '), err
+    assert ': error: ' in err
+
+
+def test_the_simulator_benchmark_prints_its_tables(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        sim.main(['--runs', '3', '--duration', '0.05', '--ivp-duration', '0.01'])
+    out = capsys.readouterr().out
+    assert exit_.value.code == 0
+    assert '| batch: RK4 ZOH, vectorised | 3 |' in out
+    assert '### Per sample, one run' in out
+    assert 'Machine: Python' in out
+
+
+def test_bench_sh_without_a_known_name_is_an_error():
+    result = subprocess.run(['bash', 'scripts/bench.sh', 'fast'], capture_output=True,
+                            text=True)
+    assert result.returncode == 2
+    assert 'one of: sim record loop soak loss alloc' in result.stderr
