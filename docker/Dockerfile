@@ -12,7 +12,7 @@ FROM ros:jazzy-ros-base
 # and the recorder's PyPI-only ones (no rosdep keys), pinned as in requirements.txt.
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
-       python3-numpy python3-scipy python3-matplotlib python3-yaml python3-pip \
+       python3-numpy python3-matplotlib python3-yaml python3-pip \
     && rm -rf /var/lib/apt/lists/* \
     && pip3 install --no-cache-dir --break-system-packages \
        rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0

@@ -91,6 +91,15 @@ def test_pypi_only_dependencies_are_pinned_alike_in_requirements_and_dockerfile(
         assert f'{name}=={pins[name]}' in dockerfile, name
 
 
+def test_dockerfile_installs_the_python_packages_the_package_xmls_name():
+    dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
+    apt = set(re.findall(r'\bpython3-[a-z]+\b', dockerfile)) - {'python3-pip'}
+    declared = {dep for package in SRC.glob('*/package.xml')
+                for dep in re.findall(r'<exec_depend>(python3-[a-z]+)</exec_depend>',
+                                      package.read_text())}
+    assert apt == declared
+
+
 def test_dockerfile_copies_what_exists_and_launches_the_bringup():
     dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
     assert dockerfile.startswith('#') and 'FROM ros:jazzy-ros-base' in dockerfile
