@@ -24,7 +24,7 @@ _domains = itertools.count()
 
 
 # The realtime tests run at 250 Hz: they check that real processes close the loop, not the
-# machine's speed (the 1 kHz timing figures are benchmarks: nftsmc bench-loop).
+# machine's speed (the 1 kHz timing figures are benchmarks: bash scripts/bench.sh loop).
 RATE_HZ = 250.0
 
 # What a slow host cannot break: ‖x‖ below LOOSE (20 times below ‖x(0)‖ = 2.06) from a

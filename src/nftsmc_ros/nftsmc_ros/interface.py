@@ -73,9 +73,9 @@ def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     little after the plant's first sample (a monitor, a recorder) still gets it.
     A publisher keeps the last 1000 (1 s at 1 kHz) in both modes, so a reader that
     falls behind for a while (a recorder at low priority, a busy monitor) gets every
-    sample re-sent instead of losing it inside DDS (measured under load with the
-    readers' depths: 5 samples lost by a niceness-10 recorder in realtime, 176 by a
-    test's monitor in lockstep).  Depth is not part of QoS matching; a late-joining
+    sample re-sent instead of losing it inside DDS: with only the readers' depths a
+    starved reader loses samples under load (docs/recording.md).  Depth is not part of
+    QoS matching; a late-joining
     loop node still gets at most its own depth of history.  Reliability is: a reliable
     reader does not match a best-effort writer (rclpy logs the incompatible QoS).
     """
@@ -169,8 +169,8 @@ def pack(topic, ns, values, into=None):
 
     ``into``: a message of the topic's type to fill and return instead of a new one, for
     code that publishes message objects every period (the loop nodes publish bytes:
-    :func:`encode`): building a new TwistStamped was 12-35 % of the CPU of a
-    fill-and-publish in two runs here (``nftsmc bench-alloc``, docs/benchmarks.md).
+    :func:`encode`): a new TwistStamped per message costs CPU a reused one does not
+    (``bash scripts/bench.sh alloc``, docs/benchmarks.md).
     """
     kind = FIELDS[topic][0]
     values = _fields_of(topic, values)
