@@ -3,8 +3,9 @@
 Parameter ``drop_rate``: each loop message a node receives (state, estimate,
 command) is discarded on arrival with that probability, independently — the
 loss a best-effort link shows under interference.  Used by the message-loss
-tests and ``bash scripts/bench.sh loss``; 0 (nothing dropped) in normal use.  ``drop_seed`` makes
-the draws repeatable (the deterministic tests lose the same messages every run).
+tests and ``bash scripts/bench.sh loss``; 0 (nothing dropped) in normal use.
+``drop_seed`` makes the draws repeatable (the deterministic tests lose the same
+messages every run).
 """
 import random
 
