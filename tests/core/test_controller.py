@@ -190,7 +190,7 @@ def test_without_a_meaningful_floor_the_nftsmc_factor_is_singular_at_w_zero():
 def test_controller_holds_u_when_the_ftsmc_is_singular_at_s_zero():
     p = params_with(law='ftsmc')
     x = (1.0, -1.0, 0.0)                                 # s = 0 + 4 (-1) + 4 (1) = 0
-    controller = Controller(example1(), p)
+    controller = Controller(example1(), schema.controller_params(p))
     controller.reset()
     controller.u = np.array(0.25)
     out = controller.step(0.5, x, 0.0, 0.0, TS)
@@ -224,7 +224,7 @@ def hand_nftsmc_example1(x, u_prev, d_hat_f, d_hat_f_dot, p):
 ])
 def test_nftsmc_step_integrates_udot_into_u(x, u_prev, d_hat_f, d_hat_f_dot):
     p = params_with()
-    controller = Controller(example1(), p)
+    controller = Controller(example1(), schema.controller_params(p))
     controller.reset()
     controller.u = np.array(u_prev)
     out = controller.step(0.2, x, d_hat_f, d_hat_f_dot, TS)
@@ -237,7 +237,7 @@ def test_nftsmc_step_integrates_udot_into_u(x, u_prev, d_hat_f, d_hat_f_dot):
 @pytest.mark.parametrize('law', ['pole_placement', 'smc'])
 def test_direct_laws_report_udot_as_the_backward_difference(law):
     p = params_with(law=law)
-    controller = Controller(example1(), p)
+    controller = Controller(example1(), schema.controller_params(p))
     controller.reset()
     controller.u = np.array(0.4)
     x = (0.3, -0.2, 0.1)
@@ -250,7 +250,7 @@ def test_direct_laws_report_udot_as_the_backward_difference(law):
 
 
 def test_first_step_starts_from_u_zero():
-    controller = Controller(example1(), params_with())
+    controller = Controller(example1(), schema.controller_params(params_with()))
     out = controller.step(0.0, (-1.0, 1.5, 1.0), 0.0, 0.0, TS)
     expected = hand_nftsmc_example1((-1.0, 1.5, 1.0), 0.0, 0.0, 0.0, params_with())
     np.testing.assert_allclose(out.u, TS * expected, rtol=1e-12)
@@ -260,7 +260,7 @@ def test_delayed_mode_uses_the_backward_difference_of_f_and_zero_at_the_first_sa
     # Remark 3: ḟ ≈ (f(t) - f(t - h)) / h; at k = 0 there is no history, so ḟ = 0.
     p = params_with(derivative_mode='delayed')
     plant = example1()
-    controller = Controller(plant, p)
+    controller = Controller(plant, schema.controller_params(p))
     controller.reset()
     x0, x1 = (-1.0, 1.5, 1.0), (-0.9985, 1.501, 0.99)
     first = controller.step(0.0, x0, 0.0, 0.0, TS)
@@ -282,7 +282,7 @@ def test_without_the_observer_the_estimate_is_ignored(law):
     p = params_with(law=law, use_observer=False)
     outputs = []
     for d_hat_f, d_hat_f_dot in ((0.0, 0.0), (5.0, -40.0), (np.nan, np.nan)):
-        controller = Controller(example2(), p)
+        controller = Controller(example2(), schema.controller_params(p))
         controller.reset()
         outputs.append(controller.step(0.3, (0.5, 1.0, 1.0), d_hat_f, d_hat_f_dot, TS))
     for out in outputs[1:]:
@@ -294,7 +294,7 @@ def test_saturation_clips_u_and_holds_the_integrator_at_the_limit(law):
     # far from the origin the law asks for a large u; the command is clipped and flagged,
     # and the integrator state is the clipped u (no windup): it leaves the limit at once
     p = params_with(law=law, u_max=0.5)
-    controller = Controller(example1(), p)
+    controller = Controller(example1(), schema.controller_params(p))
     controller.reset()
     x_far = (-3.0, 4.0, 5.0)
     for _ in range(50):
@@ -306,11 +306,12 @@ def test_saturation_clips_u_and_holds_the_integrator_at_the_limit(law):
 
 
 def test_parameters_replaced_between_steps_take_effect():
-    controller = Controller(example1(), params_with(law='pole_placement'))
+    controller = Controller(example1(),
+                            schema.controller_params(params_with(law='pole_placement')))
     controller.reset()
     x = (-3.0, 4.0, 5.0)
     free = controller.step(0.0, x, 0.0, 0.0, TS)
-    controller.params = params_with(law='pole_placement', u_max=0.1)
+    controller.params = schema.controller_params(params_with(law='pole_placement', u_max=0.1))
     clipped = controller.step(0.0, x, 0.0, 0.0, TS)
     assert abs(free.u) > 0.1 and abs(clipped.u) == 0.1
 
@@ -321,9 +322,9 @@ def test_a_batch_step_equals_single_steps(law, mode):
     p = params_with(law=law, derivative_mode=mode)
     xs = np.array([[-1.0, 0.3, 0.01], [1.5, -0.2, 0.02], [1.0, 0.1, -0.05]])
     d_hat, d_hat_dot = np.array([0.0, 0.4, -0.2]), np.array([0.0, -3.0, 12.0])
-    batch = Controller(example1(), p)
+    batch = Controller(example1(), schema.controller_params(p))
     batch.reset((3,))
-    singles = [Controller(example1(), p) for _ in range(3)]
+    singles = [Controller(example1(), schema.controller_params(p)) for _ in range(3)]
     for k in range(3):       # several steps, so the delayed mode has history
         out = batch.step(k * TS, tuple(xs * (1 - 0.01 * k)), d_hat, d_hat_dot, TS)
         for i, single in enumerate(singles):
@@ -342,7 +343,8 @@ configs = dict(law=st.sampled_from(schema.LAWS), use_observer=st.booleans(),
 def make_controller(law, use_observer, mode, example, **extra):
     p = schema.validate({**schema.for_example(example), 'law': law, 'use_observer': use_observer,
                          'derivative_mode': mode, **extra})
-    controller = Controller((example1 if example == 1 else example2)(), p)
+    controller = Controller((example1 if example == 1 else example2)(),
+                            schema.controller_params(p))
     controller.reset()
     return controller
 
@@ -398,3 +400,40 @@ def test_a_nan_estimate_is_held_when_the_observer_is_used(x, u_prev, law, mode, 
     controller.u = np.array(u_prev)
     out = controller.step(0.1, x, np.nan, np.nan, TS)
     assert bool(out.held) and out.u == u_prev
+
+
+# --- the controller's own parameters ------------------------------------------------------
+
+class ReadLog(dict):
+    """A parameter mapping that records the names read from it."""
+
+    def __init__(self, values, read):
+        super().__init__(values)
+        self.read = read
+
+    def __getitem__(self, name):
+        self.read.add(name)
+        return super().__getitem__(name)
+
+
+def test_the_controller_reads_exactly_its_own_parameters():
+    read = set()
+    for law in schema.LAWS:
+        for mode in schema.DERIVATIVE_MODES:
+            for use_observer in (True, False):
+                p = params_with(law=law, derivative_mode=mode, use_observer=use_observer)
+                controller = Controller(example2(), ReadLog(schema.controller_params(p), read))
+                for k in range(2):
+                    controller.step(k * TS, (0.3, -0.2, 0.1), 0.1, -2.0, TS)
+    assert read == set(schema.CONTROLLER_PARAMS)
+
+
+@pytest.mark.parametrize('values, message', [
+    (params_with(), r'unknown: .*input_limit.*rate_hz'),
+    ({**schema.controller_params(params_with()), 'drop_rate': 0.0}, 'unknown: drop_rate$'),
+    ({n: v for n, v in schema.controller_params(params_with()).items() if n != 'u_max'},
+     'missing: u_max$'),
+])
+def test_the_controller_refuses_parameters_other_than_its_own(values, message):
+    with pytest.raises(ValueError, match=message):
+        Controller(example1(), values)

@@ -44,8 +44,9 @@ def _as_arrays(values):
 
 
 def _controllers(case):
-    p = _params(case['example'], law=case['law'], derivative_mode=case['derivative_mode'],
-                phi=case['phi'])
+    p = schema.controller_params(_params(case['example'], law=case['law'],
+                                         derivative_mode=case['derivative_mode'],
+                                         phi=case['phi']))
     plant = PLANTS[case['example']]()
     return Controller(plant, p), Controller(plant, p)
 
@@ -70,7 +71,7 @@ def test_controller_on_floats_equals_the_numpy_path(case):
 @PROPERTY
 @given(inputs)
 def test_observer_on_floats_equals_the_numpy_path(case):
-    p = _params(case['example'], phi_o=case['phi_o'])
+    p = schema.observer_params(_params(case['example'], phi_o=case['phi_o']))
     plant = PLANTS[case['example']]()
     fast, reference = TSMObserver(plant, p), TSMObserver(plant, p)
     x3 = case['x'][0][2]

@@ -49,7 +49,7 @@ def test_one_sample_of_the_observer_equals_eqs_13_to_15_computed_by_hand(plant_f
     x_next = (0.39, -1.08, 0.83)          # any next sample: z, d̂_f do not depend on it
     z, d_hat_f = x[2] + z_offset, 0.31
 
-    observer = TSMObserver(plant, p)
+    observer = TSMObserver(plant, schema.observer_params(p))
     observer.reset(x[2])
     observer.z, observer.d_hat_f = np.array(z), np.array(d_hat_f)   # the state (z_k, d̂_f,k)
     estimate = observer.estimate(t, x, ts)
@@ -70,7 +70,7 @@ def test_one_sample_of_the_observer_equals_eqs_13_to_15_computed_by_hand(plant_f
 
 def test_the_estimate_published_is_the_filter_state_before_its_step():
     # DESIGN §5: d̂_f,k is published, then d̂_f,(k+1) = d̂_f,k + Ts (d̂_k - d̂_f,k)/τ_d
-    observer = TSMObserver(example1(), params_with())
+    observer = TSMObserver(example1(), schema.observer_params(params_with()))
     observer.reset(1.0)
     first = observer.estimate(0.0, (-1.0, 1.5, 1.0), 1e-3)
     assert first.d_hat_f == 0.0
@@ -80,7 +80,7 @@ def test_the_estimate_published_is_the_filter_state_before_its_step():
 
 
 def test_reset_starts_z_at_x3_and_the_filter_at_zero():
-    observer = TSMObserver(example1(), params_with())
+    observer = TSMObserver(example1(), schema.observer_params(params_with()))
     observer.reset(0.42)
     assert observer.z == 0.42 and observer.d_hat_f == 0.0
     estimate = observer.estimate(0.0, (0.0, 0.0, 0.42), 1e-3)
@@ -88,13 +88,13 @@ def test_reset_starts_z_at_x3_and_the_filter_at_zero():
 
 
 def test_estimate_without_reset_starts_from_the_current_x3():
-    observer = TSMObserver(example2(), params_with())
+    observer = TSMObserver(example2(), schema.observer_params(params_with()))
     estimate = observer.estimate(0.0, (0.5, 1.0, 1.0), 1e-3)
     assert estimate.s_o == 0.0
 
 
 def test_update_before_any_estimate_is_refused():
-    observer = TSMObserver(example1(), params_with())
+    observer = TSMObserver(example1(), schema.observer_params(params_with()))
     observer.reset(1.0)
     with pytest.raises(RuntimeError):
         observer.update(0.0)
@@ -106,7 +106,7 @@ def test_the_input_cancels_out_of_the_observer_error_dynamics():
     plant, p, ts, x = example1(), params_with(), 1e-3, (0.2, 0.3, -0.4)
     steps = []
     for u in (-5.0, 0.0, 3.0):
-        observer = TSMObserver(plant, p)
+        observer = TSMObserver(plant, schema.observer_params(p))
         observer.reset(x[2] + 0.01)
         observer.estimate(0.1, x, ts)
         observer.update(u)
@@ -126,7 +126,7 @@ finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinit
        phi_o=st.sampled_from([0.0, 0.01, 1.0]))
 def test_observer_outputs_are_finite_for_finite_inputs(x, z, d_hat_f, u, t, example, phi_o):
     plant = (example1 if example == 1 else example2)()
-    observer = TSMObserver(plant, params_with(phi_o=phi_o))
+    observer = TSMObserver(plant, schema.observer_params(params_with(phi_o=phi_o)))
     observer.reset(x[2])
     observer.z, observer.d_hat_f = np.array(z), np.array(d_hat_f)
     estimate = observer.estimate(t, x, 1e-3)
@@ -144,7 +144,7 @@ def test_the_injection_opposes_s_o(x, s_o):
     plant, p = example2(), params_with(beta=1.0)
     rates = []
     for sign in (1.0, -1.0):
-        observer = TSMObserver(plant, p)
+        observer = TSMObserver(plant, schema.observer_params(p))
         observer.reset(x[2])
         observer.z = np.array(x[2] + sign * s_o)
         estimate = observer.estimate(0.0, x, 1e-3)
@@ -179,7 +179,7 @@ def known_input(t):
 def run_open_loop_observer(plant, p, duration):
     """Plant driven by a known input, observed by the TSM observer; DESIGN §5 order."""
     ts = 1.0 / p['rate_hz']
-    observer = TSMObserver(plant, p)
+    observer = TSMObserver(plant, schema.observer_params(p))
     x = tuple(float(v) for v in plant.x0)
     observer.reset(x[2])
     rows = []
@@ -290,11 +290,48 @@ def test_an_observer_resumed_from_anothers_sample_makes_its_next_estimate_to_the
     # what the controller does with the observer's estimate of sample k-1 (its z, d̂_f, d̂)
     p = schema.for_example(example)
     plant = (example1, example2)[example - 1]()
-    observer = TSMObserver(plant, p)
+    observer = TSMObserver(plant, schema.observer_params(p))
     observer.reset(x0[2])
     before = observer.estimate(0.0, x0, ts)
     observer.update(u)
-    resumed = TSMObserver(plant, p)
+    resumed = TSMObserver(plant, schema.observer_params(p))
     resumed.resume(observer.z, before.d_hat_f, before.d_hat, plant.f(0.0, x0),
                    plant.b(0.0, x0), u)
     assert resumed.estimate(ts, x1, ts) == observer.estimate(ts, x1, ts)
+
+
+# --- the observer's own parameters --------------------------------------------------------
+
+class ReadLog(dict):
+    """A parameter mapping that records the names read from it."""
+
+    def __init__(self, values, read):
+        super().__init__(values)
+        self.read = read
+
+    def __getitem__(self, name):
+        self.read.add(name)
+        return super().__getitem__(name)
+
+
+def test_the_observer_reads_exactly_its_own_parameters():
+    read = set()
+    for phi_o in (0.0, 0.05):
+        observer = TSMObserver(example1(), ReadLog(schema.observer_params(params_with(
+            phi_o=phi_o)), read))
+        for k in range(3):
+            observer.estimate(k * 1e-3, (0.3, -0.2, 0.1 * k), 1e-3)
+            observer.update(0.5)
+    assert read == set(schema.OBSERVER_PARAMS)
+
+
+@pytest.mark.parametrize('values, message', [
+    (params_with(), r'unknown: .*input_limit.*rate_hz'),
+    ({**schema.observer_params(params_with()), 'command_source': 'stamped'},
+     'unknown: command_source$'),
+    ({n: v for n, v in schema.observer_params(params_with()).items() if n != 'tau_d'},
+     'missing: tau_d$'),
+])
+def test_the_observer_refuses_parameters_other_than_its_own(values, message):
+    with pytest.raises(ValueError, match=message):
+        TSMObserver(example1(), values)

@@ -263,3 +263,56 @@ def test_lockstep_refuses_a_lossy_loop_it_would_stall_on(name, value):
 def test_drop_rate_is_a_probability_below_one(rate):
     with pytest.raises(ValueError, match='drop_rate'):
         schema.validate({**schema.defaults(), 'drop_rate': rate})
+
+
+# --- the observer's and the controller's own parameters ---------------------------------
+
+OBSERVER_NAMES = ('k', 'beta', 'epsilon', 'p0', 'q0', 'tau_d', 'phi_o')
+CONTROLLER_NAMES = ('law', 'use_observer', 'c1', 'c0', 'lambda', 'mu', 'eta', 'kappa', 'gamma',
+                    'w_min', 'phi', 'u_max', 'derivative_mode', 'pp_poles', 'smc_gain')
+
+
+def test_the_schema_names_the_parameters_of_observer_and_controller():
+    assert schema.OBSERVER_PARAMS == OBSERVER_NAMES
+    assert schema.CONTROLLER_PARAMS == CONTROLLER_NAMES
+    for component, names in (('observer', OBSERVER_NAMES), ('controller', CONTROLLER_NAMES)):
+        declared = {spec.name for spec in schema.specs_for(component)}
+        assert set(names) <= declared, component      # the node that runs it declares them
+
+
+@pytest.mark.parametrize('cut, names', [(schema.observer_params, OBSERVER_NAMES),
+                                        (schema.controller_params, CONTROLLER_NAMES)])
+@pytest.mark.parametrize('node', [None, 'observer', 'controller'])
+def test_observer_and_controller_params_are_read_only_mappings_of_just_those(cut, names, node):
+    values = schema.validate({spec.name: spec.default for spec in
+                              (schema.specs_for(node) if node else schema.SCHEMA)}, node=node)
+    if not set(names) <= set(values):
+        with pytest.raises(ValueError, match=r'missing (observer|controller) parameter\(s\)'):
+            cut(values)
+        return
+    own = cut(values)
+    assert tuple(own) == names and all(own[name] == values[name] for name in names)
+    with pytest.raises(TypeError):
+        own[names[0]] = 1.0
+
+
+@pytest.mark.parametrize('component', schema.COMPONENTS)
+def test_check_component_names_the_unknown_and_the_missing_parameters(component):
+    values = schema.defaults()
+    own = schema.component_params(component, values)
+    assert schema.check_component(component, own) is own
+    with pytest.raises(ValueError, match=r'unknown: .*rate_hz'):
+        schema.check_component(component, values)
+    first = next(iter(own))
+    with pytest.raises(ValueError, match=f'missing: {first}$'):
+        schema.check_component(component, {n: v for n, v in own.items() if n != first})
+    with pytest.raises(ValueError, match='component must be one of'):
+        schema.component_params('plant', values)
+
+
+def test_a_spec_belongs_to_a_component_of_a_node_that_declares_it():
+    with pytest.raises(ValueError, match='component'):
+        schema.ParamSpec('x', 1.0, 'x', nodes=('plant',), component='controller')
+    with pytest.raises(ValueError, match='component'):
+        schema.ParamSpec('x', 1.0, 'x', component='transport')
+

@@ -161,7 +161,8 @@ def hand_sample_example1(p, t, x, z, d_hat_f, u_prev, ts):
 def test_one_sample_by_hand_equals_closed_loop_step(x, z_offset, d_hat_f, u_prev, t):
     p = schema.for_example(1)
     plant = example1()
-    observer, controller = TSMObserver(plant, p), Controller(plant, p)
+    observer = TSMObserver(plant, schema.observer_params(p))
+    controller = Controller(plant, schema.controller_params(p))
     observer.reset(x[2])
     observer.z, observer.d_hat_f = np.array(x[2] + z_offset), np.array(d_hat_f)
     controller.reset()
@@ -192,7 +193,8 @@ def test_simulate_is_the_design_5_loop_sample_for_sample():
     p = schema.for_example(2)
     plant = example2()
     trace = simulate(plant, p, duration=0.2)
-    observer, controller = TSMObserver(plant, p), Controller(plant, p)
+    observer = TSMObserver(plant, schema.observer_params(p))
+    controller = Controller(plant, schema.controller_params(p))
     x = tuple(float(v) for v in plant.x0)
     observer.reset(x[2])
     controller.reset()
@@ -394,7 +396,7 @@ def test_a_controller_outage_holds_then_applies_the_safe_command_past_command_ti
     np.testing.assert_array_equal(held, expected)
     assert np.all(np.isnan(trace['u'][start:end])) and np.isfinite(trace['u'][end])
     # a fresh controller answers sample `end`: u_(k-1) = 0 and no integrator state
-    fresh = Controller(_input_plant(), params)
+    fresh = Controller(_input_plant(), schema.controller_params(params))
     estimate = (trace['d_hat_f'][end], trace['d_hat_f_dot'][end])
     first = fresh.step(0.0, tuple(trace.x[end]), *estimate, 1 / 250.0)
     assert trace['u'][end] == pytest.approx(float(first.u), abs=1e-12)

@@ -11,6 +11,7 @@ import pytest
 
 from nftsmc_core.controller import Controller
 from nftsmc_core.observer import TSMObserver
+from nftsmc_core.params import controller_params, observer_params
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import ControllerOutage
 from nftsmc_ros import interface as io
@@ -238,9 +239,9 @@ def fresh_first_command(loop, k, values):
     """u of a fresh observer and a fresh controller on plant sample k's state."""
     x = tuple(float(v) for v in loop.trace().x[k])
     plant, period = EXAMPLES[1](), 1.0 / values['rate_hz']
-    estimate = TSMObserver(plant, values).estimate(0.0, x, period)
-    return float(Controller(plant, values).step(0.0, x, estimate.d_hat_f,
-                                                estimate.d_hat_f_dot, period).u)
+    estimate = TSMObserver(plant, observer_params(values)).estimate(0.0, x, period)
+    return float(Controller(plant, controller_params(values)).step(
+        0.0, x, estimate.d_hat_f, estimate.d_hat_f_dot, period).u)
 
 
 def test_a_cut_link_gives_the_safe_command_and_a_new_run_after_restart_after(make_loop):

@@ -14,7 +14,7 @@ import pytest
 
 from nftsmc_core.controller import Controller
 from nftsmc_core.observer import TSMObserver
-from nftsmc_core.params import for_example, validate
+from nftsmc_core.params import controller_params, for_example, observer_params, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros.sampling import SampleClock
@@ -33,7 +33,8 @@ def stalled_run(values, stall_at, stall_ns, samples, example=1):
     """
     plant, rate = EXAMPLES[example](), values['rate_hz']
     clock = SampleClock('realtime', rate, values['max_interval'], values['restart_after'])
-    observer, controller = TSMObserver(plant, values), Controller(plant, values)
+    observer = TSMObserver(plant, observer_params(values))
+    controller = Controller(plant, controller_params(values))
     x, ns, rows = tuple(float(v) for v in plant.x0), 0, []
     period_ns = round(1e9 / rate)
     for k in range(samples):

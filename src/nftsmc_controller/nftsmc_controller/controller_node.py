@@ -35,9 +35,18 @@ from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
 
+def _controller(plant, values):
+    """The law on the node's parameters: only its own reach it."""
+    return Controller(plant, schema.controller_params(values))
+
+
 class ControllerNode(SampledNode):
     def __init__(self, **node_options):
-        super().__init__('controller', Controller, **node_options)
+        super().__init__('controller', _controller, **node_options)
+        # SampledNode's callback hands the core the node's whole mapping; this one, run
+        # after it, leaves the law only its own parameters
+        self.params.on_change(
+            lambda values: setattr(self.core, 'params', schema.controller_params(values)))
         self.state = None            # (stamp, x) of the newest state not yet used
         self.estimates = {}          # stamp -> Estimate, only stamps >= the last answered
         self.last_output = None      # (stamp, controller_state, command) for re-sent samples
@@ -98,7 +107,7 @@ class ControllerNode(SampledNode):
         if message is None:
             return
         ns, frame_id, values = message
-        estimate = io.read_estimate(values, self.core.params['input_limit'])
+        estimate = io.read_estimate(values, self.params.values['input_limit'])
         if estimate is not None and frame_id != io.FRAME_ID:
             self.get_logger().warning(f'ignoring an estimate of frame {frame_id!r}',
                                       throttle_duration_sec=1.0)
@@ -144,15 +153,15 @@ class ControllerNode(SampledNode):
                                       throttle_duration_sec=1.0)
             self.next_estimate = None
             return
-        if values['model'] != self.core.params['model']:
+        if values['model'] != self.params.values['model']:
             self.get_logger().warning(f"the observer runs model {values['model']!r}: waiting "
                                       'for its estimate of each sample',
                                       throttle_duration_sec=1.0)
             self.next_estimate = None
         elif self.next_estimate is None:
-            self.next_estimate = TSMObserver(self.core.plant, values)
+            self.next_estimate = TSMObserver(self.core.plant, schema.observer_params(values))
         else:
-            self.next_estimate.params = values
+            self.next_estimate.params = schema.observer_params(values)
 
     def estimate_source(self, ns):
         """How the observer's estimate for the state stamped ``ns`` is had: RECEIVED (its
@@ -165,7 +174,7 @@ class ControllerNode(SampledNode):
                 self.core.sample_model is None:
             return None
         before = self.estimates[previous]
-        if not io.finite(before.z, before.d_hat, limit=self.core.params['input_limit']):
+        if not io.finite(before.z, before.d_hat, limit=self.params.values['input_limit']):
             return None
         # the observer estimated a state between that this controller did not answer (it
         # lacks that sample's f, u): its estimate of ns is on its way
@@ -202,7 +211,7 @@ class ControllerNode(SampledNode):
         if self.state is None:
             return
         ns, x = self.state
-        p = self.core.params
+        p = self.params.values
         use_observer = p['use_observer']
         found = self.estimate_source(ns) if use_observer else None
         held = None
@@ -254,7 +263,7 @@ class ControllerNode(SampledNode):
         elif mode == 'held':
             log.warning(f'no estimate for {age:.0f} periods: the observer is silent; holding '
                         f'its last estimate (estimate_hold = '
-                        f'{self.core.params["estimate_hold"]:g} periods)',
+                        f'{self.params.values["estimate_hold"]:g} periods)',
                         throttle_duration_sec=1.0)
         else:
             log.warning(f'no estimate for {age:.0f} periods: running without the estimate '

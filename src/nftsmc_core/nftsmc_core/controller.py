@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from .functions import FLOATS, NUMPY, floats, floats_first
+from .params import check_component
 
 __all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_placement_u',
            'smc_u', 'pole_placement_gains', 'state_surface']
@@ -128,13 +129,16 @@ class ControlOutput:
 class Controller:
     """The discrete controller of DESIGN §5: explicit state (u_(k-1), f_(k-1), b_(k-1)).
 
-    ``plant`` supplies only the nominal f, b (and their gradients); ``params``
-    is a validated mapping, read once per step, replaceable between steps.
+    ``plant`` supplies only the nominal f, b (and their gradients).  ``params`` holds
+    exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`, as
+    :func:`~.params.controller_params` cuts them from a validated mapping; any other
+    name, or a missing one, is a ``ValueError``.  It is read once per step and may be
+    replaced between steps by another such mapping (live tuning).
     """
 
     def __init__(self, plant, params):
         self.plant = plant
-        self.params = params
+        self.params = check_component('controller', params)
         self.reset()
 
     def reset(self, shape=()):

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from .functions import FLOATS, NUMPY, floats, floats_first
+from .params import check_component
 
 __all__ = ['ObserverEstimate', 'TSMObserver', 'observer_injection']
 
@@ -61,13 +62,15 @@ class ObserverEstimate:
 class TSMObserver:
     """Eqs. 13-15 with a filtered estimate; explicit state (z, d̂_f), no I/O.
 
-    ``params`` is a validated mapping (see :mod:`nftsmc_core.params`); it may be
-    replaced between samples (live tuning) and is read once per call.
+    ``params`` holds exactly the observer's parameters, :data:`~.params.OBSERVER_PARAMS`,
+    as :func:`~.params.observer_params` cuts them from a validated mapping; any other
+    name, or a missing one, is a ``ValueError``.  It is read once per call and may be
+    replaced between samples by another such mapping (live tuning).
     """
 
     def __init__(self, plant, params):
         self.plant = plant
-        self.params = params
+        self.params = check_component('observer', params)
         self.z = None
         self.d_hat_f = None
         self._last = None   # (d̂, f, b, u) of the previous sample, completed by estimate()

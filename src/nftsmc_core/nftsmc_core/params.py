@@ -1,23 +1,33 @@
 """One parameter schema for the core, the ROS nodes and the docs.
 
 Each :class:`ParamSpec` names a parameter once: type, default (Example 1 of the
-paper), the paper's symbol and equation, the admissible range and whether a
-change needs a restart.  The offline simulator validates overrides with
-:func:`validate`, the ROS nodes build their ParameterDescriptors and
+paper), the paper's symbol and equation, the admissible range, whether a change needs a restart and which
+core object's mathematics reads it.  The offline simulator validates overrides
+with :func:`validate`, the ROS nodes build their ParameterDescriptors and
 set-parameter validation from the same specs, and the README table is printed
 by :func:`markdown_table`.
+
+The observer (:class:`~nftsmc_core.observer.TSMObserver`) and the controller
+(:class:`~nftsmc_core.controller.Controller`) take only their own parameters,
+:data:`OBSERVER_PARAMS` and :data:`CONTROLLER_PARAMS`, cut from a validated
+mapping by :func:`observer_params` and :func:`controller_params`; the others
+(rates, transport, QoS, timeouts, fault injection) belong to the loop around them.
 """
 from dataclasses import dataclass
 import math
 from types import MappingProxyType
 
 __all__ = [
-    'ParamSpec', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES',
-    'defaults', 'for_example', 'validate', 'coerce', 'markdown_table', 'specs_for',
+    'ParamSpec', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES', 'COMPONENTS',
+    'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'defaults', 'for_example', 'validate', 'coerce',
+    'markdown_table', 'specs_for', 'component_params', 'observer_params',
+    'controller_params', 'check_component',
 ]
 
 LAWS = ('nftsmc', 'ftsmc', 'pole_placement', 'smc')
 DERIVATIVE_MODES = ('analytic', 'delayed')
+#: The core objects that take parameters of their own: ParamSpec.component.
+COMPONENTS = ('observer', 'controller')
 
 
 @dataclass(frozen=True)
@@ -27,6 +37,9 @@ class ParamSpec:
     ``low``/``high`` bound the value; ``low_open``/``high_open`` make a bound
     strict.  ``length`` is set for fixed-length float arrays.  ``nodes`` names
     the nodes that declare the parameter (plant, observer, controller).
+    ``component`` names the core object whose mathematics reads it: 'observer'
+    (TSMObserver, Eqs. 13-15 and the filter), 'controller' (Controller, the
+    law) or '' (the loop around them: rates, transport, timeouts, the plant).
     """
 
     name: str
@@ -42,10 +55,15 @@ class ParamSpec:
     choices: tuple = ()
     length: int | None = None
     read_only: bool = False
+    component: str = ''
 
     def __post_init__(self):
         if not isinstance(self.nodes, tuple):
             raise TypeError(f'{self.name}: nodes must be a tuple of node names')
+        if self.component and (self.component not in COMPONENTS
+                               or self.component not in self.nodes):
+            raise ValueError(f'{self.name}: component {self.component!r} must be one of '
+                             f'{", ".join(COMPONENTS)} and among its nodes')
 
     @property
     def kind(self):
@@ -107,40 +125,49 @@ def _gain(name, default, symbol, equation, description, nodes=('controller',), *
 
 SCHEMA = (
     # --- TSM disturbance observer, Eqs. 13-15 -------------------------------
-    _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', OBSERVER),
-    _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', OBSERVER),
-    _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', OBSERVER),
+    _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', OBSERVER, component='observer'),
+    _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', OBSERVER,
+          component='observer'),
+    _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', OBSERVER,
+          component='observer'),
     ParamSpec('p0', 3, 'observer terminal exponent numerator (any positive integer: sig() '
               'needs no odd p0, q0)', 'p0', 'Eq. 14', OBSERVER,
-              low=1),
+              low=1, component='observer'),
     ParamSpec('q0', 5, 'observer terminal exponent denominator (p0 < q0)', 'q0', 'Eq. 14',
-              OBSERVER, low=1),
+              OBSERVER, low=1, component='observer'),
     _gain('tau_d', 0.01, 'τ_d', 'DESIGN §2', 'time constant of the low-pass filtered estimate '
-          '(at least one sample period: the filter is explicit Euler)', OBSERVER),
+          '(at least one sample period: the filter is explicit Euler)', OBSERVER,
+          component='observer'),
     ParamSpec('phi_o', 0.0, 'observer boundary layer: 0 = sgn, > 0 = sat(s_o/Φ_o)', 'Φ_o',
-              'Eq. 32', OBSERVER, low=0.0),
+              'Eq. 32', OBSERVER, low=0.0, component='observer'),
     # --- controller --------------------------------------------------------
-    ParamSpec('law', 'nftsmc', 'control law', '', 'Eqs. 21, 27, §2', choices=LAWS),
+    ParamSpec('law', 'nftsmc', 'control law', '', 'Eqs. 21, 27, §2', choices=LAWS,
+              component='controller'),
     ParamSpec('use_observer', True, 'feed the observer estimate d̂_f to the law (false: d̂ ≡ 0)',
-              'd̂_f', 'Eq. 15'),
-    _gain('c1', 4, 'c1', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1'),
-    _gain('c0', 4, 'c0', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1'),
-    _gain('lambda', 10, 'λ', 'Eqs. 20, 26', 'linear surface gain in w = ṡ + λ s'),
-    _gain('mu', 2, 'μ', 'Eqs. 20, 26', 'terminal surface gain'),
+              'd̂_f', 'Eq. 15', component='controller'),
+    _gain('c1', 4, 'c1', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1',
+          component='controller'),
+    _gain('c0', 4, 'c0', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1',
+          component='controller'),
+    _gain('lambda', 10, 'λ', 'Eqs. 20, 26', 'linear surface gain in w = ṡ + λ s',
+          component='controller'),
+    _gain('mu', 2, 'μ', 'Eqs. 20, 26', 'terminal surface gain', component='controller'),
     ParamSpec('eta', 0.6, 'terminal exponent, 1/2 < η < 1', 'η', 'Eqs. 20, 26, 27',
-              low=0.5, high=1.0, low_open=True, high_open=True),
-    _gain('kappa', 1, 'κ', 'Eqs. 21, 27', 'reaching-law power gain'),
-    _gain('gamma', 3, 'γ', 'Eqs. 21, 27', 'reaching-law linear gain'),
+              low=0.5, high=1.0, low_open=True, high_open=True, component='controller'),
+    _gain('kappa', 1, 'κ', 'Eqs. 21, 27', 'reaching-law power gain', component='controller'),
+    _gain('gamma', 3, 'γ', 'Eqs. 21, 27', 'reaching-law linear gain', component='controller'),
     _gain('w_min', 1e-3, 'w_min', 'DESIGN §4',
-          'floor of |w| in the singular factor |w|^(1-1/η) (0 < w_min)'),
+          'floor of |w| in the singular factor |w|^(1-1/η) (0 < w_min)', component='controller'),
     ParamSpec('phi', 0.0, 'controller boundary layer: 0 = sgn(σ), > 0 = sat(σ/Φ)', 'Φ',
-              'Eq. 32', low=0.0),
-    _gain('u_max', 100, 'u_max', 'DESIGN §4', 'actuator limit |u| <= u_max, integrator held'),
+              'Eq. 32', low=0.0, component='controller'),
+    _gain('u_max', 100, 'u_max', 'DESIGN §4', 'actuator limit |u| <= u_max, integrator held',
+          component='controller'),
     ParamSpec('derivative_mode', 'analytic', 'ḟ, ḃ analytic or delayed Euler difference',
-              'ḟ', 'Remark 3', choices=DERIVATIVE_MODES),
+              'ḟ', 'Remark 3', choices=DERIVATIVE_MODES, component='controller'),
     ParamSpec('pp_poles', (-2.0, -2.0, -2.0), 'closed-loop poles of the pole-placement law',
-              'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3),
-    _gain('smc_gain', 1.5, 'K', 'classic SMC', 'switching gain of the classic sgn-SMC'),
+              'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3, component='controller'),
+    _gain('smc_gain', 1.5, 'K', 'classic SMC', 'switching gain of the classic sgn-SMC',
+          component='controller'),
     # --- plant simulator ---------------------------------------------------
     ParamSpec('model', 'example1', "plant model (nominal f, b for observer and controller): "
               "example1, example2 or 'module:attribute'", '', 'Eqs. 33-35', ALL_NODES,
@@ -234,6 +261,59 @@ EXAMPLE_PARAMS = MappingProxyType({
 def specs_for(node):
     """The specs the ``node`` ('plant', 'observer' or 'controller') declares."""
     return tuple(spec for spec in SCHEMA if node in spec.nodes)
+
+
+#: The observer's own parameters (Eqs. 13-15, the filter), in schema order.
+OBSERVER_PARAMS = tuple(spec.name for spec in SCHEMA if spec.component == 'observer')
+#: The control law's own parameters, in schema order.
+CONTROLLER_PARAMS = tuple(spec.name for spec in SCHEMA if spec.component == 'controller')
+_COMPONENT_PARAMS = {'observer': OBSERVER_PARAMS, 'controller': CONTROLLER_PARAMS}
+
+
+def _names_of(component):
+    try:
+        return _COMPONENT_PARAMS[component]
+    except KeyError:
+        raise ValueError(f'component must be one of {", ".join(COMPONENTS)}, '
+                         f'got {component!r}') from None
+
+
+def component_params(component, values):
+    """The parameters of ``component`` ('observer' or 'controller') in ``values``, a
+    validated mapping (:func:`validate`, or a node's), as a read-only mapping of just those.
+
+    Raises ``ValueError`` naming the parameters of ``component`` that ``values`` lacks.
+    """
+    names = _names_of(component)
+    missing = [name for name in names if name not in values]
+    if missing:
+        raise ValueError(f'missing {component} parameter(s): {", ".join(missing)}')
+    return MappingProxyType({name: values[name] for name in names})
+
+
+def observer_params(values):
+    """The observer's parameters (:data:`OBSERVER_PARAMS`) of ``values``, read-only."""
+    return component_params('observer', values)
+
+
+def controller_params(values):
+    """The control law's parameters (:data:`CONTROLLER_PARAMS`) of ``values``, read-only."""
+    return component_params('controller', values)
+
+
+def check_component(component, params):
+    """Return ``params`` if its names are exactly those of ``component``; else raise
+    ``ValueError`` naming the unknown and the missing ones (a whole parameter set, say,
+    where :func:`observer_params` or :func:`controller_params` of it belongs)."""
+    expected = set(_names_of(component))
+    unknown = sorted(set(params) - expected)
+    missing = [name for name in _names_of(component) if name not in params]
+    if unknown or missing:
+        problems = ([f'unknown: {", ".join(unknown)}'] if unknown else []) + (
+            [f'missing: {", ".join(missing)}'] if missing else [])
+        raise ValueError(f'the {component} takes only its own parameters '
+                         f'({component}_params(values)); {"; ".join(problems)}')
+    return params
 
 
 def defaults():

@@ -18,7 +18,7 @@ import numpy as np
 from .controller import Controller
 from .functions import FLOATS, floats, floats_first
 from .observer import TSMObserver
-from .params import validate
+from .params import controller_params, observer_params, validate
 
 __all__ = ['SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate', 'closed_loop_step']
 
@@ -168,8 +168,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     x = tuple(np.asarray(v, dtype=float) for v in (plant.x0 if x0 is None else x0))
     if np.ndim(x[0]) == 0:
         x = tuple(float(v) for v in x)      # one run: floats, the math fast path
-    observer = TSMObserver(plant, params)
-    controller = Controller(plant, params)
+    observer = TSMObserver(plant, observer_params(params))
+    controller = Controller(plant, controller_params(params))
     observer.reset(x[2])
     controller.reset(np.shape(x[0]))
     buffers = {name: np.empty((n + 1,) + np.shape(x[0])) for name in record}
@@ -180,7 +180,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     for k in range(n + 1):
         if k in schedule:
             params = validate({**params, **schedule[k]})
-            observer.params = controller.params = params
+            observer.params = observer_params(params)
+            controller.params = controller_params(params)
         t = k * period
         outage = next((o for o in outages if o.covers(k)), None)
         if outage is not None:
@@ -194,7 +195,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
         else:
             safe = False
             if any(o.end == k for o in outages):
-                controller = Controller(plant, params)   # a fresh one, on its own clock
+                # a fresh controller, on its own clock
+                controller = Controller(plant, controller_params(params))
                 controller.reset(np.shape(x[0]))
                 t_origin = t
             sample = closed_loop_step(plant, observer, controller, t, x, period,

@@ -11,6 +11,7 @@ controller that publishes only ``command``) it takes the latest ``command``.
 """
 import math
 
+from nftsmc_core import params as schema
 from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
@@ -24,9 +25,18 @@ _KEEP = 1000   # commands kept by stamp until their state is processed (1 s at 1
 AHEAD = 100
 
 
+def _observer(plant, values):
+    """The observer on the node's parameters: only its own reach it."""
+    return TSMObserver(plant, schema.observer_params(values))
+
+
 class ObserverNode(SampledNode):
     def __init__(self, **node_options):
-        super().__init__('observer', TSMObserver, **node_options)
+        super().__init__('observer', _observer, **node_options)
+        # SampledNode's callback hands the core the node's whole mapping; this one, run
+        # after it, leaves the observer only its own parameters
+        self.params.on_change(
+            lambda values: setattr(self.core, 'params', schema.observer_params(values)))
         self.commands = {}          # stamp -> u_k from controller_state
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known
@@ -70,7 +80,7 @@ class ObserverNode(SampledNode):
         u = decoded(self, data, 'command', io.decode_command)
         if u is None:
             return
-        if io.read_command(u, self.core.params['input_limit']) is not None:
+        if io.read_command(u, self.params.values['input_limit']) is not None:
             self.latest_u = u
         else:
             self.get_logger().warning(f'ignoring command {u} (non-finite or beyond '
@@ -91,7 +101,7 @@ class ObserverNode(SampledNode):
         if message is None:
             return
         ns, frame_id, values = message
-        answer = io.read_controller_state(values, self.core.params['input_limit'])
+        answer = io.read_controller_state(values, self.params.values['input_limit'])
         if answer is None or frame_id != io.FRAME_ID:
             self.get_logger().warning('ignoring a command that is non-finite, beyond '
                                       f'±input_limit or of frame {frame_id!r}',
