@@ -1,8 +1,8 @@
 """Shared closed-loop runs for the core tests.
 
-The 10 s closed-loop simulations are the expensive part of the suite
-(~1.5-2.5 s each), so each configuration is simulated once per session and
-shared by every test that inspects it.
+The 10 s closed-loop simulations are the expensive part of the suite, so each
+configuration is simulated once per session and shared by every test that
+inspects it.
 """
 import pytest
 

@@ -201,7 +201,7 @@ def test_controller_holds_u_when_the_ftsmc_is_singular_at_s_zero():
 # --- the discrete controller --------------------------------------------------------------
 
 def hand_nftsmc_example1(x, u_prev, d_hat_f, d_hat_f_dot, p):
-    """u̇ of DESIGN §4 for Example 1 (b = 1, ḃ = 0), analytic ḟ, written out independently."""
+    """u̇ of theory §4 for Example 1 (b = 1, ḃ = 0), analytic ḟ, written out independently."""
     x1, x2, x3 = x
     c1, c0, lam, mu, eta = p['c1'], p['c0'], p['lambda'], p['mu'], p['eta']
     f = -3 * x3 - 4 * x2 - 2 * x1 + x1 * x2

@@ -13,7 +13,7 @@ PROPERTY = settings(max_examples=200, deadline=None)
 T5 = np.arange(5.0)
 
 
-def test_settle_threshold_is_the_issues_1e_2():
+def test_settle_threshold_is_1e_2():
     assert SETTLE_THRESHOLD == 1e-2
 
 

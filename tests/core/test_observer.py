@@ -1,4 +1,4 @@
-"""The TSM disturbance observer, Eqs. 13-15 plus the filtered estimate (DESIGN §2)."""
+"""The TSM disturbance observer, Eqs. 13-15 plus the filtered estimate (docs/theory.md §2)."""
 import math
 
 import numpy as np
@@ -19,7 +19,7 @@ def params_with(**values):
 
 
 def hand_sample(plant, p, t, x, z, d_hat_f, u, ts):
-    """Eqs. 13-15 and the filter of DESIGN §2/§5 in plain Python, for one sample."""
+    """Eqs. 13-15 and the filter of theory §2, §5 in plain Python, for one sample."""
     f = plant.f(t, x)
     b = plant.b(t, x)
     s_o = z - x[2]                                                     # Eq. 13
@@ -69,7 +69,7 @@ def test_one_sample_of_the_observer_equals_eqs_13_to_15_computed_by_hand(plant_f
 
 
 def test_the_estimate_published_is_the_filter_state_before_its_step():
-    # DESIGN §5: d̂_f,k is published, then d̂_f,(k+1) = d̂_f,k + Ts (d̂_k - d̂_f,k)/τ_d
+    # theory §5: d̂_f,k is published, then d̂_f,(k+1) = d̂_f,k + Ts (d̂_k - d̂_f,k)/τ_d
     observer = TSMObserver(example1(), schema.observer_params(params_with()))
     observer.reset(1.0)
     first = observer.estimate(0.0, (-1.0, 1.5, 1.0), 1e-3)
@@ -177,7 +177,7 @@ def known_input(t):
 
 
 def run_open_loop_observer(plant, p, duration):
-    """Plant driven by a known input, observed by the TSM observer; DESIGN §5 order."""
+    """Plant driven by a known input, observed by the TSM observer; theory §5 order."""
     ts = 1.0 / p['rate_hz']
     observer = TSMObserver(plant, schema.observer_params(p))
     x = tuple(float(v) for v in plant.x0)

@@ -21,7 +21,7 @@ def with_values(**values):
 # --- paper values -------------------------------------------------------------------
 
 @pytest.mark.parametrize('example, expected', [
-    # Section 4 of the paper; Example 2 gives no γ, the design fixes γ = 3.
+    # Section 4 of the paper; Example 2 gives no γ, docs/theory.md §7 takes γ = 3.
     (1, dict(k=2, beta=1, kappa=1, mu=2, gamma=3, epsilon=1, p0=3, q0=5, eta=0.6,
              model='example1', **{'lambda': 10})),
     (2, dict(k=2, beta=1.5, kappa=2, mu=2, gamma=3, epsilon=1, p0=3, q0=5, eta=0.6,
@@ -40,7 +40,7 @@ def test_for_example_applies_the_papers_section_4_parameters(example, expected):
                                             ('rate_hz', 1000.0), ('substeps', 10),
                                             ('use_observer', True), ('phi', 0.0),
                                             ('phi_o', 0.0)])
-def test_defaults_follow_the_design(name, expected):
+def test_the_defaults(name, expected):
     assert schema.defaults()[name] == expected
 
 
@@ -57,7 +57,7 @@ def test_every_spec_name_is_unique_and_every_range_admits_its_default():
         assert spec.check(spec.default) is None, spec.name
 
 
-def test_laws_and_derivative_modes_are_the_designs():
+def test_the_laws_and_derivative_modes():
     assert set(schema.LAWS) == {'nftsmc', 'ftsmc', 'pole_placement', 'smc'}
     assert set(schema.DERIVATIVE_MODES) == {'analytic', 'delayed'}
 
@@ -316,3 +316,15 @@ def test_a_spec_belongs_to_a_component_of_a_node_that_declares_it():
     with pytest.raises(ValueError, match='component'):
         schema.ParamSpec('x', 1.0, 'x', component='transport')
 
+
+def test_descriptions_cite_sections_of_docs_theory_that_exist():
+    import pathlib
+    import re
+    theory = (pathlib.Path(__file__).resolve().parents[2] / 'docs' / 'theory.md').read_text()
+    sections = set(re.findall(r'^## (\d+)\.', theory, re.M))
+    cited = set()
+    for spec in schema.SCHEMA:
+        text = f'{spec.description} {spec.equation}'
+        assert 'DESIGN' not in text, spec.name
+        cited |= set(re.findall(r'theory §(\d+)', text))
+    assert cited and cited <= sections

@@ -1,5 +1,5 @@
 """The offline closed loop (nftsmc_core.sim): convergence of the paper's examples, the
-discrete-time semantics of DESIGN §5, batches, the integrator, and the rclpy-free import."""
+discrete-time semantics of docs/theory.md §5, batches, the integrator, and the rclpy-free import."""
 import csv
 import os
 import pathlib
@@ -94,8 +94,8 @@ def test_example_2_without_control_does_not_converge():
     paper, near_origin = norms[:, 0], norms[:, 1]
     # neither run ever settles into the 1e-2 ball
     assert np.all(np.isnan(settle_time(t, norms)))
-    # from the paper's x(0) the state stays far from the origin (DESIGN §3: ‖x‖ wanders
-    # between 0.8 and 8); asserted with margin: 50 × the settle threshold
+    # from the paper's x(0) the state stays far from the origin (docs/theory.md §3: ‖x‖
+    # keeps wandering, between 0.8 and 8); asserted with margin: 50 × the settle threshold
     assert paper[late].min() > 0.5
     # started 1e-3 from the origin, the state is pushed away by more than two decades
     assert near_origin[late].max() > 100 * near_origin[0]
@@ -104,7 +104,7 @@ def test_example_2_without_control_does_not_converge():
     assert np.all(norms[late].max(axis=0) > 5 * norms[late].min(axis=0))
 
 
-# --- discrete-time semantics of DESIGN §5 -------------------------------------------------
+# --- discrete-time semantics of docs/theory.md §5 -----------------------------------------
 
 def classic_rk4(plant, t, x, u, period, substeps):
     """RK4 in vector form, u held (an independent re-implementation)."""
@@ -122,7 +122,7 @@ def classic_rk4(plant, t, x, u, period, substeps):
 
 
 def hand_sample_example1(p, t, x, z, d_hat_f, u_prev, ts):
-    """One sample of DESIGN §5 for Example 1 with the NFTSMC (analytic ḟ), from the equations."""
+    """One sample of theory §5 for Example 1 with the NFTSMC (analytic ḟ), from the equations."""
     x1, x2, x3 = x
     f = -3 * x3 - 4 * x2 - 2 * x1 + x1 * x2
     b = 1.0
@@ -133,7 +133,7 @@ def hand_sample_example1(p, t, x, z, d_hat_f, u_prev, ts):
               - p['epsilon'] * abs(s_o) ** (p['p0'] / p['q0']) * sgn(s_o) - abs(f) * sgn(s_o))
     d_hat = common - f
     d_hat_f_dot = (d_hat - d_hat_f) / p['tau_d']
-    # controller, DESIGN §4, from (x_k, d̂_f,k, d̂_f',k, u_(k-1))
+    # controller, theory §4, from (x_k, d̂_f,k, d̂_f',k, u_(k-1))
     c1, c0, lam, mu, eta = p['c1'], p['c0'], p['lambda'], p['mu'], p['eta']
     x3_dot = f + b * u_prev + d_hat_f
     s = x3 + c1 * x2 + c0 * x1
@@ -189,7 +189,7 @@ def test_one_sample_by_hand_equals_closed_loop_step(x, z_offset, d_hat_f, u_prev
                                atol=1e-12)
 
 
-def test_simulate_is_the_design_5_loop_sample_for_sample():
+def test_simulate_is_the_loop_of_theory_section_5_sample_for_sample():
     p = schema.for_example(2)
     plant = example2()
     trace = simulate(plant, p, duration=0.2)

@@ -1,7 +1,7 @@
 """Control laws on the state switching curve, and the discrete controller.
 
-Every law acts on the state surface of DESIGN §4 (not on the observer's s_o,
-which is where the printed paper puts it; see docs/theory.md):
+Every law acts on the state surface of docs/theory.md §4 (not on the observer's
+s_o, which is where the printed paper puts it; §3 says why):
 
     s  = x3 + c1 x2 + c0 x1
     ṡ  = f + b u + d̂_f + c1 x3 + c0 x2
@@ -31,7 +31,7 @@ __all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_pla
 
 
 def state_surface(x, c1, c0):
-    """s = x3 + c1 x2 + c0 x1 (DESIGN §4); λ² + c1 λ + c0 Hurwitz for c1, c0 > 0."""
+    """s = x3 + c1 x2 + c0 x1 (docs/theory.md §4); λ² + c1 λ + c0 Hurwitz for c1, c0 > 0."""
     return x[2] + c1 * x[1] + c0 * x[0]
 
 
@@ -41,7 +41,7 @@ def _reaching(sigma, p, ops):
 
 
 def nftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
-    """u̇ of the corrected NFTSMC (Eqs. 26-27, DESIGN §4).
+    """u̇ of the corrected NFTSMC (Eqs. 26-27, docs/theory.md §4).
 
     ``s_ddot_free`` is s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
 
@@ -88,7 +88,8 @@ def pole_placement_gains(poles):
 
 @functools.lru_cache(maxsize=16)
 def _characteristic_coefficients(poles):
-    # cached: a live change of pp_poles is a new key, and np.poly costs 20 µs per sample
+    # cached: a live change of pp_poles is a new key, and np.poly would cost more than
+    # the rest of the sample
     coefficients = np.real(np.poly(poles))
     return float(coefficients[3]), float(coefficients[2]), float(coefficients[1])
 
@@ -127,7 +128,7 @@ class ControlOutput:
 
 
 class Controller:
-    """The discrete controller of DESIGN §5: explicit state (u_(k-1), f_(k-1), b_(k-1)).
+    """The discrete controller of docs/theory.md §5; explicit state u_(k-1), f_(k-1), b_(k-1).
 
     ``plant`` supplies only the nominal f, b (and their gradients).  ``params`` holds
     exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`, as

@@ -8,7 +8,7 @@ The raw d̂ switches with amplitude about β + |f| in sliding mode, so the
 observer also keeps a first-order low-pass d̂_f (time constant τ_d) and its
 rate d̂_f' = (d̂ - d̂_f) / τ_d, which is what the controller uses.
 
-Discrete time (DESIGN §5): :meth:`TSMObserver.estimate` on sample x_k first
+Discrete time (docs/theory.md §5): :meth:`TSMObserver.estimate` on sample x_k first
 completes the previous step with the interval dt = t_k - t_(k-1),
 
     z_k = z_(k-1) + dt z'_(k-1),   d̂_f,k = d̂_f,(k-1) + dt (d̂_(k-1) - d̂_f,(k-1)) / τ_d,

@@ -1,7 +1,8 @@
 """One parameter schema for the core, the ROS nodes and the docs.
 
 Each :class:`ParamSpec` names a parameter once: type, default (Example 1 of the
-paper), the paper's symbol and equation, the admissible range, whether a change needs a restart and which
+paper), the paper's symbol and equation (or the section of docs/theory.md that
+derives it), the admissible range, whether a change needs a restart and which
 core object's mathematics reads it.  The offline simulator validates overrides
 with :func:`validate`, the ROS nodes build their ParameterDescriptors and
 set-parameter validation from the same specs, and the README table is printed
@@ -135,19 +136,19 @@ SCHEMA = (
               low=1, component='observer'),
     ParamSpec('q0', 5, 'observer terminal exponent denominator (p0 < q0)', 'q0', 'Eq. 14',
               OBSERVER, low=1, component='observer'),
-    _gain('tau_d', 0.01, 'τ_d', 'DESIGN §2', 'time constant of the low-pass filtered estimate '
+    _gain('tau_d', 0.01, 'τ_d', 'theory §2', 'time constant of the low-pass filtered estimate '
           '(at least one sample period: the filter is explicit Euler)', OBSERVER,
           component='observer'),
     ParamSpec('phi_o', 0.0, 'observer boundary layer: 0 = sgn, > 0 = sat(s_o/Φ_o)', 'Φ_o',
               'Eq. 32', OBSERVER, low=0.0, component='observer'),
     # --- controller --------------------------------------------------------
-    ParamSpec('law', 'nftsmc', 'control law', '', 'Eqs. 21, 27, §2', choices=LAWS,
+    ParamSpec('law', 'nftsmc', 'control law', '', 'Eqs. 4-6, 20-21, 26-27', choices=LAWS,
               component='controller'),
     ParamSpec('use_observer', True, 'feed the observer estimate d̂_f to the law (false: d̂ ≡ 0)',
               'd̂_f', 'Eq. 15', component='controller'),
-    _gain('c1', 4, 'c1', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1',
+    _gain('c1', 4, 'c1', 'theory §4', 'state surface s = x3 + c1 x2 + c0 x1',
           component='controller'),
-    _gain('c0', 4, 'c0', 'DESIGN §4', 'state surface s = x3 + c1 x2 + c0 x1',
+    _gain('c0', 4, 'c0', 'theory §4', 'state surface s = x3 + c1 x2 + c0 x1',
           component='controller'),
     _gain('lambda', 10, 'λ', 'Eqs. 20, 26', 'linear surface gain in w = ṡ + λ s',
           component='controller'),
@@ -156,11 +157,11 @@ SCHEMA = (
               low=0.5, high=1.0, low_open=True, high_open=True, component='controller'),
     _gain('kappa', 1, 'κ', 'Eqs. 21, 27', 'reaching-law power gain', component='controller'),
     _gain('gamma', 3, 'γ', 'Eqs. 21, 27', 'reaching-law linear gain', component='controller'),
-    _gain('w_min', 1e-3, 'w_min', 'DESIGN §4',
+    _gain('w_min', 1e-3, 'w_min', 'theory §4',
           'floor of |w| in the singular factor |w|^(1-1/η) (0 < w_min)', component='controller'),
     ParamSpec('phi', 0.0, 'controller boundary layer: 0 = sgn(σ), > 0 = sat(σ/Φ)', 'Φ',
               'Eq. 32', low=0.0, component='controller'),
-    _gain('u_max', 100, 'u_max', 'DESIGN §4', 'actuator limit |u| <= u_max, integrator held',
+    _gain('u_max', 100, 'u_max', 'theory §4', 'actuator limit |u| <= u_max, integrator held',
           component='controller'),
     ParamSpec('derivative_mode', 'analytic', 'ḟ, ḃ analytic or delayed Euler difference',
               'ḟ', 'Remark 3', choices=DERIVATIVE_MODES, component='controller'),
@@ -173,20 +174,20 @@ SCHEMA = (
               "example1, example2 or 'module:attribute'", '', 'Eqs. 33-35', ALL_NODES,
               read_only=True),
     ParamSpec('rate_hz', 1000.0, 'sample rate of the loop (observer, controller: nominal dt of '
-              'the first sample)', '1/Ts', 'DESIGN §5', ALL_NODES, low=0.0, low_open=True,
+              'the first sample)', '1/Ts', 'theory §5', ALL_NODES, low=0.0, low_open=True,
               high=100000.0, read_only=True),
     ParamSpec('max_interval', 3.0, 'realtime: longest sample interval integrated, in nominal '
               'periods; a longer gap (lost samples, a stall) counts as this long', '',
-              'DESIGN §5', OBSERVER + CONTROLLER, low=1.0, high=1000.0),
+              'theory §5', OBSERVER + CONTROLLER, low=1.0, high=1000.0),
     ParamSpec('restart_after', 1.0, 'realtime: a silence of the state topic longer than this '
               '(s) starts a new run: observer and controller re-initialise (a restarted '
               'plant, or an outage after which the old integrator state is stale); must '
-              'exceed max_interval periods', '',
-              'DESIGN §5', OBSERVER + CONTROLLER, low=0.0, low_open=True),
-    ParamSpec('input_limit', 1e6, 'a state, estimate or command value beyond ±input_limit is '
-              'refused like NaN (a glitch, not a plant: a 1e10 state once wound the law to '
-              '-u_max and the observer to 1e297)', '', '', OBSERVER + CONTROLLER, low=0.0,
+              'exceed max_interval periods', '', '', OBSERVER + CONTROLLER, low=0.0,
               low_open=True),
+    ParamSpec('input_limit', 1e6, 'a state, estimate or command value beyond ±input_limit is '
+              'refused like NaN: a value that large is a glitch, not the plant, and taken as '
+              'a sample it would wind the law to ±u_max and the observer state far beyond '
+              'any plant value', '', '', OBSERVER + CONTROLLER, low=0.0, low_open=True),
     ParamSpec('estimate_timeout', 10.0, 'realtime: nominal periods without an estimate after '
               'which the controller stops waiting for the observer (counted from the stamp '
               'of the newest estimate; armed by the first one)', '', '', CONTROLLER, low=1.0),
@@ -207,19 +208,19 @@ SCHEMA = (
               'that answers a state it sent more than this many periods ago (e.g. one a '
               'reliable link re-sends after an outage); 0: any age', '', '', PLANT, low=0.0),
     ParamSpec('command_timeout', 50.0, 'realtime: samples the plant sends without a command '
-              'back before it applies safe_command (0: never; armed by the first command; '
-              'on 2 cores normal runs have gaps of 5-20 samples now and then)', '', '', PLANT,
-              low=0.0),
+              'back before it applies safe_command (0: never; armed by the first command); '
+              'longer than the gaps a healthy loop has, so a late command is not taken for '
+              'a dead controller', '', '', PLANT, low=0.0),
     ParamSpec('safe_command', 'zero', 'what the plant applies when commands stop: zero (u = 0) '
               'or hold (the last u)', '', '', PLANT, choices=('zero', 'hold')),
     ParamSpec('timing_stats', False, 'realtime: the plant also measures '
               'state-to-command latency as it sees it (for benchmarks; costs a subscription)',
               '', '', PLANT, read_only=True),
-    ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'DESIGN §5', PLANT,
+    ParamSpec('substeps', 10, 'RK4 substeps per sample (ZOH input)', '', 'theory §5', PLANT,
               low=1, high=10000),
     ParamSpec('mode', 'realtime', 'realtime: wall-clock timer, measured dt; lockstep: the plant '
               'drives /clock and waits for the command of each sample, nominal dt', '',
-              'DESIGN §5', ALL_NODES,
+              'theory §5', ALL_NODES,
               choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('wait_for_subscribers', 2, 'the run starts once the state topic has this many '
               'subscribers (observer + controller)', '', '', PLANT, low=0, high=1000,
