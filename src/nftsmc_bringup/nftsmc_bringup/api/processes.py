@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
 from . import CliError
 
 __all__ = ['EXECUTABLES', 'executable_argv', 'ros_environment', 'prepare_node_process',
@@ -24,7 +26,6 @@ STOP_TIMEOUT = 2.0
 
 def executable_argv(package, executable):
     """argv of an executable of the colcon install, run by this Python."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
     try:
         prefix = get_package_prefix(package)
     except PackageNotFoundError:

@@ -1,4 +1,5 @@
 """``nftsmc params``: the parameter table (markdown), generated from the schema."""
+from nftsmc_analysis.markdown import update_file
 from nftsmc_core import params as schema
 
 NAME = 'params'
@@ -13,7 +14,6 @@ def add_arguments(cmd):
 
 def main(args):
     if args.update:
-        from nftsmc_analysis.markdown import update_file
         update_file(args.update, 'params', schema.markdown_table(), 'Parameters')
     else:
         print(schema.markdown_table())
