@@ -142,7 +142,7 @@ def test_lockstep_steps_only_on_the_awaited_command_and_resends_a_sample_until_i
 
 def ended(plant):
     """The exit status the plant ended its run with, or None while it runs."""
-    return plant.exit_status
+    return plant.run_done.result() if plant.run_done.done() else None
 
 
 def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):
@@ -154,4 +154,19 @@ def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):
     status = loop.statuses()[-1]
     assert status['state'] == 'ended' and status['t'] == 1.0
     assert status['refused_commands'] == 0 and status['dropped_commands'] == 0
+    assert_same_run(loop.trace(), offline(loop, samples))
+
+
+@pytest.mark.parametrize('source', ['stamped', 'bare'])
+def test_realtime_timing_stats_count_every_answer_from_either_command_source(make_loop, source):
+    loop = make_loop(duration=1.0, command_source=source, timing_stats=True)
+    loop.step(round(RATE_HZ) + 10)
+    samples = round(RATE_HZ) + 1
+    assert loop.samples == samples
+    timing = loop.statuses()[-1]['timing']
+    # on the driven clock each answer comes before the next sample, at its state's time;
+    # the summary is taken as the last sample goes out, before its answer
+    assert timing['samples'] == samples and timing['answered'] == samples - 1
+    assert timing['latency_max_ms'] == 0.0 and timing['late'] == 0
+    assert timing['period_max_ms'] == pytest.approx(1e3 / RATE_HZ)
     assert_same_run(loop.trace(), offline(loop, samples))

@@ -1,0 +1,263 @@
+"""How the plant node steps its model: on its timer (realtime) or on each command (lockstep).
+
+:class:`~nftsmc_plant.plant_node.PlantNode` makes one of these in its constructor, from
+``mode``; each creates the subscriptions and the timer it needs and moves the node's
+x, t and u through :meth:`PlantNode.integrate` (docs/theory.md §5).
+"""
+import json
+import math
+
+from rosgraph_msgs.msg import Clock as ClockMessage
+
+from nftsmc_ros import interface as io
+from nftsmc_ros.sampling import decoded
+from nftsmc_ros.timing import PlantTiming
+
+__all__ = ['RealtimeStepping', 'LockstepStepping', 'RESEND_AFTER']
+
+RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-sending a sample
+
+
+class RealtimeStepping:
+    """Each period of the ROS clock: integrate up to now with the held u, publish the sample.
+
+    A command is applied the moment it arrives and held (ZOH).  By default
+    (``command_source: stamped``) it is the u of the controller's ``controller_state``,
+    stamped with the plant's own time of the state it answers, so one for a state more
+    than ``command_max_age`` periods old, from the future or of a foreign frame is
+    refused; ``command_source: bare`` takes ``command``, whose age cannot be known.
+    Watchdog: after ``command_timeout`` samples without a valid command the plant applies
+    ``safe_command`` (zero or hold) until commands return.
+    """
+
+    def __init__(self, node):
+        self.node = node
+        p = node.params.values
+        self.start_ns = None          # the ROS time of t = 0
+        if p['command_source'] == 'stamped':
+            node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+                                     self.on_stamped_command, node.qos, raw=True)
+        else:
+            node.create_subscription(io.Float64, io.COMMAND, self.on_command, node.qos, raw=True)
+        node.create_timer(node.period, self.on_tick)
+        self.timing = None
+        if p['timing_stats']:
+            self.timing = PlantTiming(node.rate_hz)
+            if p['command_source'] == 'bare':
+                node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+                                         self.on_controller_state, node.qos, raw=True)
+        self.refused = 0              # stamped commands refused: too old, foreign or garbage
+        self.refusals_logged = {}     # kind of refusal -> when it was last logged
+        self.last_command_ns = None   # ROS time of the last valid command (the watchdog is
+        #                               armed by the first one)
+        self.unanswered = 0           # states published since the last valid command
+        self.safe = False
+        self.timeouts = 0
+
+    def advance_to(self, t):
+        """Integrate with the held u up to model time t (substeps scaled to the span)."""
+        node = self.node
+        span = t - node.t
+        if span > 0.0:
+            # a nominal span is one period up to the rounding of t = ns / 1e9: the allowance
+            # keeps its ceiling at `substeps`, not one more
+            substeps = max(1, math.ceil(node.params.values['substeps'] * span * node.rate_hz
+                                        - 1e-6))
+            node.integrate(span, substeps, t)
+
+    def model_time(self):
+        now = self.node.get_clock().now().nanoseconds
+        if self.start_ns is None:             # the run's first sample, stamped ``now``
+            self.start_ns = now
+            # a restart that no gap in the stamps shows is told by this (observer, controller)
+            self.node.publish_status('running', reason='run starts', first_stamp=now)
+        return now, (now - self.start_ns) / 1e9
+
+    def on_tick(self):
+        node = self.node
+        if node.run_done.done() or not node.loop_connected():
+            return
+        now, t = self.model_time()
+        self.advance_to(t)
+        safe = self.watch_commands(now, t)
+        self.publish(now)
+        if safe is not None:
+            # after the sample: the interval up to it ran on the old u, which the observer
+            # integrates on this sample, and on the safe u from the next
+            node.publish_status('safe', **safe)
+        duration = node.params.values['duration']
+        if duration and t >= duration:
+            node.get_logger().info(f'realtime run of {duration:g} s done')
+            summary = None
+            if self.timing is not None:
+                summary = self.timing.summary()
+                node.get_logger().info(f'timing at the plant: {json.dumps(summary)}')
+            node.end_run(t=t, timing=summary, dropped_commands=node.loss.dropped,
+                         refused_commands=self.refused)
+
+    def publish(self, ns):
+        self.unanswered += 1
+        self.node.publish_sample(ns)
+        if self.timing is not None:
+            self.timing.published(ns)
+
+    def on_controller_state(self, data):
+        message = decoded(self.node, data, 'controller_state')
+        if message is not None:
+            self.timing.answered_at(message[0], self.node.get_clock().now().nanoseconds)
+
+    def on_stamped_command(self, data):
+        """u of the controller's controller_state, if it answers one of this plant's recent
+        states.
+
+        The stamp is the plant's own time of the state the command answers, so its age
+        needs no common clock: a command for a state more than ``command_max_age`` periods
+        old (re-sent after an outage), from the future or of a foreign frame is refused.
+        """
+        node = self.node
+        if node.run_done.done() or node.loss.drop():
+            return
+        now = node.get_clock().now().nanoseconds
+        try:
+            stamp, frame_id, values = io.decode(data)
+        except ValueError as exc:
+            stamp, frame_id, values = now, None, ()
+            garbled = str(exc)
+        if self.timing is not None and frame_id is not None:
+            self.timing.answered_at(stamp, now)
+        age = (now - stamp) * node.rate_hz / 1e9
+        limit = node.params.values['command_max_age']
+        kind = reason = None
+        if frame_id is None or len(values) != 6:
+            kind, reason = 'garbled', 'that is no controller_state' + (
+                f' ({garbled})' if frame_id is None else '')
+        elif frame_id != io.FRAME_ID:
+            kind, reason = 'frame', f'of frame {frame_id!r}'
+        elif self.start_ns is None or stamp < self.start_ns:
+            kind, reason = 'before', 'for a state from before this run'
+        elif age < 0.0:
+            kind, reason = 'future', f'stamped {-age:.0f} periods in the future'
+        elif limit and age > limit:
+            kind, reason = 'old', f'for a state {age:.0f} periods old (command_max_age = {limit:g})'
+        if reason is not None:
+            self.refused += 1
+            last = self.refusals_logged.get(kind)
+            if last is None or now - last >= 1e9:       # each kind at most once a second
+                self.refusals_logged[kind] = now
+                node.get_logger().warning(f'refusing a command {reason}; holding u = '
+                                          f'{node.u:g} ({self.refused} refused so far)')
+            return
+        self.apply_command(values[0])
+
+    def on_command(self, data):
+        node = self.node
+        if node.run_done.done() or node.loss.drop():
+            return
+        u = decoded(node, data, 'command', io.decode_command)
+        if u is not None:
+            self.apply_command(u)
+
+    def apply_command(self, u):
+        """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the
+        watchdog and lifts the safe command."""
+        node = self.node
+        if not math.isfinite(u):
+            node.get_logger().warning(f'ignoring non-finite command {u}; holding '
+                                      f'u = {node.u:g}', throttle_duration_sec=1.0)
+            return
+        if self.start_ns is not None:
+            now, t = self.model_time()
+            self.advance_to(t)                      # the old u acted until now
+            self.last_command_ns = now
+            self.unanswered = 0
+            if self.safe:
+                self.safe = False
+                node.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
+                                       'lifted', throttle_duration_sec=1.0)
+                node.publish_status('running', reason='commands back', t=t,
+                                    timeouts=self.timeouts)
+        node.u = node.actuator(u)
+
+    def watch_commands(self, now, t):
+        """Apply the safe command once no valid command came for ``command_timeout``
+        samples; returns the fields of the ``safe`` status to publish then, else None."""
+        node = self.node
+        p = node.params.values
+        if self.last_command_ns is None:
+            return None                              # armed by the first command
+        # counted in samples the plant sent, not in wall time: a stall of the plant's own
+        # process is not the controller's silence
+        silent = (now - self.last_command_ns) / 1e9
+        if self.safe or not p['command_timeout'] or self.unanswered < p['command_timeout']:
+            return None
+        self.safe = True
+        self.timeouts += 1
+        if p['safe_command'] == 'zero':
+            node.u = 0.0
+        node.get_logger().warning(
+            f'no command for {silent * 1e3:.1f} ms (command_timeout = '
+            f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
+            f'{p["safe_command"]} (u = {node.u:g})', throttle_duration_sec=1.0)
+        return dict(reason='no command', silent_ms=silent * 1e3, t=t,
+                    safe_command=p['safe_command'], u=node.u, timeouts=self.timeouts)
+
+
+class LockstepStepping:
+    """Sample k is published with ``/clock`` at its nominal time; the plant steps one period
+    when the controller_state of sample k comes, and re-sends sample k while it does not."""
+
+    refused = 0      # a command for another sample is not the awaited one: ignored, uncounted
+
+    def __init__(self, node):
+        self.node = node
+        self.k = 0                    # the sample awaiting its command
+        self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.qos)
+        node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_command,
+                                 node.qos, raw=True)
+        self.last_sent = None         # steady time sample k was last sent
+        node.create_timer(0.01, self.resend, clock=node.steady)
+
+    def sample_ns(self, k):
+        return round(k * 1e9 / self.node.rate_hz)
+
+    def resend(self):
+        """Send sample k once someone listens; re-send it if its command does not come."""
+        now = self.node.steady.now().nanoseconds
+        if self.last_sent is None:
+            if not self.node.loop_connected():
+                return
+        elif now - self.last_sent < RESEND_AFTER * 1e9:
+            return
+        self.last_sent = now
+        self.publish()
+
+    def publish(self):
+        ns = self.sample_ns(self.k)
+        clock = ClockMessage()
+        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
+        self.clock_pub.publish(clock)
+        self.node.publish_sample(ns)
+
+    def on_command(self, data):
+        node = self.node
+        message = decoded(node, data, 'controller_state')
+        if message is None:
+            return
+        stamp, _, values = message
+        if node.run_done.done() or self.last_sent is None \
+                or stamp != self.sample_ns(self.k) or len(values) != 6:
+            return                              # not the command of the awaited sample
+        controller_state = io.read_controller_state(values)
+        if controller_state is None:
+            node.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
+            return
+        node.u = node.actuator(controller_state.u)
+        duration = node.params.values['duration']
+        if duration and self.k * node.period >= duration - 0.5 * node.period:
+            node.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')
+            node.end_run(t=node.t)
+            return
+        node.integrate(node.period, node.params.values['substeps'], (self.k + 1) * node.period)
+        self.k += 1
+        self.last_sent = node.steady.now().nanoseconds
+        self.publish()
