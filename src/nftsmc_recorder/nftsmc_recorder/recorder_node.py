@@ -25,6 +25,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
@@ -50,7 +51,7 @@ class Recorder(Node):
     def __init__(self, output=None):
         super().__init__('nftsmc_recorder', start_parameter_services=False)
         self.parameter_service = SafeParameterService(self)
-        self.exit_status = None
+        self.run_done = Future()   # completed with 1 if the bag cannot be written (node_main)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         output = self.declare_parameter('output', output or '', ParameterDescriptor(
             description="bag folder to create ('' = rosbag2_<date>-<time> in the current "
@@ -136,7 +137,7 @@ class Recorder(Node):
         except Exception as exc:      # disk full, file gone, ...: end the node, say why
             self.failure = exc
             self.get_logger().error(f'cannot write the bag: {exc}')
-            self.exit_status = 1
+            self.run_done.set_result(1)
 
     def _drain_until_stopped(self):
         next_flush = self._steady_s() + self.flush_period

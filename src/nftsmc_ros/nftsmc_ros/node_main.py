@@ -10,8 +10,12 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
-__all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'limit_discovery', 'raise_priority']
+__all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'spin_until_done', 'first_done',
+           'limit_discovery', 'raise_priority']
+
+SLICE = 0.1     # s: the longest a stop request (SIGINT, SIGTERM) waits to be seen
 
 
 EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
@@ -36,7 +40,40 @@ def spin(executor, context, keep_going=lambda: True):
     spin_once in a loop: EventsExecutor.spin() of the Jazzy wheels starves timers.
     """
     while context.ok() and keep_going():
-        executor.spin_once(timeout_sec=0.1)
+        executor.spin_once(timeout_sec=SLICE)
+
+
+def spin_until_done(executor, future, keep_going=lambda: True):
+    """``executor.spin_until_future_complete(future)`` until the context shuts down or
+    ``keep_going()`` is false, which is looked at every :data:`SLICE` seconds.
+
+    In slices, each with a timeout: the Jazzy EventsExecutor fires no timer in a spin
+    without one.  Each slice waits on a future of its own that ``future`` completes:
+    Jazzy's SingleThreadedExecutor.spin_once_until_future_complete adds a done callback
+    to the future it waits on for every callback it dispatches (ros2/rclpy#1371): on a
+    future that lives as long as the run they would pile up, thousands a second.
+    """
+    context = executor.context
+    while context.ok() and keep_going() and not future.done():
+        piece = Future()
+
+        def finish_piece(_, piece=piece):
+            piece.set_result(None)
+        future.add_done_callback(finish_piece)
+        executor.spin_until_future_complete(piece, timeout_sec=SLICE)
+        future.remove_done_callback(finish_piece)
+
+
+def first_done(futures):
+    """A Future done, with its result, as soon as the first of ``futures`` is done."""
+    first = Future()
+
+    def forward(future):
+        if not first.done():
+            first.set_result(future.result())
+    for future in futures:
+        future.add_done_callback(forward)
+    return first
 
 
 def limit_discovery():
@@ -65,11 +102,13 @@ def raise_priority(node, niceness):
 def run_node(node_class, args=None):
     """Create ``node_class()``, spin it until Ctrl-C, SIGTERM or its own end; clean up.
 
-    SIGINT/SIGTERM only set a flag that the spin loop checks every 0.1 s: nothing is
+    A node ends its own run by completing its ``run_done`` future with the exit status
+    (the plant after ``duration``, the recorder when it cannot write).  SIGINT/SIGTERM
+    only set a flag that the spin looks at every :data:`SLICE` seconds: nothing is
     raised inside a callback (the events executor turns an exception in a callback
-    into an abort, and an interrupt arriving mid-dispatch left a node hanging here).
-    A node that cannot start with its parameters prints one line and exits 2; a node
-    ends its own run by setting ``node.exit_status``.
+    into an abort) and no future is completed from a signal handler (it may run in the
+    middle of a callback that holds that future's lock).  A node that cannot start with
+    its parameters prints one line and exits 2.
     """
     return run_nodes([node_class], args)
 
@@ -77,9 +116,10 @@ def run_node(node_class, args=None):
 def run_nodes(node_classes, args=None):
     """:func:`run_node` for several nodes in one process on one executor (composed mode).
 
-    They stay separate nodes on the same topics; the run ends when any of them ends
-    its own (the plant, after ``duration``), and the process takes the highest priority
-    any of them asks for (niceness is per thread, and the executor's thread is shared).
+    They stay separate nodes on the same topics; the run ends with the first of their
+    ``run_done`` futures to be done, and its result, and the process takes the highest
+    priority any of them asks for (niceness is per thread, and the executor's thread is
+    shared).
     """
     limit_discovery()
     stop = threading.Event()
@@ -105,10 +145,9 @@ def run_nodes(node_classes, args=None):
         gc.collect()
         gc.freeze()
 
-        def ended():
-            return next((n.exit_status for n in nodes if n.exit_status is not None), None)
-        spin(executor, nodes[0].context, lambda: ended() is None and not stop.is_set())
-        status = ended() or 0
+        run_done = first_done([node.run_done for node in nodes])
+        spin_until_done(executor, run_done, lambda: not stop.is_set())
+        status = (run_done.result() if run_done.done() else None) or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:

@@ -1,5 +1,6 @@
 """Base of the observer and controller nodes: what both do with a stream of state samples."""
 from rclpy.node import Node
+from rclpy.task import Future
 
 from nftsmc_core.plants import load_plant
 
@@ -16,13 +17,13 @@ class SampledNode(Node):
 
     ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
     Controller) as ``self.core``; accepted parameter changes reach it, and the clock,
-    from the next sample on.  ``exit_status`` stays None: the node runs until stopped.
+    from the next sample on.  ``run_done`` is never completed: the node runs until stopped.
     """
 
     def __init__(self, kind, core_class, **node_options):
         super().__init__(kind, start_parameter_services=False, **node_options)
         self.parameter_service = SafeParameterService(self)
-        self.exit_status = None
+        self.run_done = Future()
         self.params = LiveParameters(self, kind)
         p = self.params.values
         self.qos = io.node_qos(p)
