@@ -11,6 +11,7 @@ from the next sample on, and the whole set is published on ``config``.
 """
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 
@@ -118,23 +119,32 @@ class LiveParameters:
 
 
 class SafeParameterService(ParameterService):
-    """rclpy's parameter services, but a malformed request is rejected, never fatal.
+    """rclpy's parameter services, but a set request is always answered, never fatal.
 
-    rclpy's own set callbacks let the exception of a parameter message with an unknown
-    type code escape into the executor, which ended the node (found by the parameter
-    fuzz test).  Each set request here is converted parameter by parameter first; one
-    that cannot be converted gets ``successful=False`` with the reason.  Nodes are
-    created with ``start_parameter_services=False`` and start this instead.
+    rclpy Jazzy's ``ParameterService._set_parameters_callback`` and
+    ``_set_parameters_atomically_callback`` convert the request with
+    ``Parameter.from_parameter_msg`` outside their ``try``: a value of an unknown type
+    code makes ``Parameter.Type(value=...)`` raise ValueError there, which escapes the
+    service callback into the executor and ends the node (tests/ros/test_parameters.py
+    shows it).  No public hook runs before that conversion: the callbacks of
+    ``Node.add_pre_set_parameters_callback``, ``add_on_set_parameters_callback`` and
+    ``add_post_set_parameters_callback`` are called from ``Node.set_parameters_atomically``
+    with parameters already converted.  So this adapter overrides those two service
+    callbacks: a parameter that cannot be converted gets ``successful=False`` with the
+    reason, an undeclared name is refused by name (the reason of rclpy's
+    ``ParameterNotDeclaredException`` there lists none), and any other exception of the
+    set becomes a refusal with its reason.  Nodes are created with
+    ``start_parameter_services=False`` and start this instead.
     """
 
     def _set_parameters_callback(self, request, response):
         node = self._get_node()
-        for message in request.parameters:
+        for message in request.parameters:        # each on its own, as rclpy's
             parameter, reason = _convert(message)
             if parameter is None:
                 response.results.append(SetParametersResult(successful=False, reason=reason))
                 continue
-            response.results.append(_guarded(node.set_parameters_atomically, [parameter]))
+            response.results.append(_set_atomically(node, [parameter]))
         return response
 
     def _set_parameters_atomically_callback(self, request, response):
@@ -146,7 +156,7 @@ class SafeParameterService(ParameterService):
                 response.result = SetParametersResult(successful=False, reason=reason)
                 return response
             parameters.append(parameter)
-        response.result = _guarded(node.set_parameters_atomically, parameters)
+        response.result = _set_atomically(node, parameters)
         return response
 
 
@@ -157,8 +167,11 @@ def _convert(message):
         return None, f'parameter {message.name!r}: malformed value ({exc})'
 
 
-def _guarded(set_atomically, parameters):
+def _set_atomically(node, parameters):
     try:
-        return set_atomically(parameters)
+        return node.set_parameters_atomically(parameters)
+    except ParameterNotDeclaredException:
+        names = ', '.join(repr(p.name) for p in parameters if not node.has_parameter(p.name))
+        return SetParametersResult(successful=False, reason=f'undeclared parameter(s): {names}')
     except Exception as exc:     # a remote request must not end the node: say why instead
         return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')
