@@ -1,0 +1,158 @@
+"""One candidate's score: its gains on a vectorised Monte-Carlo batch of closed loops.
+
+The objectives, each over the batch of N runs:
+
+* ``settle`` — the 95th percentile of the settle time (‖x‖ < 1e-2 and staying there,
+  :func:`nftsmc_core.metrics.settle_time`); a run that never settles counts as the
+  whole duration;
+* ``peak_u`` — the largest |u| of any run;
+* ``chattering`` — the 95th percentile of ∫|u̇| dt = Σ|u_k − u_(k−1)|, the total
+  variation of u (the chattering index of metrics.json).
+
+The constraints: every run converges (settles within the duration) and in every run
+|u| <= u_max without the controller clipping its demand.  A candidate that breaks one
+is infeasible; its ``violation`` (0 exactly when feasible) says how far it is: the
+share of runs that do not converge, the share that hit the limit, and the relative
+excess of the peak |u| over u_max, added up.
+
+:func:`evaluate` takes and returns plain data, so it runs in this process or on a Dask
+worker alike.
+"""
+from dataclasses import dataclass, field
+import json
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from nftsmc_core.metrics import settle_time
+from nftsmc_core.params import validate
+from nftsmc_core.sim import simulate
+
+from .uncertainty import UncertaintySet, draw_batch, perturbed_plant, plant_factory
+
+__all__ = ['OBJECTIVES', 'Problem', 'evaluate', 'penalised', 'PENALTY']
+
+#: name -> (label, unit) of the objectives; all are minimised.
+OBJECTIVES = {
+    'settle': ('settle time p95', 's'),
+    'peak_u': ('peak |u|', ''),
+    'chattering': ('∫|u̇| dt p95', ''),
+}
+#: What an infeasible candidate is charged on top of its values with one objective: it
+#: ranks after every feasible one, the nearer to feasible the better.
+PENALTY = 1e6
+_RECORD = ('x1', 'x2', 'x3', 'u', 'saturated')
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything a worker needs to score a candidate: plain data, picklable.
+
+    ``params``: the complete validated parameter set the gains are put into (a dict);
+    ``seed``: the batch's seed (an int or a list of ints); ``u_max``: the constraint's
+    actuator limit.
+    """
+
+    model: str
+    params: dict
+    uncertainty: UncertaintySet = UncertaintySet()
+    runs: int = 64
+    seed: object = 0
+    duration: float = 8.0
+    u_max: float = 100.0
+    objectives: tuple = ('settle',)
+    key: str = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        key = json.dumps([self.model, dict(self.params), self.uncertainty.describe(), self.runs,
+                          self.seed, self.duration, self.u_max], sort_keys=True, default=list)
+        object.__setattr__(self, 'key', key)
+
+    def with_batch(self, runs, seed):
+        """The same problem on another batch (the fresh cases of the report)."""
+        return Problem(self.model, self.params, self.uncertainty, runs, seed, self.duration,
+                       self.u_max, self.objectives)
+
+
+_CACHE = {}       # problem key -> (plant, batch): drawn once per process
+
+
+def _plant_and_batch(problem):
+    if problem.key not in _CACHE:
+        factory, _ = plant_factory(problem.model)
+        x0 = factory(0.0).x0
+        batch = draw_batch(problem.uncertainty, problem.runs, problem.seed, x0)
+        _CACHE.clear()              # one problem at a time per worker: keep memory flat
+        _CACHE[problem.key] = (perturbed_plant(factory, batch), batch)
+    return _CACHE[problem.key]
+
+
+def evaluate(problem, gains, detail=False):
+    """Score ``gains`` ({name: value}) on ``problem``'s batch; returns a dict of plain values:
+    ``values`` {objective: value}, ``feasible``, ``violation``, the batch statistics,
+    ``seconds`` and ``worker`` (the Dask worker's address, or 'local'); ``detail``: also
+    ``settle_runs``, each run's settle time (None: not settled)."""
+    started = time.perf_counter()
+    plant, batch = _plant_and_batch(problem)
+    params = validate({**problem.params, **gains})
+    with np.errstate(all='ignore'), warnings.catch_warnings():
+        # a candidate that makes the loop diverge is an expected outcome, not a fault
+        warnings.simplefilter('ignore', RuntimeWarning)
+        trace = simulate(plant, params, duration=problem.duration, x0=batch.x0, record=_RECORD)
+        result = batch_statistics(trace, problem.duration, problem.u_max, detail)
+    result['values'] = {name: result[name] for name in problem.objectives}
+    result['seconds'] = time.perf_counter() - started
+    result['worker'] = _worker_address()
+    return result
+
+
+def batch_statistics(trace, duration, u_max, detail=False):
+    """The objectives, constraints and a few more figures of a batch trace."""
+    x = trace.x                                    # (n, 3, N)
+    norm = np.sqrt(np.sum(x * x, axis=1))
+    settle = np.atleast_1d(settle_time(trace.t, norm))
+    converged = np.isfinite(settle)
+    settle_or_all = np.where(converged, settle, duration)
+    u = trace['u']
+    finite_u = np.isfinite(u).all(axis=0)
+    peak = np.where(finite_u, np.max(np.abs(np.nan_to_num(u, nan=np.inf)), axis=0), np.inf)
+    variation = np.where(finite_u, np.sum(np.abs(np.diff(u, axis=0)), axis=0), np.inf)
+    clipped = np.asarray(np.nansum(trace['saturated'], axis=0)) > 0
+    over = clipped | (peak > u_max)
+    peak_u = float(np.max(peak))
+    excess = max(0.0, peak_u / u_max - 1.0) if np.isfinite(peak_u) else 1.0
+    violation = float(np.mean(~converged) + np.mean(over) + excess)
+    result = {
+        'settle': float(np.percentile(settle_or_all, 95)),
+        'peak_u': peak_u if np.isfinite(peak_u) else 1e300,
+        'chattering': float(np.percentile(np.nan_to_num(variation, posinf=1e300), 95)),
+        'settle_p50': float(np.percentile(settle_or_all, 50)),
+        'settle_max': float(np.max(settle_or_all)),
+        'converged': float(np.mean(converged)),
+        'over_limit': float(np.mean(over)),
+        'feasible': bool(violation == 0.0),
+        'violation': violation,
+        'runs': int(settle.size),
+    }
+    if detail:
+        result['settle_runs'] = [float(v) if np.isfinite(v) else None for v in settle]
+    return result
+
+
+def penalised(result, objective):
+    """The value an optimiser with one objective sees: the objective, plus
+    :data:`PENALTY` × (1 + violation) if the candidate is infeasible."""
+    value = result['values'][objective]
+    return value if result['feasible'] else value + PENALTY * (1.0 + result['violation'])
+
+
+def _worker_address():
+    if 'distributed' not in sys.modules:        # not on a Dask worker: nothing to import
+        return 'local'
+    from distributed import get_worker
+    try:
+        return get_worker().address
+    except ValueError:                          # distributed is loaded, but this is no worker
+        return 'local'
