@@ -9,13 +9,15 @@
 FROM ros:jazzy-ros-base
 
 # The Python dependencies of package.xml, as Ubuntu packages (what rosdep would install),
-# and the recorder's PyPI-only ones (no rosdep keys), pinned as in requirements.txt.
+# and the recorder's and the tuner's PyPI-only ones (no rosdep keys), pinned as in
+# requirements.txt.
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
        python3-numpy python3-matplotlib python3-yaml python3-pip \
     && rm -rf /var/lib/apt/lists/* \
     && pip3 install --no-cache-dir --break-system-packages \
-       rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0
+       rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0 \
+       optuna==5.0.0 cmaes==0.13.1 dask==2026.8.0 distributed==2026.8.0
 
 WORKDIR /ws
 COPY src/ src/

@@ -87,7 +87,8 @@ def test_pypi_only_dependencies_are_pinned_alike_in_requirements_and_dockerfile(
     pins = dict(line.split('==') for line in (ROOT / 'requirements.txt').read_text().split()
                 if '==' in line and not line.startswith('#'))
     dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
-    for name in ('rosbags', 'mcap', 'mcap-ros2-support'):
+    for name in ('rosbags', 'mcap', 'mcap-ros2-support', 'optuna', 'cmaes', 'dask',
+                 'distributed'):
         assert f'{name}=={pins[name]}' in dockerfile, name
 
 
