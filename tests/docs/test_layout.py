@@ -10,7 +10,7 @@ SRC = ROOT / 'src'
 # (the analysis) and rosbags (the bag module), so that ``nftsmc simulate`` starts no ROS
 DEFERRED = ('rclpy', 'nftsmc_ros', 'nftsmc_analysis.recording', 'nftsmc_analysis.report',
             'nftsmc_analysis.laws', 'nftsmc_recorder.bag', 'nftsmc_bringup.api.monitor',
-            'nftsmc_bringup.api.parameters')
+            'nftsmc_bringup.api.parameters', 'nftsmc_tuning', 'optuna', 'distributed', 'dask')
 
 
 def modules():
@@ -115,4 +115,5 @@ def test_function_local_imports_only_defer_heavy_modules():
 def test_benchmarks_live_outside_the_packages():
     assert not [path for path in SRC.rglob('*.py') if 'bench' in path.stem]
     assert sorted(p.stem for p in (ROOT / 'benchmarks').glob('*.py')) == [
-        '__init__', 'alloc', 'common', 'loop', 'loss', 'pingpong', 'record', 'sim', 'soak']
+        '__init__', 'alloc', 'common', 'loop', 'loss', 'pingpong', 'record', 'sim', 'soak',
+        'tune']

@@ -20,11 +20,12 @@ from nftsmc_analysis import RecordingError
 
 from .api import CliError
 from .api.arguments import Parser
-from .verb import analyze, compare, compare_laws, param, params, record, reindex, run, simulate
+from .verb import (analyze, compare, compare_laws, param, params, record, reindex, run, simulate,
+                   tune)
 
 __all__ = ['main', 'build_parser', 'VERBS']
 
-VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, params, param)
+VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, params, param, tune)
 
 
 def build_parser():
