@@ -1,0 +1,35 @@
+"""Candidates evaluated on a Dask LocalCluster: both workers run trials, and the study is
+the one this process would have run alone (the result depends on the seed, not on the
+workers)."""
+import functools
+
+from nftsmc_tuning.executors import DaskExecutor, InlineExecutor
+from nftsmc_tuning.objective import evaluate
+from nftsmc_tuning.space import SearchSpace
+from nftsmc_tuning.study import open_study, run_study
+
+SPACE = SearchSpace.build(('kappa', 'gamma', 'lambda'))
+START = {'kappa': 1.0, 'gamma': 3.0, 'lambda': 10.0}
+
+
+def tune(executor, problem, trials=4, population=4):
+    study, _ = open_study(None, {}, ('settle',), 0, population, START)
+    lines = []
+    run_study(study, SPACE, functools.partial(evaluate, problem), trials, executor,
+              population, ('settle',), progress=lines.append)
+    return study, lines
+
+
+def test_a_local_cluster_runs_trials_on_both_its_workers(tiny_problem):
+    executor = DaskExecutor.local(n_workers=2)
+    try:
+        workers = executor.workers
+        study, lines = tune(executor, tiny_problem)
+    finally:
+        executor.close()
+    assert len(workers) == 2
+    assert {t.user_attrs['worker'] for t in study.trials} == set(workers)
+    assert len(lines) == 4 and lines[-1].startswith('trial 4/4')
+    alone, _ = tune(InlineExecutor(), tiny_problem)
+    assert [(t.params, t.values) for t in study.trials] == \
+        [(t.params, t.values) for t in alone.trials]

@@ -1,0 +1,40 @@
+"""One candidate scored on a Monte-Carlo batch of the real simulator (tiny: 8 runs)."""
+import pytest
+
+from nftsmc_core.params import for_example
+from nftsmc_tuning.objective import PENALTY, Problem, evaluate, penalised
+
+PAPER = {name: for_example(1)[name] for name in ('kappa', 'gamma', 'lambda', 'mu', 'eta')}
+
+
+def test_the_papers_gains_settle_every_run_of_the_batch(tiny_problem):
+    result = evaluate(tiny_problem, PAPER, detail=True)
+    assert result['feasible'] and result['violation'] == 0.0
+    assert result['converged'] == 1.0 and result['runs'] == 8
+    assert 0.0 < result['settle_p50'] <= result['settle'] <= result['settle_max'] < 6.0
+    assert len(result['settle_runs']) == 8 and None not in result['settle_runs']
+    assert 0.0 < result['peak_u'] < 100.0 and result['chattering'] > 0.0
+    assert result['worker'] == 'local'
+    assert penalised(result, 'settle') == result['settle']
+
+
+def test_every_candidate_is_scored_on_the_same_runs(tiny_problem):
+    assert evaluate(tiny_problem, PAPER)['values'] == evaluate(tiny_problem, PAPER)['values']
+    other = tiny_problem.with_batch(8, [0, 1])
+    assert evaluate(other, PAPER)['values'] != evaluate(tiny_problem, PAPER)['values']
+
+
+def test_a_command_beyond_u_max_makes_the_candidate_infeasible(tiny_problem):
+    strict = Problem(tiny_problem.model, tiny_problem.params, tiny_problem.uncertainty,
+                     tiny_problem.runs, tiny_problem.seed, tiny_problem.duration, u_max=2.0)
+    result = evaluate(strict, PAPER)
+    assert not result['feasible'] and result['over_limit'] == 1.0
+    assert result['violation'] > 1.0
+    assert penalised(result, 'settle') > PENALTY
+
+
+def test_gains_too_slow_to_settle_are_infeasible(tiny_problem):
+    result = evaluate(tiny_problem, {**PAPER, 'kappa': 0.1, 'gamma': 0.1, 'lambda': 1.0,
+                                     'mu': 0.1})
+    assert result['converged'] < 1.0 and not result['feasible']
+    assert result['settle'] == pytest.approx(6.0)    # an unsettled run counts as the whole run
