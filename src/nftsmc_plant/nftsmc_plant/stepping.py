@@ -1,8 +1,8 @@
 """How the plant node steps its model: on its timer (realtime) or on each command (lockstep).
 
 :class:`~nftsmc_plant.plant_node.PlantNode` makes one of these in its constructor, from
-``mode``; each creates the subscriptions and the timer it needs and moves the node's
-x, t and u through :meth:`PlantNode.integrate` (docs/theory.md §5).
+``mode``; each creates the subscriptions and the timer it needs, sets the u the node
+holds and moves its x and t with :meth:`PlantNode.integrate` (docs/theory.md §5).
 """
 import json
 import math
