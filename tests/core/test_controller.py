@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 from nftsmc_core import params as schema
 from nftsmc_core.controller import (Controller, ftsmc_udot, nftsmc_udot, pole_placement_gains,
                                     pole_placement_u, smc_u, state_surface)
-from nftsmc_core.plants import Plant, example1, example2
+from nftsmc_core.plants import example1, example2
 
 PROPERTY = settings(max_examples=150, deadline=None)
 TS = 1e-3

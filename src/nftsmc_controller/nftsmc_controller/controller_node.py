@@ -35,18 +35,9 @@ from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
 RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
 
-def _controller(plant, values):
-    """The law on the node's parameters: only its own reach it."""
-    return Controller(plant, schema.controller_params(values))
-
-
 class ControllerNode(SampledNode):
     def __init__(self, **node_options):
-        super().__init__('controller', _controller, **node_options)
-        # SampledNode's callback hands the core the node's whole mapping; this one, run
-        # after it, leaves the law only its own parameters
-        self.params.on_change(
-            lambda values: setattr(self.core, 'params', schema.controller_params(values)))
+        super().__init__('controller', Controller, **node_options)
         self.state = None            # (stamp, x) of the newest state not yet used
         self.estimates = {}          # stamp -> Estimate, only stamps >= the last answered
         self.last_output = None      # (stamp, controller_state, command) for re-sent samples

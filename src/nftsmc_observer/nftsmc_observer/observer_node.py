@@ -11,7 +11,6 @@ controller that publishes only ``command``) it takes the latest ``command``.
 """
 import math
 
-from nftsmc_core import params as schema
 from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
@@ -25,18 +24,9 @@ _KEEP = 1000   # commands kept by stamp until their state is processed (1 s at 1
 AHEAD = 100
 
 
-def _observer(plant, values):
-    """The observer on the node's parameters: only its own reach it."""
-    return TSMObserver(plant, schema.observer_params(values))
-
-
 class ObserverNode(SampledNode):
     def __init__(self, **node_options):
-        super().__init__('observer', _observer, **node_options)
-        # SampledNode's callback hands the core the node's whole mapping; this one, run
-        # after it, leaves the observer only its own parameters
-        self.params.on_change(
-            lambda values: setattr(self.core, 'params', schema.observer_params(values)))
+        super().__init__('observer', TSMObserver, **node_options)
         self.commands = {}          # stamp -> u_k from controller_state
         self.latest_u = 0.0
         self.waiting = None         # lockstep: (stamp, x) until the previous command is known

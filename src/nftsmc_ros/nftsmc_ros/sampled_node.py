@@ -2,6 +2,7 @@
 from rclpy.node import Node
 from rclpy.task import Future
 
+from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
 from . import interface as io
@@ -16,12 +17,14 @@ class SampledNode(Node):
     """Schema parameters, loop QoS, nominal model, sample clock, injected loss and the core.
 
     ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
-    Controller) as ``self.core``; accepted parameter changes reach it, and the clock,
-    from the next sample on.  ``run_done`` is never completed: the node runs until stopped.
+    Controller, the node ``kind`` of the same name) as ``self.core`` on its own parameters
+    (nftsmc_core.params.component_params), not the node's transport and fault-injection
+    ones; accepted parameter changes reach it, and the clock, from the next sample on.  ``run_done`` is never completed: the node runs until stopped.
     """
 
     def __init__(self, kind, core_class, **node_options):
         super().__init__(kind, start_parameter_services=False, **node_options)
+        self.kind = kind          # 'observer' or 'controller', whatever the node is renamed
         self.parameter_service = SafeParameterService(self)
         self.run_done = Future()
         self.params = LiveParameters(self, kind)
@@ -29,7 +32,7 @@ class SampledNode(Node):
         self.qos = io.node_qos(p)
         self.publisher_qos = io.node_qos(p, publisher=True)
         self.loss = InjectedLoss.following(self.params)
-        self.core = core_class(load_plant(p['model']), p)
+        self.core = core_class(load_plant(p['model']), component_params(kind, p))
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
@@ -74,7 +77,7 @@ class SampledNode(Node):
         self.clock.reset(floor_ns)
 
     def _apply_parameters(self, values):
-        self.core.params = values
+        self.core.params = component_params(self.kind, values)
         self.clock.max_interval = values['max_interval']
         self.clock.restart_after = values['restart_after']
         self.clock.max_age = values.get('max_state_age', 0.0)   # the controller's only
