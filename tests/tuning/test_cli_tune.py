@@ -141,7 +141,7 @@ class FakeTool:
 
     requests, reject = [], set()
 
-    def __init__(self, remote, timeout):
+    def __init__(self, remote, timeout, context=None):
         self.remote = remote if remote.startswith('/') else '/' + remote
 
     def set(self, values):
@@ -179,3 +179,51 @@ def test_apply_stops_at_a_rejected_request_with_exit_1(fake_tool, capsys):
     assert tune_verb._apply('controller', 'obs', GAINS) == 1
     assert len(fake_tool.requests) == 1
     assert 'rejected' in capsys.readouterr().err
+
+
+def test_apply_sets_the_gains_on_running_controller_and_observer_nodes():
+    """Through the real parameter services of the nodes, in this process (own context,
+    discovery off, a domain of its own), spun by a background executor."""
+    import os
+    import threading
+
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+
+    from integration.harness import new_domain
+    from nftsmc_controller.controller_node import ControllerNode
+    from nftsmc_observer.observer_node import ObserverNode
+
+    context = rclpy.Context()
+    before = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
+    try:
+        rclpy.init(context=context, domain_id=new_domain())
+    finally:
+        if before is None:
+            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = before
+    nodes = [ControllerNode(context=context), ObserverNode(context=context)]
+    executor = MultiThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        assert tune_verb._apply('controller', None, GAINS, context=context) == 0
+        controller, observer = (node.params.values for node in nodes)
+        assert {k: controller[k] for k in ('kappa', 'lambda', 'eta')} == \
+            {'kappa': 1.5, 'lambda': 9.0, 'eta': 0.7}
+        assert {k: observer[k] for k in ('k', 'beta', 'epsilon')} == \
+            {'k': 3.0, 'beta': 1.2, 'epsilon': 0.8}
+        # an inadmissible value is refused by the node, and nothing of that request is set
+        assert tune_verb._apply('controller', None, {'kappa': 2.5, 'eta': 1.2},
+                                context=context) == 1
+        assert nodes[0].params.values['kappa'] == 1.5
+    finally:
+        executor.shutdown()
+        spinner.join(timeout=5.0)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)

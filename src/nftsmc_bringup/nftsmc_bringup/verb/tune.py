@@ -257,8 +257,9 @@ def _observer_beside(node):
     return f'{namespace}/observer' if namespace or node.startswith('/') else 'observer'
 
 
-def _apply(controller, observer, tuned):
-    """One atomic request to the controller, then one to the observer; 0 if both took."""
+def _apply(controller, observer, tuned, context=None):
+    """One atomic request to the controller, then one to the observer; 0 if both took.
+    ``context``: an rclpy context to use (default: one of its own)."""
     from ..api.parameters import ParameterTool     # rclpy: only for --apply
     requests = [(controller, {n: v for n, v in tuned.items()
                               if _COMPONENT[n] == 'controller'}),
@@ -268,7 +269,7 @@ def _apply(controller, observer, tuned):
         if not values:
             continue
         try:
-            tool = ParameterTool(node, TIMEOUT)
+            tool = ParameterTool(node, TIMEOUT, context=context)
         except ConnectionError as exc:
             print(f'nftsmc: {exc}', file=sys.stderr)
             return 1
