@@ -66,29 +66,18 @@ def loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, over
     loop = LoopProcesses(env, work, params, composed, prefix=f'{name}_')
     if recorder:
         loop.start('recorder', '-p', f'output:={os.path.join(work, name + "_bag")}')
-    plant = loop.start_loop()
+    loop.start_loop()
     plant_name = 'loop' if composed else 'plant'    # the process the plant runs in
-    processes = dict(loop.started)
     baseline = {}
     deadline = time.monotonic() + duration * (1 if mode == 'realtime' else 20) + 60
-    ended = None                           # (status, rusage) of the plant, reaped here
-    while ended is None and time.monotonic() < deadline:
+    while plant_name not in loop.ended() and time.monotonic() < deadline:
         if not baseline and 'run starts' in loop.log(plant_name):
             baseline = loop.cpu_seconds()
-        pid, status, usage = os.wait4(plant.pid, os.WNOHANG)
-        if pid:
-            ended = (status, usage)
-        elif on_poll is not None:
-            on_poll(processes)
+        if on_poll is not None:
+            on_poll(dict(loop.started))
         time.sleep(0.01)
-    now = loop.cpu_seconds()
-    cpu = {n: now.get(n, 0.0) - baseline.get(n, 0.0) for n in processes if n != plant_name}
-    if ended is None:
-        plant.kill()
-        plant.wait()
-    else:
-        plant.returncode = os.waitstatus_to_exitcode(ended[0])
-        cpu[plant_name] = ended[1].ru_utime + ended[1].ru_stime - baseline.get(plant_name, 0.0)
+    cpu = {n: (seconds or 0.0) - (baseline.get(n) or 0.0)
+           for n, seconds in loop.cpu_seconds().items()}
     loop.stop()
     text = loop.log(plant_name)
     found = re.search(r'timing at the plant: (\{.*\})', text)

@@ -37,6 +37,7 @@ class LoopProcesses:
         self.prefix = prefix
         self.started = []        # (name, process), in start order; a restart adds a row
         self._logs = []
+        self._cpu_at_end = {}    # pid -> CPU seconds of a process this object reaped
 
     @property
     def processes(self):
@@ -88,13 +89,31 @@ class LoopProcesses:
         return self.start('loop' if self.composed else 'plant', *node_args, *plant_args)
 
     def ended(self):
-        """Names of the processes that have ended."""
-        return [name for name, process in self.started if process.poll() is not None]
+        """Names of the processes that have ended (reaped here, keeping their CPU time)."""
+        return [name for name, process in self.started if self._poll(process) is not None]
+
+    def _poll(self, process):
+        if process.returncode is None:
+            try:
+                pid, status, usage = os.wait4(process.pid, os.WNOHANG)
+            except ChildProcessError:          # reaped by Popen already
+                return process.poll()
+            if pid:
+                process.returncode = os.waitstatus_to_exitcode(status)
+                self._cpu_at_end[pid] = usage.ru_utime + usage.ru_stime
+        return process.returncode
 
     def cpu_seconds(self):
-        """{name: CPU seconds so far} of the live processes (the newest of each name)."""
-        return {name: cpu_seconds(self.process(name).pid)
-                for name in dict(self.started) if self.process(name).poll() is None}
+        """{name: CPU seconds so far} of the newest process of each name: read off /proc
+        while it runs, its total once this object reaped it (None if unknown)."""
+        found = {}
+        for name in dict(self.started):
+            process = self.process(name)
+            if self._poll(process) is None:
+                found[name] = cpu_seconds(process.pid)
+            else:
+                found[name] = self._cpu_at_end.get(process.pid)
+        return found
 
     def stop(self, timeout=None):
         """Stop the loop nodes, then the recorder; returns {name: exit code} (newest of each

@@ -105,9 +105,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
         for number in previous:                # a second Ctrl-C must not cut the clean-up
             signal.signal(number, signal.SIG_IGN)
         # CPU from the plant's start on (the plant's own start-up included)
-        now = loop.cpu_seconds()
-        cpu = {name: (None if name not in now else now[name] - (baseline.get(name) or 0.0))
-               for name, _ in loop.started}
+        cpu = {name: None if seconds is None else seconds - (baseline.get(name) or 0.0)
+               for name, seconds in loop.cpu_seconds().items()}
         status = loop.stop()
         spinner.stop()
         monitor.destroy_node()
