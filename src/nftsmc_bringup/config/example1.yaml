@@ -59,6 +59,10 @@ controller:
 plant:
   ros__parameters:
     model: example1
+    x0:
+    - -1.0
+    - 1.5
+    - 1.0
     rate_hz: 1000.0
     command_source: stamped
     command_max_age: 50.0

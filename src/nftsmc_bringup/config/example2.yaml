@@ -60,6 +60,10 @@ controller:
 plant:
   ros__parameters:
     model: example2
+    x0:
+    - 0.5
+    - 1.0
+    - 1.0
     rate_hz: 1000.0
     command_source: stamped
     command_max_age: 50.0

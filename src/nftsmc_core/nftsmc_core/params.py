@@ -173,6 +173,10 @@ SCHEMA = (
     ParamSpec('model', 'example1', "plant model (nominal f, b for observer and controller): "
               "example1, example2 or 'module:attribute'", '', 'Eqs. 33-35', ALL_NODES,
               read_only=True),
+    ParamSpec('x0', (-1.0, 1.5, 1.0), 'initial state (x1, x2, x3) of the simulated plant '
+              "(the examples': the paper's); a change while the plant runs starts a new run "
+              'from it: the state, model time and held u start again, observer and controller '
+              're-initialise', 'x(0)', 'Eqs. 33-35', PLANT, low=-1e6, high=1e6, length=3),
     ParamSpec('rate_hz', 1000.0, 'sample rate of the loop (observer, controller: nominal dt of '
               'the first sample)', '1/Ts', 'theory §5', ALL_NODES, low=0.0, low_open=True,
               high=100000.0, read_only=True),
@@ -250,12 +254,15 @@ SCHEMA = (
 
 _BY_NAME = {spec.name: spec for spec in SCHEMA}
 
-# The paper's Section 4 values.  Example 2 does not give γ; we use γ = 3 (as in Example 1).
+# The paper's Section 4 values, with each example's initial state.  Example 2 does not give
+# γ; we use γ = 3 (as in Example 1).
 EXAMPLE_PARAMS = MappingProxyType({
     1: MappingProxyType({'k': 2.0, 'beta': 1.0, 'kappa': 1.0, 'lambda': 10.0, 'mu': 2.0,
-                         'gamma': 3.0, 'epsilon': 1.0, 'p0': 3, 'q0': 5, 'eta': 0.6}),
+                         'gamma': 3.0, 'epsilon': 1.0, 'p0': 3, 'q0': 5, 'eta': 0.6,
+                         'x0': (-1.0, 1.5, 1.0)}),
     2: MappingProxyType({'k': 2.0, 'beta': 1.5, 'kappa': 2.0, 'lambda': 8.0, 'mu': 2.0,
-                         'gamma': 3.0, 'epsilon': 1.0, 'p0': 3, 'q0': 5, 'eta': 0.6}),
+                         'gamma': 3.0, 'epsilon': 1.0, 'p0': 3, 'q0': 5, 'eta': 0.6,
+                         'x0': (0.5, 1.0, 1.0)}),
 })
 
 

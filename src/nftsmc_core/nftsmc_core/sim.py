@@ -151,8 +151,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
     The sample rate and the RK4 substeps are ``params['rate_hz']`` and
-    ``params['substeps']``.  ``x0`` defaults to the plant's; give an array of
-    shape (3, N) for a batch of N runs.  ``record`` selects the signals kept
+    ``params['substeps']``.  ``x0`` defaults to ``params['x0']`` (as the plant node
+    starts), else the plant's; give an array of shape (3, N) for a batch of N runs.  ``record`` selects the signals kept
     (all by default); samples are k = 0 .. n with t_n = duration, so the trace
     ends at x(T).  ``integrator(plant, t, x, u, period, substeps) -> x`` moves
     the plant over one sample with u held (default :func:`rk4_zoh`).
@@ -165,7 +165,9 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     rate_hz, substeps = params['rate_hz'], params['substeps']
     period = 1.0 / rate_hz
     n = int(round(duration * rate_hz))
-    x = tuple(np.asarray(v, dtype=float) for v in (plant.x0 if x0 is None else x0))
+    if x0 is None:
+        x0 = params.get('x0', plant.x0)
+    x = tuple(np.asarray(v, dtype=float) for v in x0)
     if np.ndim(x[0]) == 0:
         x = tuple(float(v) for v in x)      # one run: floats, the math fast path
     observer = TSMObserver(plant, observer_params(params))

@@ -7,7 +7,8 @@ lockstep, ``/clock``.
 How it steps is :mod:`nftsmc_plant.stepping`'s, chosen once from ``mode``: in realtime
 on its timer, u applied the moment a command arrives and held, with a watchdog that
 applies ``safe_command`` when commands stop; in lockstep on the command of each sample.
-A run of ``duration`` ends by completing :attr:`PlantNode.run_done` (see node_main).
+A run of ``duration`` ends by completing :attr:`PlantNode.run_done` (see node_main).  A
+change of ``x0`` while it runs starts a new run from it (:meth:`PlantNode.new_run`).
 """
 import uuid
 
@@ -41,10 +42,11 @@ class PlantNode(Node):
         self.model = load_plant(p['model'])
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz
-        self.x = tuple(float(v) for v in self.model.x0)
+        self.x = tuple(p['x0'])
         self.u = 0.0
         self.t = 0.0               # model time of self.x
         self.run_id = uuid.uuid4().hex[:12]
+        self.params.on_change(self._on_parameters)
         publisher_qos = io.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
@@ -58,6 +60,25 @@ class PlantNode(Node):
         self.publish_status('running', reason='started')
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
+
+    def _on_parameters(self, values):
+        if tuple(values['x0']) != self._x0:
+            self.new_run()
+
+    @property
+    def _x0(self):
+        return self.stepping.x0
+
+    def new_run(self):
+        """Start a new run from ``x0`` (it was changed): state, model time and held u start
+        again under a new run id; the stepping says so, as at a run's start, so observer and
+        controller re-initialise.  A user retries a gain on the same transient this way."""
+        self.x = tuple(self.params.values['x0'])
+        self.u = 0.0
+        self.t = 0.0
+        self.run_id = uuid.uuid4().hex[:12]
+        self.get_logger().info(f'x0 = {list(self.x)}: new run {self.run_id}')
+        self.stepping.restart()
 
     @property
     def refused(self):

@@ -7,6 +7,7 @@ import re
 import yaml
 
 from nftsmc_core import params as schema
+from nftsmc_core.plants import load_plant
 
 from . import CliError
 
@@ -69,7 +70,7 @@ def resolve_params(example=None, plant=None, params_file=None, law=None, rate=No
     """Build the validated parameter set of a run; later sources win.
 
     Order: schema defaults, the paper's values of ``example``, ``params_file``,
-    ``law``/``rate``, then ``NAME=VALUE`` overrides.
+    ``law``/``rate``, then ``NAME=VALUE`` overrides; ``x0``, unless given, is the model's own.
     """
     values = schema.defaults()
     if example is not None:
@@ -82,6 +83,8 @@ def resolve_params(example=None, plant=None, params_file=None, law=None, rate=No
     if rate is not None:
         updates['rate_hz'] = rate
     updates.update(parse_override(text) for text in overrides)
+    if 'x0' not in updates:
+        values['x0'] = _own_x0(values['model'], values['x0'])
     for name, value in updates.items():
         try:
             values[name] = schema.coerce(name, value)
@@ -93,6 +96,15 @@ def resolve_params(example=None, plant=None, params_file=None, law=None, rate=No
         return schema.validate(values)
     except ValueError as exc:
         raise CliError(str(exc)) from None
+
+
+def _own_x0(model, fallback):
+    """The model's own initial state (a user plant's ``x0``), unless it cannot be loaded:
+    then ``fallback``, and the verb that loads it says why."""
+    try:
+        return tuple(float(v) for v in load_plant(model).x0)
+    except ValueError:
+        return fallback
 
 
 def write_node_params(values, path, header=''):
