@@ -3,6 +3,8 @@ the one this process would have run alone (the result depends on the seed, not o
 workers)."""
 import functools
 
+import pytest
+
 from nftsmc_tuning.executors import DaskExecutor, InlineExecutor
 from nftsmc_tuning.objective import evaluate
 from nftsmc_tuning.space import SearchSpace
@@ -33,3 +35,24 @@ def test_a_local_cluster_runs_trials_on_both_its_workers(tiny_problem):
     alone, _ = tune(InlineExecutor(), tiny_problem)
     assert [(t.params, t.values) for t in study.trials] == \
         [(t.params, t.values) for t in alone.trials]
+
+
+@pytest.mark.filterwarnings('ignore:Port .* is already in use')
+def test_tune_runs_on_a_cluster_that_already_runs_given_by_its_address(tmp_path):
+    import json
+
+    from distributed import Client, LocalCluster
+
+    from nftsmc_bringup import cli
+
+    from .conftest import TINY
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        client.wait_for_workers(2)           # as a cluster that already runs: workers are up
+        status = cli.main(['tune', '--scheduler', cluster.scheduler_address, '--trials', '4',
+                           '--population', '4', '--out', str(tmp_path), *TINY])
+        workers = set(cluster.scheduler_info['workers'])
+    assert status == 0
+    summary = json.loads((tmp_path / 'tuning.json').read_text())
+    assert summary['executor'] == f'Dask scheduler {cluster.scheduler_address}'
+    assert set(summary['workers_used']) == workers

@@ -6,6 +6,7 @@ processes of this machine, one thread each: the simulator is numpy on one core) 
 a cluster that already runs (``dask scheduler`` / ``dask worker``), by its address.
 """
 import logging
+import warnings
 
 __all__ = ['InlineExecutor', 'DaskExecutor']
 
@@ -40,10 +41,15 @@ class DaskExecutor:
     def local(cls, n_workers=2):
         """A LocalCluster of ``n_workers`` processes on this machine (loopback only)."""
         from distributed import Client, LocalCluster
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               host='127.0.0.1', dashboard_address=None,
-                               silence_logs=logging.ERROR)
-        return cls(Client(cluster), cluster,
+        with warnings.catch_warnings():
+            # its status server takes another port when 8787 is taken (another cluster)
+            warnings.filterwarnings('ignore', 'Port .* is already in use', UserWarning)
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                   host='127.0.0.1', dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+        client = Client(cluster)
+        client.wait_for_workers(n_workers)      # every worker takes part from the first trial
+        return cls(client, cluster,
                    f'Dask LocalCluster, {n_workers} worker processes ({cluster.scheduler_address})')
 
     @classmethod
