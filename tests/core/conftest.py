@@ -1,4 +1,4 @@
-"""Shared closed-loop runs for the core tests.
+"""Shared closed-loop runs for the core tests, and a mapping that logs what is read.
 
 The 10 s closed-loop simulations are the expensive part of the suite, so each
 configuration is simulated once per session and shared by every test that
@@ -30,3 +30,23 @@ def closed_loop_run():
         return cache[key]
 
     return get
+
+
+class _ReadLog(dict):
+    """A parameter mapping that records the names read from it."""
+
+    def __init__(self, values, read):
+        super().__init__(values)
+        self.read = read
+
+    def __getitem__(self, name):
+        self.read.add(name)
+        return super().__getitem__(name)
+
+
+@pytest.fixture
+def names_read():
+    """``(read, logged)``: ``logged(mapping)`` is a copy of the mapping that adds every
+    name looked up in it to the set ``read``."""
+    read = set()
+    return read, lambda values: _ReadLog(values, read)

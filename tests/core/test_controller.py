@@ -404,25 +404,13 @@ def test_a_nan_estimate_is_held_when_the_observer_is_used(x, u_prev, law, mode, 
 
 # --- the controller's own parameters ------------------------------------------------------
 
-class ReadLog(dict):
-    """A parameter mapping that records the names read from it."""
-
-    def __init__(self, values, read):
-        super().__init__(values)
-        self.read = read
-
-    def __getitem__(self, name):
-        self.read.add(name)
-        return super().__getitem__(name)
-
-
-def test_the_controller_reads_exactly_its_own_parameters():
-    read = set()
+def test_the_controller_reads_exactly_its_own_parameters(names_read):
+    read, logged = names_read
     for law in schema.LAWS:
         for mode in schema.DERIVATIVE_MODES:
             for use_observer in (True, False):
                 p = params_with(law=law, derivative_mode=mode, use_observer=use_observer)
-                controller = Controller(example2(), ReadLog(schema.controller_params(p), read))
+                controller = Controller(example2(), logged(schema.controller_params(p)))
                 for k in range(2):
                     controller.step(k * TS, (0.3, -0.2, 0.1), 0.1, -2.0, TS)
     assert read == set(schema.CONTROLLER_PARAMS)

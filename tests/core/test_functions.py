@@ -37,19 +37,6 @@ def test_sig_is_the_real_signed_power(a, r, expected):
 
 @PROPERTY
 @given(a=reals, r=exponents)
-def test_sig_is_odd(a, r):
-    assert sig(-a, r) == -sig(a, r)
-
-
-@PROPERTY
-@given(a=reals, b=reals, r=exponents)
-def test_sig_is_monotone_non_decreasing(a, b, r):
-    lo, hi = min(a, b), max(a, b)
-    assert sig(lo, r) <= sig(hi, r)
-
-
-@PROPERTY
-@given(a=reals, r=exponents)
 def test_sig_has_magnitude_abs_a_to_the_r_and_the_sign_of_a(a, r):
     value = sig(a, r)
     np.testing.assert_allclose(abs(value), abs(a) ** r, rtol=1e-12)
@@ -58,19 +45,6 @@ def test_sig_has_magnitude_abs_a_to_the_r_and_the_sign_of_a(a, r):
 
 
 # --- sat -----------------------------------------------------------------------
-
-@PROPERTY
-@given(a=reals, phi=layers)
-def test_sat_is_odd(a, phi):
-    assert sat(-a, phi) == -sat(a, phi)
-
-
-@PROPERTY
-@given(a=reals, b=reals, phi=layers)
-def test_sat_is_monotone_non_decreasing(a, b, phi):
-    lo, hi = min(a, b), max(a, b)
-    assert sat(lo, phi) <= sat(hi, phi)
-
 
 @PROPERTY
 @given(a=reals, phi=layers)
@@ -103,6 +77,19 @@ def test_switch_is_odd_and_monotone(a, b, phi):
     assert switch(-a, phi) == -switch(a, phi)
     lo, hi = min(a, b), max(a, b)
     assert switch(lo, phi) <= switch(hi, phi)
+
+
+# --- shared properties ----------------------------------------------------------------
+
+@pytest.mark.parametrize('function, second', [(sig, exponents), (sat, layers)],
+                         ids=['sig', 'sat'])
+@PROPERTY
+@given(data=st.data(), a=reals, b=reals)
+def test_sig_and_sat_are_odd_and_monotone_non_decreasing(function, second, data, a, b):
+    r = data.draw(second)
+    assert function(-a, r) == -function(a, r)
+    lo, hi = min(a, b), max(a, b)
+    assert function(lo, r) <= function(hi, r)
 
 
 # --- vectorisation -------------------------------------------------------------------

@@ -302,23 +302,11 @@ def test_an_observer_resumed_from_anothers_sample_makes_its_next_estimate_to_the
 
 # --- the observer's own parameters --------------------------------------------------------
 
-class ReadLog(dict):
-    """A parameter mapping that records the names read from it."""
-
-    def __init__(self, values, read):
-        super().__init__(values)
-        self.read = read
-
-    def __getitem__(self, name):
-        self.read.add(name)
-        return super().__getitem__(name)
-
-
-def test_the_observer_reads_exactly_its_own_parameters():
-    read = set()
+def test_the_observer_reads_exactly_its_own_parameters(names_read):
+    read, logged = names_read
     for phi_o in (0.0, 0.05):
-        observer = TSMObserver(example1(), ReadLog(schema.observer_params(params_with(
-            phi_o=phi_o)), read))
+        observer = TSMObserver(example1(), logged(schema.observer_params(params_with(
+            phi_o=phi_o))))
         for k in range(3):
             observer.estimate(k * 1e-3, (0.3, -0.2, 0.1 * k), 1e-3)
             observer.update(0.5)

@@ -30,7 +30,7 @@ from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
-from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
+from nftsmc_ros.sampling import REPEAT, RESTART, admit_state
 
 RECEIVED, COMPLETED = 'received', 'completed'   # how the estimate of a sample is had
 
@@ -92,13 +92,10 @@ class ControllerNode(SampledNode):
         self.try_compute()
 
     def on_estimate(self, data):
-        if self.loss.drop():
-            return
-        message = decoded(self, data, 'estimate')
+        message = self.receive(data, 'estimate', io.read_estimate)
         if message is None:
             return
-        ns, frame_id, values = message
-        estimate = io.read_estimate(values, self.params.values['input_limit'])
+        ns, frame_id, estimate = message
         if estimate is not None and frame_id != io.FRAME_ID:
             self.get_logger().warning(f'ignoring an estimate of frame {frame_id!r}',
                                       throttle_duration_sec=1.0)

@@ -85,13 +85,10 @@ class ObserverNode(SampledNode):
             self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
     def on_controller_state(self, data):
-        if not self.clock.lockstep and self.loss.drop():
-            return
-        message = decoded(self, data, 'controller_state')
+        message = self.receive(data, 'controller_state', io.read_controller_state)
         if message is None:
             return
-        ns, frame_id, values = message
-        answer = io.read_controller_state(values, self.params.values['input_limit'])
+        ns, frame_id, answer = message
         if answer is None or frame_id != io.FRAME_ID:
             self.get_logger().warning('ignoring a command that is non-finite, beyond '
                                       f'±input_limit or of frame {frame_id!r}',

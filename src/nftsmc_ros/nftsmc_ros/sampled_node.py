@@ -8,7 +8,7 @@ from nftsmc_core.plants import load_plant
 from . import interface as io
 from .loss import InjectedLoss
 from .parameters import LiveParameters, SafeParameterService
-from .sampling import SampleClock
+from .sampling import SampleClock, decoded
 
 __all__ = ['SampledNode']
 
@@ -67,6 +67,18 @@ class SampledNode(Node):
         self.get_logger().info(f'new plant run (plant_status: run {run} starts): '
                                f'{self.get_name()} reset', throttle_duration_sec=1.0)
         self.start_new_run(first_ns)
+
+    def receive(self, data, what, read):
+        """A loop message this node takes (serialized): (stamp, frame_id, ``read(values,
+        input_limit)``), or None if injected loss drops it or it is garbled (logged).
+        ``read`` gives None for values that are not finite or beyond ±input_limit."""
+        if self.loss.drop():
+            return None
+        message = decoded(self, data, what)
+        if message is None:
+            return None
+        ns, frame_id, values = message
+        return ns, frame_id, read(values, self.params.values['input_limit'])
 
     def on_plant_status(self, status):
         """Hook: every plant_status document (realtime)."""
