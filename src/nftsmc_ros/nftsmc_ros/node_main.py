@@ -25,8 +25,8 @@ def make_executor(context=None):
     """The executor named by NFTSMC_EXECUTOR: 'events' (default) or 'single'.
 
     rclpy.experimental.EventsExecutor dispatches each event without rebuilding a
-    wait set: measured here, half the CPU of SingleThreadedExecutor for the same
-    1 kHz timer and publisher, which is what lets three Python nodes share two cores.
+    wait set: it takes less CPU than SingleThreadedExecutor for the same 1 kHz timer and
+    publisher (docs/benchmarks.md), which is what lets three Python nodes share two cores.
     """
     name = os.environ.get('NFTSMC_EXECUTOR', 'events')
     if name not in EXECUTORS:
@@ -140,8 +140,8 @@ def run_nodes(node_classes, args=None):
         for node in nodes:
             executor.add_node(node)
         # what start-up made (modules, nodes) lives as long as the process: out of the
-        # collector's sight, a full collection no longer scans it (about 10 ms here, ten
-        # periods at 1 kHz, each time one ran)
+        # collector's sight, a full collection does not scan it (a scan of it takes
+        # several periods at 1 kHz)
         gc.collect()
         gc.freeze()
 

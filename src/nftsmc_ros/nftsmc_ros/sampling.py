@@ -8,8 +8,8 @@ Observer and controller see the plant only through stamped state samples.
 * realtime: t is the time since the run's first stamp and dt the measured
   interval since the previous sample used (not the nominal Ts), at most
   ``max_interval`` nominal periods: integrating one sample's rate over a long
-  stall would kick the loop (measured here: a 43 ms stall of the plant process
-  turned into a 23-unit jump of u), while the samples of the gap are lost anyway.
+  stall would kick the loop (tests/ros/test_stall.py), while the samples of the gap
+  are lost anyway.
 
 It also classifies a stamp: new; a repeat of the last one (the plant re-sent
 a sample); a restart (a new plant run: reset the state; in lockstep sample 0
