@@ -1,6 +1,7 @@
 """The search: an Optuna study asked and told generation by generation.
 
-One objective: CMA-ES (``optuna.samplers.CmaEsSampler``), started at the paper's gains;
+One objective: CMA-ES (``optuna.samplers.CmaEsSampler``), started at the paper's gains
+(the reference gains of the scenario, clipped to the bounds);
 infeasible candidates are charged :data:`~.objective.PENALTY`.  Several objectives:
 NSGA-II (``NSGAIISampler``) with the constraint violation as its constraint, giving a
 Pareto front.  The first trial of a new study is the paper's gains (clipped to the
@@ -34,14 +35,17 @@ def default_population(n_gains, n_objectives):
     return 4 + int(3 * math.log(n_gains))
 
 
-def _sampler(n_objectives, seed, population):
+def _sampler(n_objectives, seed, population, start):
     import optuna
     if n_objectives == 1:
-        # CMA-ES starts at the centre of the bounds (log scale where the gain is searched
-        # so); the paper's gains are trial 0
-        return optuna.samplers.CmaEsSampler(seed=seed, popsize=population,
-                                            n_startup_trials=0,
-                                            warn_independent_sampling=False)
+        # CMA-ES starts at the reference gains: often the only point known to work, and the
+        # centre of the bounds may lie where nothing converges.  (x0 is deprecated since
+        # Optuna 4.9, to go in 6.0; requirements.txt pins 5.0.)
+        with warnings.catch_warnings():
+            warnings.filterwarnings('ignore', '`x0`', FutureWarning)
+            return optuna.samplers.CmaEsSampler(x0=start, seed=seed, popsize=population,
+                                                n_startup_trials=0,
+                                                warn_independent_sampling=False)
     # the constraint is each trial's violation (Trial.set_constraint): feasible at 0
     return optuna.samplers.NSGAIISampler(seed=seed, population_size=population)
 
@@ -52,7 +56,7 @@ def open_study(path, settings, objectives, seed, population, start):
 
     ``settings`` (JSON-able) are kept with the study; a study of other settings in the
     same file is refused (:class:`TuningError` naming what differs).  ``start``: the
-    gains of the first trial of a new study (the paper's).
+    gains of the first trial of a new study (the paper's), where CMA-ES starts.
     Returns (study, number of trials it already holds).
     """
     import optuna
@@ -76,7 +80,7 @@ def open_study(path, settings, objectives, seed, population, start):
                               'same options to resume it, or another --out')
         held = len(existing.trials)
     # a resumed run continues with fresh draws: seeded from the seed and the trials so far
-    sampler = _sampler(len(objectives), seed + held, population)
+    sampler = _sampler(len(objectives), seed + held, population, start)
     study = optuna.create_study(study_name=STUDY_NAME, storage=storage, sampler=sampler,
                                 directions=['minimize'] * len(objectives),
                                 load_if_exists=True)
