@@ -10,6 +10,7 @@
     nftsmc compare-laws [--doc FILE] [--figures DIR] [--duration S]
     nftsmc params   [--update FILE]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
+    nftsmc dashboard [--host H] [--port P]    (live plots and gain controls in a browser)
 
 Each verb is a module of :mod:`nftsmc_bringup.verb`.  Bad input prints one line
 ``nftsmc: error: ...`` on stderr and exits with 2.
@@ -20,12 +21,13 @@ from nftsmc_analysis import RecordingError
 
 from .api import CliError
 from .api.arguments import Parser
-from .verb import (analyze, compare, compare_laws, param, params, record, reindex, run, simulate,
-                   tune)
+from .verb import (analyze, compare, compare_laws, dashboard, param, params, record, reindex, run,
+                   simulate, tune)
 
 __all__ = ['main', 'build_parser', 'VERBS']
 
-VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, params, param, tune)
+VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, params, param, tune,
+         dashboard)
 
 
 def build_parser():

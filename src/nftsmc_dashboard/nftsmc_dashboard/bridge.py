@@ -1,0 +1,215 @@
+"""The dashboard's ROS side: a node that reads the loop topics and sets parameters, nothing else.
+
+Its callbacks run on an executor in a background thread (:class:`Spinner`); the web server
+runs in the asyncio loop of the main thread and uses the node as its backend
+(nftsmc_dashboard.server).  The hot path is the loop topics: raw best-effort subscriptions,
+one struct decode each (nftsmc_ros.interface.decode), and the states of a new time bucket
+only (model.SampleJoiner), so the dashboard costs the loop little; a best-effort reader
+also makes no writer re-send anything for it.  Parameters go through each node's standard
+services (rclpy.parameter_client), so a change made here is on ``/parameter_events`` and in
+the bag like any other; changes made elsewhere come from ``/parameter_events``.
+"""
+import asyncio
+from collections import deque
+import threading
+
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import (HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy,
+                       qos_profile_parameter_events)
+
+from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import make_executor, spin
+
+from . import model
+
+__all__ = ['DashboardNode', 'Spinner', 'SAMPLE_QOS']
+
+# best effort, volatile: matches the loop's writers in every mode (reliable or not,
+# transient-local in lockstep) and asks none of them to re-send a sample it missed
+SAMPLE_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
+CALL_TIMEOUT = 5.0        # s for a parameter service to answer
+WATCH_PERIOD = 0.5        # s between looks at which nodes answer
+NOT_SETTABLE = ('use_sim_time',)   # the nodes refuse it while they run
+
+
+class DashboardNode(Node):
+    """Reads ``state``, ``disturbance``, ``estimate``, ``controller_state`` and
+    ``plant_status``; calls the parameter services of :data:`model.NODES`.
+
+    The backend methods (:attr:`catalogue`, :meth:`initial_messages`, :meth:`drain`,
+    :meth:`set`, :meth:`watch`) are called in the asyncio ``loop``'s thread.
+    """
+
+    def __init__(self, loop, window=10.0, max_rate=250.0, push_rate=25.0, context=None):
+        super().__init__('nftsmc_dashboard', context=context, start_parameter_services=False)
+        self.loop = loop
+        self.window, self.max_rate, self.push_rate = window, max_rate, push_rate
+        self._lock = threading.Lock()
+        self._joiner = model.SampleJoiner({topic: names for topic, (_, names)
+                                           in io.FIELDS.items()}, max_rate)
+        self._history = model.History(window)
+        self._events = deque()       # messages from the ROS thread, for every page
+        self._reload = set()         # nodes that (re)declared parameters: describe again
+        self.catalogue = {}          # node -> {name: parameter_info}, of those that answer
+        self._status = None
+        for topic, (kind, _) in io.FIELDS.items():
+            self.create_subscription(kind, topic, self._on_sample(topic), SAMPLE_QOS, raw=True)
+        self.create_subscription(io.String, io.PLANT_STATUS, self._on_status, io.CONFIG_QOS)
+        self.create_subscription(ParameterEvent, '/parameter_events', self._on_event,
+                                 qos_profile_parameter_events)
+        namespace = self.get_namespace().rstrip('/')
+        self.full_names = {f'{namespace}/{node}': node for node in model.NODES}
+        self.parameter_clients = {node: AsyncParameterClient(self, node) for node in model.NODES}
+
+    # --- ROS thread -----------------------------------------------------------------------
+    def _on_sample(self, topic):
+        joiner, lock = self._joiner, self._lock
+
+        def on_sample(data):
+            try:
+                stamp, _, values = io.decode(data)
+            except ValueError:
+                return               # not a loop message: nothing to plot
+            with lock:
+                joiner.add(topic, stamp, values)
+        return on_sample
+
+    def _on_status(self, msg):
+        try:
+            status = io.read_status(msg.data)
+        except ValueError:
+            return
+        self._events.append({'type': 'status', 'status': status})
+
+    def _on_event(self, event):
+        node = self.full_names.get(event.node)
+        if node is None:
+            return
+        if event.new_parameters or event.deleted_parameters:
+            self._reload.add(node)    # a node (re)started: its descriptors may differ
+        values = {p.name: parameter_value_to_python(p.value)
+                  for p in (*event.new_parameters, *event.changed_parameters)}
+        if values:
+            self._events.append(model.changed_message(node, values))
+
+    # --- the asyncio thread: the web server's backend -----------------------------------
+    def initial_messages(self):
+        messages = [model.hello_message(self.window, self.max_rate, self.push_rate)]
+        messages += [model.parameters_message(node, self.catalogue[node].values())
+                     if node in self.catalogue else model.parameters_message(node, (), False)
+                     for node in model.NODES]
+        if self._status is not None:
+            messages.append({'type': 'status', 'status': self._status})
+        messages.append(model.samples_message(self._history.snapshot(), new_run=True))
+        return messages
+
+    def drain(self):
+        messages = []
+        while self._events:
+            message = self._events.popleft()
+            if message['type'] == 'changed' and message['node'] in self.catalogue:
+                known = self.catalogue[message['node']]
+                for name, value in message['values'].items():
+                    if name in known:
+                        known[name]['value'] = value
+            elif message['type'] == 'status':
+                self._status = message['status']
+            messages.append(message)
+        with self._lock:
+            rows = self._joiner.take()
+        messages += [model.samples_message(batch, new_run)
+                     for new_run, batch in self._history.extend(rows)]
+        return messages
+
+    async def set(self, request):
+        """Set the checked ``request`` through the node's services; the result message (the
+        node's reason if it refused)."""
+        client = self.parameter_clients[request.node]
+        parameters = [Parameter(name, value=value) for name, value in request.values.items()]
+        names = list(request.values)
+        try:
+            if request.atomic:
+                result = (await self._call(
+                    client.set_parameters_atomically(parameters))).result
+                successful, reason = result.successful, result.reason
+            else:
+                results = (await self._call(client.set_parameters(parameters))).results
+                successful = all(r.successful for r in results)
+                reason = '; '.join(r.reason for r in results if not r.successful)
+        except (asyncio.TimeoutError, ConnectionError) as exc:
+            return model.result_message(request.id, request.node, names, False,
+                                        f'{request.node} did not answer ({exc or "timeout"})')
+        return model.result_message(request.id, request.node, names, successful,
+                                    reason if not successful else '')
+
+    async def watch(self):
+        """Forever: describe a node when it comes (or re-declares its parameters), say when
+        it goes."""
+        while True:
+            for node, client in self.parameter_clients.items():
+                ready = client.services_are_ready()
+                if ready and (node not in self.catalogue or node in self._reload):
+                    self._reload.discard(node)
+                    try:
+                        self.catalogue[node] = await self._describe(node)
+                    except (asyncio.TimeoutError, ConnectionError):
+                        continue         # it went again meanwhile: next time
+                    self._events.append(model.parameters_message(
+                        node, self.catalogue[node].values()))
+                elif not ready and node in self.catalogue:
+                    del self.catalogue[node]
+                    self._events.append(model.parameters_message(node, (), False))
+            await asyncio.sleep(WATCH_PERIOD)
+
+    async def _describe(self, node):
+        client = self.parameter_clients[node]
+        names = list((await self._call(client.list_parameters())).result.names)
+        descriptors = (await self._call(client.describe_parameters(names))).descriptors
+        values = (await self._call(client.get_parameters(names))).values
+        catalogue = {}
+        for name, descriptor, value in zip(names, descriptors, values):
+            ranges = descriptor.floating_point_range or descriptor.integer_range
+            bounds = (ranges[0].from_value, ranges[0].to_value) if ranges else None
+            catalogue[name] = model.parameter_info(
+                name, descriptor.type, parameter_value_to_python(value),
+                descriptor.description, descriptor.read_only or name in NOT_SETTABLE,
+                bounds, None, descriptor.additional_constraints)
+        return catalogue
+
+    def _call(self, future, timeout=CALL_TIMEOUT):
+        """An awaitable of an rclpy future (done in the executor's thread)."""
+        result = self.loop.create_future()
+
+        def settle(done):
+            if result.done():
+                return
+            if done.exception() is not None:
+                result.set_exception(ConnectionError(str(done.exception())))
+            elif done.result() is None:
+                result.set_exception(ConnectionError('no answer'))
+            else:
+                result.set_result(done.result())
+        future.add_done_callback(lambda done: self.loop.call_soon_threadsafe(settle, done))
+        return asyncio.wait_for(result, timeout)
+
+
+class Spinner:
+    """Dispatches a node's callbacks in a background thread until :meth:`stop`."""
+
+    def __init__(self, node):
+        self.executor = make_executor(node.context)
+        self.executor.add_node(node)
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=spin, daemon=True, name='ros', args=(
+            self.executor, node.context, lambda: not self._stopping.is_set()))
+        self._thread.start()
+
+    def stop(self):
+        self._stopping.set()
+        self._thread.join(timeout=5.0)
+        self.executor.shutdown()

@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>nftsmc_dashboard</name>
+  <version>0.1.0</version>
+  <description>A web dashboard of the live NFTSMC loop: live plots of the loop topics and a control for every parameter of controller, observer and plant, through their standard parameter services.</description>
+  <maintainer email="maintainers@nftsmc.invalid">NFTSMC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>nftsmc_ros</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>python3-aiohttp</exec_depend>
+  <!-- The page's plotting library, uPlot, ships in nftsmc_dashboard/static/ (MIT). -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,243 @@
+"""The dashboard in a real browser (Debian's chromium, driven by Selenium through
+chromedriver) against the real node processes: a realtime loop at the integration tests'
+rate, the dashboard executable, and this process reading values back through the nodes'
+parameter services.  Every wait is on a condition with a deadline.
+
+Realtime: only "the plot moves" and "a value arrived" are judged here, never how fast; the
+loop's exact behaviour under a new x0 is tested on a driven clock (tests/ros/test_x0.py).
+With NFTSMC_UPDATE_SCREENSHOTS=1 the screenshot of the page goes to
+docs/figures/dashboard.png (the README shows it), else into the test's tmp folder.
+"""
+import json
+import os
+import re
+
+import pytest
+
+from nftsmc_bringup.api.parameters import ParameterTool
+from nftsmc_bringup.api.processes import start_process, stop_processes
+
+from integration.harness import ROOT, Loop, executable, wait_for
+
+selenium = pytest.importorskip('selenium')
+from selenium import webdriver  # noqa: E402
+from selenium.webdriver.chrome.service import Service  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.common.keys import Keys  # noqa: E402
+from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+CHROMIUM, CHROMEDRIVER = '/usr/bin/chromium', '/usr/bin/chromedriver'
+WAIT = 20.0            # s: the longest any condition may take on a loaded host
+SCREENSHOT = ROOT / 'docs' / 'figures' / 'dashboard.png'
+
+
+class Dashboard:
+    """The dashboard executable as a process of the loop's domain, on a free port."""
+
+    def __init__(self, loop, *args):
+        self.log_path = loop.tmp / 'dashboard.log'
+        argv = [executable('nftsmc_dashboard', 'dashboard'), '--port', '0', *args]
+        self.process, self.log = start_process(argv, loop.env, str(self.log_path))
+        self.url = None
+
+        def listening():
+            if self.process.poll() is not None:
+                raise AssertionError(f'the dashboard ended: {self.log_path.read_text()}')
+            found = re.search(r'dashboard: (http://\S+)', self.log_path.read_text())
+            self.url = found and found.group(1)
+            return self.url is not None
+        wait_for(listening, WAIT, 'the dashboard to print its URL')
+
+    def close(self):
+        stop_processes([self.process], 5.0)
+        self.log.close()
+
+
+@pytest.fixture(scope='module')
+def setup(tmp_path_factory):
+    """One realtime loop, one dashboard and one browser for the tests of this module."""
+    for path in (CHROMIUM, CHROMEDRIVER):
+        if not os.path.exists(path):
+            pytest.fail(f'{path} is missing: apt-get install chromium chromium-driver '
+                        '(scripts/test.sh does)')
+    tmp = tmp_path_factory.mktemp('dashboard')
+    loop = Loop(tmp)
+    dashboard = browser = None
+    try:
+        loop.start_loop()
+        dashboard = Dashboard(loop)
+        options = webdriver.ChromeOptions()
+        options.binary_location = CHROMIUM
+        for flag in ('--headless=new', '--no-sandbox', '--disable-gpu', '--disable-quic',
+                     '--no-first-run', '--disable-background-networking',
+                     '--disable-component-update', '--disable-sync',
+                     '--window-size=1500,1000', f'--user-data-dir={tmp / "chromium"}'):
+            options.add_argument(flag)
+        # the given driver: Selenium Manager downloads nothing
+        browser = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+        browser.get(dashboard.url)
+        yield loop, dashboard, browser
+    finally:
+        if browser is not None:
+            browser.quit()
+        if dashboard is not None:
+            dashboard.close()
+        loop.close()
+
+
+def until(browser, condition, what):
+    return WebDriverWait(browser, WAIT, poll_frequency=0.05).until(
+        lambda _: condition(), message=f'waiting for {what}')
+
+
+def field(browser, node, name):
+    return browser.find_element(By.CSS_SELECTOR, f'form[data-node="{node}"] [name="{name}"]')
+
+
+def alert(browser, node):
+    return browser.find_element(By.CSS_SELECTOR, f'form[data-node="{node}"] [role="alert"]')
+
+
+def remote(loop, node, names):
+    tool = ParameterTool(node, 10.0, context=loop.context)
+    try:
+        return tool.get(names)
+    finally:
+        tool.close()
+
+
+def set_remote(loop, node, values):
+    tool = ParameterTool(node, 10.0, context=loop.context)
+    try:
+        return tool.set(values)
+    finally:
+        tool.close()
+
+
+def forms_ready(browser):
+    def ready():
+        try:
+            return all(field(browser, node, name).is_enabled() for node, name in
+                       (('controller', 'kappa'), ('observer', 'beta'), ('plant', 'x0')))
+        except Exception:          # not built yet
+            return False
+    until(browser, ready, 'the forms of controller, observer and plant')
+
+
+def plots(browser):
+    section = browser.find_element(By.ID, 'plots')
+    last = section.get_attribute('data-last-t')
+    return {'rows': int(section.get_attribute('data-rows')),
+            'last_t': float(last) if last else None,
+            'runs': int(section.get_attribute('data-runs')),
+            'first_x': json.loads(section.get_attribute('data-first-x') or 'null')}
+
+
+def type_and_enter(browser, node, name, text):
+    element = field(browser, node, name)
+    element.clear()
+    element.send_keys(text, Keys.ENTER)
+
+
+def test_the_page_loads_with_a_form_per_node_and_the_plots_move(setup):
+    loop, dashboard, browser = setup
+    assert browser.title == 'nftsmc dashboard'
+    forms_ready(browser)
+    for node, name in (('controller', 'kappa'), ('controller', 'eta'), ('observer', 'k'),
+                       ('plant', 'x0')):
+        assert field(browser, node, name).get_attribute('name') == name
+    # built from the node's descriptors: the range of eta, read-only mode, the law's choices
+    eta = field(browser, 'controller', 'eta')
+    assert (eta.get_attribute('min'), eta.get_attribute('max')) == ('0.5', '1')
+    assert not field(browser, 'controller', 'mode').is_enabled()
+    law = field(browser, 'controller', 'law')
+    assert law.tag_name == 'select' and 'pole_placement' in law.text
+    until(browser, lambda: plots(browser)['rows'] > 10, 'samples in the plots')
+    first = plots(browser)['last_t']
+    until(browser, lambda: plots(browser)['last_t'] > first + 1.0, 'the plots to move on')
+    until(browser, lambda: plots(browser)['last_t'] > 3.0, 'three seconds of the run')
+    path = SCREENSHOT if os.environ.get('NFTSMC_UPDATE_SCREENSHOTS') == '1' else \
+        loop.tmp / 'dashboard.png'
+    path.parent.mkdir(parents=True, exist_ok=True)
+    assert browser.save_screenshot(str(path))
+    assert path.stat().st_size > 10_000
+
+
+def test_kappa_set_in_the_page_reaches_the_controller(setup):
+    loop, _, browser = setup
+    forms_ready(browser)
+    type_and_enter(browser, 'controller', 'kappa', '2.5')
+    wait_for(lambda: remote(loop, 'controller', ['kappa'])['kappa'] == 2.5, WAIT,
+             'kappa = 2.5 at the controller')
+    assert alert(browser, 'controller').text == ''
+    until(browser, lambda: field(browser, 'controller', 'kappa').get_attribute('value') == '2.5',
+          'the field to show the node value')
+
+
+def test_a_bad_eta_shows_the_nodes_reason_and_changes_nothing(setup):
+    loop, _, browser = setup
+    forms_ready(browser)
+    before = remote(loop, 'controller', ['eta'])['eta']
+    type_and_enter(browser, 'controller', 'eta', '1.2')
+    until(browser, lambda: alert(browser, 'controller').text != '', 'the refusal')
+    text = alert(browser, 'controller').text
+    # the controller's own reason, as its parameter service gave it
+    _, reason = set_remote(loop, 'controller', {'eta': 1.2})
+    assert reason and reason in text, (text, reason)
+    until(browser, lambda: field(browser, 'controller', 'eta').get_attribute('value') ==
+          str(before), 'the field to return to the node value')
+    assert remote(loop, 'controller', ['eta'])['eta'] == before
+
+
+def test_a_change_through_the_parameter_service_shows_in_the_page(setup):
+    loop, _, browser = setup
+    forms_ready(browser)
+    assert set_remote(loop, 'observer', {'beta': 1.7}) == (True, '')
+    until(browser, lambda: field(browser, 'observer', 'beta').get_attribute('value') == '1.7',
+          'beta = 1.7 in the page')
+
+
+def test_staged_gains_are_applied_together_as_one_atomic_set(setup):
+    loop, _, browser = setup
+    forms_ready(browser)
+    for name, text in (('kappa', '3'), ('gamma', '4')):
+        element = field(browser, 'controller', name)
+        element.clear()
+        element.send_keys(text)
+    assert 'staged' in field(browser, 'controller', 'gamma').get_attribute('class')
+    browser.find_element(By.ID, 'apply-together').click()
+    wait_for(lambda: remote(loop, 'controller', ['kappa', 'gamma']) ==
+             {'kappa': 3.0, 'gamma': 4.0}, WAIT, 'kappa and gamma at the controller')
+    # one atomic request that fails changes neither: gamma fine, eta out of range
+    for name, text in (('gamma', '5'), ('eta', '0.2')):
+        element = field(browser, 'controller', name)
+        element.clear()
+        element.send_keys(text)
+    browser.find_element(By.ID, 'apply-together').click()
+    until(browser, lambda: alert(browser, 'controller').text != '', 'the refusal')
+    assert remote(loop, 'controller', ['gamma', 'eta']) == {'gamma': 4.0, 'eta': 0.6}
+    until(browser, lambda: field(browser, 'controller', 'gamma').get_attribute('value') == '4',
+          'gamma back to the node value')
+
+
+def test_x0_set_in_the_page_starts_a_run_from_it(setup):
+    loop, _, browser = setup
+    forms_ready(browser)
+    until(browser, lambda: plots(browser)['last_t'] and plots(browser)['last_t'] > 1.0,
+          'a run under way')
+    runs = plots(browser)['runs']
+    type_and_enter(browser, 'plant', 'x0', '0.5, -0.5, 0.25')
+    wait_for(lambda: remote(loop, 'plant', ['x0'])['x0'] == [0.5, -0.5, 0.25], WAIT,
+             'x0 at the plant')
+    until(browser, lambda: plots(browser)['runs'] > runs, 'the plots to start a new run')
+    until(browser, lambda: plots(browser)['first_x'] == [0.5, -0.5, 0.25],
+          'the new run to start at x0')
+    assert plots(browser)['last_t'] < 5.0
+    # the same x0 again (the button): another new run, the same transient
+    runs = plots(browser)['runs']
+    until(browser, lambda: plots(browser)['last_t'] > 0.5, 'the run to go on')
+    browser.find_element(By.ID, 'new-run').click()
+    until(browser, lambda: plots(browser)['runs'] > runs, 'another new run')
+    until(browser, lambda: plots(browser)['first_x'] == [0.5, -0.5, 0.25], 'it starts at x0')
