@@ -174,9 +174,9 @@ SCHEMA = (
               "example1, example2 or 'module:attribute'", '', 'Eqs. 33-35', ALL_NODES,
               read_only=True),
     ParamSpec('x0', (-1.0, 1.5, 1.0), 'initial state (x1, x2, x3) of the simulated plant '
-              "(the examples': the paper's); a change while the plant runs starts a new run "
-              'from it: the state, model time and held u start again, observer and controller '
-              're-initialise', 'x(0)', 'Eqs. 33-35', PLANT, low=-1e6, high=1e6, length=3),
+              "(the examples': the paper's); setting it while the plant runs (to a new value "
+              'or the same) starts a new run from it: state, model time and held u start '
+              'again, observer and controller re-initialise', 'x(0)', 'Eqs. 33-35', PLANT, low=-1e6, high=1e6, length=3),
     ParamSpec('rate_hz', 1000.0, 'sample rate of the loop (observer, controller: nominal dt of '
               'the first sample)', '1/Ts', 'theory §5', ALL_NODES, low=0.0, low_open=True,
               high=100000.0, read_only=True),

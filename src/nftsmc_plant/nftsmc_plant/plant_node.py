@@ -8,7 +8,7 @@ How it steps is :mod:`nftsmc_plant.stepping`'s, chosen once from ``mode``: in re
 on its timer, u applied the moment a command arrives and held, with a watchdog that
 applies ``safe_command`` when commands stop; in lockstep on the command of each sample.
 A run of ``duration`` ends by completing :attr:`PlantNode.run_done` (see node_main).  A
-change of ``x0`` while it runs starts a new run from it (:meth:`PlantNode.new_run`).
+set of ``x0`` while it runs starts a new run from it (:meth:`PlantNode.new_run`).
 """
 import uuid
 
@@ -46,7 +46,8 @@ class PlantNode(Node):
         self.u = 0.0
         self.t = 0.0               # model time of self.x
         self.run_id = uuid.uuid4().hex[:12]
-        self.params.on_change(self._on_parameters)
+        # after LiveParameters accepted it (validated); runs before its own post-set callback
+        self.add_post_set_parameters_callback(self._on_set)
         publisher_qos = io.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
         self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
@@ -61,19 +62,17 @@ class PlantNode(Node):
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
 
-    def _on_parameters(self, values):
-        if tuple(values['x0']) != self._x0:
-            self.new_run()
+    def _on_set(self, parameters):
+        for parameter in parameters:
+            if parameter.name == 'x0':
+                self.new_run(parameter.value)
 
-    @property
-    def _x0(self):
-        return self.stepping.x0
-
-    def new_run(self):
-        """Start a new run from ``x0`` (it was changed): state, model time and held u start
-        again under a new run id; the stepping says so, as at a run's start, so observer and
-        controller re-initialise.  A user retries a gain on the same transient this way."""
-        self.x = tuple(self.params.values['x0'])
+    def new_run(self, x0):
+        """Start a new run from ``x0`` (``x0`` was set, to a new value or the same):
+        state, model time and held u start again under a new run id; the stepping says
+        so, as at a run's start, so observer and controller re-initialise.  A user retries
+        a gain on the same transient this way."""
+        self.x = tuple(float(v) for v in x0)
         self.u = 0.0
         self.t = 0.0
         self.run_id = uuid.uuid4().hex[:12]

@@ -53,14 +53,12 @@ class RealtimeStepping:
         self.unanswered = 0           # states published since the last valid command
         self.safe = False
         self.timeouts = 0
-        self.x0 = tuple(p['x0'])      # of the run now
 
     def restart(self):
         """A new run (the node reset x, t and u): its first tick is t = 0 and announces it
         (plant_status ``run starts``, a new id and first stamp); a command for a state of
         the old run is refused as from before this run, and the watchdog waits for the
         first command again."""
-        self.x0 = tuple(self.node.params.values['x0'])
         self.start_ns = None
         self.last_command_ns = None
         self.unanswered = 0
@@ -228,13 +226,11 @@ class LockstepStepping:
                                  node.qos, raw=True)
         self.last_sent = None         # steady time sample k was last sent
         node.create_timer(0.01, self.resend, clock=node.steady)
-        self.x0 = tuple(node.params.values['x0'])      # of the run now
 
     def restart(self):
         """A new run (the node reset x, t and u): sample 0 again, sent now if the run had
         begun (observer and controller take sample 0 as a new run); the command still awaited
         for the old sample is then ignored as not the awaited one."""
-        self.x0 = tuple(self.node.params.values['x0'])
         self.k = 0
         if self.last_sent is not None and not self.node.run_done.done():
             self.last_sent = self.node.steady.now().nanoseconds

@@ -1,0 +1,109 @@
+"""The plant's initial state ``x0``: the run starts from it, and setting it on a running plant
+starts a new run from it that observer and controller follow (the dashboard's "new run"),
+counted in samples on the driven clock (realtime) and to its end in lockstep."""
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from nftsmc_analysis.alignment import trace_from_records
+from nftsmc_core.plants import EXAMPLES
+from nftsmc_core.sim import Trace, simulate
+from nftsmc_ros import interface as io
+
+from .conftest import RATE_HZ, assert_same_run, offline
+from .test_plant_node import (NODES, Listener, context, ended, lockstep_values,  # noqa: F401
+                              overrides, spin_until)
+
+X0 = (0.5, -0.5, 0.25)
+
+
+def cut(trace, samples):
+    """The first ``samples`` samples of ``trace``."""
+    return Trace(trace.t[:samples], {k: v[:samples] for k, v in trace.signals.items()})
+
+
+def run_starts(loop):
+    return [s for s in loop.statuses() if s.get('reason') == 'run starts']
+
+
+def test_the_plant_starts_from_x0_as_the_offline_simulator_does(make_loop):
+    loop = make_loop(x0=X0)
+    loop.step(200)
+    trace = loop.trace()
+    assert (trace['x1'][0], trace['x2'][0], trace['x3'][0]) == X0
+    assert_same_run(trace, offline(loop, 200))
+
+
+def test_setting_x0_on_a_running_plant_starts_a_new_run_from_it(make_loop):
+    loop = make_loop()
+    loop.step(150)
+    first = run_starts(loop)
+    assert len(first) == 1
+    result, = loop.set_parameters('plant', x0=X0)
+    assert result.successful, result.reason
+    loop.step(300)
+    starts = run_starts(loop)
+    assert len(starts) == 2 and starts[1]['run'] != first[0]['run']
+    assert loop.samples == 450               # one sample a period throughout, none lost
+    # from its first sample the new run is the offline run from X0: observer and controller
+    # re-initialised with it, the plant's model time and held u started again
+    new_run = loop.trace(since=starts[1]['first_stamp'])
+    reference = simulate(EXAMPLES[1](), {**loop.values, 'x0': X0}, duration=299 / 250.0)
+    assert_same_run(new_run, reference)
+    # ... and ends with the old run's last sample before it
+    assert loop.trace().t.size == 450
+
+
+def test_the_same_x0_again_starts_the_same_transient_again(make_loop):
+    loop = make_loop(x0=X0)
+    loop.step(100)
+    loop.set_parameters('plant', x0=X0)
+    loop.step(100)
+    starts = run_starts(loop)
+    assert len(starts) == 2
+    again = loop.trace(since=starts[1]['first_stamp'])
+    assert_same_run(again, offline(loop, 100))
+
+
+def test_a_bad_x0_is_refused_with_a_reason_and_the_run_goes_on(make_loop):
+    loop = make_loop()
+    loop.step(50)
+    for bad, reason in (((1.0, 2.0), 'x0 needs 3 values'), ((1.0, 2.0, 2e6), 'outside'),
+                        ('zero', 'Wrong parameter type')):
+        result, = loop.set_parameters('plant', x0=bad)
+        assert not result.successful and reason in result.reason, result.reason
+    loop.step(50)
+    assert len(run_starts(loop)) == 1
+    assert_same_run(loop.trace(), offline(loop, 100))
+
+
+def test_setting_x0_in_lockstep_runs_sample_0_again_from_it(context):  # noqa: F811
+    values = lockstep_values(duration=0.4, wait_for_subscribers=3)
+    executor = SingleThreadedExecutor(context=context)
+    listener = Listener(context, executor)
+    nodes = {name: cls(context=context, parameter_overrides=overrides(name, values))
+             for name, cls in NODES.items()}
+    for node in nodes.values():
+        executor.add_node(node)
+    plant = nodes['plant']
+    spin_until(executor, lambda: plant.stepping.k >= 40, 'forty lockstep samples')
+    interrupted = plant.stepping.k        # the sample whose command was awaited
+    assert plant.set_parameters([Parameter('x0', value=list(X0))])[0].successful
+    spin_until(executor, lambda: ended(plant) is not None and listener.statuses
+               and listener.statuses[-1]['state'] == 'ended', 'the lockstep run to end')
+    # the samples from the second sample 0 on are the offline run from X0 up to the sample
+    # the old run was interrupted at: what of that sample was still in flight (its command
+    # at the observer, its estimate at the controller) bears the same stamp as the new
+    # run's sample and may be taken for it there (docs/dashboard.md), so only up to it
+    records = {}
+    for topic, rows in listener.records.items():
+        zeros = [i for i, row in enumerate(rows) if row[0] == 0]
+        assert len(zeros) == 2, topic
+        records[topic] = rows[zeros[1]:]
+    trace = trace_from_records(records, values)
+    assert trace.t.size == round(values['duration'] * RATE_HZ) + 1      # to its end
+    assert (trace['x1'][0], trace['x2'][0], trace['x3'][0]) == X0
+    reference = simulate(EXAMPLES[1](), {**values, 'x0': X0}, duration=values['duration'])
+    assert_same_run(cut(trace, interrupted), cut(reference, interrupted))
+    for node in nodes.values():
+        node.destroy_node()
+    executor.shutdown()
