@@ -44,9 +44,11 @@ class DaskExecutor:
         with warnings.catch_warnings():
             # its status server takes another port when 8787 is taken (another cluster)
             warnings.filterwarnings('ignore', 'Port .* is already in use', UserWarning)
+            # CRITICAL: not the workers' chatter as the cluster shuts down; a task's own
+            # error still reaches us through its future
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                    host='127.0.0.1', dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+                                   silence_logs=logging.CRITICAL)
         client = Client(cluster)
         client.wait_for_workers(n_workers)      # every worker takes part from the first trial
         return cls(client, cluster,
