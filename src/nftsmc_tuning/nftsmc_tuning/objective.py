@@ -82,7 +82,8 @@ _CACHE = {}       # problem key -> (plant, batch): drawn once per process
 def _plant_and_batch(problem):
     if problem.key not in _CACHE:
         factory, _ = plant_factory(problem.model)
-        x0 = factory(0.0).x0
+        # the scenario's x(0) where the schema has one (as simulate and the plant node take it)
+        x0 = problem.params.get('x0', factory(0.0).x0)
         batch = draw_batch(problem.uncertainty, problem.runs, problem.seed, x0)
         _CACHE.clear()              # one problem at a time per worker: keep memory flat
         _CACHE[problem.key] = (perturbed_plant(factory, batch), batch)
