@@ -3,7 +3,7 @@
 <package format="3">
   <name>nftsmc_bringup</name>
   <version>0.1.0</version>
-  <description>Entry points of the NFTSMC stack: the launch file, the parameter files of Examples 1 and 2, the composed executable and the nftsmc command (run, simulate, analyze, compare, record, param).</description>
+  <description>Entry points of the NFTSMC stack: the launch file, the parameter files of Examples 1 and 2, the composed executable and the nftsmc command (run, simulate, analyze, compare, record, param, tune, dashboard).</description>
   <maintainer email="maintainers@nftsmc.invalid">NFTSMC maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,8 @@
   <exec_depend>nftsmc_controller</exec_depend>
   <exec_depend>nftsmc_recorder</exec_depend>
   <exec_depend>nftsmc_analysis</exec_depend>
+  <exec_depend>nftsmc_tuning</exec_depend>
+  <exec_depend>nftsmc_dashboard</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>

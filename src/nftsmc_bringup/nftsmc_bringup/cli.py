@@ -10,6 +10,8 @@
     nftsmc compare-laws [--doc FILE] [--figures DIR] [--duration S]
     nftsmc params   [--update FILE]   (the parameter table, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
+    nftsmc tune     [--example N | --plant MODULE:ATTR] [--trials T] [--seed S] [--out DIR]
+                    [--scheduler ADDRESS] [--apply NODE] ...   (robust gains, Optuna + Dask)
     nftsmc dashboard [--host H] [--port P]    (live plots and gain controls in a browser)
 
 Each verb is a module of :mod:`nftsmc_bringup.verb`.  Bad input prints one line

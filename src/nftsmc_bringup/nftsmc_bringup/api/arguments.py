@@ -8,7 +8,7 @@ from nftsmc_core.plants import EXAMPLES
 from . import CliError
 from .scenario import resolve_params
 
-__all__ = ['Parser', 'positive', 'add_scenario_arguments', 'scenario_params']
+__all__ = ['Parser', 'positive', 'number_in', 'add_scenario_arguments', 'scenario_params']
 
 
 class Parser(argparse.ArgumentParser):
@@ -18,17 +18,27 @@ class Parser(argparse.ArgumentParser):
         raise CliError(message)
 
 
-def positive(kind):
-    """An argparse type: a finite number of ``kind`` (int or float) > 0."""
+def number_in(kind, low, high=None, low_open=False):
+    """An argparse type: a finite number of ``kind`` (int or float) >= ``low`` (> with
+    ``low_open``) and, unless ``high`` is None, < ``high``."""
+    wanted = ('> ' if low_open else '>= ') + f'{low:g}' + (
+        f' and < {high:g}' if high is not None else '')
+
     def convert(text):
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-        if not value > 0 or not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
+        if not math.isfinite(value) or not (value > low if low_open else value >= low) \
+                or (high is not None and not value < high):
+            raise argparse.ArgumentTypeError(f'must be a finite number {wanted}, got {text}')
         return value
     return convert
+
+
+def positive(kind):
+    """An argparse type: a finite number of ``kind`` (int or float) > 0."""
+    return number_in(kind, 0, low_open=True)
 
 
 def add_scenario_arguments(cmd):

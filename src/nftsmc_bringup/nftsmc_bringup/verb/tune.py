@@ -8,9 +8,7 @@
 Writes DIR/params.yaml (a ROS 2 parameter file), DIR/report.md with its figures,
 DIR/tuning.json and DIR/study.db (the Optuna study; the same command resumes it).
 """
-import argparse
 import functools
-import math
 import os
 import shlex
 import sys
@@ -20,27 +18,13 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 
 from ..api import CliError
-from ..api.arguments import positive
+from ..api.arguments import number_in, positive
 from ..api.scenario import resolve_params, write_node_params
 
 NAME = 'tune'
 HELP = 'tune the gains (κ, γ, λ, μ, η, c1, c0, k, β, ε) on Monte-Carlo batches'
 TIMEOUT = 10.0        # s for a Dask scheduler or a node to answer
 _COMPONENT = {spec.name: spec.component for spec in SCHEMA}
-
-
-def _share(limit):
-    """An argparse type: a finite number in [0, limit) (None: no upper limit)."""
-    def convert(text):
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-        if not (math.isfinite(value) and value >= 0) or (limit is not None and value >= limit):
-            raise argparse.ArgumentTypeError(
-                f'must be a finite number >= 0{f" and < {limit:g}" if limit else ""}, got {text}')
-        return value
-    return convert
 
 
 def add_arguments(cmd):
@@ -80,11 +64,11 @@ def add_arguments(cmd):
     cmd.add_argument('--duration', type=positive(float), default=10.0,
                      help='simulated seconds of each run; a run must settle within it '
                           '(default 10)')
-    cmd.add_argument('--x0-spread', type=_share(None), default=0.5, metavar='W',
+    cmd.add_argument('--x0-spread', type=number_in(float, 0.0), default=0.5, metavar='W',
                      help='x(0) = the plant\'s x(0) + U(-W, W) per component (default 0.5)')
-    cmd.add_argument('--f-uncertainty', type=_share(1.0), default=0.2, metavar='F',
+    cmd.add_argument('--f-uncertainty', type=number_in(float, 0.0, 1.0), default=0.2, metavar='F',
                      help='true f = (1 + δf) f, δf ~ U(-F, F) (default 0.2)')
-    cmd.add_argument('--b-uncertainty', type=_share(1.0), default=0.2, metavar='F',
+    cmd.add_argument('--b-uncertainty', type=number_in(float, 0.0, 1.0), default=0.2, metavar='F',
                      help='true b = (1 + δb) b, δb ~ U(-F, F) (default 0.2)')
     cmd.add_argument('--u-max', type=positive(float), metavar='U',
                      help='constraint: |u| <= U in every run, unclipped (default: the '
