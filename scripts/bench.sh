@@ -4,7 +4,7 @@
 # --help after NAME lists its options.  Benchmarks print figures; they are not tests.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-names="sim record loop soak loss alloc tune"
+names="sim record loop soak loss alloc tune dashboard"
 name=${1:-}
 if [ -z "$name" ] || [[ " $names " != *" $name "* ]]; then
   echo "bench.sh: error: give a benchmark name, one of: $names" >&2

@@ -12,8 +12,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>python3-aiohttp</exec_depend>
-  <!-- The page's plotting library, uPlot, ships in nftsmc_dashboard/static/ (MIT). -->
+  <!-- Also needs the PyPI package aiohttp, pinned (Ubuntu's python3-aiohttp is older):
+       requirements.txt on the pip path, pip in docker/Dockerfile.  The page's plotting
+       library, uPlot, ships in nftsmc_dashboard/static/ (MIT). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -46,16 +46,26 @@ def test_one_state_in_each_time_bucket_is_kept_and_the_others_messages_dropped()
     rows = joiner.take()
     assert len(rows) == 250
     assert [row[0] for row in rows[:3]] == [0.0, 0.004, 0.008]
-    assert not joiner.pending
+    assert not joiner.pending and not joiner.early
 
 
 def test_a_row_waits_for_its_last_topic_and_keeps_the_order_of_states():
     joiner = model.SampleJoiner(FIELDS, max_rate=1000, expire=0.5)
     feed(joiner, 1 * MS, 1, topics=('state', 'disturbance', 'estimate'))
-    feed(joiner, 2 * MS, 2)
+    feed(joiner, 2 * MS, 2, topics=('state', 'disturbance'))
     assert joiner.take() == []                  # 1 is not done, 2 waits behind it
     joiner.add('controller_state', 1 * MS, (1.6, 0, 1.7, 1.8, 0, 0))
-    assert [row[0] for row in joiner.take()] == [0.001, 0.002]
+    assert [row[0] for row in joiner.take()] == [0.001]
+    feed(joiner, 2 * MS, 2, topics=('estimate', 'controller_state'))
+    assert [row[0] for row in joiner.take()] == [0.002]
+
+
+def test_a_row_before_a_complete_one_is_done_with_the_gaps_of_what_was_lost():
+    joiner = model.SampleJoiner(FIELDS, max_rate=1000, expire=0.5)
+    feed(joiner, 1 * MS, 1, topics=('state', 'disturbance', 'controller_state'))  # estimate lost
+    feed(joiner, 2 * MS, 2)
+    rows = joiner.take()
+    assert [row[0] for row in rows] == [0.001, 0.002] and rows[0][6] is None
 
 
 def test_an_incomplete_row_goes_after_expire_with_gaps_and_its_time_from_the_plant():
@@ -233,3 +243,14 @@ def test_messages_are_json_without_nan():
     assert model.parameters_message('observer', [{'name': 'k'}], available=False)[
         'parameters'] == []
     assert model.hello_message(10.0, 250.0, 25.0)['signals'] == list(model.SIGNALS)
+
+
+def test_messages_taken_before_their_state_wait_for_it():
+    # taken in batches topic by topic: the command of a state of the next batch comes first
+    joiner = model.SampleJoiner(FIELDS, max_rate=1000)
+    feed(joiner, 1 * MS, 1, topics=('state',))
+    feed(joiner, 2 * MS, 2, topics=('disturbance', 'estimate', 'controller_state'))
+    feed(joiner, 1 * MS, 1, topics=('disturbance', 'estimate', 'controller_state'))
+    feed(joiner, 2 * MS, 2, topics=('state',))
+    assert [row[0] for row in joiner.take()] == [0.001, 0.002]
+    assert not joiner.early

@@ -88,7 +88,8 @@ def test_pypi_only_dependencies_are_pinned_alike_in_requirements_and_dockerfile(
                 if '==' in line and not line.startswith('#'))
     dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
     for name in ('rosbags', 'mcap', 'mcap-ros2-support', 'optuna', 'cmaes', 'dask',
-                 'distributed'):
+                 'distributed', 'aiohttp', 'aiohappyeyeballs', 'aiosignal', 'attrs',
+                 'frozenlist', 'multidict', 'propcache', 'yarl', 'idna'):
         assert f'{name}=={pins[name]}' in dockerfile, name
 
 

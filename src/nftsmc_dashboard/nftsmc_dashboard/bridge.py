@@ -2,10 +2,12 @@
 
 Its callbacks run on an executor in a background thread (:class:`Spinner`); the web server
 runs in the asyncio loop of the main thread and uses the node as its backend
-(nftsmc_dashboard.server).  The hot path is the loop topics: raw best-effort subscriptions,
-one struct decode each (nftsmc_ros.interface.decode), and the states of a new time bucket
-only (model.SampleJoiner), so the dashboard costs the loop little; a best-effort reader
-also makes no writer re-send anything for it.  Parameters go through each node's standard
+(nftsmc_dashboard.server).  The hot path is the loop topics, 4000 messages a second at
+1 kHz: they are not dispatched one callback each (a wake-up of this process per message,
+competing with the loop for the cores) but taken in a batch at each push, 25 times a
+second, from subscriptions of a second node that no executor spins; raw, one struct decode
+each (nftsmc_ros.interface.decode), rows for the states of a new time bucket only
+(model.SampleJoiner).  Best effort: no writer of the loop re-sends anything for it.  Parameters go through each node's standard
 services (rclpy.parameter_client), so a change made here is on ``/parameter_events`` and in
 the bag like any other; changes made elsewhere come from ``/parameter_events``.
 """
@@ -29,7 +31,8 @@ __all__ = ['DashboardNode', 'Spinner', 'SAMPLE_QOS']
 
 # best effort, volatile: matches the loop's writers in every mode (reliable or not,
 # transient-local in lockstep) and asks none of them to re-send a sample it missed
-SAMPLE_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+# (the depth holds the messages between two takes, with room for a late one)
+SAMPLE_QOS = QoSProfile(depth=250, history=HistoryPolicy.KEEP_LAST,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
 CALL_TIMEOUT = 5.0        # s for a parameter service to answer
@@ -49,7 +52,6 @@ class DashboardNode(Node):
         super().__init__('nftsmc_dashboard', context=context, start_parameter_services=False)
         self.loop = loop
         self.window, self.max_rate, self.push_rate = window, max_rate, push_rate
-        self._lock = threading.Lock()
         self._joiner = model.SampleJoiner({topic: names for topic, (_, names)
                                            in io.FIELDS.items()}, max_rate)
         self._history = model.History(window)
@@ -57,8 +59,13 @@ class DashboardNode(Node):
         self._reload = set()         # nodes that (re)declared parameters: describe again
         self.catalogue = {}          # node -> {name: parameter_info}, of those that answer
         self._status = None
-        for topic, (kind, _) in io.FIELDS.items():
-            self.create_subscription(kind, topic, self._on_sample(topic), SAMPLE_QOS, raw=True)
+        # taken in :meth:`drain`: a node of its own that no executor spins (state first, so
+        # each batch has the states before the messages that answer them)
+        self.sampler = Node('nftsmc_dashboard_samples', context=context,
+                            start_parameter_services=False)
+        self._samples = [(topic, self.sampler.create_subscription(
+            kind, topic, lambda data: None, SAMPLE_QOS, raw=True))
+            for topic, (kind, _) in io.FIELDS.items()]
         self.create_subscription(io.String, io.PLANT_STATUS, self._on_status, io.CONFIG_QOS)
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_event,
                                  qos_profile_parameter_events)
@@ -66,19 +73,11 @@ class DashboardNode(Node):
         self.full_names = {f'{namespace}/{node}': node for node in model.NODES}
         self.parameter_clients = {node: AsyncParameterClient(self, node) for node in model.NODES}
 
+    def destroy_node(self):
+        self.sampler.destroy_node()
+        super().destroy_node()
+
     # --- ROS thread -----------------------------------------------------------------------
-    def _on_sample(self, topic):
-        joiner, lock = self._joiner, self._lock
-
-        def on_sample(data):
-            try:
-                stamp, _, values = io.decode(data)
-            except ValueError:
-                return               # not a loop message: nothing to plot
-            with lock:
-                joiner.add(topic, stamp, values)
-        return on_sample
-
     def _on_status(self, msg):
         try:
             status = io.read_status(msg.data)
@@ -120,11 +119,27 @@ class DashboardNode(Node):
             elif message['type'] == 'status':
                 self._status = message['status']
             messages.append(message)
-        with self._lock:
-            rows = self._joiner.take()
+        self._take_samples()
+        rows = self._joiner.take()
         messages += [model.samples_message(batch, new_run)
                      for new_run, batch in self._history.extend(rows)]
         return messages
+
+    def _take_samples(self):
+        """Every loop message DDS holds for the sampler node, into the joiner."""
+        joiner = self._joiner
+        for topic, subscription in self._samples:
+            handle = subscription.handle
+            with handle:     # what rclpy's executors do to take a message
+                while True:
+                    taken = handle.take_message(subscription.msg_type, True)
+                    if taken is None:
+                        break
+                    try:
+                        stamp, _, values = io.decode(taken[0])
+                    except ValueError:
+                        continue          # not a loop message: nothing to plot
+                    joiner.add(topic, stamp, values)
 
     async def set(self, request):
         """Set the checked ``request`` through the node's services; the result message (the

@@ -44,7 +44,9 @@ class SampleJoiner:
     ``disturbance``), which counts from each run's start in realtime and lockstep alike.
     A state opens a row if it falls in a new time bucket of 1/``max_rate`` s (so at most
     that many rows a second, whatever the loop's rate); the other topics fill the rows
-    that are open and are dropped otherwise, so the dashboard decodes and keeps little.
+    that are open and are dropped otherwise, so the dashboard keeps little.  A message
+    stamped after the newest state seen waits for its state (messages are taken in
+    batches, topic by topic: its state may be in the next batch).
     A row is taken once complete, or incomplete after ``expire`` s of newer states (a
     silent controller: the plant's state still shows, the rest as gaps).
     """
@@ -60,23 +62,31 @@ class SampleJoiner:
         self.picks = {topic: [(i, name) for i, name in enumerate(names) if name in wanted]
                       for topic, names in fields.items()}
         self.pending = {}          # stamp -> row (dict), in the order the states came
+        self.early = {}            # stamp -> values of a state not seen yet
         self.last_bucket = None
-        self.newest_ns = None
+        self.newest_ns = None      # of the newest row
+        self.seen_ns = None        # of the newest state, kept or not
         self.offset_ns = None      # stamp - model time, of the newest disturbance
 
     def add(self, topic, stamp_ns, values):
         """One decoded message of ``topic``: (stamp, values in FIELDS order)."""
         if topic == self.state:
+            self.seen_ns = stamp_ns
+            early = self.early.pop(stamp_ns, {})
             bucket = stamp_ns // self.bucket_ns
             if self.last_bucket is not None and bucket == self.last_bucket:
                 return
             self.last_bucket = bucket    # an older bucket too: a new run, on another clock
             self.newest_ns = stamp_ns
-            row = self.pending[stamp_ns] = {}
+            row = self.pending[stamp_ns] = early
         else:
             row = self.pending.get(stamp_ns)
             if row is None:
-                return
+                if self.seen_ns is not None and stamp_ns <= self.seen_ns:
+                    return               # of a state decimated away (or lost)
+                if len(self.early) > 1000:
+                    self.early.clear()   # states that never came (a plant gone)
+                row = self.early.setdefault(stamp_ns, {})
         for index, name in self.picks.get(topic, ()):
             if index < len(values):
                 value = values[index]
@@ -85,12 +95,18 @@ class SampleJoiner:
             self.offset_ns = stamp_ns - round(row['t_model'] * 1e9)
 
     def take(self):
-        """The rows done so far, in the order of their states, as lists in SIGNALS order."""
+        """The rows done so far, in the order of their states, as lists in SIGNALS order.
+
+        Done: complete; or incomplete before a complete one (each topic comes in order, so
+        what it lacks was lost on the way: best effort), or older than ``expire``.
+        """
         rows = []
-        for stamp in list(self.pending):
+        stamps = list(self.pending)
+        complete = [len(self.pending[stamp]) == len(SIGNALS) for stamp in stamps]  # 8 + t
+        last_complete = max((i for i, done in enumerate(complete) if done), default=-1)
+        for i, stamp in enumerate(stamps):
             row = self.pending[stamp]
-            complete = len(row) == len(SIGNALS)          # the 8 values and t_model
-            if not complete and 0 <= self.newest_ns - stamp < self.expire_ns:
+            if i > last_complete and 0 <= self.newest_ns - stamp < self.expire_ns:
                 break       # not done yet: keep the order (a row of an older run, stamped
             #                 later than the new run's states, is done: lockstep restarts)
             del self.pending[stamp]

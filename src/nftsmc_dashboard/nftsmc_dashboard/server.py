@@ -132,8 +132,13 @@ async def _answer(backend, client, text):
 
 async def _push(app):
     backend, period = app[BACKEND], app[PUSH_PERIOD]
+    loop = asyncio.get_running_loop()
+    deadline = loop.time()
     while True:
-        await asyncio.sleep(period)
+        # on a fixed schedule (the work of a push does not stretch the period); after a
+        # stall, on from now rather than a burst of the pushes missed
+        deadline = max(deadline + period, loop.time())
+        await asyncio.sleep(deadline - loop.time())
         messages = [model.dumps(message) for message in backend.drain()]
         for client in list(app[CLIENTS]):
             for text in messages:
