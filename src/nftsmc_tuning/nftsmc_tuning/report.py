@@ -128,7 +128,7 @@ def _fmt(value, spec='.4g'):
 def write_report(out, summary, trials, front, paper, tuned, paper_traces, fresh, names):
     """Write report.md, tuning.json and the figures into ``out``; return the report's path.
 
-    ``summary``: what was tuned and how (dict of plain values, see the verb);
+    ``summary``: what was tuned and how (dict of plain values, see :func:`.tuner.tune`);
     ``trials``: the finished Optuna trials; ``front``: the best trial(s); ``paper`` and
     ``tuned``: the two gain sets; ``paper_traces``: {label: Trace} of the paper's case;
     ``fresh``: {label: evaluation with settle_runs} on fresh runs; ``names``: the tuned gains.
