@@ -11,7 +11,7 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from nftsmc_ros.node_main import limit_discovery
 
-__all__ = ['ParameterTool']
+__all__ = ['ParameterTool', 'set_atomically']
 
 
 class ParameterTool:
@@ -67,6 +67,29 @@ class ParameterTool:
                       for name, value in assignments.items()]
         result = self._call(self.client.set_parameters_atomically(parameters)).result
         return result.successful, result.reason
+
+
+def set_atomically(node, values, timeout, context=None):
+    """Set {name: value} on ``node`` in one atomic request; returns (successful, line).
+
+    The line says what was set (``/node: set a, b``) or why not: the node did not answer,
+    or rejected the request and its reason.  ``context``: an rclpy context to use
+    (default: one of its own, for the call).
+    """
+    try:
+        tool = ParameterTool(node, timeout, context=context)
+    except ConnectionError as exc:
+        return False, str(exc)
+    names = ', '.join(values)
+    try:
+        successful, reason = tool.set(values)
+    except ConnectionError as exc:
+        return False, str(exc)
+    finally:
+        tool.close()
+    if not successful:
+        return False, f'{tool.remote} rejected {names}: {reason or "no reason given"}'
+    return True, f'{tool.remote}: set {names}'
 
 
 def _plain(value):

@@ -40,15 +40,22 @@ def add_arguments(cmd):
 
 
 def main(args):
-    from ..api.parameters import ParameterTool     # rclpy: only for this verb
-    assignments = dict(parse_override(text) for text in getattr(args, 'assignments', ()))
+    from ..api.parameters import ParameterTool, set_atomically   # rclpy: only for this verb
+    if args.action == 'set':
+        assignments = dict(parse_override(text) for text in args.assignments)
+        successful, line = set_atomically(args.node, assignments, args.timeout)
+        if not successful:
+            print(f'nftsmc: {line}', file=sys.stderr)
+            return 1
+        print(line)
+        return 0
     try:
         tool = ParameterTool(args.node, args.timeout)
     except ConnectionError as exc:
         print(f'nftsmc: {exc}', file=sys.stderr)
         return 1
     try:
-        return _act(tool, args, assignments)
+        return _act(tool, args)
     except ConnectionError as exc:
         print(f'nftsmc: {exc}', file=sys.stderr)
         return 1
@@ -56,7 +63,7 @@ def main(args):
         tool.close()
 
 
-def _act(tool, args, assignments):
+def _act(tool, args):
     if args.action == 'list':
         print('\n'.join(tool.names()))
     elif args.action == 'get':
@@ -69,14 +76,6 @@ def _act(tool, args, assignments):
             print(f'{d.name}: {d.description}; {d.additional_constraints}'
                   + (f'; range {ranges[0]}' if ranges else '') + ('; read-only' if d.read_only
                                                                   else ''))
-    elif args.action == 'set':
-        successful, reason = tool.set(assignments)
-        names = ', '.join(assignments)
-        if not successful:
-            print(f'nftsmc: {tool.remote} rejected {names}: {reason or "no reason given"}',
-                  file=sys.stderr)
-            return 1
-        print(f'{tool.remote}: set {names}')
     elif args.action == 'dump':
         values = tool.get(tool.names())
         document = {tool.remote.lstrip('/'): {'ros__parameters': {
