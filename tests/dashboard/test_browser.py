@@ -66,8 +66,8 @@ def setup(tmp_path_factory):
     loop = Loop(tmp)
     dashboard = browser = None
     try:
+        dashboard = Dashboard(loop)      # first: it has found every node when the run starts
         loop.start_loop()
-        dashboard = Dashboard(loop)
         options = webdriver.ChromeOptions()
         options.binary_location = CHROMIUM
         for flag in ('--headless=new', '--no-sandbox', '--disable-gpu', '--disable-quic',
@@ -157,6 +157,11 @@ def test_the_page_loads_with_a_form_per_node_and_the_plots_move(setup):
     until(browser, lambda: plots(browser)['rows'] > 10, 'samples in the plots')
     first = plots(browser)['last_t']
     until(browser, lambda: plots(browser)['last_t'] > first + 1.0, 'the plots to move on')
+    # for the picture, a run the dashboard sees whole (it may have matched the controller's
+    # and observer's topics a little after the plant's): Example 1's x0 again
+    runs = plots(browser)['runs']
+    assert set_remote(loop, 'plant', {'x0': [-1.0, 1.5, 1.0]}) == (True, '')
+    until(browser, lambda: plots(browser)['runs'] > runs, 'a new run')
     until(browser, lambda: plots(browser)['last_t'] > 3.0, 'three seconds of the run')
     path = SCREENSHOT if os.environ.get('NFTSMC_UPDATE_SCREENSHOTS') == '1' else \
         loop.tmp / 'dashboard.png'
