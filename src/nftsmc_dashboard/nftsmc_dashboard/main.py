@@ -106,7 +106,9 @@ async def _serve(args, argv):
         try:
             await site.start()
         except (OSError, ValueError) as exc:
-            reason = getattr(exc, 'strerror', None) or str(exc)
+            number = getattr(exc, 'errno', None)    # aiohttp wraps it in a long message
+            reason = os.strerror(number) if isinstance(number, int) and number > 0 else (
+                getattr(exc, 'strerror', None) or str(exc))
             print(f'dashboard: error: cannot listen on {args.host}:{args.port}: {reason}',
                   file=sys.stderr)
             return 2

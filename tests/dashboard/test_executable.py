@@ -1,0 +1,72 @@
+"""The dashboard executable and ``nftsmc dashboard`` from the colcon install: they print the
+URL, refuse a bad port or host and a port in use with one line and status 2, and serve the
+page (with its bundled assets) and nothing a foreign Origin may use."""
+import re
+import socket
+import subprocess
+import urllib.error
+import urllib.request
+
+import pytest
+
+from nftsmc_bringup.api.processes import start_process, stop_processes
+
+from integration.harness import executable, job_environment, wait_for
+
+pytestmark = pytest.mark.integration
+
+
+def run(argv, timeout=60):
+    return subprocess.run(argv, env=job_environment(), capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--port', '99999'], 'port must be 0-65535'),
+    (['--port', 'http'], 'not a port number'),
+    (['--host', 'no-such-host.invalid'], 'cannot listen on no-such-host.invalid'),
+    (['--host', '192.0.2.1'], 'cannot listen on 192.0.2.1'),     # not an address of this host
+    (['--window', '-1'], 'must be > 0'),
+])
+def test_bad_arguments_are_one_line_and_status_2(args, message):
+    for argv in ([executable('nftsmc_dashboard', 'dashboard')],
+                 [executable('nftsmc_bringup', 'nftsmc'), 'dashboard']):
+        result = run(argv + args)
+        assert result.returncode == 2, result.stderr
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0], result.stderr
+
+
+def test_a_port_in_use_is_one_line_and_status_2():
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = run([executable('nftsmc_dashboard', 'dashboard'), '--port', str(port)])
+    assert result.returncode == 2
+    assert result.stderr.strip() == (f'dashboard: error: cannot listen on 127.0.0.1:{port}: '
+                                     'Address already in use')
+
+
+def test_nftsmc_dashboard_prints_the_url_and_serves_the_page_offline(tmp_path):
+    log = tmp_path / 'dashboard.log'
+    process, stream = start_process([executable('nftsmc_bringup', 'nftsmc'), 'dashboard',
+                                     '--port', '0'], job_environment(), str(log))
+    try:
+        wait_for(lambda: 'dashboard: http://' in log.read_text() or process.poll() is not None,
+                 30, 'the URL')
+        url = re.search(r'dashboard: (http://127\.0\.0\.1:\d+/)', log.read_text()).group(1)
+        page = urllib.request.urlopen(url, timeout=10).read().decode()
+        for asset in re.findall(r'(?:src|href)="([^"]+)"', page):
+            assert asset.startswith('/static/'), asset          # nothing from elsewhere
+            assert urllib.request.urlopen(url + asset[1:], timeout=10).status == 200
+        request = urllib.request.Request(url + 'ws', headers={
+            'Origin': 'http://evil.example', 'Connection': 'Upgrade', 'Upgrade': 'websocket',
+            'Sec-WebSocket-Version': '13', 'Sec-WebSocket-Key': 'dGhlIHNhbXBsZSBub25jZQ=='})
+        with pytest.raises(urllib.error.HTTPError) as caught:
+            urllib.request.urlopen(request, timeout=10)
+        assert caught.value.code == 403
+    finally:
+        stop_processes([process], 5.0)
+        stream.close()
+    assert process.returncode == 0, log.read_text()
