@@ -157,6 +157,12 @@ def _scenario(configs, example, notes):
         for name, value in first.get(node, {}).items():
             if name in values:
                 values[name] = schema.coerce(name, value)
+    if 'x0' not in first.get('plant', {}):
+        # a bag from before x0 was a parameter: the plant started from its model's own
+        try:
+            values['x0'] = tuple(load_plant(values['model']).x0)
+        except ValueError:
+            pass            # a model that cannot be loaded is reported where it is used
     absent = [node for node in LOOP_NODES if node not in first]
     if first and absent:
         notes.append(f'no /config of {", ".join(absent)}: its parameters are the defaults')
