@@ -116,8 +116,7 @@ def test_an_oversized_message_closes_the_socket_without_reaching_the_backend():
     async def scenario(client, backend):
         ws = await client.ws_connect('/ws', headers={'Origin': ORIGIN})
         await ws.send_str('x' * (model.MAX_REQUEST_BYTES + 10))
-        while (message := await ws.receive(timeout=5)).type.name not in ('CLOSE', 'CLOSED',
-                                                                          'CLOSING'):
+        while (await ws.receive(timeout=5)).type.name not in ('CLOSE', 'CLOSED', 'CLOSING'):
             pass
         assert backend.requests == []
     run(scenario)

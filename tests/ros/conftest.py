@@ -1,9 +1,12 @@
 """Fixtures of the ROS tests: the loop on a driven clock (simloop.SimLoop)."""
 import numpy as np
 import pytest
+import rclpy
 
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
+
+from integration.harness import new_domain
 
 from .simloop import SimLoop
 
@@ -49,3 +52,13 @@ def assert_same_run(trace, reference, atol=1e-9, names=SIGNALS):
         np.testing.assert_allclose(np.asarray(trace[name], float),
                                    np.asarray(reference[name], float), rtol=0, atol=atol,
                                    equal_nan=True, err_msg=name)
+
+
+@pytest.fixture
+def context(monkeypatch):
+    """An initialised context of its own, on a domain of its own, with discovery off."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')      # this process only
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=new_domain())
+    yield context
+    rclpy.try_shutdown(context=context)

@@ -5,93 +5,21 @@ each sample's command; the run equals the offline simulator to 1e-9 and ends, th
 plant's ``run_done``, after its last sample.  Realtime: the same on the driven clock of
 tests/ros/simloop.py.
 """
-import time
-
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock as ClockMessage
 
 from nftsmc_analysis.alignment import trace_from_records
-from nftsmc_controller.controller_node import ControllerNode
-from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import rk4_zoh, simulate
-from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
 from nftsmc_ros import interface as io
 
-from integration.harness import new_domain
-
 from .conftest import RATE_HZ, assert_same_run, offline
-
-GUARD = 60.0          # s of wall time a lockstep run of a second may take on a loaded host
-NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
-EVERY = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.VOLATILE)
-
-
-@pytest.fixture
-def context(monkeypatch):
-    """An initialised context of its own, on a domain of its own, with discovery off."""
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')      # this process only
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=new_domain())
-    yield context
-    rclpy.try_shutdown(context=context)
-
-
-def lockstep_values(**changes):
-    return validate({**for_example(1), 'mode': 'lockstep', 'rate_hz': RATE_HZ,
-                     'niceness': 0, **changes})
-
-
-def overrides(name, values):
-    return [Parameter(spec.name, value=values[spec.name]) for spec in specs_for(name)]
-
-
-def spin_until(executor, condition, what):
-    deadline = time.monotonic() + GUARD
-    while not condition():
-        assert time.monotonic() < deadline, f'timed out waiting for {what}'
-        executor.spin_once(timeout_sec=0.05)
-
-
-class Listener:
-    """A node of the test that keeps every stamped loop message, /clock and plant_status."""
-
-    def __init__(self, context, executor):
-        self.node = rclpy.create_node('plant_test_listener', context=context)
-        self.records = {topic: [] for topic in io.FIELDS}
-        self.clock, self.statuses = [], []
-        for topic, (kind, _) in io.FIELDS.items():
-            self.node.create_subscription(kind, topic, self._keeper(self.records[topic]),
-                                          EVERY, raw=True)
-        self.node.create_subscription(
-            ClockMessage, '/clock', lambda msg: self.clock.append(
-                msg.clock.sec * 1_000_000_000 + msg.clock.nanosec), EVERY)
-        self.node.create_subscription(io.String, io.PLANT_STATUS, lambda msg: self.statuses.append(
-            io.read_status(msg.data)), io.CONFIG_READER_QOS)
-        executor.add_node(self.node)
-
-    @staticmethod
-    def _keeper(rows):
-        def keep(data):
-            stamp, _, values = io.decode(data)
-            rows.append((stamp, 0, values))
-        return keep
-
+from .lockstep import Listener, ended, lockstep_values, overrides, spin_until, start_lockstep
 
 def test_a_lockstep_run_equals_the_offline_simulator_and_ends_after_its_last_sample(context):
     values = lockstep_values(duration=1.0, wait_for_subscribers=3)
-    executor = SingleThreadedExecutor(context=context)
-    listener = Listener(context, executor)
-    nodes = {name: cls(context=context, parameter_overrides=overrides(name, values))
-             for name, cls in NODES.items()}
-    for node in nodes.values():
-        executor.add_node(node)
+    executor, listener, nodes = start_lockstep(context, values)
     plant = nodes['plant']
     spin_until(executor, lambda: ended(plant) is not None and listener.statuses
                and listener.statuses[-1]['state'] == 'ended', 'the lockstep run to end')
@@ -138,11 +66,6 @@ def test_lockstep_steps_only_on_the_awaited_command_and_resends_a_sample_until_i
     assert ended(plant) is None            # duration 0: the run goes on
     plant.destroy_node()
     executor.shutdown()
-
-
-def ended(plant):
-    """The exit status the plant ended its run with, or None while it runs."""
-    return plant.run_done.result() if plant.run_done.done() else None
 
 
 def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):

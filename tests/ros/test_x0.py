@@ -1,17 +1,14 @@
 """The plant's initial state ``x0``: the run starts from it, and setting it on a running plant
 starts a new run from it that observer and controller follow (the dashboard's "new run"),
 counted in samples on the driven clock (realtime) and to its end in lockstep."""
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import Trace, simulate
-from nftsmc_ros import interface as io
 
 from .conftest import RATE_HZ, assert_same_run, offline
-from .test_plant_node import (NODES, Listener, context, ended, lockstep_values,  # noqa: F401
-                              overrides, spin_until)
+from .lockstep import ended, lockstep_values, spin_until, start_lockstep
 
 X0 = (0.5, -0.5, 0.25)
 
@@ -76,14 +73,9 @@ def test_a_bad_x0_is_refused_with_a_reason_and_the_run_goes_on(make_loop):
     assert_same_run(loop.trace(), offline(loop, 100))
 
 
-def test_setting_x0_in_lockstep_runs_sample_0_again_from_it(context):  # noqa: F811
+def test_setting_x0_in_lockstep_runs_sample_0_again_from_it(context):
     values = lockstep_values(duration=0.4, wait_for_subscribers=3)
-    executor = SingleThreadedExecutor(context=context)
-    listener = Listener(context, executor)
-    nodes = {name: cls(context=context, parameter_overrides=overrides(name, values))
-             for name, cls in NODES.items()}
-    for node in nodes.values():
-        executor.add_node(node)
+    executor, listener, nodes = start_lockstep(context, values)
     plant = nodes['plant']
     spin_until(executor, lambda: plant.stepping.k >= 40, 'forty lockstep samples')
     interrupted = plant.stepping.k        # the sample whose command was awaited
