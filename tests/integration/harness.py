@@ -15,8 +15,9 @@ import numpy as np
 import rclpy
 
 from nftsmc_bringup.api.loop import LoopProcesses
-from nftsmc_bringup.api.monitor import Monitor, Spinner
+from nftsmc_bringup.api.monitor import Monitor
 from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import Spinner
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'

@@ -11,9 +11,9 @@ import pytest
 from std_msgs.msg import String
 
 from nftsmc_analysis.alignment import trace_from_records
-from nftsmc_bringup.api.monitor import Spinner
 from nftsmc_core.params import for_example
 from nftsmc_ros import interface as io
+from nftsmc_ros.node_main import Spinner
 
 from .harness import LOOSE, ModelTime, not_converged, wait_for
 

@@ -1,6 +1,6 @@
 """The dashboard's ROS side: a node that reads the loop topics and sets parameters, nothing else.
 
-Its callbacks run on an executor in a background thread (:class:`Spinner`); the web server
+Its callbacks run on an executor in a background thread (nftsmc_ros.node_main.Spinner); the web server
 runs in the asyncio loop of the main thread and uses the node as its backend
 (nftsmc_dashboard.server).  The hot path is the loop topics, 4000 messages a second at
 1 kHz: they are not dispatched one callback each (a wake-up of this process per message,
@@ -13,7 +13,6 @@ the bag like any other; changes made elsewhere come from ``/parameter_events``.
 """
 import asyncio
 from collections import deque
-import threading
 
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
@@ -23,11 +22,10 @@ from rclpy.qos import (HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityP
                        qos_profile_parameter_events)
 
 from nftsmc_ros import interface as io
-from nftsmc_ros.node_main import make_executor, spin
 
 from . import model
 
-__all__ = ['DashboardNode', 'Spinner', 'SAMPLE_QOS']
+__all__ = ['DashboardNode', 'SAMPLE_QOS']
 
 # best effort, volatile: matches the loop's writers in every mode (reliable or not,
 # transient-local in lockstep) and asks none of them to re-send a sample it missed
@@ -211,20 +209,3 @@ class DashboardNode(Node):
                 result.set_result(done.result())
         future.add_done_callback(lambda done: self.loop.call_soon_threadsafe(settle, done))
         return asyncio.wait_for(result, timeout)
-
-
-class Spinner:
-    """Dispatches a node's callbacks in a background thread until :meth:`stop`."""
-
-    def __init__(self, node):
-        self.executor = make_executor(node.context)
-        self.executor.add_node(node)
-        self._stopping = threading.Event()
-        self._thread = threading.Thread(target=spin, daemon=True, name='ros', args=(
-            self.executor, node.context, lambda: not self._stopping.is_set()))
-        self._thread.start()
-
-    def stop(self):
-        self._stopping.set()
-        self._thread.join(timeout=5.0)
-        self.executor.shutdown()

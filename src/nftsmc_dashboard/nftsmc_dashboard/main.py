@@ -17,10 +17,10 @@ from aiohttp import web
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from nftsmc_ros.node_main import limit_discovery
+from nftsmc_ros.node_main import Spinner, limit_discovery
 
 from . import model
-from .bridge import DashboardNode, Spinner
+from .bridge import DashboardNode
 from .server import ORIGINS, PUSH_RATE, make_app
 
 __all__ = ['main', 'build_parser']

@@ -12,7 +12,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-__all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'spin_until_done', 'first_done',
+__all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'Spinner', 'spin_until_done', 'first_done',
            'limit_discovery', 'raise_priority']
 
 SLICE = 0.1     # s: the longest a stop request (SIGINT, SIGTERM) waits to be seen
@@ -41,6 +41,24 @@ def spin(executor, context, keep_going=lambda: True):
     """
     while context.ok() and keep_going():
         executor.spin_once(timeout_sec=SLICE)
+
+
+class Spinner:
+    """Dispatches a node's callbacks in a background thread until :meth:`stop` (a monitor,
+    a dashboard: a process whose main thread does something else)."""
+
+    def __init__(self, node):
+        self.executor = make_executor(node.context)
+        self.executor.add_node(node)
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=spin, daemon=True, name='ros', args=(
+            self.executor, node.context, lambda: not self._stopping.is_set()))
+        self._thread.start()
+
+    def stop(self):
+        self._stopping.set()
+        self._thread.join(timeout=5.0)
+        self.executor.shutdown()
 
 
 def spin_until_done(executor, future, keep_going=lambda: True):

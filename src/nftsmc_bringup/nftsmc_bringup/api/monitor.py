@@ -1,14 +1,12 @@
 """A monitor: an rclpy node in the calling process that keeps the loop's stamped topics."""
-import threading
 import time
 
 from rclpy.node import Node
 
 from nftsmc_analysis.alignment import decode_records
 from nftsmc_ros import interface as io
-from nftsmc_ros.node_main import make_executor, spin
 
-__all__ = ['Monitor', 'Spinner']
+__all__ = ['Monitor']
 
 
 class Monitor(Node):
@@ -52,20 +50,3 @@ class Monitor(Node):
 
     def publishers_ready(self):
         return all(self.count_publishers(topic) > 0 for topic in (io.ESTIMATE, io.CONTROLLER_STATE))
-
-
-class Spinner:
-    """Dispatches a node's callbacks in a background thread until :meth:`stop`."""
-
-    def __init__(self, node):
-        self.executor = make_executor(node.context)
-        self.executor.add_node(node)
-        self._stopping = threading.Event()
-        self._thread = threading.Thread(target=spin, daemon=True, args=(
-            self.executor, node.context, lambda: not self._stopping.is_set()))
-        self._thread.start()
-
-    def stop(self):
-        self._stopping.set()
-        self._thread.join(timeout=5.0)
-        self.executor.shutdown()

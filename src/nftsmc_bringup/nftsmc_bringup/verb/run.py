@@ -59,7 +59,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
     from nftsmc_analysis.recording import load_run, summary_lines, write_analysis
     from nftsmc_analysis.report import write_json
     from nftsmc_ros import interface as io
-    from ..api.monitor import Monitor, Spinner
+    from nftsmc_ros.node_main import Spinner
+    from ..api.monitor import Monitor
     # This process handles SIGINT/SIGTERM itself (stop the nodes, then report), so rclpy
     # must not shut the context down under the monitor's feet.
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
