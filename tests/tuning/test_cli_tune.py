@@ -131,7 +131,7 @@ def test_no_feasible_trial_is_one_line_and_exit_2(tmp_path, capsys):
     assert status == 2
     assert captured.err.count('\n') == 1
     assert captured.err.startswith('nftsmc: error: no feasible trial in 2:')
-    assert 'reaching u_max' in captured.err
+    assert '100% of runs reach u_max' in captured.err
     assert captured.out.count('\ntrial ') == 2 and 'best: none feasible yet' in captured.out
     assert not (tmp_path / 'params.yaml').exists()
 

@@ -50,6 +50,11 @@ def test_a_bad_bound_is_one_clear_error(text, message):
     assert '\n' not in str(caught.value)
 
 
+def test_a_gain_bounded_twice_is_an_error_not_the_last_one_silently():
+    with pytest.raises(TuningError, match='--bound kappa given twice'):
+        SearchSpace.build(bounds=('kappa=0.5:2', 'kappa=1:3'))
+
+
 def test_a_batch_is_the_same_for_the_same_seed_and_inside_the_set():
     uncertainty = UncertaintySet(x0_spread=0.5, f_scale=0.2, b_scale=0.1)
     first, again = (draw_batch(uncertainty, 50, 7, (-1.0, 1.5, 1.0)) for _ in range(2))

@@ -157,3 +157,15 @@ def _worker_address():
         return get_worker().address
     except ValueError:                          # distributed is loaded, but this is no worker
         return 'local'
+
+
+def broken_constraints(result):
+    """What an infeasible candidate broke, in words: its ``evaluate`` result, or the
+    user_attrs of its trial."""
+    reasons = []
+    if result.get('converged', 1.0) < 1.0:
+        reasons.append(f'{1 - result["converged"]:.0%} of runs do not settle within the '
+                       'duration')
+    if result.get('over_limit', 0.0) > 0.0:
+        reasons.append(f'{result["over_limit"]:.0%} of runs reach u_max')
+    return ' and '.join(reasons) or f'violation {result["violation"]:.3g}'

@@ -17,9 +17,7 @@ from nftsmc_core.metrics import compute_metrics  # noqa: E402
 
 from .objective import OBJECTIVES  # noqa: E402
 
-__all__ = ['write_report', 'FIGURES']
-
-FIGURES = ('convergence.png', 'pareto.png', 'paper_case.png', 'fresh_cases.png')
+__all__ = ['write_report']
 
 
 def _label(name):

@@ -97,8 +97,12 @@ class SearchSpace:
         for name in gains:
             _check_name(name)
             chosen[name] = DEFAULT_BOUNDS[name]
+        bounded = set()
         for text in bounds:
             name, bound = parse_bound(text)
+            if name in bounded:
+                raise TuningError(f'--bound {name} given twice')
+            bounded.add(name)
             chosen[name] = bound
         if not chosen:
             raise TuningError('no gain to tune')

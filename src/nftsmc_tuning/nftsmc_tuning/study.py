@@ -18,8 +18,10 @@ import json
 import math
 import warnings
 
+import optuna
+
 from . import TuningError
-from .objective import penalised
+from .objective import broken_constraints, penalised
 
 __all__ = ['STUDY_NAME', 'open_study', 'run_study', 'best_trials', 'feasible_trials',
            'default_population']
@@ -36,7 +38,6 @@ def default_population(n_gains, n_objectives):
 
 
 def _sampler(n_objectives, seed, population, start):
-    import optuna
     if n_objectives == 1:
         # CMA-ES starts at the reference gains: often the only point known to work, and the
         # centre of the bounds may lie where nothing converges.  (x0 is deprecated since
@@ -59,7 +60,6 @@ def open_study(path, settings, objectives, seed, population, start):
     gains of the first trial of a new study (the paper's), where CMA-ES starts.
     Returns (study, number of trials it already holds).
     """
-    import optuna
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings('ignore', category=optuna.exceptions.ExperimentalWarning)
     storage = (optuna.storages.InMemoryStorage() if path is None
@@ -92,7 +92,6 @@ def open_study(path, settings, objectives, seed, population, start):
 
 
 def _finished(study):
-    import optuna
     return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
 
 
@@ -122,7 +121,6 @@ def run_study(study, space, score, trials, executor, population, objectives, pro
     returns: ``values``, ``feasible``, ``violation``, ...); it must be picklable for a Dask
     executor.  ``progress(line)`` gets one line per finished trial.
     """
-    import optuna
     distributions = space.distributions()
     interrupted = [optuna.trial.Trial(study, t._trial_id) for t in study.trials
                    if t.state == optuna.trial.TrialState.RUNNING]
@@ -158,7 +156,7 @@ def _record(trial, result, constrained):
 
 def _progress_line(study, trial, result, done, trials, objectives, pending):
     values = '  '.join(f'{name} {result["values"][name]:.4g}' for name in objectives)
-    state = 'feasible' if result['feasible'] else f'infeasible ({_why(result)})'
+    state = 'feasible' if result['feasible'] else f'infeasible ({broken_constraints(result)})'
     # best so far: the told trials and the finished ones of this generation
     feasible = [t.user_attrs['objective_values'] for t in feasible_trials(study)] + [
         r['values'] for r in pending if r is not None and r['feasible']]
@@ -170,12 +168,3 @@ def _progress_line(study, trial, result, done, trials, objectives, pending):
         best = f'{len(feasible)} feasible'
     return (f'trial {done}/{trials} (#{trial.number}): {values}  {state}  {best}  '
             f'[{result["worker"]}, {result.get("seconds", 0.0):.1f} s]')
-
-
-def _why(result):
-    reasons = []
-    if result.get('converged', 1.0) < 1.0:
-        reasons.append(f'{1 - result["converged"]:.0%} of runs do not settle')
-    if result.get('over_limit', 0.0) > 0.0:
-        reasons.append(f'{result["over_limit"]:.0%} reach u_max')
-    return ', '.join(reasons) or f'violation {result["violation"]:.3g}'

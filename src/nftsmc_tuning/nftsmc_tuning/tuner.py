@@ -17,7 +17,7 @@ from nftsmc_core.sim import simulate
 
 from . import TuningError
 from .executors import DaskExecutor, InlineExecutor
-from .objective import OBJECTIVES, Problem, evaluate
+from .objective import OBJECTIVES, Problem, broken_constraints, evaluate
 from .report import write_report
 from .space import DEFAULT_GAINS, SearchSpace
 from .study import best_trials, default_population, feasible_trials, open_study, run_study
@@ -120,16 +120,21 @@ def tune(options, write_params, progress=print):
                           f'got {population}')
     paper = {name: base[name] for name in space.names}
     out = options.out or os.path.join('out', f'tune-{factory(0.0).name}')
-    os.makedirs(out, exist_ok=True)
 
     # what a resumed study must share with the one in the folder
     settings = {'model': base['model'], 'params': dict(base), 'objectives': list(objectives),
                 'bounds': space.describe(), 'uncertainty': uncertainty.describe(),
                 'runs': options.runs, 'seed': options.seed, 'duration': options.duration,
                 'u_max': u_max, 'population': population}
-    study, held = open_study(os.path.join(out, 'study.db'), settings, objectives,
-                             options.seed, population, space.clip(paper))
+    # the executor first: a scheduler that cannot be reached leaves no study behind
     executor = _executor(options)
+    try:
+        os.makedirs(out, exist_ok=True)
+        study, held = open_study(os.path.join(out, 'study.db'), settings, objectives,
+                                 options.seed, population, space.clip(paper))
+    except BaseException:
+        executor.close()
+        raise
     sampler = 'CMA-ES' if len(objectives) == 1 else 'NSGA-II'
     progress(f'tuning {", ".join(space.names)} of {base["model"]} ({base["law"]}): '
              f'{options.trials} trials ({held} in {out}/study.db), {sampler}, population '
@@ -143,7 +148,7 @@ def tune(options, write_params, progress=print):
         if not front:
             closest = min(trials, key=lambda t: t.user_attrs['violation'])
             raise TuningError(f'no feasible trial in {len(trials)}: the closest '
-                              f'(#{closest.number}) {_why(closest.user_attrs)}; widen the '
+                              f'(#{closest.number}): {broken_constraints(closest.user_attrs)}; widen the '
                               'bounds, raise --u-max or --duration, or shrink the '
                               'uncertainty set')
         tuned = {name: front[0].params[name] for name in space.names}
@@ -214,14 +219,3 @@ def _executor(options):
     if options.workers == 0:
         return InlineExecutor()
     return DaskExecutor.local(options.workers)
-
-
-def _why(attrs):
-    """Which constraint the closest trial broke."""
-    reasons = []
-    if attrs.get('converged', 1.0) < 1.0:
-        reasons.append(f'has {1 - attrs["converged"]:.0%} of runs not settling within the '
-                       'duration')
-    if attrs.get('over_limit', 0.0) > 0.0:
-        reasons.append(f'has {attrs["over_limit"]:.0%} of runs reaching u_max')
-    return ' and '.join(reasons) or f'violates by {attrs["violation"]:.3g}'
