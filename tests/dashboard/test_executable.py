@@ -27,6 +27,9 @@ def run(argv, timeout=60):
     (['--host', 'no-such-host.invalid'], 'cannot listen on no-such-host.invalid'),
     (['--host', '192.0.2.1'], 'cannot listen on 192.0.2.1'),     # not an address of this host
     (['--window', '-1'], 'must be > 0'),
+    (['--window', '1e7'], 'must be > 0 and < 1e6'),
+    (['--max-rate', '0'], 'argument --max-rate'),     # the verb hands every option over
+    (['--niceness', '25'], 'argument --niceness'),
 ])
 def test_bad_arguments_are_one_line_and_status_2(args, message):
     for argv in ([executable('nftsmc_dashboard', 'dashboard')],

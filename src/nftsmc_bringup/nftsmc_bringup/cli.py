@@ -12,11 +12,12 @@
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
     nftsmc tune     [--example N | --plant MODULE:ATTR] [--trials T] [--seed S] [--out DIR]
                     [--scheduler ADDRESS] [--apply NODE] ...   (robust gains, Optuna + Dask)
-    nftsmc dashboard [--host H] [--port P]    (live plots and gain controls in a browser)
+    nftsmc dashboard [--host H] [--port P] ...  (live plots and gain controls in a browser)
 
 Each verb is a module of :mod:`nftsmc_bringup.verb`.  Bad input prints one line
 ``nftsmc: error: ...`` on stderr and exits with 2.
 """
+import argparse
 import sys
 
 from nftsmc_analysis import RecordingError
@@ -45,7 +46,12 @@ def build_parser():
 
 def main(argv=None):
     """Console entry point; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        passed = {verb.NAME: verb for verb in VERBS if getattr(verb, 'PASS_THROUGH', False)}
+        if argv and argv[0] in passed:
+            # a verb that hands every argument to an executable which checks them itself
+            return passed[argv[0]].main(argparse.Namespace(args=argv[1:]))
         args = build_parser().parse_args(argv)
         return args.run(args)
     except (CliError, RecordingError) as exc:

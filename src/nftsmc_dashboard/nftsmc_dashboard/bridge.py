@@ -127,17 +127,12 @@ class DashboardNode(Node):
         """Every loop message DDS holds for the sampler node, into the joiner."""
         joiner = self._joiner
         for topic, subscription in self._samples:
-            handle = subscription.handle
-            with handle:     # what rclpy's executors do to take a message
-                while True:
-                    taken = handle.take_message(subscription.msg_type, True)
-                    if taken is None:
-                        break
-                    try:
-                        stamp, _, values = io.decode(taken[0])
-                    except ValueError:
-                        continue          # not a loop message: nothing to plot
-                    joiner.add(topic, stamp, values)
+            for data in take_serialized(subscription):
+                try:
+                    stamp, _, values = io.decode(data)
+                except ValueError:
+                    continue          # not a loop message: nothing to plot
+                joiner.add(topic, stamp, values)
 
     async def set(self, request):
         """Set the checked ``request`` through the node's services; the result message (the
@@ -209,3 +204,21 @@ class DashboardNode(Node):
                 result.set_result(done.result())
         future.add_done_callback(lambda done: self.loop.call_soon_threadsafe(settle, done))
         return asyncio.wait_for(result, timeout)
+
+
+def take_serialized(subscription):
+    """Every serialized message DDS holds for a raw ``subscription``, oldest first.
+
+    rclpy has no public call that takes a message without dispatching a callback: its
+    executors take through ``subscription.handle.take_message(msg_type, raw)`` under the
+    handle's lock, and so does this, the one place the dashboard goes below rclpy's public
+    API (the dashboard tests show every sample arriving through it).  Taking in a batch at
+    each push costs a fraction of a callback per message.
+    """
+    handle = subscription.handle
+    with handle:
+        while True:
+            taken = handle.take_message(subscription.msg_type, True)
+            if taken is None:
+                return
+            yield taken[0]

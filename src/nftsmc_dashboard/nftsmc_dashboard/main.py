@@ -47,7 +47,7 @@ def _positive(text):
     except ValueError:
         raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
     if not 0 < value < 1e6:
-        raise argparse.ArgumentTypeError(f'must be > 0, got {text}')
+        raise argparse.ArgumentTypeError(f'must be > 0 and < 1e6, got {text}')
     return value
 
 
@@ -114,7 +114,7 @@ async def _serve(args, argv):
             return 2
         port = runner.addresses[0][1]
         if args.port == 0:            # the page's own origin has the port it got
-            app[ORIGINS] = frozenset(model.allowed_origins(args.host, port, args.origin))
+            app[ORIGINS].update(model.allowed_origins(args.host, port, args.origin))
         host = f'[{args.host}]' if ':' in args.host else args.host
         print(f'dashboard: http://{host}:{port}/', flush=True)
         stop = asyncio.Event()

@@ -37,7 +37,7 @@ FILES = {
 PUSH_RATE = 25.0          # pushes per second to each page
 CLIENT_BACKLOG = 100      # messages queued for a page that reads slowly, then it is dropped
 BACKEND = web.AppKey('backend', object)
-ORIGINS = web.AppKey('origins', frozenset)        # may be replaced once the port is known
+ORIGINS = web.AppKey('origins', set)      # grows by the port's origins once it is known
 CLIENTS = web.AppKey('clients', set)
 PUSH_PERIOD = web.AppKey('push_period', float)
 PUSHER = web.AppKey('pusher', asyncio.Future)
@@ -56,7 +56,7 @@ def make_app(backend, origins, static_dir=STATIC_DIR, push_rate=PUSH_RATE):
     """The aiohttp application of the dashboard; ``origins``: the allowed websocket Origins."""
     app = web.Application(client_max_size=model.MAX_REQUEST_BYTES)
     app[BACKEND] = backend
-    app[ORIGINS] = frozenset(origins)
+    app[ORIGINS] = set(origins)
     app[CLIENTS] = set()
     app[PUSH_PERIOD] = 1.0 / push_rate
     files = {path: (os.path.join(static_dir, name), kind) for path, (name, kind) in FILES.items()}

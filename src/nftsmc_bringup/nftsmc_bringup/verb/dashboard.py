@@ -1,27 +1,25 @@
-"""``nftsmc dashboard``: the web dashboard of the live loop (live plots, gain controls)."""
+"""``nftsmc dashboard``: the web dashboard of the live loop (live plots, gain controls).
+
+Every argument goes to the dashboard executable as it is (its options, ``--ros-args``):
+the executable defines and checks them (one line, exit 2), so ``nftsmc dashboard --help``
+lists them.
+"""
+import argparse
 import os
 
 from ..api.processes import executable_argv
 
 NAME = 'dashboard'
 HELP = 'serve the web dashboard of the live loop: live plots and gain controls'
+PASS_THROUGH = True       # cli.main hands the arguments over before parsing them
 
 
 def add_arguments(cmd):
-    cmd.add_argument('--host', default='127.0.0.1',
-                     help='address to listen on (default 127.0.0.1: this machine only)')
-    cmd.add_argument('--port', default='8080', help='TCP port (default 8080; 0: any free one)')
-    cmd.add_argument('--window', help='seconds the plots keep (default 10)')
-    cmd.add_argument('--origin', action='append', default=[],
-                     help='another Origin a page may connect from; repeatable')
+    cmd.add_argument('args', nargs=argparse.REMAINDER, metavar='...',
+                     help='the options of the dashboard executable (--host, --port, --window, '
+                          '--max-rate, --origin, --niceness, --ros-args ...)')
 
 
 def main(args):
-    # the dashboard executable checks its arguments itself (one line, exit 2)
-    argv = executable_argv('nftsmc_dashboard', 'dashboard') + [
-        '--host', args.host, '--port', args.port]
-    if args.window is not None:
-        argv += ['--window', args.window]
-    for origin in args.origin:
-        argv += ['--origin', origin]
+    argv = executable_argv('nftsmc_dashboard', 'dashboard') + list(args.args)
     os.execv(argv[0], argv)
