@@ -19,6 +19,7 @@ import time
 
 import aiohttp
 
+from nftsmc_bringup.api.arguments import positive
 from nftsmc_bringup.api.processes import (cpu_seconds, executable_argv, start_process,
                                           stop_processes)
 
@@ -28,8 +29,9 @@ from .loop import loop_run
 
 def main(argv=None):
     cmd = parser('dashboard', "the loop's timing and CPU with and without the dashboard")
-    cmd.add_argument('--rate', type=float, default=1000.0, help='loop rate (default 1000 Hz)')
-    cmd.add_argument('--duration', type=float, default=10.0,
+    cmd.add_argument('--rate', type=positive(float), default=1000.0,
+                     help='loop rate (default 1000 Hz)')
+    cmd.add_argument('--duration', type=positive(float), default=10.0,
                      help='seconds of each realtime run (default 10)')
     cmd.add_argument('--repeats', type=positive_int, default=1,
                      help='runs of each kind, alternating (default 1)')

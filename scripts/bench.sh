@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A benchmark of benchmarks/: bootstrap (idempotent), then `python -m benchmarks.NAME ARGS`
-# with the workspace overlay sourced.  NAME: sim, record, loop, soak, loss or alloc;
-# --help after NAME lists its options.  Benchmarks print figures; they are not tests.
+# with the workspace overlay sourced.  NAME: sim, record, loop, soak, loss, alloc, tune or
+# dashboard; --help after NAME lists its options.  Benchmarks print figures, not tests.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 names="sim record loop soak loss alloc tune dashboard"

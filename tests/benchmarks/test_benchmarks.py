@@ -4,7 +4,7 @@ import subprocess
 
 import pytest
 
-from benchmarks import alloc, loop, loss, record, sim, soak
+from benchmarks import alloc, dashboard, loop, loss, record, sim, soak
 
 
 @pytest.mark.parametrize('main, argv', [
@@ -17,6 +17,10 @@ from benchmarks import alloc, loop, loss, record, sim, soak
     (record.main, ['--samples', 'many']),
     (loop.main, ['--rates']),
     (soak.main, ['--minutes', 'x']),
+    (soak.main, ['--rate', '-5']),
+    (loop.main, ['--duration', '0']),
+    (dashboard.main, ['--repeats', '0']),
+    (dashboard.main, ['--rate', 'fast']),
 ])
 def test_a_bad_option_is_one_error_line_and_exit_status_2(main, argv, capsys):
     with pytest.raises(SystemExit) as exit_:
