@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
+from nftsmc_analysis.recording import load_run, reference_trace, write_analysis
 from nftsmc_bringup import cli
-from nftsmc_analysis.recording import load_run, write_analysis
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
@@ -279,3 +279,14 @@ def test_summary_of_a_run_without_any_command_says_so():
     assert metrics['max_abs_u'] is None
     lines = summary_lines(metrics, {'samples': trace.t.size}, values)
     assert 'max|u| = none (no command recorded)' in lines[2]
+
+
+def test_a_bag_from_before_x0_was_a_parameter_starts_its_reference_at_the_models_x0(
+        tmp_path):
+    values = validate({**for_example(2), 'mode': 'lockstep'})
+    trace = simulate(EXAMPLES[2](), values, duration=0.5)
+    older = {name: value for name, value in values.items() if name != 'x0'}
+    run = load_run(write_bag(tmp_path / 'bag', trace, older))
+    assert run.params['x0'] == tuple(EXAMPLES[2]().x0) != for_example(1)['x0']
+    reference = reference_trace(run)
+    np.testing.assert_allclose(reference.x, trace.x, rtol=0, atol=1e-12)
