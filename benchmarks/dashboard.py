@@ -11,8 +11,6 @@ the client got.  Figures for docs/benchmarks.md, not a test.
 """
 import asyncio
 import json
-import os
-import re
 import tempfile
 import threading
 import time
@@ -20,8 +18,7 @@ import time
 import aiohttp
 
 from nftsmc_bringup.api.arguments import positive
-from nftsmc_bringup.api.processes import (cpu_seconds, executable_argv, start_process,
-                                          stop_processes)
+from nftsmc_bringup.api.loop import LoopProcesses
 
 from .common import bench_environment, machine, parser, positive_int, run
 from .loop import loop_run
@@ -84,39 +81,29 @@ class PageClient:
 
 
 def _with_dashboard(args, env, work, index):
-    log = os.path.join(work, f'dashboard{index}.log')
-    argv = executable_argv('nftsmc_dashboard', 'dashboard') + ['--port', '0'] + (
-        ['--niceness', str(args.niceness)] if args.niceness is not None else [])
-    process, stream = start_process(argv, env, log)
+    dashboard = LoopProcesses(env, work, prefix=f'{index}_')
+    dashboard.start('dashboard', args=['--port', '0'] + (
+        ['--niceness', str(args.niceness)] if args.niceness is not None else []))
     client = None
     try:
-        deadline = time.monotonic() + 30
-        url = None
-        while url is None:
-            if time.monotonic() > deadline or process.poll() is not None:
-                raise RuntimeError(f'the dashboard did not start: {open(log).read()}')
-            found = re.search(r'dashboard: (http://\S+)', open(log).read())
-            url = found and found.group(1)
-            time.sleep(0.05)
-        client = PageClient(url)
+        client = PageClient(dashboard.wait_for_line(
+            'dashboard', r'dashboard: (http://\S+)').group(1))
         started = {}
 
         def on_poll(processes):
             if not started and 'plant' in processes and client.pushes:
-                started['cpu'] = cpu_seconds(process.pid)
-                started['wall'] = time.monotonic()
+                started['cpu'] = dashboard.cpu_seconds()['dashboard']
                 client.reset()           # count over the run, not its start
         timing, cpu, _, _ = loop_run(args.rate, args.duration, 'realtime', env, work,
                                      on_poll=on_poll)
         if started:
-            cpu['dashboard'] = (cpu_seconds(process.pid) or 0.0) - started['cpu']
+            cpu['dashboard'] = (dashboard.cpu_seconds()['dashboard'] or 0.0) - started['cpu']
         pushes, rows = client.rates()
         return timing, cpu, pushes, rows
     finally:
         if client is not None:
             client.close()
-        stop_processes([process], 5.0)
-        stream.close()
+        dashboard.stop(5.0)
 
 
 def _row(label, timing, cpu, duration, pushes=None, rows=None):

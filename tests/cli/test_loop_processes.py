@@ -117,3 +117,16 @@ def test_composed_starts_one_process_without_waiting(stand_ins):
     assert [name for name, _ in loop.started] == ['loop']
     wait_until(lambda: 'started' in loop.log('loop'))
     assert loop.stop() == {'loop': 0}
+
+
+def test_a_line_a_process_prints_is_waited_for_and_one_never_printed_fails(stand_ins):
+    env = {**os.environ, 'NODE_EXIT_plant': '4'}
+    loop = LoopProcesses(env, str(stand_ins))
+    loop.start('dashboard', args=('--port', '0'))
+    assert loop.wait_for_line('dashboard', r'started (--port \d)').group(1) == '--port 0'
+    with pytest.raises(LoopStartError, match=r"printed no 'nothing' within 0.2 s"):
+        loop.wait_for_line('dashboard', 'nothing', timeout=0.2)
+    loop.start('plant')
+    with pytest.raises(LoopStartError, match='the plant ended: started'):
+        loop.wait_for_line('plant', 'listening', timeout=30.0)
+    assert loop.stop() == {'dashboard': 0, 'plant': 4}

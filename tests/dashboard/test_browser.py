@@ -10,21 +10,18 @@ docs/figures/dashboard.png (the README shows it), else into the test's tmp folde
 """
 import json
 import os
-import re
 
 import pytest
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+from selenium.webdriver.support.ui import WebDriverWait
 
 from nftsmc_bringup.api.parameters import ParameterTool
-from nftsmc_bringup.api.processes import start_process, stop_processes
+from nftsmc_bringup.api.processes import stop_processes
 
-from integration.harness import ROOT, Loop, executable, wait_for
-
-selenium = pytest.importorskip('selenium')
-from selenium import webdriver  # noqa: E402
-from selenium.webdriver.chrome.service import Service  # noqa: E402
-from selenium.webdriver.common.by import By  # noqa: E402
-from selenium.webdriver.common.keys import Keys  # noqa: E402
-from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
+from integration.harness import ROOT, Loop, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -37,22 +34,12 @@ class Dashboard:
     """The dashboard executable as a process of the loop's domain, on a free port."""
 
     def __init__(self, loop, *args):
-        self.log_path = loop.tmp / 'dashboard.log'
-        argv = [executable('nftsmc_dashboard', 'dashboard'), '--port', '0', *args]
-        self.process, self.log = start_process(argv, loop.env, str(self.log_path))
-        self.url = None
-
-        def listening():
-            if self.process.poll() is not None:
-                raise AssertionError(f'the dashboard ended: {self.log_path.read_text()}')
-            found = re.search(r'dashboard: (http://\S+)', self.log_path.read_text())
-            self.url = found and found.group(1)
-            return self.url is not None
-        wait_for(listening, WAIT, 'the dashboard to print its URL')
+        self.process = loop.nodes.start('dashboard', args=['--port', '0', *args])
+        self.url = loop.nodes.wait_for_line('dashboard', r'dashboard: (http://\S+)',
+                                            WAIT).group(1)
 
     def close(self):
         stop_processes([self.process], 5.0)
-        self.log.close()
 
 
 @pytest.fixture(scope='module')

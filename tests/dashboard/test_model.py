@@ -18,7 +18,7 @@ MS = 1_000_000
 
 
 def test_the_contract_here_is_the_interfaces():
-    interface = pytest.importorskip('nftsmc_ros.interface')
+    from nftsmc_ros import interface     # the one test here that loads rclpy's messages
     assert {topic: names for topic, (_, names) in interface.FIELDS.items()} == FIELDS
 
 

@@ -8,6 +8,7 @@ bag.  ``ros2 launch nftsmc_bringup nftsmc.launch.py`` is the stock-ROS way to th
 processes.
 """
 import os
+import re
 import time
 
 from .processes import EXECUTABLES, cpu_seconds, executable_argv, start_process, stop_processes
@@ -55,7 +56,7 @@ class LoopProcesses:
             return stream.read()
 
     def start(self, name, *ros_args, args=(), wrap=None, cwd=None):
-        """Start node ``name`` (recorder, observer, controller, plant or loop) with
+        """Start node ``name`` (recorder, observer, controller, plant, loop or dashboard) with
         ``args``, then the parameter file and ``ros_args`` after ``--ros-args``;
         ``wrap(argv)`` may prefix the command (e.g. to run it in a network namespace)."""
         argv = executable_argv(*EXECUTABLES[name]) + list(args)
@@ -87,6 +88,21 @@ class LoopProcesses:
         if before_plant is not None:
             before_plant()
         return self.start('loop' if self.composed else 'plant', *node_args, *plant_args)
+
+    def wait_for_line(self, name, pattern, timeout=30.0):
+        """The first match of the regular expression ``pattern`` in the log of ``name`` (e.g.
+        the URL the dashboard prints), polled; LoopStartError if the process ends first or
+        nothing matches within ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while True:
+            found = re.search(pattern, self.log(name))
+            if found:
+                return found
+            if self._poll(self.process(name)) is not None:
+                raise LoopStartError(f'the {name} ended: {self.log(name).strip()}')
+            if time.monotonic() > deadline:
+                raise LoopStartError(f'the {name} printed no {pattern!r} within {timeout:g} s')
+            time.sleep(0.02)
 
     def ended(self):
         """Names of the processes that have ended (reaped here, keeping their CPU time)."""

@@ -20,6 +20,7 @@ EXECUTABLES = {
     'controller': ('nftsmc_controller', 'controller_node'),
     'plant': ('nftsmc_plant', 'plant_node'),
     'loop': ('nftsmc_bringup', 'composed'),
+    'dashboard': ('nftsmc_dashboard', 'dashboard'),
 }
 STOP_TIMEOUT = 2.0
 
