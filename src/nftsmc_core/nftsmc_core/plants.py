@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ['Plant', 'example1', 'example2', 'EXAMPLES', 'load_plant']
+__all__ = ['Plant', 'example1', 'example2', 'EXAMPLES', 'load_plant', 'plant_target']
 
 
 def _zero_gradient(t, x):
@@ -210,22 +210,29 @@ def _unit_gain(t, x):
 EXAMPLES = {1: example1, 2: example2}
 
 
+def plant_target(spec):
+    """What ``'example1'``, ``'example2'`` or ``'package.module:attribute'`` names: an
+    example's factory, or the attribute (a :class:`Plant` or a callable returning one).
+    Raises ``ValueError`` with the reason if it cannot be imported."""
+    for number, factory in EXAMPLES.items():
+        if spec in (f'example{number}', str(number)):
+            return factory
+    module_name, sep, attribute = spec.partition(':')
+    if not sep or not module_name or not attribute:
+        raise ValueError(f"plant must be example1, example2 or 'module:attribute', got {spec!r}")
+    try:
+        return getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f'cannot load plant {spec!r}: {exc}') from None
+
+
 def load_plant(spec):
     """Resolve ``'example1'``, ``'example2'`` or ``'package.module:attribute'`` to a Plant.
 
     The attribute may be a :class:`Plant` or a callable returning one.
     Raises ``ValueError`` with the reason if the spec cannot be loaded.
     """
-    for number, factory in EXAMPLES.items():
-        if spec in (f'example{number}', str(number)):
-            return factory()
-    module_name, sep, attribute = spec.partition(':')
-    if not sep or not module_name or not attribute:
-        raise ValueError(f"plant must be example1, example2 or 'module:attribute', got {spec!r}")
-    try:
-        target = getattr(importlib.import_module(module_name), attribute)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f'cannot load plant {spec!r}: {exc}') from None
+    target = plant_target(spec)
     plant = target() if callable(target) and not isinstance(target, Plant) else target
     if not isinstance(plant, Plant):
         raise ValueError(f'{spec!r} is not a nftsmc_core.plants.Plant')

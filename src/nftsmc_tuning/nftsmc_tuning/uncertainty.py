@@ -15,11 +15,10 @@ runs (common random numbers): two candidates differ by their gains, not by luck.
 """
 from dataclasses import dataclass, replace
 import inspect
-import importlib
 
 import numpy as np
 
-from nftsmc_core.plants import EXAMPLES, Plant, load_plant
+from nftsmc_core.plants import Plant, load_plant, plant_target
 
 from . import TuningError
 
@@ -66,22 +65,13 @@ class Batch:
 def plant_factory(spec):
     """``factory(phase) -> Plant`` for a model spec ('example1', 'module:attribute'), and
     whether the factory really takes the phase (a user plant may not)."""
-    for number, factory in EXAMPLES.items():
-        if spec in (f'example{number}', str(number)):
-            return factory, True
-    plant = _load(spec)
-    module_name, _, attribute = spec.partition(':')
-    target = getattr(importlib.import_module(module_name), attribute)
+    try:
+        plant, target = load_plant(spec), plant_target(spec)
+    except ValueError as exc:
+        raise TuningError(str(exc)) from None
     if callable(target) and not isinstance(target, Plant) and _takes_phase(target):
         return (lambda phase: target(phase=phase)), True
     return (lambda phase: plant), False
-
-
-def _load(spec):
-    try:
-        return load_plant(spec)
-    except ValueError as exc:
-        raise TuningError(str(exc)) from None
 
 
 def _takes_phase(function):
