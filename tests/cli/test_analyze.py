@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from nftsmc_analysis.recording import load_run, reference_trace, write_analysis
+from nftsmc_analysis import RecordingError
+from nftsmc_analysis.recording import load_run, load_runs, reference_trace, write_analysis
 from nftsmc_bringup import cli
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
@@ -43,10 +44,16 @@ def serialize(message):
     return TYPESTORE.serialize_cdr(message, message.__msgtype__)
 
 
-def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None):
+def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
+              stamped=True, next_runs=()):
     """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time);
+    ``change = (k, {name: value})``: a controller change set between samples k-1 and k, its
+    config stamped with sample k (``stamped``) or, as in older recordings, not; ``(k,
+    {name: value}, j)``: its parameter event recorded between samples j-1 and j instead;
     ``safe = (k0, k1)``: the plant says safe at sample k0 and running again at k1;
-    ``names``: {topic: the name it is written under} (an older recording)."""
+    ``names``: {topic: the name it is written under} (an older recording);
+    ``next_runs``: [(trace, x0)] of later runs of the plant, each started by a set of x0,
+    its stamps two samples after the run before's last, as the lockstep plant does."""
     bag = BagWriter(path)
     names = names or {}
     types = {io.STATE: 'geometry_msgs/msg/Vector3Stamped',
@@ -56,41 +63,62 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None):
              io.COMMAND: 'std_msgs/msg/Float64', io.CONFIG: 'std_msgs/msg/String',
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
              io.PLANT_STATUS: 'std_msgs/msg/String'}
-    statuses = {0: io.status_message('running', reason='started'),
-                trace.t.size - 1: io.status_message('ended', t=float(trace.t[-1]))}
-    if safe:
-        statuses[safe[0]] = io.status_message('safe', reason='no command',
-                                              t=float(trace.t[safe[0]]))
-        statuses[safe[1]] = io.status_message('running', reason='commands back',
-                                              t=float(trace.t[safe[1]]))
     for topic, msgtype in types.items():
         if topic not in skip:
             bag.add_topic('/' + names.get(topic, topic), msgtype)
-    if io.CONFIG not in skip:
-        for node in ('plant', 'observer', 'controller'):
-            bag.write('/config', START, serialize(T['std_msgs/msg/String'](
-                io.config_message(node, values).data)))
-    for k, t in enumerate(trace.t):
-        ns, log = int(round(t * 1e9)), START + k * 1_000_000 + 1000
-        flags = float(trace['saturated'][k]) + 2.0 * float(trace['held'][k])
-        messages = {
-            io.STATE: vector3(ns, (trace['x1'][k], trace['x2'][k], trace['x3'][k])),
-            io.DISTURBANCE: vector3(ns, (trace['d'][k], 0.0, t)),
-            io.ESTIMATE: twist(ns, (trace['d_hat_f'][k], trace['d_hat_f_dot'][k],
-                                    trace['d_hat'][k], trace['s_o'][k], 0.0, 0.0)),
-            io.CONTROLLER_STATE: twist(ns, (trace['u'][k], trace['udot'][k], trace['s'][k],
-                                       trace['sigma'][k], trace['w'][k], flags)),
-            io.COMMAND: T['std_msgs/msg/Float64'](trace['u'][k])}
-        for i, (topic, message) in enumerate(messages.items()):
-            if topic not in skip:
-                bag.write('/' + names.get(topic, topic), log + i * 10, serialize(message))
-        if k % 250 == 249:
-            bag.flush()                            # as the recorder does, every 0.25 s
-        if k in statuses and io.PLANT_STATUS not in skip:
-            bag.write('/' + io.PLANT_STATUS, log + 90,
-                      serialize(T['std_msgs/msg/String'](statuses[k].data)))
-        if change and k == change[0] - 1:         # set between samples k-1 and k
-            bag.write('/parameter_events', log + 100, serialize(parameter_event(change[1])))
+
+    def write(topic, log, message):
+        if topic not in skip:
+            bag.write('/' + names.get(topic, topic), log, serialize(message))
+
+    def text(message):
+        return T['std_msgs/msg/String'](message.data)
+
+    for node in ('plant', 'observer', 'controller'):
+        write(io.CONFIG, START, text(io.config_message(node, values)))
+    period_ns = round(1e9 / values['rate_hz'])
+    runs = [(trace, None)] + list(next_runs)
+    first, log = 0, START
+    for number, (run, x0) in enumerate(runs):
+        statuses = {0: io.status_message('running', reason='run starts', run=f'run{number}',
+                                         first_stamp=first)}
+        if number == len(runs) - 1:
+            statuses[run.t.size - 1] = io.status_message('ended', t=float(run.t[-1]),
+                                                         run=f'run{number}')
+        if safe and number == 0:
+            statuses[safe[0]] = io.status_message('safe', reason='no command', run='run0',
+                                                  t=float(run.t[safe[0]]))
+            statuses[safe[1]] = io.status_message('running', reason='commands back',
+                                                  run='run0', t=float(run.t[safe[1]]))
+        for k, t in enumerate(run.t):
+            ns = first + int(round(t * 1e9))
+            log += 1_000_000
+            flags = float(run['saturated'][k]) + 2.0 * float(run['held'][k])
+            messages = {
+                io.STATE: vector3(ns, (run['x1'][k], run['x2'][k], run['x3'][k])),
+                io.DISTURBANCE: vector3(ns, (run['d'][k], 0.0, t)),
+                io.ESTIMATE: twist(ns, (run['d_hat_f'][k], run['d_hat_f_dot'][k],
+                                        run['d_hat'][k], run['s_o'][k], 0.0, 0.0)),
+                io.CONTROLLER_STATE: twist(ns, (run['u'][k], run['udot'][k], run['s'][k],
+                                           run['sigma'][k], run['w'][k], flags)),
+                io.COMMAND: T['std_msgs/msg/Float64'](run['u'][k])}
+            for i, (topic, message) in enumerate(messages.items()):
+                write(topic, log + i * 10, message)
+            if k % 250 == 249:
+                bag.flush()                            # as the recorder does, every 0.25 s
+            if k in statuses and io.PLANT_STATUS not in skip:
+                write(io.PLANT_STATUS, log + 90, text(statuses[k]))
+            if number == 0 and change and k == (change + (change[0],))[2] - 1:  # set before k
+                write('parameter_events', log + 100, parameter_event(change[1]))
+                write(io.CONFIG, log + 105, text(io.config_message(
+                    'controller', {**values, **change[1]})))        # the node accepted it
+            if number == 0 and change and stamped and k == change[0]:
+                write(io.CONFIG, log + 110, text(io.config_message(
+                    'controller', {**values, **change[1]}, applies_from=ns)))
+            if x0 is not None and k == 0:              # the plant's config of the new x0
+                write(io.CONFIG, log + 110, text(io.config_message(
+                    'plant', {**values, 'x0': tuple(x0)}, applies_from=ns)))
+        first = ns + 2 * period_ns
     bag.close()
     return path
 
@@ -167,6 +195,62 @@ def test_analyze_writes_the_simulator_outputs_and_marks_a_change(tmp_path, locks
     simulated = tmp_path / 'sim'
     assert cli.main(['simulate', '--duration', '0.01', '--out', str(simulated)]) == 0
     assert header == (simulated / 'trace.csv').read_text().splitlines()[0].split(',')
+
+
+def test_a_change_of_an_older_recording_is_placed_at_the_first_state_after_its_event(
+        tmp_path, lockstep):
+    values, _ = lockstep
+    change = {'kappa': 3.0}
+    replay = simulate(EXAMPLES[1](), values, duration=2.0, schedule={700: change})
+    run = load_run(write_bag(tmp_path / 'bag', replay, values, change=(700, change),
+                             stamped=False))
+    assert run.changes == [{'t': 0.7, 'k': 700, 'node': 'controller', 'parameters': change}]
+
+
+def test_a_change_is_marked_at_the_stamp_its_config_names_not_where_the_event_came(
+        tmp_path, lockstep):
+    values, _ = lockstep
+    change = {'kappa': 3.0}
+    replay = simulate(EXAMPLES[1](), values, duration=2.0, schedule={700: change})
+    bag = write_bag(tmp_path / 'bag', replay, values, change=(700, change, 800))
+    # the event recorded 100 samples late (a recorder that lagged) moves
+    # nothing: the config says where the change applied
+    run = load_run(bag)
+    assert [c['k'] for c in run.changes] == [700]
+    np.testing.assert_array_equal(reference_trace(run)['u'], replay['u'])
+
+
+def test_a_bag_of_several_runs_is_analysed_run_by_run_each_against_its_own_reference(
+        tmp_path, lockstep, capsys):
+    values, _ = lockstep
+    x0 = (0.5, -0.5, 0.25)
+    first = simulate(EXAMPLES[1](), values, duration=0.6)
+    second = simulate(EXAMPLES[1](), {**values, 'x0': x0}, duration=0.8)
+    bag = write_bag(tmp_path / 'bag', first, values, next_runs=[(second, x0)])
+    with pytest.raises(RecordingError, match='holds 2 runs'):
+        load_run(bag)
+    runs = load_runs(bag)
+    assert [r.run_id for r in runs] == ['run0', 'run1']
+    assert [r.trace.t.size for r in runs] == [first.t.size, second.t.size]
+    assert runs[0].params['x0'] == values['x0'] and runs[1].params['x0'] == x0
+    assert runs[1].first_stamp == round(0.6e9) + 2 * 1_000_000
+    assert [r.changes for r in runs] == [[], []]          # x0 starts run 2: no mark
+    for run, trace in zip(runs, (first, second)):
+        np.testing.assert_allclose(run.trace.t, trace.t, rtol=0, atol=1e-15)   # ns stamps
+        np.testing.assert_array_equal(run.trace['x1'], trace['x1'])
+        np.testing.assert_array_equal(reference_trace(run).x, trace.x)
+    out = tmp_path / 'analysis'
+    assert cli.main(['analyze', str(bag), '--out', str(out)]) == 0
+    printed = capsys.readouterr().out
+    index = (out / 'runs.txt').read_text().splitlines()
+    assert len(index) == 2 and index[0].startswith('run-1: id run0') and \
+        'x0 = [0.5, -0.5, 0.25]' in index[1]
+    assert '2 runs in' in printed
+    for number in (1, 2):
+        document = json.loads((out / f'run-{number}' / 'metrics.json').read_text())
+        assert document['reference']['max_state_deviation'] == 0.0
+    assert json.loads((out / 'run-2' / 'metrics.json').read_text())['plant_status'][-1][
+        'state'] == 'ended'
 
 
 def test_a_bag_missing_a_topic_is_analysed_with_what_it_has(tmp_path, lockstep, capsys):

@@ -115,8 +115,9 @@ def forms_ready(browser):
 
 def plots(browser):
     section = browser.find_element(By.ID, 'plots')
-    last = section.get_attribute('data-last-t')
+    first, last = (section.get_attribute(f'data-{end}-t') for end in ('first', 'last'))
     return {'rows': int(section.get_attribute('data-rows')),
+            'first_t': float(first) if first else None,
             'last_t': float(last) if last else None,
             'runs': int(section.get_attribute('data-runs')),
             'first_x': json.loads(section.get_attribute('data-first-x') or 'null')}
@@ -226,7 +227,9 @@ def test_x0_set_in_the_page_starts_a_run_from_it(setup):
     until(browser, lambda: plots(browser)['runs'] > runs, 'the plots to start a new run')
     until(browser, lambda: plots(browser)['first_x'] == [0.5, -0.5, 0.25],
           'the new run to start at x0')
-    assert plots(browser)['last_t'] < 5.0
+    # the plots hold the new run from its own first sample on, at its model time 0 (how
+    # far the run got meanwhile is the host's speed, not the page's behaviour)
+    assert plots(browser)['first_t'] == 0.0
     # the same x0 again (the button): another new run, the same transient
     runs = plots(browser)['runs']
     until(browser, lambda: plots(browser)['last_t'] > 0.5, 'the run to go on')

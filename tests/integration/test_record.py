@@ -104,7 +104,9 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
         assert counts['/' + topic] == loop.monitor.count(topic), topic
     assert '/command' not in counts      # its u is the controller_state's, stamped
     assert counts['/clock'] == counts['/state']             # one /clock per state sent
-    assert counts['/config'] == 4        # one per loop node at start, one after the change
+    # one per loop node at start; the controller's when it accepted the change and with the
+    # first sample it computed with it
+    assert counts['/config'] == 5
     for topic in info['topics_with_message_count']:
         meta = topic['topic_metadata']
         assert meta['type_description_hash'] == TYPESTORE.hash_rihs01(meta['type'])
@@ -115,7 +117,7 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
                 assert qos['durability'] == 'transient_local'
     by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
     for found in (by_rosbags, by_mcap):      # each node's whole parameter set, latched
-        configs = [io.read_config(message.data) for _, message in found['config']]
+        configs = [io.read_config(message.data)[:2] for _, message in found['config']]
         first = dict(reversed(configs))
         assert sorted(first) == ['controller', 'observer', 'plant']
         assert first['controller']['kappa'] == for_example(1)['kappa']
@@ -138,9 +140,8 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
     unchanged = simulate(EXAMPLES[1](), values, duration=duration)
     k = first_difference(run.trace, unchanged)
     assert k is not None and k >= 1000
-    # the mark is the first state recorded after the event: the sample the controller
-    # worked on next, or the one in flight
-    assert abs(change['k'] - k) <= 2, (change['k'], k)
+    # the mark is the sample the controller's config says the change applied from
+    assert change['k'] == k, (change['k'], k)
     assert change['t'] == pytest.approx(run.trace.t[change['k']])
     replay = simulate(EXAMPLES[1](), values, duration=duration, schedule={k: {'kappa': 3.0}})
     np.testing.assert_allclose(run.trace['u'], replay['u'], rtol=0, atol=1e-9)

@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 import yaml
@@ -63,7 +62,7 @@ def test_layout_metadata_and_channel_metadata_are_rosbag2_s(tmp_path):
 
 
 WRITER = textwrap.dedent('''
-    import sys, time
+    import sys
     from nftsmc_recorder.bag import TYPESTORE, BagWriter
     from rosbags.rosbag2 import StoragePlugin, Writer
     path, flushing = sys.argv[1], sys.argv[2] == 'flush'
@@ -79,50 +78,48 @@ WRITER = textwrap.dedent('''
         connection = bag.add_connection('/command', 'std_msgs/msg/Float64',
                                         typestore=TYPESTORE)
         write, flush = (lambda t, d: bag.write(connection, t, d)), (lambda: None)
-    next_flush = time.monotonic() + 0.25
     i = 0
-    print('writing', flush=True)
-    while True:                             # 2 kHz of 8-byte commands until killed
-        write(time.time_ns(), data(float(i)))
+    while True:                             # 8-byte commands until killed, a flush every 500
+        write(10 ** 18 + i * 500_000, data(float(i)))
         i += 1
-        if time.monotonic() >= next_flush:
+        if i % 500 == 0:
             flush()
-            next_flush += 0.25
-        time.sleep(0.0005)
+            print(i, flush=True)            # written (and flushed, if flushing) so far
 ''')
 
 
-def kill_writer_after(tmp_path, mode, seconds):
+def kill_writer_after(tmp_path, mode, messages):
+    """Run the writer until it says it has written ``messages`` (a flush each 500), then
+    SIGKILL it; the bag's path and how many it had said it had written."""
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
     process = subprocess.Popen([sys.executable, '-c', WRITER, str(tmp_path / mode), mode],
                                env=env, stdout=subprocess.PIPE, text=True)
     try:
-        assert process.stdout.readline().strip() == 'writing'
-        time.sleep(seconds)                 # let it write for a while: the run to lose
+        while (written := int(process.stdout.readline())) < messages:
+            pass
     finally:
         process.send_signal(signal.SIGKILL)
-        killed_at = time.time_ns()
         process.wait()
-    return tmp_path / mode, killed_at
+    return tmp_path / mode, written
 
 
-def test_sigkill_of_the_flushing_writer_loses_at_most_the_last_second(tmp_path):
-    bag, killed_at = kill_writer_after(tmp_path, 'flush', 3.0)
+def test_sigkill_of_the_flushing_writer_loses_nothing_it_had_flushed(tmp_path):
+    bag, flushed = kill_writer_after(tmp_path, 'flush', 3000)
     assert not (bag / 'metadata.yaml').exists()
     kept = reindex(bag)
     assert kept['damaged']                    # the open chunk was cut off
     by_rosbags, by_mcap = read_both(bag)
     assert by_rosbags == by_mcap
-    times = [t for _, t, _ in by_rosbags]
     values = [v for _, _, v in by_rosbags]
     assert values == [float(i) for i in range(len(values))]     # a gapless prefix
-    assert killed_at - times[-1] <= 1_000_000_000, (killed_at - times[-1]) / 1e9
-    assert len(values) > 1000
+    # everything flushed before the kill is back (what came after the last flush may be)
+    assert len(values) >= flushed >= 3000
     assert list((bag).glob('*.damaged')), 'the original file is kept'
 
 
 def test_rosbags_writer_as_it_comes_loses_everything_on_sigkill(tmp_path):
     """Why BagWriter flushes: the same kill leaves rosbags' own writer with nothing."""
-    bag, _ = kill_writer_after(tmp_path, 'plain', 1.5)
+    bag, written = kill_writer_after(tmp_path, 'plain', 3000)
+    assert written >= 3000
     kept = reindex(bag)
     assert kept['messages'] == 0

@@ -402,6 +402,11 @@ class SimLoop:
         """Every plant_status document published, in order."""
         return [io.read_status(data) for _, _, data in self.records[io.PLANT_STATUS]]
 
+    def configs(self, node):
+        """Every config ``node`` published (io.Config), in order."""
+        return [c for c in (io.read_config(data) for _, _, data in self.records[io.CONFIG])
+                if c.node == node]
+
     def close(self):
         for name in list(self.nodes):
             node = self.nodes.pop(name)

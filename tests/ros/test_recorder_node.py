@@ -1,6 +1,6 @@
 """The recorder node's queue, driven directly: a slow disk is a counted backlog, never a
 blocked callback; a full queue drops and counts; the bag is complete at the end."""
-import time
+import threading
 import types
 
 import pytest
@@ -16,6 +16,7 @@ from nftsmc_ros import interface as io
 from integration.harness import new_domain
 
 STATE_TYPE = 'geometry_msgs/msg/Vector3Stamped'
+GUARD = 60.0     # s a write may wait for the test before it is a deadlock
 
 
 @pytest.fixture
@@ -33,47 +34,54 @@ def publisher_info():
                                  topic_type_hash='RIHS01_' + '0' * 64)
 
 
-def slow_disk(recorder, seconds):
-    write = recorder.bag.write
+def stuck_disk(recorder):
+    """The bag's disk blocks every write until the returned event is set."""
+    write, released = recorder.bag.write, threading.Event()
 
-    def slow(*args):
-        time.sleep(seconds)
+    def blocked(*args):
+        assert released.wait(GUARD), 'the test never released the disk'
         write(*args)
-    recorder.bag.write = slow
+    recorder.bag.write = blocked
+    return released
 
 
-def flooded_recorder(disk_seconds, messages):
-    """A Recorder on /state with a slow disk, after ``messages`` callbacks in a row."""
+def flooded_recorder(messages):
+    """A Recorder on /state whose disk is stuck, after ``messages`` callbacks in a row; the
+    recorder and the event that releases its disk."""
     recorder = Recorder()
-    slow_disk(recorder, disk_seconds)
+    released = stuck_disk(recorder)
     recorder._subscribe('/state', [publisher_info()])
     keep = recorder.subscriptions_by_topic['/state'].callback
     raw = serialize_message(io.state_message(1, (1.0, 2.0, 3.0)))
     for _ in range(messages):
         keep(raw)
-    return recorder
+    return recorder, released
 
 
 def test_a_slow_disk_shows_as_backlog_and_the_callback_never_waits(ros, tmp_path):
     ros('-p', f'output:={tmp_path / "bag"}')
-    recorder = flooded_recorder(0.002, 500)
-    # 500 messages queued in far less than the 1 s the slow disk needs for them
-    assert recorder.received == 500 and recorder.written < 500
+    recorder, released = flooded_recorder(500)
+    # every callback returned while the disk wrote nothing
+    assert recorder.received == 500 and recorder.written == 0
+    released.set()
     recorder.close_bag()
-    assert recorder.written == 500 and recorder.dropped == 0 and recorder.peak_backlog > 50
+    # the writer took one and waited on the disk while the other 499 queued behind it
+    assert recorder.written == 500 and recorder.dropped == 0 and recorder.peak_backlog >= 499
     info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())[
         'rosbag2_bagfile_information']
     assert info['message_count'] == 500
     assert int(info['custom_data']['nftsmc.recorder.peak_backlog']) == recorder.peak_backlog
-    assert float(info['custom_data']['nftsmc.recorder.peak_backlog_age_s']) > 0.05
+    assert info['custom_data']['nftsmc.recorder.peak_backlog_age_s'] == \
+        f'{recorder.peak_backlog_age:.3f}' and recorder.peak_backlog_age > 0
     recorder.destroy_node()
 
 
 def test_past_max_backlog_new_messages_are_dropped_and_counted(ros, tmp_path):
     ros('-p', f'output:={tmp_path / "bag"}', '-p', 'max_backlog:=20')
-    recorder = flooded_recorder(0.01, 300)
+    recorder, released = flooded_recorder(300)
+    released.set()
     recorder.close_bag()
-    assert recorder.dropped > 0
+    assert recorder.dropped >= 300 - 20 - 1     # the queue's 20 and the one at the disk
     assert recorder.written + recorder.dropped == recorder.received == 300
     info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())[
         'rosbag2_bagfile_information']

@@ -39,7 +39,20 @@ def test_realtime_silence_longer_than_restart_after_is_a_new_run():
     assert clock.classify(6_000_000_001) == NEW
     lockstep = SampleClock('lockstep', 1000.0, restart_after=1.0)
     lockstep.advance(0)
-    assert lockstep.classify(10_000_000_000) == NEW       # lockstep: only sample 0 restarts
+    assert lockstep.classify(10_000_000_000) == RESTART   # lockstep: a skipped sample
+
+
+def test_lockstep_samples_are_consecutive_and_a_skipped_one_starts_a_run_from_it():
+    clock = SampleClock('lockstep', 1000.0)
+    assert clock.advance(5 * MS) == (0.0, 0.001)           # t from the run's first sample
+    assert clock.classify(6 * MS) == NEW
+    assert clock.classify(7 * MS) == NEW                   # handed before 6 was used
+    assert clock.classify(9 * MS) == RESTART               # 8 skipped: the plant's new run
+    assert clock.advance(6 * MS) == (0.001, 0.001)
+    clock.reset()
+    assert clock.advance(9 * MS) == (0.0, 0.001)
+    assert clock.classify(0) == RESTART                    # a restarted plant: sample 0
+    assert clock.classify(9 * MS) == REPEAT
 
 
 MS = 1_000_000

@@ -84,6 +84,10 @@ def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(ma
     assert loop.set_parameters('observer', beta=2.5, k=4.0)[0].successful
     loop.step(200)
     assert_same_run(loop.trace(), offline(loop, 500, schedule={300: {'beta': 2.5, 'k': 4.0}}))
+    # the observer's config at start and at each of the two sets, then once with sample 300,
+    # the first estimated with both
+    assert [c.applies_from for c in loop.configs('observer')] == \
+        [None, None, None, loop.records[io.STATE][300][0]]
 
 
 @pytest.mark.parametrize('example', [1, 2])
@@ -117,6 +121,11 @@ def test_a_live_change_applies_from_the_next_sample_all_at_once(make_loop, chang
     # a topic: the trace derives it from w and s with the λ the run started with)
     names = [n for n in SIGNALS if n != 's_dot' or 'lambda' not in change]
     assert_same_run(loop.trace(), offline(loop, 500, schedule={300: change}), names=names)
+    # ... and the controller's next config says so, with all of the change
+    start, accepted, changed = loop.configs('controller')
+    assert start.applies_from is accepted.applies_from is None
+    assert changed.applies_from == loop.records[io.STATE][300][0]
+    assert {k: changed.parameters[k] for k in change} == change
 
 
 REJECTED = [({'eta': 1.2}, 'eta'), ({'gamma': -1.0}, 'gamma'), ({'kappa': 'abc'}, 'type'),

@@ -5,17 +5,12 @@ from rclpy.parameter import Parameter
 
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.plants import EXAMPLES
-from nftsmc_core.sim import Trace, simulate
+from nftsmc_core.sim import simulate
 
 from .conftest import RATE_HZ, assert_same_run, offline
 from .lockstep import ended, lockstep_values, spin_until, start_lockstep
 
 X0 = (0.5, -0.5, 0.25)
-
-
-def cut(trace, samples):
-    """The first ``samples`` samples of ``trace``."""
-    return Trace(trace.t[:samples], {k: v[:samples] for k, v in trace.signals.items()})
 
 
 def run_starts(loop):
@@ -48,6 +43,8 @@ def test_setting_x0_on_a_running_plant_starts_a_new_run_from_it(make_loop):
     assert_same_run(new_run, reference)
     # ... and ends with the old run's last sample before it
     assert loop.trace().t.size == 450
+    # the plant's config with the new x0 applies from the new run's first sample
+    assert loop.configs('plant')[-1].applies_from == starts[1]['first_stamp']
 
 
 def test_the_same_x0_again_starts_the_same_transient_again(make_loop):
@@ -73,29 +70,34 @@ def test_a_bad_x0_is_refused_with_a_reason_and_the_run_goes_on(make_loop):
     assert_same_run(loop.trace(), offline(loop, 100))
 
 
-def test_setting_x0_in_lockstep_runs_sample_0_again_from_it(context):
+def test_setting_x0_in_lockstep_starts_a_run_that_continues_the_clock_and_is_the_offline_run(
+        context):
     values = lockstep_values(duration=0.4, wait_for_subscribers=3)
     executor, listener, nodes = start_lockstep(context, values)
     plant = nodes['plant']
     spin_until(executor, lambda: plant.stepping.k >= 40, 'forty lockstep samples')
-    interrupted = plant.stepping.k        # the sample whose command was awaited
     assert plant.set_parameters([Parameter('x0', value=list(X0))])[0].successful
     spin_until(executor, lambda: ended(plant) is not None and listener.statuses
                and listener.statuses[-1]['state'] == 'ended', 'the lockstep run to end')
-    # the samples from the second sample 0 on are the offline run from X0 up to the sample
-    # the old run was interrupted at: what of that sample was still in flight (its command
-    # at the observer, its estimate at the controller) bears the same stamp as the new
-    # run's sample and may be taken for it there (docs/dashboard.md), so only up to it
-    records = {}
+    starts = [s for s in listener.statuses if s.get('reason') == 'run starts']
+    assert [s['first_stamp'] for s in starts][0] == 0 and len(starts) == 2
+    first = starts[1]['first_stamp']
+    period_ns = round(1e9 / RATE_HZ)
     for topic, rows in listener.records.items():
-        zeros = [i for i, row in enumerate(rows) if row[0] == 0]
-        assert len(zeros) == 2, topic
-        records[topic] = rows[zeros[1]:]
+        stamps = [row[0] for row in rows]
+        old = sorted({s for s in stamps if s < first})
+        # the old run up to the sample whose command was awaited, one sample skipped, the
+        # new run from there: no stamp of one run is a stamp of the other
+        assert old == [k * period_ns for k in range(len(old))], topic
+        assert first == old[-1] + 2 * period_ns, topic
+    records = {topic: [row for row in rows if row[0] >= first]
+               for topic, rows in listener.records.items()}
     trace = trace_from_records(records, values)
     assert trace.t.size == round(values['duration'] * RATE_HZ) + 1      # to its end
     assert (trace['x1'][0], trace['x2'][0], trace['x3'][0]) == X0
+    # the whole new run is the offline run from X0: nothing of the old one is taken for it
     reference = simulate(EXAMPLES[1](), {**values, 'x0': X0}, duration=values['duration'])
-    assert_same_run(cut(trace, interrupted), cut(reference, interrupted))
+    assert_same_run(trace, reference)
     for node in nodes.values():
         node.destroy_node()
     executor.shutdown()

@@ -24,8 +24,8 @@ def trace_from_records(records, params, meta=None):
 
     ``values`` are in the order of :data:`nftsmc_ros.interface.FIELDS`.
 
-    ``params`` gives λ (for ṡ = w - λ s) and the mode: in lockstep t is the
-    stamp (sim time from 0), in realtime the time since the plant's run start.
+    ``params`` gives λ (for ṡ = w - λ s).  t is the time since the plant's run start,
+    as its own model time (``disturbance``) tells it.
     """
     if not records.get('state'):
         raise ValueError('no state samples')
@@ -47,15 +47,13 @@ def trace_from_records(records, params, meta=None):
     flag_bits = np.where(known, flags, 0).astype(int)
     columns['saturated'] = np.where(known, (flag_bits & 1) != 0, np.nan)
     columns['held'] = np.where(known, (flag_bits & 2) != 0, np.nan)
-    t = (stamps - _run_start(records, stamps, params)) / 1e9
+    t = (stamps - _run_start(records, stamps)) / 1e9
     return Trace(t, {name: columns[name] for name in SIGNALS}, dict(meta or {}))
 
 
-def _run_start(records, stamps, params):
-    """Stamp of the plant's t = 0: sim time 0 in lockstep; in realtime the plant's own
-    model time (disturbance.z) says it, even if a late recorder missed the first samples."""
-    if params['mode'] == 'lockstep':
-        return 0
+def _run_start(records, stamps):
+    """Stamp of the plant's t = 0: its own model time (disturbance.z) says it, even if a
+    late recorder missed the first samples; without it, the first stamp."""
     starts = [stamp - round(values[2] * 1e9) for stamp, _, values in
               records.get('disturbance', []) if np.isfinite(values[2])]
     return int(np.median(starts)) if starts else int(stamps[0])

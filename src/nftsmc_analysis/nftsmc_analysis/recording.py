@@ -3,9 +3,12 @@
 A bag (ours or ``ros2 bag record``'s) is read with rosbags; the stamped loop
 topics are decoded and joined by stamp exactly as the main job's monitor does
 (:mod:`.alignment`).  The scenario comes from the nodes' latched ``/config``
-messages, the tuning changes from ``/parameter_events``; each change is placed
-at the first state sample recorded after it.  The offline simulator then runs the
-same scenario with the same changes at the same samples, as the reference overlay.
+messages; a node publishes its config again with the first sample it computes after a
+change, naming that sample's stamp, which places the change (a recording from before that
+places it at the first state recorded after its ``/parameter_events`` event).  A bag that
+holds several runs of the plant (x0 set from the dashboard, say) is split into them.  The
+offline simulator then runs each run's scenario with the same changes at the same samples,
+as the reference overlay.
 """
 from dataclasses import dataclass, field
 
@@ -27,7 +30,7 @@ from . import RecordingError
 from .alignment import decode_records, loop_timing, timing_series, trace_from_records
 from .report import write_comparison, write_run
 
-__all__ = ['RecordedRun', 'load_run', 'write_analysis', 'reference_trace', 'run_timing',
+__all__ = ['RecordedRun', 'load_run', 'load_runs', 'write_analysis', 'reference_trace', 'run_timing',
            'compare_runs', 'summary_lines', 'EXPECTED_TOPICS']
 
 LOOP_NODES = ('plant', 'observer', 'controller')
@@ -58,6 +61,8 @@ class RecordedRun:
     custom_data: dict = field(default_factory=dict)
     trace: object = None
     statuses: list = field(default_factory=list)   # the plant's plant_status documents
+    run_id: str = None       # the plant's id of the run, where plant_status says it
+    first_stamp: int = None  # the stamp of its first sample, where plant_status says it
 
     @property
     def example(self):
@@ -70,7 +75,25 @@ def _topic(connection):
 
 
 def load_run(path, example=None):
-    """Read the bag at ``path`` into a :class:`RecordedRun`; RecordingError on a bad bag."""
+    """The one run of the bag at ``path`` as a :class:`RecordedRun`; RecordingError on a bad
+    bag or one that holds several runs (:func:`load_runs`)."""
+    runs = load_runs(path, example)
+    if len(runs) > 1:
+        raise RecordingError(f'{path} holds {len(runs)} runs of the plant; each is analysed '
+                             'on its own (nftsmc analyze writes one report per run)')
+    return runs[0]
+
+
+def load_runs(path, example=None):
+    """Every run of the plant recorded in the bag at ``path``, in order, as
+    :class:`RecordedRun` s; RecordingError on a bad bag.
+
+    A plant announces each run it starts on ``plant_status`` (``run starts``, with its first
+    stamp); stamps never repeat across runs, so each run is the samples from its first stamp
+    to the next run's.  Each has its own scenario: the nodes' first configs with every change
+    that applied before its first sample (its x0 among them); the changes that applied within
+    it are its marks.
+    """
     try:
         reader = open_bag(path)
     except BagError as exc:
@@ -86,7 +109,7 @@ def load_run(path, example=None):
             if topic in raw:
                 raw[topic].append((received, bytes(data)))
             elif topic == io.CONFIG:
-                configs.append((received, _decode(data, String, topic).data))
+                configs.append(_decode(data, String, topic).data)
             elif topic == 'parameter_events':
                 events.append((received, _decode(data, ParameterEvent, topic)))
             elif topic == io.PLANT_STATUS:
@@ -103,23 +126,59 @@ def load_run(path, example=None):
         raise RecordingError(f'{path} holds no /state message: nothing to analyse '
                        f'(topics: {", ".join(sorted(counts)) or "none"})')
     notes = [f'no /{topic} in the bag: {EXPECTED_TOPICS[topic]}' for topic in missing]
-    params = _scenario(configs, example, notes)
+    configs = _read_configs(configs, notes)
     try:
         records = decode_records(raw)
     except Exception as exc:        # rclpy raises its own types for undecodable CDR
         raise RecordingError(f'{path}: a loop message cannot be decoded ({type(exc).__name__}: '
                        f'{str(exc).splitlines()[0] if str(exc) else ""})') from None
-    run = RecordedRun(str(path), params, records, [], counts, missing, notes, custom)
-    run.trace = trace_from_records(records, params, {
-        'plant': params['model'], 'example': run.example, 'mode': params['mode'],
-        'params': dict(params), 'bag': str(path)})
-    run.changes = _changes(events, records[io.STATE], run.trace, params['rate_hz'])
-    run.statuses = [s for s in statuses if s is not None]
-    safe = [s for s in run.statuses if s['state'] == 'safe']
-    if safe:
-        notes.append(f'the plant applied its safe command {len(safe)} time(s), at t = '
-                     + ', '.join(f'{s.get("t", float("nan")):.3f}' for s in safe) + ' s')
-    return run
+    statuses = [s for s in statuses if s is not None]
+    starts = _run_starts(statuses)
+    stamped = any(c.applies_from is not None for c in configs)
+    runs = []
+    for i, (run_id, first) in enumerate(starts):
+        # the first run also takes what came before its announcement (a late recorder)
+        low = None if i == 0 else first
+        high = starts[i + 1][1] if i + 1 < len(starts) else None
+        part = {topic: [row for row in rows if (low is None or row[0] >= low)
+                        and (high is None or row[0] < high)] for topic, rows in records.items()}
+        if not part[io.STATE]:
+            continue                # announced, but no state of it recorded
+        run_notes = list(notes)
+        params = _scenario(configs, example, run_notes, until=first)
+        run = RecordedRun(str(path), params, part, [], counts, missing, run_notes, custom,
+                          run_id=run_id, first_stamp=first)
+        run.trace = trace_from_records(part, params, {
+            'plant': params['model'], 'example': run.example, 'mode': params['mode'],
+            'params': dict(params), 'bag': str(path), 'run': run_id})
+        if stamped:
+            run.changes = _changes(configs, run.trace, part, params['rate_hz'], first, high)
+        else:               # a bag from before configs said where a change applies
+            run.changes = _changes_by_arrival(events, part[io.STATE], run.trace,
+                                              params['rate_hz'])
+        run.statuses = [s for s in statuses if run_id is None or s.get('run') in (run_id, None)]
+        safe = [s for s in run.statuses if s['state'] == 'safe']
+        if safe:
+            run_notes.append(f'the plant applied its safe command {len(safe)} time(s), at t = '
+                             + ', '.join(f'{s.get("t", float("nan")):.3f}' for s in safe)
+                             + ' s')
+        runs.append(run)
+    if not runs:
+        raise RecordingError(f'{path} holds no /state message of any run it announces')
+    return runs
+
+
+def _run_starts(statuses):
+    """[(run id, first stamp)] of the runs plant_status announced, in stamp order; one run
+    of unknown bounds, [(None, None)], where it announced none (an older recording)."""
+    starts = {}
+    for status in statuses:
+        first = status.get('first_stamp')
+        if status.get('reason') == 'run starts' and isinstance(first, int) \
+                and not isinstance(first, bool):
+            starts.setdefault(first, status.get('run'))
+    return sorted(((run, first) for first, run in starts.items()), key=lambda s: s[1]) \
+        or [(None, None)]
 
 
 def _status(text):
@@ -136,25 +195,41 @@ def _decode(data, kind, topic):
         raise RecordingError(f'a /{topic} message cannot be decoded as {kind.__name__}') from None
 
 
-def _scenario(configs, example, notes):
-    """The run's parameters: the first /config of each loop node over the schema defaults."""
-    values = schema.defaults()
-    first = {}
-    for _, text in configs:
+def _read_configs(texts, notes):
+    """The loop nodes' configs (io.Config), in the order recorded."""
+    configs = []
+    for text in texts:
         try:
-            node, parameters = io.read_config(text)
+            config = io.read_config(text)
         except ValueError:
             notes.append('a /config message could not be read; ignored')
             continue
-        first.setdefault(node, parameters)
+        if config.node in LOOP_NODES:
+            configs.append(config)
+    return configs
+
+
+def _scenario(configs, example, notes, until=None):
+    """A run's parameters: the schema defaults, under the first /config of each loop node,
+    under each change that applied from a stamp up to ``until`` (the run's first sample)."""
+    values = schema.defaults()
+    first = {}
+    for config in configs:
+        if config.applies_from is None:
+            first.setdefault(config.node, config.parameters)
     if not first:
         chosen = example or 1
         values.update(schema.EXAMPLE_PARAMS[chosen], model=f'example{chosen}')
         notes.append(f'scenario assumed: Example {chosen} with the paper\'s gains')
     elif example is not None:
         notes.append('--example ignored: the bag says its scenario')
-    for node in LOOP_NODES:
-        for name, value in first.get(node, {}).items():
+    layers = [first.get(node, {}) for node in LOOP_NODES]
+    if until is not None:
+        layers += [c.parameters for c in sorted(
+            (c for c in configs if c.applies_from is not None and c.applies_from <= until),
+            key=lambda c: c.applies_from)]
+    for layer in layers:
+        for name, value in layer.items():
             if name in values:
                 values[name] = schema.coerce(name, value)
     if 'x0' not in first.get('plant', {}):
@@ -172,12 +247,41 @@ def _scenario(configs, example, notes):
         raise RecordingError(f'the scenario in the bag is not valid: {exc}') from None
 
 
-def _changes(events, states, trace, rate_hz):
-    """Tuning changes of the loop nodes, each at the first state recorded after it.
+def _change(node, parameters, t, rate_hz):
+    return {'t': t, 'k': int(round(t * rate_hz)), 'node': node,
+            'parameters': {k: list(v) if isinstance(v, (list, tuple)) else v
+                           for k, v in parameters.items()}}
 
-    ``states`` are the decoded state records (stamp, received, values); the change
-    is put at the sample the loop worked on next, give or take the one in flight.
-    """
+
+def _changes(configs, trace, records, rate_hz, first, high):
+    """The tuning changes within a run, each at the sample it applied from: the
+    parameters a node's config changed, at its ``applies_from`` stamp, between the run's
+    first stamp (its scenario) and ``high`` (the next run's)."""
+    names = {spec.name for spec in schema.SCHEMA}
+    stamps = sorted({stamp for stamp, _, _ in records[io.STATE]})
+    start_ns = stamps[0] - round(float(trace.t[0]) * 1e9)      # the stamp of t = 0
+    known, changes = {}, []
+    for config in configs:          # each node's start (the unstamped ones after it only
+        if config.applies_from is None:     # announce a change its stamped one places)
+            known.setdefault(config.node, config.parameters)
+    for config in sorted((c for c in configs if c.applies_from is not None),
+                         key=lambda c: c.applies_from):
+        before, known[config.node] = known.get(config.node), config.parameters
+        if before is None or (first is not None and config.applies_from <= first) or \
+                (high is not None and config.applies_from >= high):
+            continue
+        changed = {name: value for name, value in config.parameters.items()
+                   if name in names and before.get(name) != value}
+        if changed:
+            changes.append(_change(config.node, changed,
+                                   (config.applies_from - start_ns) / 1e9, rate_hz))
+    return changes
+
+
+def _changes_by_arrival(events, states, trace, rate_hz):
+    """Tuning changes of a recording whose configs do not say where they applied: each at
+    the first state recorded after its ``/parameter_events`` event (give or take the sample
+    in flight, and later where the recorder lagged)."""
     names = {spec.name for spec in schema.SCHEMA}
     by_arrival = sorted(states, key=lambda row: row[1])
     arrival = np.array([received for _, received, _ in by_arrival], dtype=np.int64)
@@ -190,10 +294,7 @@ def _changes(events, states, trace, rate_hz):
         i = int(np.searchsorted(arrival, received))
         if node not in LOOP_NODES or not parameters or i >= arrival.size:
             continue                 # not ours, nothing of the schema, or after the run
-        t = float(t_of[by_arrival[i][0]])
-        changes.append({'t': t, 'k': int(round(t * rate_hz)), 'node': node,
-                        'parameters': {k: list(v) if isinstance(v, (list, tuple)) else v
-                                       for k, v in parameters.items()}})
+        changes.append(_change(node, parameters, float(t_of[by_arrival[i][0]]), rate_hz))
     return changes
 
 

@@ -131,7 +131,7 @@ class ControllerNode(SampledNode):
 
     def on_config(self, msg):
         try:
-            node, values = io.read_config(msg.data)
+            node, values, _ = io.read_config(msg.data)
             if node != 'observer':
                 return
             values = schema.validate(values, node='observer')
@@ -238,6 +238,8 @@ class ControllerNode(SampledNode):
         self.last_output = (ns, controller_state, command)
         self.controller_state_pub.publish(controller_state)
         self.command_pub.publish(command)
+        if self.params.pending:          # the first sample computed with a change
+            self.params.applied(ns)
 
 
     def _fall_back(self, mode, age=None):

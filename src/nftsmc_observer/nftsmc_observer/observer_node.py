@@ -29,7 +29,8 @@ class ObserverNode(SampledNode):
         super().__init__('observer', TSMObserver, **node_options)
         self.commands = {}          # stamp -> u_k from controller_state
         self.latest_u = 0.0
-        self.waiting = None         # lockstep: (stamp, x) until the previous command is known
+        self.waiting = []           # lockstep: (stamp, x) in order, until the previous
+        #                             sample's command is known
         self.last_output = None     # (stamp, message) for re-sent samples
         # serialized both ways (io.encode, io.decode): no message objects per sample
         self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
@@ -58,11 +59,20 @@ class ObserverNode(SampledNode):
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
                                    'observer reset', throttle_duration_sec=1.0)
             self.start_new_run()
-        previous = self.clock.last_ns
-        if self.clock.lockstep and previous is not None and previous not in self.commands:
-            self.waiting = (ns, x)
-            return
-        self.process(ns, x)
+        if self.clock.lockstep:
+            if self.waiting and ns <= self.waiting[-1][0]:
+                return                   # re-sent while it waits already
+            self.waiting.append((ns, x))
+            self.process_waiting()
+        else:
+            self.process(ns, x)
+
+    def process_waiting(self):
+        """Lockstep: process the waiting samples, in order, while the command of the sample
+        before each is known."""
+        while self.waiting and (self.clock.last_ns is None or
+                                self.clock.last_ns in self.commands):
+            self.process(*self.waiting.pop(0))
 
     def on_command(self, data):
         if self.loss.drop():
@@ -102,9 +112,8 @@ class ObserverNode(SampledNode):
         self.commands.setdefault(ns, answer.u)
         if len(self.commands) > _KEEP:
             self.commands.pop(next(iter(self.commands)))
-        if self.waiting is not None and ns == self.clock.last_ns:
-            waiting, self.waiting = self.waiting, None
-            self.process(*waiting)
+        if self.waiting and ns == self.clock.last_ns:
+            self.process_waiting()
 
     def process(self, ns, x):
         previous = self.clock.last_ns
@@ -118,6 +127,8 @@ class ObserverNode(SampledNode):
         data = io.encode(io.ESTIMATE, ns, io.estimate_values(estimate, self.core.z))
         self.last_output = (ns, data)
         self.pub.publish(data)
+        if self.params.pending:          # the first sample estimated with a change
+            self.params.applied(ns)
 
     def start_new_run(self, floor_ns=None):
         super().start_new_run(floor_ns)
@@ -126,7 +137,7 @@ class ObserverNode(SampledNode):
         self.commands = {s: u for s, u in self.commands.items()
                          if floor_ns is not None and s >= floor_ns}
         self.latest_u = 0.0
-        self.waiting = None
+        self.waiting = []
         self.last_output = None
 
 

@@ -91,6 +91,8 @@ class RealtimeStepping:
         self.advance_to(t)
         safe = self.watch_commands(now, t)
         self.publish(now)
+        if node.params.pending:          # a change acts from this sample on
+            node.params.applied(now)
         if safe is not None:
             # after the sample: the interval up to it ran on the old u, which the observer
             # integrates on this sample, and on the safe u from the next
@@ -214,13 +216,22 @@ class RealtimeStepping:
 
 class LockstepStepping:
     """Sample k is published with ``/clock`` at its nominal time; the plant steps one period
-    when the controller_state of sample k comes, and re-sends sample k while it does not."""
+    when the controller_state of sample k comes, and re-sends sample k while it does not.
+
+    The clock never goes back: a new run (x0 set) starts two samples after the one whose
+    command was awaited, its model time at 0 again.  The skipped sample tells observer and
+    controller that a run starts there (within a run lockstep stamps are consecutive), and
+    a command or estimate of the old run still in flight bears a stamp of the old run only.
+    Each run's first sample is announced on ``plant_status`` (``run starts``, its id and
+    ``first_stamp``), as in realtime.
+    """
 
     refused = 0      # a command for another sample is not the awaited one: ignored, uncounted
 
     def __init__(self, node):
         self.node = node
         self.k = 0                    # the sample awaiting its command
+        self.first_k = 0              # the run's first sample: model time 0
         self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.qos)
         node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_command,
                                  node.qos, raw=True)
@@ -228,16 +239,23 @@ class LockstepStepping:
         node.create_timer(0.01, self.resend, clock=node.steady)
 
     def restart(self):
-        """A new run (the node reset x, t and u): sample 0 again, sent now if the run had
-        begun (observer and controller take sample 0 as a new run); the command still awaited
-        for the old sample is then ignored as not the awaited one."""
-        self.k = 0
-        if self.last_sent is not None and not self.node.run_done.done():
-            self.last_sent = self.node.steady.now().nanoseconds
-            self.publish()
+        """A new run (the node reset x, t and u): if the old one had begun, it starts two
+        samples on, sent now; the command still awaited for the old sample is then ignored
+        as not the awaited one."""
+        if self.last_sent is None or self.node.run_done.done():
+            return                    # nothing sent yet: the run starts at sample k
+        self.k += 2
+        self.first_k = self.k
+        self.last_sent = self.node.steady.now().nanoseconds
+        self.announce()
+        self.publish()
 
     def sample_ns(self, k):
         return round(k * 1e9 / self.node.rate_hz)
+
+    def announce(self):
+        self.node.publish_status('running', reason='run starts',
+                                 first_stamp=self.sample_ns(self.first_k))
 
     def resend(self):
         """Send sample k once someone listens; re-send it if its command does not come."""
@@ -245,6 +263,7 @@ class LockstepStepping:
         if self.last_sent is None:
             if not self.node.loop_connected():
                 return
+            self.announce()
         elif now - self.last_sent < RESEND_AFTER * 1e9:
             return
         self.last_sent = now
@@ -270,13 +289,16 @@ class LockstepStepping:
         if controller_state is None:
             node.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
             return
+        if node.params.pending:                 # a change acts from this sample's interval
+            node.params.applied(stamp)
         node.u = node.actuator(controller_state.u)
+        steps = self.k - self.first_k           # of this run
         duration = node.params.values['duration']
-        if duration and self.k * node.period >= duration - 0.5 * node.period:
-            node.get_logger().info(f'lockstep run of {duration:g} s done ({self.k} steps)')
+        if duration and steps * node.period >= duration - 0.5 * node.period:
+            node.get_logger().info(f'lockstep run of {duration:g} s done ({steps} steps)')
             node.end_run(t=node.t)
             return
-        node.integrate(node.period, node.params.values['substeps'], (self.k + 1) * node.period)
+        node.integrate(node.period, node.params.values['substeps'], (steps + 1) * node.period)
         self.k += 1
         self.last_sent = node.steady.now().nanoseconds
         self.publish()

@@ -14,18 +14,25 @@ computed from.
 | `command`     | std_msgs/Float64             | data = u                                                 |
 | `controller_state` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
 |               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
-| `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value}}         |
+| `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value},         |
+|               |                              | "applies_from": null at start and when a change is       |
+|               |                              | accepted, then the stamp of the first sample computed    |
+|               |                              | with it}                                                 |
 | `plant_status`| std_msgs/String (latched)    | JSON {"state": "running", "safe" or "ended", ...}        |
 
-``plant_status`` in realtime also says when a run starts (reason ``run starts``, with
-``run``, an id, and ``first_stamp``, the stamp of its first sample): observer and
-controller start a new run on it.  The plant applies the u of ``controller_state`` (whose
+``plant_status`` also says when a run starts (reason ``run starts``, with ``run``, an id,
+and ``first_stamp``, the stamp of its first sample, the run's origin): in realtime observer
+and controller start a new run on it.  Stamps never repeat across the runs of one plant:
+a new run continues the clock where the old one stopped (in lockstep one sample is skipped
+between runs, so the gap itself tells a new run), so every stamp names one sample of one run.  The plant applies the u of ``controller_state`` (whose
 stamp says which of its states the command answers, so it can refuse an old one), or
 with ``command_source: bare`` the u of ``command``.
 
 ``config`` is transient-local, one message per node: every node publishes its whole
-parameter set at start and after each accepted change, so a recording that starts
-late (``ros2 bag record`` too) still knows the scenario of the run.
+parameter set at start and when it accepts a change (``applies_from`` null), and again with
+the first sample it computes with the change, whose stamp ``applies_from`` names; so a
+recording that starts late (``ros2 bag record`` too) still knows the scenario of the run,
+and an analysis places each change at the sample it took effect.
 """
 from collections import namedtuple
 import json
@@ -39,7 +46,7 @@ from . import cdr
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
            'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
-           'config_message', 'read_config',
+           'Config', 'config_message', 'read_config',
            'PLANT_STATUS', 'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD',
            'FLAG_NO_ESTIMATE',
            'FLAG_HELD_ESTIMATE', 'stamp_ns',
@@ -106,19 +113,28 @@ CONFIG_READER_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def config_message(node, values):
-    """The ``config`` message of ``node`` with its parameter ``values``."""
+Config = namedtuple('Config', 'node parameters applies_from')
+
+
+def config_message(node, values, applies_from=None):
+    """The ``config`` message of ``node`` with its parameter ``values``; ``applies_from``:
+    the stamp (ns) of the first sample computed with them, after a change."""
     parameters = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
-    return String(data=json.dumps({'node': node, 'parameters': parameters}))
+    return String(data=json.dumps({'node': node, 'parameters': parameters,
+                                   'applies_from': applies_from}))
 
 
 def read_config(text):
-    """(node, {name: value}) of a ``config`` message's data; ValueError if malformed."""
+    """:class:`Config` (node, {name: value}, applies_from: stamp ns or None) of a ``config``
+    message's data; ValueError if malformed."""
     document = json.loads(text)
     if not (isinstance(document, dict) and isinstance(document.get('node'), str)
             and isinstance(document.get('parameters'), dict)):
         raise ValueError('config message is not {"node": ..., "parameters": {...}}')
-    return document['node'], document['parameters']
+    stamp = document.get('applies_from')
+    if stamp is not None and (not isinstance(stamp, int) or isinstance(stamp, bool)):
+        raise ValueError(f'config applies_from is not a stamp in ns: {stamp!r}')
+    return Config(document['node'], document['parameters'], stamp)
 
 
 def status_message(state, **fields):

@@ -7,7 +7,9 @@ read-only).  A set request — one parameter, several, or
 node's whole candidate set, so cross-field rules (p0 < q0) and open bounds
 (1/2 < η < 1) hold; a rejected request returns its reason and changes nothing.
 Accepted values become the node's new frozen mapping, read by the mathematics
-from the next sample on, and the whole set is published on ``config``.
+from the next sample on.  The whole set is published on ``config`` at once (the controller
+follows a change of the observer's gains from it), and again with that next sample, stamped
+with it (:meth:`LiveParameters.applied`).
 """
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
@@ -56,7 +58,11 @@ class LiveParameters:
 
     ``values`` is the current frozen mapping.  ``on_change(values)`` callbacks
     run after every accepted change (e.g. to hand the mapping to the
-    observer or controller objects).
+    observer or controller objects).  The set is published on ``config`` at start and
+    after each change, and again when the node has computed its first sample with the
+    change: the node calls :meth:`applied` with that sample's stamp (``pending`` says one is
+    due), so a recording places the change at the sample it took effect, not where a
+    lagging reader saw it.
     """
 
     def __init__(self, node, node_kind, overrides=None):
@@ -78,6 +84,7 @@ class LiveParameters:
         node.add_post_set_parameters_callback(self._apply)
         self._config = node.create_publisher(io.String, io.CONFIG, io.CONFIG_QOS)
         self._config.publish(io.config_message(node_kind, self.values))
+        self.pending = False         # a change accepted, its config not yet published
 
     def on_change(self, callback):
         """Register ``callback(values)``, called after each accepted change."""
@@ -114,8 +121,15 @@ class LiveParameters:
         if changed:
             self._node.get_logger().info(f'parameters changed: {changed}')
         self._config.publish(io.config_message(self._kind, self.values))
+        self.pending = True
         for callback in self._callbacks:
             callback(self.values)
+
+    def applied(self, stamp_ns):
+        """The node computed the sample stamped ``stamp_ns`` with the values changed since
+        the last config: publish them, applying from it."""
+        self.pending = False
+        self._config.publish(io.config_message(self._kind, self.values, applies_from=stamp_ns))
 
 
 class SafeParameterService(ParameterService):

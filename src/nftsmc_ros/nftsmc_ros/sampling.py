@@ -4,7 +4,8 @@ Observer and controller see the plant only through stamped state samples.
 :class:`SampleClock` turns a stamp into (t, dt) for the core objects:
 
 * lockstep: the stamp is sample k of the plant's sim time, k = stamp · rate;
-  t = k Ts and dt = Ts exactly, as in the offline simulator;
+  t = (k - k0) Ts, k0 the run's first sample, and dt = Ts exactly, as in the offline
+  simulator;
 * realtime: t is the time since the run's first stamp and dt the measured
   interval since the previous sample used (not the nominal Ts), at most
   ``max_interval`` nominal periods: integrating one sample's rate over a long
@@ -12,9 +13,10 @@ Observer and controller see the plant only through stamped state samples.
   are lost anyway.
 
 It also classifies a stamp: new; a repeat of the last one (the plant re-sent
-a sample); a restart (a new plant run: reset the state; in lockstep sample 0
-again, in realtime a stamp more than ``restart_after`` seconds after the last
-one used: a restarted plant or an outage); or stale (any other stamp not newer
+a sample); a restart (a new plant run: reset the state; in lockstep a skipped sample,
+which is how the plant starts a new run, or sample 0 again, a restarted plant; in
+realtime a stamp more than ``restart_after`` seconds after the last one used: a
+restarted plant or an outage); or stale (any other stamp not newer
 than the last one used: a foreign or delayed message, ignored).  A realtime plant also
 says when a run starts (``plant_status``, reason ``run starts``, with its id and first
 stamp), which tells a restart that no gap shows (faster than ``restart_after``, or with an
@@ -94,6 +96,7 @@ class SampleClock:
         outage must still count as late).
         """
         self.last_ns = None
+        self.seen_ns = None               # lockstep: the newest stamp classified NEW
         self.origin_ns = None
         self.floor_ns = floor_ns
         self.below_floor = 0
@@ -120,8 +123,8 @@ class SampleClock:
         return True
 
     def classify(self, ns):
-        """NEW, REPEAT (the last stamp used), RESTART (lockstep sample 0; realtime a gap
-        over ``restart_after``) or STALE."""
+        """NEW, REPEAT (the last stamp used), RESTART (lockstep a skipped sample or sample 0;
+        realtime a gap over ``restart_after``) or STALE."""
         if self.floor_ns is not None and ns < self.floor_ns:
             self.below_floor += 1
             if self.below_floor <= self.restart_after * self.rate_hz:
@@ -130,8 +133,16 @@ class SampleClock:
         if self.last_ns is None:
             return NEW
         if ns > self.last_ns:
+            if self.lockstep:
+                # the newest stamp seen, not the last used: an observer that waits for a
+                # command may be handed the next sample before it used this one
+                newest = max(self.last_ns, self.seen_ns or 0)
+                if ns - newest > 1.5 * self.period * 1e9:
+                    return RESTART
+                self.seen_ns = max(newest, ns)
+                return NEW
             gap = (ns - self.last_ns) / 1e9
-            return RESTART if not self.lockstep and gap > self.restart_after else NEW
+            return RESTART if gap > self.restart_after else NEW
         if ns == self.last_ns:
             return REPEAT
         return RESTART if self.lockstep and ns == 0 else STALE
@@ -139,16 +150,16 @@ class SampleClock:
     def restart_reason(self):
         """Why a RESTART sample starts a new run, for the log."""
         if self.lockstep:
-            return 'lockstep sample 0 again'
+            return 'lockstep: a skipped sample or sample 0 again'
         return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
     def advance(self, ns):
         """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""
+        if self.origin_ns is None:
+            self.origin_ns = ns
         if self.lockstep:
-            t, dt = round(ns * self.rate_hz / 1e9) * self.period, self.period
+            t, dt = round((ns - self.origin_ns) * self.rate_hz / 1e9) * self.period, self.period
         else:
-            if self.origin_ns is None:
-                self.origin_ns = ns
             t = (ns - self.origin_ns) / 1e9
             dt = self.period if self.last_ns is None else min(
                 (ns - self.last_ns) / 1e9, self.max_interval * self.period)

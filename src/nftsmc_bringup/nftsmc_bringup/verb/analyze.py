@@ -18,10 +18,31 @@ def add_arguments(cmd):
 
 
 def main(args):
-    from nftsmc_analysis.recording import load_run, summary_lines, write_analysis
-    run = load_run(args.bag, args.example)
+    from nftsmc_analysis.recording import load_runs
+    runs = load_runs(args.bag, args.example)
     out = args.out or os.path.normpath(args.bag) + '_analysis'
-    metrics, timing, extra = write_analysis(run, out, reference=not args.no_reference)
+    if len(runs) == 1:
+        report(runs[0], out, not args.no_reference)
+        return 0
+    # several runs of the plant (x0 set while it ran): one report each, and their index
+    index = []
+    for number, run in enumerate(runs, 1):
+        print(f'run {number} of {len(runs)} ({run.run_id}):')
+        metrics = report(run, os.path.join(out, f'run-{number}'), not args.no_reference)
+        index.append(index_line(number, run, metrics))
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, 'runs.txt'), 'w') as stream:
+        stream.write(''.join(line + '\n' for line in index))
+    print(f'{len(runs)} runs in {args.bag}:')
+    print('\n'.join('  ' + line for line in index))
+    print(f'  wrote {out}/runs.txt and {out}/run-1 .. run-{len(runs)}/')
+    return 0
+
+
+def report(run, out, reference):
+    """Write and print the analysis of one run; its metrics."""
+    from nftsmc_analysis.recording import summary_lines, write_analysis
+    metrics, timing, extra = write_analysis(run, out, reference=reference)
     print('\n'.join(summary_lines(metrics, timing, run.params)))
     for change in run.changes:
         print(f'  t = {change["t"]:.3f} s: {change["node"]} '
@@ -32,4 +53,13 @@ def main(args):
     for note in run.notes:
         print(f'  note: {note}')
     print(f'  wrote {out}/ (trace.csv, metrics.json, figures)')
-    return 0
+    return metrics
+
+
+def index_line(number, run, metrics):
+    """One line of the index of a bag's runs."""
+    settle = metrics['settle_time']
+    return (f'run-{number}: id {run.run_id}, first stamp {run.first_stamp}, '
+            f'x0 = {list(run.params["x0"])}, {run.trace.t.size} samples, '
+            f'{len(run.changes)} change(s), settle '
+            + (f'{settle:.3f} s' if settle is not None else 'not settled'))

@@ -56,7 +56,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
     then analyse the bag into ``out``.  Returns the exit status."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from nftsmc_analysis.recording import load_run, summary_lines, write_analysis
+    from nftsmc_analysis.recording import load_runs, summary_lines, write_analysis
     from nftsmc_analysis.report import write_json
     from nftsmc_ros import interface as io
     from nftsmc_ros.node_main import Spinner
@@ -124,7 +124,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
               file=sys.stderr)
     try:
         notes = _complete_bag(bag)
-        run = load_run(bag)
+        runs = load_runs(bag)
+        run = runs[-1]          # the run of ``duration``; earlier ones were cut by a new x0
         metrics, timing, _ = write_analysis(run, out)
     except (CliError, RecordingError) as exc:
         print(f'nftsmc: error: {exc}; see the node logs in {out}/', file=sys.stderr)
@@ -139,6 +140,9 @@ def main_job(values, params_file, out, env, duration, composed=False):
                        for name, seconds in cpu.items()}
     write_json(path, document)
     print('\n'.join(summary_lines(metrics, timing, values)))
+    if len(runs) > 1:
+        print(f'  note: the bag holds {len(runs)} runs (x0 was set); this is the last: '
+              f'nftsmc analyze {bag} reports each')
     if values['mode'] == 'realtime':
         print('  CPU, share of one core over the run: ' + ', '.join(
             f'{name} {entry["share_of_one_core_during_run"]:.0%}'

@@ -83,6 +83,7 @@
         chart.setData([t, ...plot.series.map(([name]) => state.columns[COL[name]])]);
       }
       plotsSection.dataset.rows = String(t.length);
+      plotsSection.dataset.firstT = t.length ? String(t[0]) : '';
       plotsSection.dataset.lastT = t.length ? String(t[t.length - 1]) : '';
       plotsSection.dataset.runs = String(state.runs);
       plotsSection.dataset.firstX = t.length ? JSON.stringify(
