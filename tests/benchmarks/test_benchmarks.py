@@ -1,5 +1,6 @@
 """The benchmarks stay runnable: bad options are one-line errors, and the simulator
 benchmark prints its tables (its figures themselves are not judged: they are benchmarks)."""
+import functools
 import subprocess
 
 import pytest
@@ -31,13 +32,21 @@ def test_a_bad_option_is_one_error_line_and_exit_status_2(main, argv, capsys):
     assert ': error: ' in err
 
 
-def test_the_simulator_benchmark_prints_its_tables(capsys):
+def test_the_simulator_benchmark_prints_its_tables(capsys, monkeypatch):
+    # The per-sample table times each part with timeit (2000 calls x 7 repeats by default:
+    # 168,000 calls, nearly all of this test).  Its figures are not judged, so each part is
+    # timed on 5 calls x 7 repeats here: the same code path, every row of the table.
+    monkeypatch.setattr(sim, '_per_sample_us', functools.partial(sim._per_sample_us, number=5))
     with pytest.raises(SystemExit) as exit_:
         sim.main(['--runs', '3', '--duration', '0.05', '--ivp-duration', '0.01'])
     out = capsys.readouterr().out
     assert exit_.value.code == 0
     assert '| batch: RK4 ZOH, vectorised | 3 |' in out
     assert '### Per sample, one run' in out
+    for example in (1, 2):
+        for part in ('controller', 'observer', 'plant'):
+            assert f'| {example} | {part} | ' in out, (example, part)
+    assert 'Goals met.' in out or 'Goals NOT met.' in out
     assert 'Machine: Python' in out
 
 
