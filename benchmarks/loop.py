@@ -70,11 +70,9 @@ def loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, over
         loop.start('recorder', '-p', f'output:={os.path.join(work, name + "_bag")}')
     loop.start_loop()
     plant_name = 'loop' if composed else 'plant'    # the process the plant runs in
-    baseline = {}
+    baseline = loop.cpu_seconds()                   # from the run's start
     deadline = time.monotonic() + duration * (1 if mode == 'realtime' else 20) + 60
     while plant_name not in loop.ended() and time.monotonic() < deadline:
-        if not baseline and 'run starts' in loop.log(plant_name):
-            baseline = loop.cpu_seconds()
         if on_poll is not None:
             on_poll(dict(loop.started))
         time.sleep(0.01)
@@ -85,7 +83,7 @@ def loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, over
     found = re.search(r'timing at the plant: (\{.*\})', text)
     timing = json.loads(found.group(1)) if found else {}
     stamps = [float(m) for m in re.findall(
-        r'\[(\d+\.\d+)\] \[plant\]: (?:\d+ state subscribers: run starts|lockstep run of)', text)]
+        r'\[(\d+\.\d+)\] \[plant\]: (?:\d+ state subscribers, loop closed: run starts|lockstep run of)', text)]
     return timing, cpu, stamps, text
 
 

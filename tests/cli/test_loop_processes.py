@@ -10,12 +10,17 @@ import pytest
 from nftsmc_bringup.api import loop as loop_api
 from nftsmc_bringup.api.loop import LoopProcesses, LoopStartError
 
-# A stand-in node: prints its argv, then waits for SIGINT and exits 0 (or ends at once with
-# the status in NODE_EXIT, after burning a little CPU).
+# A stand-in node: prints its argv (a plant or loop also the line of a run that starts, or
+# with STAND_IN_SILENT what it waits for), then waits for SIGINT and exits 0 (or ends at once
+# with the status in NODE_EXIT, after burning a little CPU).
 STAND_IN = '''
 import os, signal, sys, time
 signal.signal(signal.SIGINT, lambda *_: (print('stopped', flush=True), sys.exit(0)))
 print('started', *sys.argv[1:], flush=True)
+if os.path.basename(sys.argv[0]) in ('plant', 'loop'):
+    print('waiting 5 s for the loop: estimate: no writer (the observer)' if
+          os.environ.get('STAND_IN_SILENT') else '3 state subscribers, loop closed: run starts',
+          flush=True)
 status = os.environ.get('NODE_EXIT_' + os.path.basename(sys.argv[0]))
 if status is not None:
     deadline = time.process_time() + 0.05
@@ -52,22 +57,19 @@ def wait_until(condition, timeout=30.0):
         time.sleep(0.01)
 
 
-def test_the_plant_starts_last_once_ready_and_everything_stops_with_its_exit_code(stand_ins):
+def test_the_loop_starts_at_once_returns_when_the_plant_says_its_run_starts_and_stops(
+        stand_ins):
     loop = LoopProcesses(dict(os.environ), str(stand_ins), params_file='p.yaml')
     loop.start('recorder', '-p', 'output:=bag')
-    checked = []
-
-    def ready():
-        checked.append(sorted(name for name, _ in loop.started))
-        return len(checked) >= 3
-    plant = loop.start_loop(ready, node_args=('-p', 'rate_hz:=250'),
+    plant = loop.start_loop(node_args=('-p', 'rate_hz:=250'),
                             plant_args=('-p', 'duration:=1'))
     assert [name for name, _ in loop.started] == ['recorder', 'observer', 'controller', 'plant']
-    assert checked[0] == ['controller', 'observer', 'recorder']   # no plant while not ready
     assert plant is loop.process('plant')
+    assert 'run starts' in loop.log('plant')           # returned once the plant said so
     wait_until(lambda: all('started' in loop.log(n) for n, _ in loop.started))
-    assert loop.log('plant').split() == ['started', '--ros-args', '--params-file', 'p.yaml',
-                                         '-p', 'rate_hz:=250', '-p', 'duration:=1']
+    assert loop.log('plant').split()[:8] == ['started', '--ros-args', '--params-file',
+                                             'p.yaml', '-p', 'rate_hz:=250', '-p',
+                                             'duration:=1']
     assert loop.log('recorder').split() == ['started', '--ros-args', '--params-file',
                                             'p.yaml', '-p', 'output:=bag']
     assert loop.stop() == {'recorder': 0, 'observer': 0, 'controller': 0, 'plant': 0}
@@ -75,18 +77,18 @@ def test_the_plant_starts_last_once_ready_and_everything_stops_with_its_exit_cod
 
 
 def test_a_node_that_ends_at_start_is_named(stand_ins, monkeypatch):
-    env = {**os.environ, 'NODE_EXIT_controller': '3'}
+    env = {**os.environ, 'NODE_EXIT_controller': '3', 'STAND_IN_SILENT': '1'}
     loop = LoopProcesses(env, str(stand_ins))
     with pytest.raises(LoopStartError, match='the controller ended at start'):
-        loop.start_loop(lambda: False, timeout=30.0)
-    assert 'plant' not in dict(loop.started)
+        loop.start_loop(timeout=30.0)
     assert loop.stop()['controller'] == 3
 
 
-def test_a_loop_never_ready_fails_after_the_timeout(stand_ins):
-    loop = LoopProcesses(dict(os.environ), str(stand_ins))
-    with pytest.raises(LoopStartError, match='not ready within 0.2 s'):
-        loop.start_loop(lambda: False, timeout=0.2)
+def test_a_loop_that_does_not_close_names_what_the_plant_waits_for(stand_ins):
+    env = {**os.environ, 'STAND_IN_SILENT': '1'}
+    loop = LoopProcesses(env, str(stand_ins))
+    with pytest.raises(LoopStartError, match=r'did not close within 0.5 s: estimate: no writer'):
+        loop.start_loop(timeout=0.5)
     loop.stop()
 
 
@@ -111,9 +113,9 @@ def test_a_restarted_node_is_the_newest_of_its_name(stand_ins):
     assert first.returncode == -signal.SIGKILL
 
 
-def test_composed_starts_one_process_without_waiting(stand_ins):
+def test_composed_starts_one_process(stand_ins):
     loop = LoopProcesses(dict(os.environ), str(stand_ins), composed=True)
-    loop.start_loop(lambda: pytest.fail('composed does not wait for the graph'))
+    loop.start_loop()
     assert [name for name, _ in loop.started] == ['loop']
     wait_until(lambda: 'started' in loop.log('loop'))
     assert loop.stop() == {'loop': 0}

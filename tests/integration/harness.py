@@ -133,13 +133,14 @@ class Loop:
         return self.nodes.start(node, *ros_args, **options)
 
     def start_loop(self, *ros_args, subscribers=3):
-        """Observer and controller first; the plant once the monitor sees both.
+        """Observer, controller and plant, as the product starts them; returns the plant's
+        process once its run starts.
 
         The plant is told that this process's monitor is the third subscriber of its
         loop (a recorder the fourth), so its run starts only once they are matched too
         (discovery of a late participant can otherwise take one 3 s announcement period).
         """
-        return self.nodes.start_loop(self.monitor.publishers_ready, self._rate(ros_args),
+        return self.nodes.start_loop(self._rate(ros_args),
                                      ('-p', f'wait_for_subscribers:={subscribers}'))
 
     def log(self, name):

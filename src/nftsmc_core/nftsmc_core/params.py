@@ -227,8 +227,9 @@ SCHEMA = (
               'theory §5', ALL_NODES,
               choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('wait_for_subscribers', 2, 'the run starts once the state topic has this many '
-              'subscribers (observer + controller)', '', '', PLANT, low=0, high=1000,
-              read_only=True),
+              'matched readers (observer + controller, a recorder) and, with 2 or more, the '
+              'loop is closed: estimate from observer to controller, the command to plant and '
+              'observer', '', '', PLANT, low=0, high=1000, read_only=True),
     ParamSpec('u_limit', 100.0, 'actuator range of the simulated plant: a command beyond '
               '±u_limit is applied clipped', '', '', PLANT, low=0.0, low_open=True),
     ParamSpec('reliability', 'reliable', 'realtime: QoS reliability of the loop topics (state, '

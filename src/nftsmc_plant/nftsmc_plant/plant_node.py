@@ -26,6 +26,8 @@ from nftsmc_ros.parameters import LiveParameters, SafeParameterService
 
 from .stepping import LockstepStepping, RealtimeStepping
 
+WAIT_LOG = 5.0      # s between the lines that name what the loop still lacks at start
+
 
 class PlantNode(Node):
     """The model, its state (x at model time t, u held), the outputs and the run's end;
@@ -55,6 +57,7 @@ class PlantNode(Node):
         # serialized both ways (io.encode, io.decode): no message objects per sample
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.started = False
+        self.waiting_since = self.waiting_logged = None   # steady ns, while the loop is open
         stepping = LockstepStepping if p['mode'] == 'lockstep' else RealtimeStepping
         self.stepping = stepping(self)
         self.status_pub = self.create_publisher(io.String, io.PLANT_STATUS, io.CONFIG_QOS)
@@ -85,14 +88,60 @@ class PlantNode(Node):
         return self.stepping.refused
 
     def loop_connected(self):
-        """True once the run may start: enough subscribers on ``state``."""
-        if not self.started:
-            wanted = self.params.values['wait_for_subscribers']
-            self.started = self.count_subscribers(io.STATE) >= wanted
-            if self.started:
-                self.get_logger().info(f'{self.count_subscribers(io.STATE)} state subscribers: '
-                                       'run starts')
+        """True once the run may start: ``wait_for_subscribers`` readers of ``state`` matched
+        and, with two or more (observer and controller), every other link of the loop in
+        place, so its first sample is answered (:meth:`missing_links`).  While it waits it
+        names what is missing, every WAIT_LOG seconds."""
+        if self.started:
+            return True
+        missing = self.missing_links()
+        self.started = not missing
+        now = self.steady.now().nanoseconds
+        if self.started:
+            self.get_logger().info(f'{self.state_pub.get_subscription_count()} state '
+                                   'subscribers, loop closed: run starts')
+        elif self.waiting_since is None:
+            self.waiting_since = self.waiting_logged = now
+        elif now - self.waiting_logged >= WAIT_LOG * 1e9:
+            self.waiting_logged = now
+            self.get_logger().warning(
+                f'waiting {(now - self.waiting_since) / 1e9:.0f} s for the loop: '
+                + '; '.join(missing))
         return self.started
+
+    def missing_links(self):
+        """What the loop still lacks, one phrase a link (empty once it is closed).
+
+        ``wait_for_subscribers`` readers of ``state`` must be matched.  With two or more the
+        loop must be closed as well: the observer's estimate read by the controller, the
+        controller's command by the plant (its own reader matched) and the observer; and
+        each reader beyond those two (a recorder, a monitor) must read every loop topic,
+        so it gets the run's first sample of each.
+        """
+        wanted = self.params.values['wait_for_subscribers']
+        missing = []
+
+        def need(topic, have, count, what):
+            if have < count:
+                missing.append(f'{topic}: {have} of {count} readers ({what})')
+        need(io.STATE, self.state_pub.get_subscription_count(), wanted, 'wait_for_subscribers')
+        if wanted < 2:
+            return missing           # not the observer-and-controller loop: readers only
+        extra = wanted - 2
+        command = self.stepping.command_topic
+        if not self.stepping.command_subscription.get_publisher_count():
+            missing.append(f'{command}: the plant has no matched writer (the controller)')
+        if not self.count_publishers(io.ESTIMATE):
+            missing.append(f'{io.ESTIMATE}: no writer (the observer)')
+        need(io.ESTIMATE, self.count_subscribers(io.ESTIMATE), 1 + extra, 'the controller')
+        need(io.DISTURBANCE, self.disturbance_pub.get_subscription_count(), extra,
+             'beyond observer and controller')
+        need(command, self.count_subscribers(command), 2 + extra * (command != io.COMMAND),
+             'the plant, the observer')
+        if command == io.COMMAND:     # bare: the other readers take controller_state
+            need(io.CONTROLLER_STATE, self.count_subscribers(io.CONTROLLER_STATE), extra,
+                 'beyond observer and controller')
+        return missing
 
     def integrate(self, span, substeps, t):
         """Move x over ``span`` s with u held (RK4, ``substeps``) to model time ``t``."""

@@ -35,10 +35,14 @@ class RealtimeStepping:
         p = node.params.values
         self.start_ns = None          # the ROS time of t = 0
         if p['command_source'] == 'stamped':
-            node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
-                                     self.on_stamped_command, node.qos, raw=True)
+            self.command_topic = io.CONTROLLER_STATE
+            self.command_subscription = node.create_subscription(
+                io.TwistStamped, io.CONTROLLER_STATE, self.on_stamped_command, node.qos,
+                raw=True)
         else:
-            node.create_subscription(io.Float64, io.COMMAND, self.on_command, node.qos, raw=True)
+            self.command_topic = io.COMMAND
+            self.command_subscription = node.create_subscription(
+                io.Float64, io.COMMAND, self.on_command, node.qos, raw=True)
         node.create_timer(node.period, self.on_tick)
         self.timing = None
         if p['timing_stats']:
@@ -233,8 +237,9 @@ class LockstepStepping:
         self.k = 0                    # the sample awaiting its command
         self.first_k = 0              # the run's first sample: model time 0
         self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.qos)
-        node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE, self.on_command,
-                                 node.qos, raw=True)
+        self.command_topic = io.CONTROLLER_STATE
+        self.command_subscription = node.create_subscription(
+            io.TwistStamped, io.CONTROLLER_STATE, self.on_command, node.qos, raw=True)
         self.last_sent = None         # steady time sample k was last sent
         node.create_timer(0.01, self.resend, clock=node.steady)
 

@@ -1,9 +1,9 @@
 """The one way to start the loop as processes: ``nftsmc run``, the benchmarks and the tests.
 
-The recorder (if any) first; observer and controller next, so they listen before the
-plant's first sample; the plant once ``ready()`` says the graph is in place (the plant
-itself also waits for ``wait_for_subscribers`` readers of its state).  Stopping goes
-the other way: the loop nodes, then the recorder, which drains its queue and closes the
+The recorder (if any) first; then observer, controller and plant at once: the plant
+starts its run only once the loop is closed (``wait_for_subscribers`` readers of its
+state, the estimate and command links matched), which :meth:`LoopProcesses.start_loop`
+waits for, naming what is missing if it does not come.  Stopping goes the other way: the loop nodes, then the recorder, which drains its queue and closes the
 bag.  ``ros2 launch nftsmc_bringup nftsmc.launch.py`` is the stock-ROS way to the same
 processes.
 """
@@ -11,7 +11,8 @@ import os
 import re
 import time
 
-from .processes import EXECUTABLES, cpu_seconds, executable_argv, start_process, stop_processes
+from .processes import (EXECUTABLES, cpu_seconds, executable_argv, last_line, start_process,
+                        stop_processes)
 
 __all__ = ['LoopProcesses', 'LoopStartError', 'RECORDER_STOP_TIMEOUT']
 
@@ -69,36 +70,39 @@ class LoopProcesses:
         self._logs.append(log)
         return process
 
-    def start_loop(self, ready=lambda: True, node_args=(), plant_args=(), before_plant=None,
-                   timeout=30.0):
-        """Observer and controller, then the plant once ``ready()`` (polled, no message
-        needed); composed: the one process at once.  ``before_plant()`` runs just before
-        the plant starts.  Returns the process the plant runs in."""
-        if not self.composed:
-            self.start('observer', *node_args)
-            self.start('controller', *node_args)
-            deadline = time.monotonic() + timeout
-            while not ready():
-                ended = self.ended()
-                if ended:
-                    raise LoopStartError(f'the {ended[0]} ended at start')
-                if time.monotonic() > deadline:
-                    raise LoopStartError(f'the loop was not ready within {timeout:g} s')
-                time.sleep(0.02)
-        if before_plant is not None:
-            before_plant()
-        return self.start('loop' if self.composed else 'plant', *node_args, *plant_args)
+    def start_loop(self, node_args=(), plant_args=(), timeout=30.0):
+        """Observer, controller and plant at once (composed: the one process), each with
+        ``node_args``, the plant with ``plant_args`` too; returns the plant's process once
+        it says its run starts.  LoopStartError names a process that ended meanwhile, or,
+        after ``timeout`` s, what the plant's loop still lacked."""
+        plant = 'loop' if self.composed else 'plant'
+        for name in (plant,) if self.composed else ('observer', 'controller', 'plant'):
+            self.start(name, *node_args, *(plant_args if name == plant else ()))
+        try:
+            self.wait_for_line(plant, 'run starts', timeout, watch_all=True)
+        except LoopStartError:
+            ended = self.ended()
+            if ended:
+                raise LoopStartError(f'the {ended[0]} ended at start: '
+                                     f'{last_line(self.log_path(ended[0]))}') from None
+            waiting = [line for line in self.log(plant).splitlines() if 'for the loop:' in line]
+            raise LoopStartError(
+                f'the loop did not close within {timeout:g} s'
+                + (': ' + waiting[-1].split('for the loop: ', 1)[1] if waiting else '')
+            ) from None
+        return self.process(plant)
 
-    def wait_for_line(self, name, pattern, timeout=30.0):
+    def wait_for_line(self, name, pattern, timeout=30.0, watch_all=False):
         """The first match of the regular expression ``pattern`` in the log of ``name`` (e.g.
-        the URL the dashboard prints), polled; LoopStartError if the process ends first or
-        nothing matches within ``timeout`` s."""
+        the URL the dashboard prints), polled; LoopStartError if a process of this loop
+        ends first (``watch_all``: any, else ``name``) or nothing matches within ``timeout``
+        s."""
         deadline = time.monotonic() + timeout
         while True:
             found = re.search(pattern, self.log(name))
             if found:
                 return found
-            if self._poll(self.process(name)) is not None:
+            if self._poll(self.process(name)) is not None or (watch_all and self.ended()):
                 raise LoopStartError(f'the {name} ended: {self.log(name).strip()}')
             if time.monotonic() > deadline:
                 raise LoopStartError(f'the {name} printed no {pattern!r} within {timeout:g} s')

@@ -36,17 +36,3 @@ class Monitor(Node):
     def records(self):
         """{topic: [(stamp_ns, received_ns, values), ...]} decoded from the raw messages."""
         return decode_records({topic: list(items) for topic, items in self.raw.items()})
-
-    def ready_to_record(self, values, monitoring):
-        """Observer and controller are up, and the recorder subscribed to their outputs
-        (``monitoring``: this monitor reads controller_state too)."""
-        # controller_state: the recorder, the monitor if it counts, and the observer unless
-        # it takes a bare command
-        readers = 1 + monitoring + (values['mode'] == 'lockstep'
-                                    or values['command_source'] == 'stamped')
-        return (self.publishers_ready()
-                and self.count_subscribers(io.ESTIMATE) >= 2        # controller, recorder
-                and self.count_subscribers(io.CONTROLLER_STATE) >= readers)
-
-    def publishers_ready(self):
-        return all(self.count_publishers(topic) > 0 for topic in (io.ESTIMATE, io.CONTROLLER_STATE))

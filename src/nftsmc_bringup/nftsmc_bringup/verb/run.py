@@ -17,7 +17,7 @@ from nftsmc_analysis import RecordingError
 from ..api import CliError
 from ..api.arguments import add_scenario_arguments, scenario_params
 from ..api.loop import LoopProcesses, LoopStartError
-from ..api.processes import last_line, ros_environment
+from ..api.processes import ros_environment
 from ..api.scenario import write_node_params
 
 NAME = 'run'
@@ -76,13 +76,6 @@ def main_job(values, params_file, out, env, duration, composed=False):
     baseline = {}
     interrupted, failure = False, None
 
-    def before_plant():
-        # (composed: the plant's wait_for_subscribers counts the recorder's state reader)
-        if loop.process('recorder').poll() is not None:
-            raise LoopStartError('the recorder ended at start: '
-                                 + last_line(loop.log_path('recorder')))
-        baseline.update(loop.cpu_seconds())
-
     try:
         recorder_args = ['-p', f'output:={bag}']
         if values['mode'] == 'lockstep':
@@ -90,8 +83,10 @@ def main_job(values, params_file, out, env, duration, composed=False):
             # starved behind other load loses samples in DDS: the loop's priority
             recorder_args += ['-p', f'niceness:={values["niceness"]}']
         loop.start('recorder', *recorder_args)
-        loop.start_loop(lambda: monitor.ready_to_record(values, len(watched)),
-                        before_plant=before_plant)
+        # the plant's wait_for_subscribers counts the recorder: the run starts once it and
+        # the loop nodes are matched on every loop topic
+        loop.start_loop()
+        baseline.update(loop.cpu_seconds())
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: any(name != 'recorder' for name in loop.ended()), limit)
         count = -1
@@ -105,7 +100,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
     finally:
         for number in previous:                # a second Ctrl-C must not cut the clean-up
             signal.signal(number, signal.SIG_IGN)
-        # CPU from the plant's start on (the plant's own start-up included)
+        # CPU from the run's start on
         cpu = {name: None if seconds is None else seconds - (baseline.get(name) or 0.0)
                for name, seconds in loop.cpu_seconds().items()}
         status = loop.stop()
