@@ -1,6 +1,7 @@
 """The dashboard executable and ``nftsmc dashboard`` from the colcon install: they print the
 URL, refuse a bad port or host and a port in use with one line and status 2, and serve the
-page (with its bundled assets) and nothing a foreign Origin may use."""
+page (with its bundled assets) and nothing a foreign Origin may use.  No loop runs here and
+nothing is timed, so these run with the deterministic tests, beside others."""
 import re
 import socket
 import subprocess
@@ -12,8 +13,6 @@ import pytest
 from nftsmc_bringup.api.processes import start_process, stop_processes
 
 from integration.harness import executable, job_environment, wait_for
-
-pytestmark = pytest.mark.integration
 
 
 def run(argv, timeout=60):

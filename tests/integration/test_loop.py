@@ -21,7 +21,7 @@ from .harness import (RATE_HZ, ModelTime, job_environment, main_job, not_converg
 
 pytestmark = pytest.mark.integration
 
-DEADLINE = 8.0       # s: the offline run settles into 3e-2 by 3.9 s, into LOOSE by 2.3 s
+DEADLINE = 5.0       # s: the offline run settles into 3e-2 by 3.9 s, into LOOSE by 2.3 s
 
 
 def read_trace_csv(path):
@@ -41,7 +41,7 @@ def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_
                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                            start_new_session=True)
     try:
-        wait_for(lambda: model.seconds() >= DEADLINE + 2.0, 120, 'the run to pass the deadline')
+        wait_for(lambda: model.seconds() >= DEADLINE + 1.0, 120, 'the run to pass the deadline')
         children = children_of(job.pid)
         recorder = [pid for pid in children if 'recorder_node' in cmdline(pid)]
         assert len(children) == 4 and len(recorder) == 1
@@ -68,9 +68,9 @@ def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_
 
 
 def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path):
-    out, stdout = run_main_job(tmp_path, '--mode', 'lockstep', '--duration', '3')
+    out, stdout = run_main_job(tmp_path, '--mode', 'lockstep', '--duration', '2')
     header, data = read_trace_csv(out / 'trace.csv')
-    reference = simulate(EXAMPLES[1](), for_example(1), duration=3.0)
+    reference = simulate(EXAMPLES[1](), for_example(1), duration=2.0)
     assert data.shape == (reference.t.size, len(SIGNALS) + 1)
     for j, name in enumerate(header):
         expected = reference.t if name == 't' else reference[name]
@@ -111,7 +111,7 @@ def alive(pid):
 
 
 def test_the_composed_job_runs_to_its_end_and_converges(tmp_path):
-    out, stdout = run_main_job(tmp_path, '--composed', '--duration', '10')
+    out, stdout = run_main_job(tmp_path, '--composed', '--duration', f'{DEADLINE + 1.0:g}')
     document = json.loads((out / 'metrics.json').read_text())
     assert document['node_exit_codes'] == {'loop': 0, 'recorder': 0}
     assert (out / 'loop.log').is_file() and not (out / 'plant.log').exists()

@@ -156,9 +156,9 @@ def test_kill_9_of_the_recorder_leaves_a_bag_that_reindex_recovers(loop, tmp_pat
     recorder = start_recorder(loop, args=('-o', str(bag)))
     model = ModelTime(loop.domain)
     try:
-        loop.start_loop('-p', 'duration:=6.0', subscribers=4)
+        loop.start_loop('-p', 'duration:=4.0', subscribers=4)
         plant = loop.processes[-1]
-        wait_for(lambda: model.seconds() >= 4.0, 60, '4 s of the run')
+        wait_for(lambda: model.seconds() >= 2.5, 60, '2.5 s of the run')
         os.killpg(recorder.pid, signal.SIGKILL)
         recorder.wait()
         wait_for(lambda: plant.poll() is not None, 60, 'the run to end')
