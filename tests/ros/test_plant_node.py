@@ -93,3 +93,38 @@ def test_realtime_timing_stats_count_every_answer_from_either_command_source(mak
     assert timing['latency_max_ms'] == 0.0 and timing['late'] == 0
     assert timing['period_max_ms'] == pytest.approx(1e3 / RATE_HZ)
     assert_same_run(loop.trace(), offline(loop, samples))
+
+
+def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
+    # a recorder-like third reader (wait_for_subscribers 3): each link is added in turn,
+    # and until the last the plant sends nothing and names what it lacks
+    values = lockstep_values(wait_for_subscribers=3)
+    executor = SingleThreadedExecutor(context=context)
+    listener = Listener(context, executor)          # state, estimate, controller_state, ...
+    plant = PlantNode(context=context, parameter_overrides=overrides('plant', values))
+    executor.add_node(plant)
+    node, qos = listener.node, io.loop_qos('lockstep', True)
+    reader = io.loop_qos('lockstep')
+    links = [
+        ('state: 1 of 3 readers', lambda: node.create_subscription(
+            io.Vector3Stamped, io.STATE, lambda _: None, reader)),
+        ('state: 2 of 3 readers', lambda: node.create_subscription(
+            io.Vector3Stamped, io.STATE, lambda _: None, reader)),
+        ('controller_state: the plant has no matched writer', lambda: node.create_publisher(
+            io.TwistStamped, io.CONTROLLER_STATE, qos)),
+        ('estimate: no writer', lambda: node.create_publisher(io.TwistStamped, io.ESTIMATE,
+                                                              qos)),
+        ('estimate: 1 of 2 readers', lambda: node.create_subscription(
+            io.TwistStamped, io.ESTIMATE, lambda _: None, reader)),
+        ('controller_state: 2 of 3 readers', lambda: node.create_subscription(
+            io.TwistStamped, io.CONTROLLER_STATE, lambda _: None, reader)),
+    ]
+    for lacking, add in links:
+        spin_until(executor, lambda: any(lacking in m for m in plant.missing_links()),
+                   f'the plant to lack {lacking!r}')
+        assert not plant.started and not listener.records[io.STATE]
+        add()
+    spin_until(executor, lambda: listener.records[io.STATE], 'sample 0 once the loop closed')
+    assert plant.started and plant.missing_links() == []
+    plant.destroy_node()
+    executor.shutdown()
