@@ -5,9 +5,10 @@ from benchmarks import tune
 
 
 def test_the_tuner_benchmark_prints_its_tables(capsys):
+    # runs of 10 samples (1 kHz): every path and table of the benchmark all the same
     with pytest.raises(SystemExit) as exit_:
         tune.main(['--evaluations', '2', '--runs', '2', '--batch-sizes', '2', '4',
-                   '--duration', '0.2'])
+                   '--duration', '0.01'])
     out = capsys.readouterr().out
     assert exit_.value.code == 0
     assert '| one process |' in out and '| LocalCluster, 2 workers (' in out
