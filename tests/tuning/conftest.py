@@ -1,6 +1,10 @@
 """What the tuner's tests share: a synthetic objective with a known optimum, and a tiny
-real problem (8 runs, 6 s at 250 Hz, 2 RK4 substeps: half a second per candidate)."""
+real problem (8 runs, 6 s at 250 Hz, 2 RK4 substeps: half a second per candidate), and
+files built once per test session however many pytest-xdist workers share it."""
+import fcntl
+import json
 import math
+import os
 
 import pytest
 
@@ -38,3 +42,25 @@ def tiny_problem():
     params = validate({**for_example(1), 'rate_hz': 250.0, 'substeps': 2})
     return Problem('example1', dict(params), UncertaintySet(), runs=8, seed=0, duration=6.0,
                    u_max=100.0)
+
+
+def once_per_session(tmp_path_factory, name, build):
+    """``(folder, result)``: ``result = build(folder)`` (JSON-able), built once per test
+    session into the folder ``name``, even when several pytest-xdist workers ask for it:
+    the first builds it, under a lock that the others wait on, then they read it.  A
+    module-scoped fixture is otherwise built again by every worker that runs one of its
+    tests; its users must only read the folder."""
+    if 'PYTEST_XDIST_WORKER' not in os.environ:
+        folder = tmp_path_factory.mktemp(name)
+        return folder, build(folder)
+    shared = tmp_path_factory.getbasetemp().parent     # this session's, shared by its workers
+    folder, done = shared / name, shared / f'{name}.json'
+    with open(shared / f'{name}.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)               # released when the file is closed
+        if not done.exists():
+            if folder.exists():
+                raise RuntimeError(f'{folder}: an earlier build of it failed (see the other '
+                                   'worker\'s error)')
+            folder.mkdir()
+            done.write_text(json.dumps(build(folder)))
+    return folder, json.loads(done.read_text())

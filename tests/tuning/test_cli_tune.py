@@ -10,22 +10,26 @@ from nftsmc_bringup.api.scenario import LOOP_NODES
 from nftsmc_bringup.verb import tune as tune_verb
 from nftsmc_core.params import specs_for, validate
 
-from .conftest import TINY
+from .conftest import TINY, once_per_session
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 
-@pytest.fixture(scope='module')
-def tuned(tmp_path_factory):
-    """One tiny study of 4 trials in this process, then resumed to 6: (folder, outputs)."""
-    out = tmp_path_factory.mktemp('tune')
+def _tune_and_resume(out):
     runs = []
     for trials in (4, 6):
         argv = ['tune', '--workers', '0', '--trials', str(trials), '--population', '4',
                 '--out', str(out), *TINY]
         status = cli.main(argv)
         runs.append(status)
-    return out, runs
+    return runs
+
+
+@pytest.fixture(scope='module')
+def tuned(tmp_path_factory):
+    """One tiny study of 4 trials in this process, then resumed to 6: (folder, exit
+    statuses); once per session (the tests below only read the folder)."""
+    return once_per_session(tmp_path_factory, 'tune', _tune_and_resume)
 
 
 def _stored(out):
