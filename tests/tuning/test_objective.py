@@ -2,7 +2,7 @@
 import pytest
 
 from nftsmc_core.params import for_example
-from nftsmc_tuning.objective import PENALTY, Problem, evaluate, penalised
+from nftsmc_tuning.objective import OBJECTIVES, PENALTY, Problem, evaluate, penalised
 
 PAPER = {name: for_example(1)[name] for name in ('kappa', 'gamma', 'lambda', 'mu', 'eta')}
 
@@ -19,9 +19,17 @@ def test_the_papers_gains_settle_every_run_of_the_batch(tiny_problem):
 
 
 def test_every_candidate_is_scored_on_the_same_runs(tiny_problem):
-    assert evaluate(tiny_problem, PAPER)['values'] == evaluate(tiny_problem, PAPER)['values']
-    other = tiny_problem.with_batch(8, [0, 1])
-    assert evaluate(other, PAPER)['values'] != evaluate(tiny_problem, PAPER)['values']
+    # the first second of the tiny problem, scored on every objective: the same runs give
+    # the same values to the bit, from the cached batch and from the batch drawn again
+    short = Problem(tiny_problem.model, tiny_problem.params, tiny_problem.uncertainty,
+                    tiny_problem.runs, tiny_problem.seed, 1.0, tiny_problem.u_max,
+                    tuple(OBJECTIVES))
+    first = evaluate(short, PAPER)['values']
+    assert set(first) == set(OBJECTIVES)
+    assert evaluate(short, PAPER)['values'] == first
+    other = evaluate(short.with_batch(8, [0, 1]), PAPER)['values']
+    assert other['peak_u'] != first['peak_u'] and other['chattering'] != first['chattering']
+    assert evaluate(short, PAPER)['values'] == first
 
 
 def test_a_command_beyond_u_max_makes_the_candidate_infeasible(tiny_problem):
