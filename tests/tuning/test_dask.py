@@ -6,7 +6,7 @@ import functools
 import pytest
 
 from nftsmc_tuning.executors import DaskExecutor, InlineExecutor
-from nftsmc_tuning.objective import evaluate
+from nftsmc_tuning.objective import Problem, evaluate
 from nftsmc_tuning.space import SearchSpace
 from nftsmc_tuning.study import open_study, run_study
 
@@ -15,24 +15,30 @@ START = {'kappa': 1.0, 'gamma': 3.0, 'lambda': 10.0}
 
 
 def tune(executor, problem, trials=4, population=4):
-    study, _ = open_study(None, {}, ('settle',), 0, population, START)
+    study, _ = open_study(None, {}, problem.objectives, 0, population, START)
     lines = []
     run_study(study, SPACE, functools.partial(evaluate, problem), trials, executor,
-              population, ('settle',), progress=lines.append)
+              population, problem.objectives, progress=lines.append)
     return study, lines
 
 
 def test_a_local_cluster_runs_trials_on_both_its_workers(tiny_problem):
+    # The first second of the tiny problem, scored by peak |u|: a value of its own for
+    # every candidate (none settles that soon), so a result told to another trial shows.
+    problem = Problem(tiny_problem.model, tiny_problem.params, tiny_problem.uncertainty,
+                      tiny_problem.runs, tiny_problem.seed, 1.0, tiny_problem.u_max,
+                      ('peak_u',))
     executor = DaskExecutor.local(n_workers=2)
     try:
         workers = executor.workers
-        study, lines = tune(executor, tiny_problem)
+        study, lines = tune(executor, problem)
     finally:
         executor.close()
     assert len(workers) == 2
     assert {t.user_attrs['worker'] for t in study.trials} == set(workers)
     assert len(lines) == 4 and lines[-1].startswith('trial 4/4')
-    alone, _ = tune(InlineExecutor(), tiny_problem)
+    assert len({t.values[0] for t in study.trials}) == 4
+    alone, _ = tune(InlineExecutor(), problem)
     assert [(t.params, t.values) for t in study.trials] == \
         [(t.params, t.values) for t in alone.trials]
 
