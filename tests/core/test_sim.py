@@ -1,6 +1,7 @@
 """The offline closed loop (nftsmc_core.sim): convergence of the paper's examples, the
 discrete-time semantics of docs/theory.md §5, batches, the integrator, and the rclpy-free import."""
 import csv
+import math
 import os
 import pathlib
 import subprocess
@@ -82,14 +83,15 @@ def test_example_2_without_control_does_not_converge():
 
     plant = example2()
     period, duration = 0.01, 25.0
-    x = tuple(np.array([start, near_origin]) for start, near_origin in
-              zip(plant.x0, (1e-3, 0.0, 0.0)))          # the paper's x(0), and a start near 0
-    t, norms = [], []
-    for k in range(int(round(duration / period)) + 1):
-        t.append(k * period)
-        norms.append(np.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2))
-        x = rk4_zoh(plant, k * period, x, 0.0, period, 10)
-    t, norms = np.array(t), np.array(norms)
+    samples = int(round(duration / period)) + 1
+    t = period * np.arange(samples)
+    norms = np.empty((samples, 2))
+    # the paper's x(0), and a start near 0: each run on floats (rk4_zoh's fast path, the
+    # numpy model's to 1e-12: test_fast_path.py)
+    for run, x in enumerate((tuple(float(v) for v in plant.x0), (1e-3, 0.0, 0.0))):
+        for k in range(samples):
+            norms[k, run] = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2)
+            x = rk4_zoh(plant, k * period, x, 0.0, period, 10)
     late = t >= 5.0
     paper, near_origin = norms[:, 0], norms[:, 1]
     # neither run ever settles into the 1e-2 ball
