@@ -21,6 +21,8 @@ from nftsmc_ros import interface as io
 
 T = TYPESTORE.types
 START = 1_800_000_000 * 10 ** 9          # wall-clock log times of the synthetic recording
+#: s of the recorded run (1 kHz; write_bag flushes the bag every 250 samples)
+DURATION = 1.0
 
 
 def header(ns):
@@ -62,7 +64,8 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
              io.CONTROLLER_STATE: 'geometry_msgs/msg/TwistStamped',
              io.COMMAND: 'std_msgs/msg/Float64', io.CONFIG: 'std_msgs/msg/String',
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
-             io.PLANT_STATUS: 'std_msgs/msg/String'}
+             io.PLANT_STATUS: 'std_msgs/msg/String',
+             'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}     # quiet: a short run
     for topic, msgtype in types.items():
         if topic not in skip:
             bag.add_topic('/' + names.get(topic, topic), msgtype)
@@ -140,7 +143,7 @@ def parameter_event(changes):
 @pytest.fixture(scope='module')
 def lockstep():
     values = validate({**for_example(1), 'mode': 'lockstep'})
-    return values, simulate(EXAMPLES[1](), values, duration=2.0)
+    return values, simulate(EXAMPLES[1](), values, duration=DURATION)
 
 
 def test_a_bag_of_an_offline_run_analyses_back_to_that_run(tmp_path, lockstep):
@@ -177,7 +180,7 @@ def test_the_plants_safe_periods_are_read_from_the_bag_and_noted(tmp_path, locks
 def test_analyze_writes_the_simulator_outputs_and_marks_a_change(tmp_path, lockstep, capsys):
     values, _ = lockstep
     change = {'kappa': 3.0}
-    replay = simulate(EXAMPLES[1](), values, duration=2.0, schedule={700: change})
+    replay = simulate(EXAMPLES[1](), values, duration=DURATION, schedule={700: change})
     bag = write_bag(tmp_path / 'bag', replay, values, change=(700, change))
     out = tmp_path / 'analysis'
     assert cli.main(['analyze', str(bag), '--out', str(out)]) == 0
@@ -201,7 +204,7 @@ def test_a_change_of_an_older_recording_is_placed_at_the_first_state_after_its_e
         tmp_path, lockstep):
     values, _ = lockstep
     change = {'kappa': 3.0}
-    replay = simulate(EXAMPLES[1](), values, duration=2.0, schedule={700: change})
+    replay = simulate(EXAMPLES[1](), values, duration=DURATION, schedule={700: change})
     run = load_run(write_bag(tmp_path / 'bag', replay, values, change=(700, change),
                              stamped=False))
     assert run.changes == [{'t': 0.7, 'k': 700, 'node': 'controller', 'parameters': change}]
@@ -211,7 +214,7 @@ def test_a_change_is_marked_at_the_stamp_its_config_names_not_where_the_event_ca
         tmp_path, lockstep):
     values, _ = lockstep
     change = {'kappa': 3.0}
-    replay = simulate(EXAMPLES[1](), values, duration=2.0, schedule={700: change})
+    replay = simulate(EXAMPLES[1](), values, duration=DURATION, schedule={700: change})
     bag = write_bag(tmp_path / 'bag', replay, values, change=(700, change, 800))
     # the event recorded 100 samples late (a recorder that lagged) moves
     # nothing: the config says where the change applied
@@ -271,7 +274,8 @@ def test_compare_puts_two_tunings_side_by_side(tmp_path, lockstep, capsys):
     values, trace = lockstep
     other = validate({**values, 'kappa': 3.0})
     first = write_bag(tmp_path / 'kappa1', trace, values)
-    second = write_bag(tmp_path / 'kappa3', simulate(EXAMPLES[1](), other, duration=2.0), other)
+    second = write_bag(tmp_path / 'kappa3', simulate(EXAMPLES[1](), other, duration=DURATION),
+                       other)
     out = tmp_path / 'cmp'
     assert cli.main(['compare', str(first), str(second), '--out', str(out)]) == 0
     rows = json.loads((out / 'compare.json').read_text())['runs']
@@ -283,32 +287,40 @@ def test_compare_puts_two_tunings_side_by_side(tmp_path, lockstep, capsys):
     assert table.startswith('| bag | kappa | law |') and 'kappa3' in table
 
 
-def bad_bags(root, lockstep):
+def bad_bag(root, lockstep, case):
+    """(path, words of its error) of the bad bag ``case``, made in ``root``."""
     values, trace = lockstep
-    (root / 'empty').mkdir()
-    (root / 'file.txt').write_text('not a bag\n')
-    (root / 'junk').mkdir()
-    (root / 'junk' / 'notes.txt').write_text('hello\n')
-    good = write_bag(root / 'truncated', trace, values)
-    (mcap,) = good.glob('*.mcap')
-    mcap.write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])
-    killed = write_bag(root / 'killed', trace, values)
-    (killed / 'metadata.yaml').unlink()
+    if case == 'missing':
+        return root / 'nope', 'no such bag'
+    if case == 'empty folder':
+        (root / 'empty').mkdir()
+        return root / 'empty', 'is not a bag'
+    if case == 'a file':
+        (root / 'file.txt').write_text('not a bag\n')
+        return root / 'file.txt', 'is not a bag'
+    if case == 'not a bag':
+        (root / 'junk').mkdir()
+        (root / 'junk' / 'notes.txt').write_text('hello\n')
+        return root / 'junk', 'is not a bag'
+    if case == 'truncated':
+        good = write_bag(root / 'truncated', trace, values)
+        (mcap,) = good.glob('*.mcap')
+        mcap.write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])
+        return good, 'nftsmc reindex'
+    if case == 'killed':
+        killed = write_bag(root / 'killed', trace, values)
+        (killed / 'metadata.yaml').unlink()
+        return killed, 'did not end cleanly'
+    assert case == 'bad metadata', case
     (root / 'badmeta').mkdir()
     (root / 'badmeta' / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2\n')
-    return {'missing': (root / 'nope', 'no such bag'),
-            'empty folder': (root / 'empty', 'is not a bag'),
-            'a file': (root / 'file.txt', 'is not a bag'),
-            'not a bag': (root / 'junk', 'is not a bag'),
-            'truncated': (root / 'truncated', 'nftsmc reindex'),
-            'killed': (root / 'killed', 'did not end cleanly'),
-            'bad metadata': (root / 'badmeta', 'cannot be read')}
+    return root / 'badmeta', 'cannot be read'
 
 
 @pytest.mark.parametrize('case', ['missing', 'empty folder', 'a file', 'not a bag', 'truncated',
                                   'killed', 'bad metadata'])
 def test_bad_bag_gives_one_line_and_exit_2(tmp_path, lockstep, case):
-    path, words = bad_bags(tmp_path, lockstep)[case]
+    path, words = bad_bag(tmp_path, lockstep, case)
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
     result = subprocess.run([sys.executable, '-m', 'nftsmc_bringup.cli', 'analyze', str(path)],
                             env=env, capture_output=True, text=True, timeout=120)
