@@ -129,8 +129,10 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, message):
 
 
 def test_no_feasible_trial_is_one_line_and_exit_2(tmp_path, capsys):
-    status = cli.main(['tune', '--workers', '0', '--trials', '2', '--population', '4',
-                       '--u-max', '1', '--out', str(tmp_path), *TINY])
+    argv = ['tune', '--workers', '0', '--trials', '2', '--population', '4', '--u-max', '1',
+            '--out', str(tmp_path), *TINY]
+    argv[argv.index('--duration') + 1] = '1'      # |u| > 1 comes long before 1 s
+    status = cli.main(argv)
     captured = capsys.readouterr()
     assert status == 2
     assert captured.err.count('\n') == 1
