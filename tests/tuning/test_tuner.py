@@ -66,7 +66,7 @@ def test_a_pareto_run_returns_the_tuned_gains_and_writes_a_file_per_front_trial(
 def test_an_unreachable_scheduler_leaves_no_study_that_would_refuse_the_next_run(tmp_path):
     out = tmp_path / 'out'
     options = TuneOptions(params=_scenario(), out=str(out), **{**TINY, 'workers': 2},
-                          scheduler='tcp://127.0.0.1:1', timeout=1.0)
+                          scheduler='tcp://127.0.0.1:1', timeout=0.2)
     with pytest.raises(TuningError) as raised:
         tune(options, _refuse, progress=lambda line: None)
     assert 'tcp://127.0.0.1:1' in str(raised.value) and '\n' not in str(raised.value)
