@@ -40,7 +40,7 @@ from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import interface as io
+from nftsmc_ros import diagnostics, interface as io
 
 from integration.harness import new_domain
 
@@ -169,6 +169,7 @@ class SimLoop:
         self.latest = {topic: {} for topic in LATCHED}    # writer -> number of its last
         # what the loop's nodes published: (stamp, sim ns, values or data); not the tests'
         self.records = {topic: [] for topic in LOOP_TOPICS}
+        self.diagnostics = {}               # node -> its /diagnostics statuses, in order
         self._latched = {topic: [] for topic in LATCHED}   # (number, data, writer) of each
         self.last_number = -1
         self._numbers = itertools.count()
@@ -289,6 +290,8 @@ class SimLoop:
                 pub = super().create_publisher(msg_type, topic, *args, **kwargs)
                 if _topic(topic) in LOOP_TOPICS:
                     loop._record(pub, _topic(topic), name)
+                elif topic == diagnostics.TOPIC:
+                    loop._record_diagnostics(pub, name)
                 return pub
 
             def create_subscription(self, msg_type, topic, *args, **kwargs):
@@ -310,6 +313,18 @@ class SimLoop:
 
         Observed.__name__ = node_class.__name__
         return Observed
+
+    def _record_diagnostics(self, pub, writer):
+        """Keep each DiagnosticStatus ``writer`` publishes, as {name: value}, with the
+        simulated time it was published at (``at``)."""
+        publish = pub.publish
+
+        def recorded(msg):
+            for status in msg.status:
+                self.diagnostics.setdefault(writer, []).append(
+                    {'at': self.now_ns, **diagnostics.read_status(status)})
+            publish(msg)
+        pub.publish = recorded
 
     def _record(self, pub, topic, writer, injected=False):
         publish = pub.publish

@@ -1,29 +1,11 @@
-"""The controller node's sample bookkeeping, driven directly (no other process)."""
+"""The controller node wired to its pairing, driven directly (no other process); the
+pairing's rules themselves: tests/ros/test_sampling.py."""
 import rclpy
 
 from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_ros import interface as io
 
 from integration.harness import new_domain
-
-
-def test_a_lockstep_restart_drops_the_sample_of_the_old_run_that_waited(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')   # this process only
-    rclpy.init(args=['--ros-args', '-p', 'mode:=lockstep'], domain_id=new_domain())
-    try:
-        node = ControllerNode()
-        for k in range(3):                        # samples 0..2 computed, 3 waits
-            node.on_estimate(io.encode(io.ESTIMATE, k * 1_000_000, (0, 0, 0, 0, 0)))
-            node.on_state(io.encode(io.STATE, k * 1_000_000, (-1.0, 1.5, 1.0)))
-        node.on_state(io.encode(io.STATE, 3_000_000, (-1.0, 1.5, 1.0)))
-        assert node.state[0] == 3_000_000 and node.clock.last_ns == 2_000_000
-        node.on_state(io.encode(io.STATE, 0, (0.5, 1.0, 1.0)))          # new plant run
-        assert node.state[0] == 0 and node.last_output is None     # waits for its estimate
-        node.on_estimate(io.encode(io.ESTIMATE, 0, (0, 0, 0, 0, 0)))
-        assert node.last_output[0] == 0 and node.clock.last_ns == 0
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
 
 
 def test_the_controller_completes_the_observers_step_unless_it_missed_a_sample_it_took(

@@ -1,7 +1,10 @@
-"""SampleClock: the stamp logic of the observer and controller nodes (no processes)."""
+"""SampleClock and EstimatePairing: the stamp logic of the observer and controller nodes and
+the controller's choice of estimate, in samples (no processes, no clock)."""
 import pytest
 
-from nftsmc_ros.sampling import NEW, REPEAT, RESTART, STALE, SampleClock
+from nftsmc_ros.interface import Estimate
+from nftsmc_ros.sampling import (COMPLETED, HELD, NEW, RECEIVED, REPEAT, RESTART, STALE,
+                                 WITHOUT, EstimatePairing, SampleClock)
 
 
 def test_lockstep_time_and_interval_are_the_offline_ones():
@@ -129,3 +132,129 @@ def test_a_new_run_announced_with_its_first_stamp_refuses_the_old_runs_samples()
     assert clock.classify(3_000 * MS) == NEW
     clock.advance(3_000 * MS)
     assert clock.classify(3_001 * MS) == NEW
+
+
+# --- EstimatePairing ------------------------------------------------------------------------
+E = Estimate(0.1, 0.0, 0.1, 0.0, 1.0)
+
+
+def pairing(mode='realtime', timeout=10.0, hold=50.0, completable=True):
+    clock = SampleClock(mode, 1000.0)
+    p = EstimatePairing(clock)
+    p.estimate_timeout, p.estimate_hold, p.completable = timeout, hold, completable
+    return p
+
+
+def answer(p, source):
+    """What the node does with a source: take the state, advance the clock."""
+    ns, x, estimate = p.take(source)
+    p.clock.advance(ns)
+    return ns, estimate
+
+
+def test_the_first_sample_waits_for_its_estimate_then_the_next_is_completed_here():
+    p = pairing('lockstep')
+    assert p.state(0, 'x0') is None                        # nothing to complete from
+    assert p.estimate(0, E) == RECEIVED
+    assert answer(p, RECEIVED) == (0, E)
+    assert p.state(1 * MS, 'x1') == COMPLETED              # from the estimate of sample 0
+    assert answer(p, COMPLETED) == (1 * MS, E)
+
+
+def test_without_the_observers_parameters_or_a_finite_estimate_it_waits():
+    p = pairing('lockstep', completable=False)
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    assert p.state(1 * MS, 'x1') is None                   # its parameters are unknown
+    p.completable = True
+    assert p.source() == COMPLETED
+    q = pairing('lockstep')
+    q.estimate(0, E._replace(z=float('nan')))
+    answer(q, q.state(0, 'x0'))
+    assert q.state(1 * MS, 'x1') is None                   # z not finite: wait for its own
+
+
+def test_a_state_the_observer_took_and_this_controller_did_not_is_waited_for():
+    p = pairing()
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    answer(p, p.state(1 * MS, 'x1'))                       # completed
+    for k in (1, 2):                                       # the observer took sample 2 ...
+        assert p.estimate(k * MS, E) is None
+    assert p.state(3 * MS, 'x3') is None                   # ... this one not: wait for 3
+    assert p.estimate(3 * MS, E) == RECEIVED
+
+
+def test_a_newer_state_replaces_the_waiting_one_and_the_replaced_one_is_counted():
+    p = pairing(completable=False)
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    assert p.state(1 * MS, 'x1') is None
+    assert p.state(2 * MS, 'x2') is None and p.dropped == 1
+    assert p.state(1 * MS, 'x1') is None and p.pending[0] == 2 * MS   # overtaken already
+    assert p.estimate(2 * MS, E) == RECEIVED
+    assert answer(p, RECEIVED)[0] == 2 * MS
+
+
+def test_a_silent_observer_is_held_for_estimate_hold_periods_then_none_then_back():
+    p = pairing(timeout=10.0, hold=20.0, completable=False)
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    sources = {}
+    for k in range(1, 40):
+        source = p.state(k * MS, f'x{k}')
+        if source is not None:
+            sources[k] = source
+            answer(p, source)
+    # waits while the newest estimate is at most 10 periods old; then it is held while
+    # at most 10 + 20 periods old, then none
+    assert set(sources) == set(range(11, 40))
+    assert all(sources[k] == HELD for k in range(11, 31))
+    assert all(sources[k] == WITHOUT for k in range(31, 40)) and p.fallback == WITHOUT
+    assert answer(p, p.state(40 * MS, 'x40'))[1] is None   # d̂ = 0
+    assert p.estimate(41 * MS, E) is None                  # for no state yet
+    assert p.state(41 * MS, 'x41') == RECEIVED and p.fallback is None
+
+
+def test_an_observer_that_lags_estimate_timeout_states_in_a_row_is_not_waited_for():
+    p = pairing(timeout=3.0, completable=False)
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    for k in range(1, 4):                     # each overtaken before its estimate came
+        assert p.state(k * MS, f'x{k}') is None
+        p.estimate((k - 1) * MS if k > 1 else 0, E)
+    assert p.in_a_row == 2
+    assert p.state(4 * MS, 'x4') == HELD      # the third in a row: sample 2's estimate held
+
+
+def test_lockstep_always_waits_and_a_restart_drops_the_old_runs_waiting_state():
+    p = pairing('lockstep', timeout=1.0, completable=False)
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    assert all(p.state(1 * MS, 'x1') is None for _ in range(5))   # no timing in lockstep
+    p.clock.reset()
+    p.reset(keep=9 * MS)
+    assert p.pending is None and p.estimates == {}
+    assert p.state(9 * MS, 'y0') is None
+    assert p.estimate(9 * MS, E) == RECEIVED
+    assert answer(p, RECEIVED)[0] == 9 * MS
+
+
+def test_an_estimate_completed_here_that_differs_from_the_observers_is_counted():
+    p = pairing()
+    p.estimate(0, E)
+    answer(p, p.state(0, 'x0'))
+    answer(p, p.state(1 * MS, 'x1'))
+    p.completed = (1 * MS, (E.d_hat_f, E.d_hat_f_dot))
+    p.estimate(1 * MS, E)
+    assert p.mismatched == 0
+    p.completed = (2 * MS, (E.d_hat_f + 1e-6, E.d_hat_f_dot))
+    p.estimate(2 * MS, E)
+    assert p.mismatched == 1
+
+
+def test_without_the_observer_every_state_is_answered_at_once_with_none():
+    p = pairing()
+    p.use_observer = False
+    assert p.state(0, 'x0') == WITHOUT and p.fallback is None
+    assert answer(p, WITHOUT) == (0, None)

@@ -7,12 +7,14 @@ for sample k, until the command of sample k-1 is known, so it reproduces the off
 simulator exactly; in realtime it takes the command of sample k-1 if it came, else
 the latest u (while the plant says it applies its safe command, that u), and the
 measured interval between stamps.  With ``command_source: bare`` (realtime, a
-controller that publishes only ``command``) it takes the latest ``command``.
+controller that publishes only ``command``) it takes the latest ``command``.  Faults are
+counted and reported on ``/diagnostics`` once a second.
 """
 import math
 
 from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface as io
+from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
@@ -25,6 +27,8 @@ AHEAD = 100
 
 
 class ObserverNode(SampledNode):
+    COUNTS = ('command_missing',)
+
     def __init__(self, **node_options):
         super().__init__('observer', TSMObserver, **node_options)
         self.commands = {}          # stamp -> u_k from controller_state
@@ -57,7 +61,7 @@ class ObserverNode(SampledNode):
             return
         if kind == RESTART:
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
-                                   'observer reset', throttle_duration_sec=1.0)
+                                   'observer reset')
             self.start_new_run()
         if self.clock.lockstep:
             if self.waiting and ns <= self.waiting[-1][0]:
@@ -77,14 +81,13 @@ class ObserverNode(SampledNode):
     def on_command(self, data):
         if self.loss.drop():
             return
-        u = decoded(self, data, 'command', io.decode_command)
+        u = decoded(self, data, io.decode_command)
         if u is None:
             return
         if io.read_command(u, self.params.values['input_limit']) is not None:
             self.latest_u = u
         else:
-            self.get_logger().warning(f'ignoring command {u} (non-finite or beyond '
-                                      '±input_limit)', throttle_duration_sec=1.0)
+            self.stats.count('refused')     # non-finite or beyond ±input_limit
 
     def on_plant_status(self, status):
         """While the plant is safe, Eq. 14 integrates the u it applies, not the dead
@@ -95,14 +98,12 @@ class ObserverNode(SampledNode):
             self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
     def on_controller_state(self, data):
-        message = self.receive(data, 'controller_state', io.read_controller_state)
+        message = self.receive(data, io.read_controller_state)
         if message is None:
             return
         ns, frame_id, answer = message
         if answer is None or frame_id != io.FRAME_ID:
-            self.get_logger().warning('ignoring a command that is non-finite, beyond '
-                                      f'±input_limit or of frame {frame_id!r}',
-                                      throttle_duration_sec=1.0)
+            self.stats.count('refused')     # non-finite, beyond ±input_limit or foreign
             return
         newest = self.clock.last_ns
         if newest is not None and (ns < newest or ns > newest + AHEAD * self.clock.period * 1e9):
@@ -120,13 +121,18 @@ class ObserverNode(SampledNode):
         if previous is not None:
             # the command of the sample before; if it was lost, the plant held the one
             # before it (ZOH), and so does Eq. 14 here
-            self.latest_u = self.commands.pop(previous, self.latest_u)
+            u = self.commands.pop(previous, None)
+            if u is None:
+                self.stats.count('command_missing')
+            else:
+                self.latest_u = u
             self.core.update(self.latest_u)
         t, dt = self.clock.advance(ns)
         estimate = self.core.estimate(t, x, dt)
         data = io.encode(io.ESTIMATE, ns, io.estimate_values(estimate, self.core.z))
         self.last_output = (ns, data)
         self.pub.publish(data)
+        self.stats.sample(ns)
         if self.params.pending:          # the first sample estimated with a change
             self.params.applied(ns)
 
@@ -139,6 +145,14 @@ class ObserverNode(SampledNode):
         self.latest_u = 0.0
         self.waiting = []
         self.last_output = None
+
+
+    def assess(self, figures):
+        missing = figures['command_missing']
+        if missing > LATE_LIMIT * max(figures['samples'], 1):
+            return WARN, f'{missing} samples integrated on the command held before (the ' \
+                'controller\'s was not there in time)'
+        return OK, 'estimating every state'
 
 
 def main(args=None):

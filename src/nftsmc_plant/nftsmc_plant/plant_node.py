@@ -20,6 +20,7 @@ from rclpy.task import Future
 from nftsmc_core.plants import load_plant
 from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface as io
+from nftsmc_ros.diagnostics import Diagnostics, LoopStats
 from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import LiveParameters, SafeParameterService
@@ -42,6 +43,7 @@ class PlantNode(Node):
         self.qos = io.node_qos(p)
         self.loss = InjectedLoss.following(self.params)
         self.model = load_plant(p['model'])
+        self.model_d = (self.model.scalar or self.model).d     # floats: the scalar twin
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz
         self.x = tuple(p['x0'])
@@ -59,7 +61,10 @@ class PlantNode(Node):
         self.started = False
         self.waiting_since = self.waiting_logged = None   # steady ns, while the loop is open
         stepping = LockstepStepping if p['mode'] == 'lockstep' else RealtimeStepping
+        self.stats = LoopStats(self.rate_hz, stepping.COUNTS)
         self.stepping = stepping(self)
+        self.diagnostics = Diagnostics(self, self.stats, self.stepping.assess,
+                                       self.stepping.FAULTS, self.stepping.diagnostic_extra)
         self.status_pub = self.create_publisher(io.String, io.PLANT_STATUS, io.CONFIG_QOS)
         self.publish_status('running', reason='started')
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
@@ -80,6 +85,7 @@ class PlantNode(Node):
         self.t = 0.0
         self.run_id = uuid.uuid4().hex[:12]
         self.get_logger().info(f'x0 = {list(self.x)}: new run {self.run_id}')
+        self.stats.restart()
         self.stepping.restart()
 
     @property
@@ -156,8 +162,9 @@ class PlantNode(Node):
     def publish_sample(self, ns):
         """x as the state stamped ``ns``, with the true d and the u held at it."""
         self.state_pub.publish(io.encode(io.STATE, ns, self.x))
-        d = self.model.d(self.t, self.x, self.u)
+        d = self.model_d(self.t, self.x, self.u)
         self.disturbance_pub.publish(io.encode(io.DISTURBANCE, ns, (d, self.u, self.t)))
+        self.stats.sample(ns)
 
     def publish_status(self, state, **fields):
         """plant_status, with the run id in every one: a node that joins late learns the

@@ -10,6 +10,7 @@ import math
 from rosgraph_msgs.msg import Clock as ClockMessage
 
 from nftsmc_ros import interface as io
+from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampling import decoded
 from nftsmc_ros.timing import PlantTiming
 
@@ -28,7 +29,14 @@ class RealtimeStepping:
     refused; ``command_source: bare`` takes ``command``, whose age cannot be known.
     Watchdog: after ``command_timeout`` samples without a valid command the plant applies
     ``safe_command`` (zero or hold) until commands return.
+
+    Counted for ``/diagnostics``: samples ``unanswered`` (no valid command before the next),
+    commands ``late`` (valid, but for a sample older than the newest sent), ``refused``
+    (too old, from the future, from before this run, of a foreign frame) and ``garbled``.
     """
+
+    COUNTS = ('garbled', 'refused', 'late', 'unanswered', 'timeouts')
+    FAULTS = ('garbled', 'refused')
 
     def __init__(self, node):
         self.node = node
@@ -51,7 +59,7 @@ class RealtimeStepping:
                 node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
                                          self.on_controller_state, node.qos, raw=True)
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
-        self.refusals_logged = {}     # kind of refusal -> when it was last logged
+        self.last_sent_ns = None      # stamp of the newest state sent
         self.last_command_ns = None   # ROS time of the last valid command (the watchdog is
         #                               armed by the first one)
         self.unanswered = 0           # states published since the last valid command
@@ -112,13 +120,16 @@ class RealtimeStepping:
                          refused_commands=self.refused)
 
     def publish(self, ns):
+        if self.unanswered and self.last_command_ns is not None:
+            self.node.stats.count('unanswered')    # the sample before got no command
         self.unanswered += 1
+        self.last_sent_ns = ns
         self.node.publish_sample(ns)
         if self.timing is not None:
             self.timing.published(ns)
 
     def on_controller_state(self, data):
-        message = decoded(self.node, data, 'controller_state')
+        message = decoded(self.node, data)
         if message is not None:
             self.timing.answered_at(message[0], self.node.get_clock().now().nanoseconds)
 
@@ -136,40 +147,30 @@ class RealtimeStepping:
         now = node.get_clock().now().nanoseconds
         try:
             stamp, frame_id, values = io.decode(data)
-        except ValueError as exc:
-            stamp, frame_id, values = now, None, ()
-            garbled = str(exc)
-        if self.timing is not None and frame_id is not None:
-            self.timing.answered_at(stamp, now)
-        age = (now - stamp) * node.rate_hz / 1e9
-        limit = node.params.values['command_max_age']
-        kind = reason = None
-        if frame_id is None or len(values) != 6:
-            kind, reason = 'garbled', 'that is no controller_state' + (
-                f' ({garbled})' if frame_id is None else '')
-        elif frame_id != io.FRAME_ID:
-            kind, reason = 'frame', f'of frame {frame_id!r}'
-        elif self.start_ns is None or stamp < self.start_ns:
-            kind, reason = 'before', 'for a state from before this run'
-        elif age < 0.0:
-            kind, reason = 'future', f'stamped {-age:.0f} periods in the future'
-        elif limit and age > limit:
-            kind, reason = 'old', f'for a state {age:.0f} periods old (command_max_age = {limit:g})'
-        if reason is not None:
+        except ValueError:
+            node.stats.count('garbled')
             self.refused += 1
-            last = self.refusals_logged.get(kind)
-            if last is None or now - last >= 1e9:       # each kind at most once a second
-                self.refusals_logged[kind] = now
-                node.get_logger().warning(f'refusing a command {reason}; holding u = '
-                                          f'{node.u:g} ({self.refused} refused so far)')
             return
+        if self.timing is not None:
+            self.timing.answered_at(stamp, now)
+        limit = node.params.values['command_max_age']
+        if len(values) != 6 or frame_id != io.FRAME_ID or self.start_ns is None \
+                or stamp < self.start_ns or stamp > now \
+                or (limit and (now - stamp) * node.rate_hz > limit * 1e9):
+            # not a controller_state, foreign, from before this run, from the future or
+            # more than command_max_age periods old (re-sent after an outage)
+            node.stats.count('refused')
+            self.refused += 1
+            return
+        if stamp < self.last_sent_ns:
+            node.stats.count('late')        # a newer state went out before it came
         self.apply_command(values[0])
 
     def on_command(self, data):
         node = self.node
         if node.run_done.done() or node.loss.drop():
             return
-        u = decoded(node, data, 'command', io.decode_command)
+        u = decoded(node, data, io.decode_command)
         if u is not None:
             self.apply_command(u)
 
@@ -178,8 +179,7 @@ class RealtimeStepping:
         watchdog and lifts the safe command."""
         node = self.node
         if not math.isfinite(u):
-            node.get_logger().warning(f'ignoring non-finite command {u}; holding '
-                                      f'u = {node.u:g}', throttle_duration_sec=1.0)
+            node.stats.count('refused')
             return
         if self.start_ns is not None:
             now, t = self.model_time()
@@ -189,7 +189,7 @@ class RealtimeStepping:
             if self.safe:
                 self.safe = False
                 node.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
-                                       'lifted', throttle_duration_sec=1.0)
+                                       'lifted')
                 node.publish_status('running', reason='commands back', t=t,
                                     timeouts=self.timeouts)
         node.u = node.actuator(u)
@@ -208,14 +208,29 @@ class RealtimeStepping:
             return None
         self.safe = True
         self.timeouts += 1
+        node.stats.count('timeouts')
         if p['safe_command'] == 'zero':
             node.u = 0.0
         node.get_logger().warning(
             f'no command for {silent * 1e3:.1f} ms (command_timeout = '
             f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
-            f'{p["safe_command"]} (u = {node.u:g})', throttle_duration_sec=1.0)
+            f'{p["safe_command"]} (u = {node.u:g})')
         return dict(reason='no command', silent_ms=silent * 1e3, t=t,
                     safe_command=p['safe_command'], u=node.u, timeouts=self.timeouts)
+
+    def assess(self, figures):
+        if self.safe:
+            return ERROR, f'safe command {self.node.params.values["safe_command"]} applied: ' \
+                'no command'
+        behind = figures['late'] + figures['unanswered']
+        if behind > LATE_LIMIT * max(figures['samples'], 1):
+            share = behind / max(figures['samples'], 1)
+            return WARN, (f'the rate does not hold: {share:.1%} of the last second\'s samples '
+                          f'late or unanswered at {self.node.rate_hz:g} Hz')
+        return OK, f'{self.node.rate_hz:g} Hz held'
+
+    def diagnostic_extra(self):
+        return {'safe': self.safe, 'u': self.node.u}
 
 
 class LockstepStepping:
@@ -231,6 +246,8 @@ class LockstepStepping:
     """
 
     refused = 0      # a command for another sample is not the awaited one: ignored, uncounted
+    COUNTS = ('garbled', 'refused', 'resent')
+    FAULTS = ('garbled', 'refused')
 
     def __init__(self, node):
         self.node = node
@@ -271,6 +288,8 @@ class LockstepStepping:
             self.announce()
         elif now - self.last_sent < RESEND_AFTER * 1e9:
             return
+        else:
+            self.node.stats.count('resent')
         self.last_sent = now
         self.publish()
 
@@ -283,7 +302,7 @@ class LockstepStepping:
 
     def on_command(self, data):
         node = self.node
-        message = decoded(node, data, 'controller_state')
+        message = decoded(node, data)
         if message is None:
             return
         stamp, _, values = message
@@ -292,7 +311,7 @@ class LockstepStepping:
             return                              # not the command of the awaited sample
         controller_state = io.read_controller_state(values)
         if controller_state is None:
-            node.get_logger().warning('ignoring non-finite command', throttle_duration_sec=1.0)
+            node.stats.count('refused')     # non-finite
             return
         if node.params.pending:                 # a change acts from this sample's interval
             node.params.applied(stamp)
@@ -307,3 +326,12 @@ class LockstepStepping:
         self.k += 1
         self.last_sent = node.steady.now().nanoseconds
         self.publish()
+
+    def assess(self, figures):
+        if figures['resent']:
+            return WARN, f'{figures["resent"]} samples re-sent: a command did not come ' \
+                f'within {RESEND_AFTER:g} s'
+        return OK, f'{figures["samples"]} steps in the last second'
+
+    def diagnostic_extra(self):
+        return {'step': self.k - self.first_k}

@@ -227,9 +227,20 @@ def encode(topic, ns, values):
     return CODECS[topic].encode(ns, _fields_of(topic, values))
 
 
+# the loop's own layouts by size: one of ours is decoded with one struct call
+_OURS = {codec.size: codec for codec in CODECS.values()}
+
+
 def decode(data):
     """(stamp ns, frame_id, values) of a serialized stamped loop message (any frame);
     ValueError if the bytes are not one."""
+    ours = _OURS.get(len(data))
+    if ours is not None:
+        try:
+            ns, values = ours.decode(data)
+            return ns, FRAME_ID, values
+        except ValueError:
+            pass             # another frame or encapsulation of that size: read it out
     return cdr.decode_stamped(bytes(data))
 
 

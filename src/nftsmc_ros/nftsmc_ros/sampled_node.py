@@ -6,6 +6,7 @@ from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
 from . import interface as io
+from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
 from .parameters import LiveParameters, SafeParameterService
 from .sampling import SampleClock, decoded
@@ -19,8 +20,17 @@ class SampledNode(Node):
     ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
     Controller, the node ``kind`` of the same name) as ``self.core`` on its own parameters
     (nftsmc_core.params.component_params), not the node's transport and fault-injection
-    ones; accepted parameter changes reach it, and the clock, from the next sample on.  ``run_done`` is never completed: the node runs until stopped.
+    ones; accepted parameter changes reach it, and the clock, from the next sample on.
+    ``run_done`` is never completed: the node runs until stopped.
+
+    ``stats`` counts the samples it handles and the faults of its inputs (``garbled``,
+    ``refused``: non-finite, beyond ±input_limit or of a foreign frame, ``stale``, and the
+    subclass's ``COUNTS``), reported on ``/diagnostics`` once a second with the level and
+    message of the subclass's ``assess`` (nftsmc_ros.diagnostics).
     """
+
+    COUNTS = ()
+    FAULTS = ()
 
     def __init__(self, kind, core_class, **node_options):
         super().__init__(kind, start_parameter_services=False, **node_options)
@@ -36,6 +46,10 @@ class SampledNode(Node):
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
+        self.stats = LoopStats(p['rate_hz'], ('garbled', 'refused', 'stale', *self.COUNTS))
+        self.diagnostics = Diagnostics(self, self.stats, self.assess,
+                                       ('garbled', 'refused', 'stale', *self.FAULTS),
+                                       self.diagnostic_extra)
         self.plant_run = None      # id of the plant run last announced on plant_status
         if not self.clock.lockstep:     # lockstep: a new run is sample 0 again
             self.create_subscription(io.String, io.PLANT_STATUS, self._on_status,
@@ -65,16 +79,16 @@ class SampledNode(Node):
         #                            gap in the stamps already started this run at (or just
         #                            after: its first samples may not have come) its start
         self.get_logger().info(f'new plant run (plant_status: run {run} starts): '
-                               f'{self.get_name()} reset', throttle_duration_sec=1.0)
+                               f'{self.get_name()} reset')
         self.start_new_run(first_ns)
 
-    def receive(self, data, what, read):
+    def receive(self, data, read):
         """A loop message this node takes (serialized): (stamp, frame_id, ``read(values,
-        input_limit)``), or None if injected loss drops it or it is garbled (logged).
+        input_limit)``), or None if injected loss drops it or it is garbled (counted).
         ``read`` gives None for values that are not finite or beyond ±input_limit."""
         if self.loss.drop():
             return None
-        message = decoded(self, data, what)
+        message = decoded(self, data)
         if message is None:
             return None
         ns, frame_id, values = message
@@ -83,10 +97,19 @@ class SampledNode(Node):
     def on_plant_status(self, status):
         """Hook: every plant_status document (realtime)."""
 
+    def assess(self, figures):
+        """(level, message) of a second's figures (nftsmc_ros.diagnostics.Diagnostics)."""
+        raise NotImplementedError
+
+    def diagnostic_extra(self):
+        """{name: value} to report beside the counts."""
+        return {}
+
     def start_new_run(self, floor_ns=None):
         """Forget the old run (subclasses clear their own state too); samples stamped
         before ``floor_ns`` are the old run's."""
         self.clock.reset(floor_ns)
+        self.stats.restart()
 
     def _apply_parameters(self, values):
         self.core.params = component_params(self.kind, values)

@@ -30,20 +30,23 @@ without a common clock); a transit that stays longer for ``restart_after`` secon
 arrivals (a plant restarted on a host whose clock differs) becomes the new shortest.
 """
 
+import math
+
 from . import interface as io
 
-__all__ = ['SampleClock', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART', 'STALE']
+__all__ = ['SampleClock', 'EstimatePairing', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART',
+           'STALE', 'RECEIVED', 'COMPLETED', 'HELD', 'WITHOUT']
 
 NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
 
 
-def decoded(node, data, what, decode=io.decode):
-    """``decode(data)`` of a raw message, or None, logged (throttled), if it is garbled."""
+def decoded(node, data, decode=io.decode):
+    """``decode(data)`` of a raw message, or None, counted ``garbled`` in the node's stats
+    (what it is is not logged here: this runs per message), if it is garbled."""
     try:
         return decode(data)
-    except ValueError as exc:
-        node.get_logger().warning(f'ignoring a garbled {what}: {exc}',
-                                  throttle_duration_sec=1.0)
+    except ValueError:
+        node.stats.count('garbled')
         return None
 
 
@@ -52,23 +55,20 @@ def admit_state(node, clock, data):
     or the controller.
 
     Returns (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a message that
-    is not a state, has non-finite values or values beyond ±``input_limit``, a foreign
-    frame or a stale stamp (logged, throttled).
+    is not a state (counted ``garbled``), has non-finite values or values beyond
+    ±``input_limit`` or a foreign frame (``refused``), or a stale stamp (``stale``).
     """
-    message = decoded(node, data, 'state message')
+    message = decoded(node, data)
     if message is None:
         return None
     ns, frame_id, values = message
     x = io.read_state(values, node.params.values['input_limit'])
     if x is None or frame_id != io.FRAME_ID:
-        node.get_logger().warning(f'ignoring a state message of {len(values)} values, '
-                                  'non-finite values (or beyond ±input_limit) or frame '
-                                  f'{frame_id!r}', throttle_duration_sec=1.0)
+        node.stats.count('refused')
         return None
     kind = clock.classify(ns)
     if kind == STALE:
-        node.get_logger().warning('ignoring a state sample older than the last one used',
-                                  throttle_duration_sec=1.0)
+        node.stats.count('stale')
         return None
     return ns, x, kind
 
@@ -165,3 +165,147 @@ class SampleClock:
                 (ns - self.last_ns) / 1e9, self.max_interval * self.period)
         self.last_ns = ns
         return t, dt
+
+
+# --- the controller's pairing of states with the observer's estimates -----------------------
+RECEIVED, COMPLETED, HELD, WITHOUT = 'received', 'completed', 'held', 'none'
+
+
+class EstimatePairing:
+    """Which estimate the controller's law runs on for each state sample, or wait.
+
+    Fed the controller's inputs in the order they arrive (:meth:`state`, :meth:`estimate`),
+    it returns, each time a state can be answered, its source; otherwise None (wait).  The
+    rules, for the newest state not yet answered (stamp ``ns``):
+
+    * RECEIVED: the observer's estimate of ``ns`` came.
+    * COMPLETED: the observer's estimate of the last sample answered came, its z and d̂ are
+      finite within ±``limit``, the observer's parameters are known (``completable``) and
+      it estimated no state between that this controller did not answer: the controller
+      completes the observer's step for ``ns`` itself (docs/theory.md §6).
+    * WITHOUT at once if ``use_observer`` is off;
+    * otherwise wait, in lockstep always; in realtime until the newest estimate is more than
+      ``estimate_timeout`` periods older than the state, or ``estimate_timeout`` states in
+      a row went unanswered (the observer lags): then HELD, the newest estimate, while it
+      is at most ``estimate_timeout + estimate_hold`` periods old, else WITHOUT (d̂ = 0).
+      The fallback ends with the first estimate that pairs again.
+
+    A state that comes while an older one waits replaces it (realtime acts on the freshest
+    inputs); the one replaced is counted ``dropped``.  Only estimates stamped at or after
+    the last sample answered are kept.  Counts: ``dropped`` (in all), ``mismatched`` (an
+    estimate completed here that was not the observer's own: its inputs differed: a lost or
+    late command, a state it did not answer, a change in flight).  Times are in stamps (ns)
+    and periods of ``clock``: no wall clock here.
+    """
+
+    def __init__(self, clock):
+        self.clock = clock
+        self.estimate_timeout = self.estimate_hold = 0.0   # periods; set by the node
+        self.limit = float('inf')
+        self.use_observer = True     # False: every state is answered at once, d̂ = 0
+        self.completable = False     # the observer's parameters are known
+        self.reset()
+        self.dropped = self.mismatched = 0
+
+    def reset(self, floor_ns=None, keep=None):
+        """A new run: forget the old one's states and estimates.  ``floor_ns``: the new run's
+        first stamp (estimates from it on stay); else ``keep``: the stamp of the new run's
+        first state (its estimate, if it came first, stays)."""
+        self.pending = None          # (stamp, x) of the newest state not yet answered
+        if not hasattr(self, 'estimates'):
+            self.estimates = {}
+        elif floor_ns is not None:
+            self.estimates = {s: e for s, e in self.estimates.items() if s >= floor_ns}
+        else:
+            self.estimates = {keep: self.estimates[keep]} if keep in self.estimates else {}
+        seen = getattr(self, 'newest', None) is not None
+        # the observer was seen: stay armed, with nothing of this run to hold
+        self.newest = (keep or floor_ns or 0, None) if seen else None
+        self.in_a_row = 0            # states overtaken in a row while waiting
+        self.fallback = None         # None, HELD or WITHOUT
+        self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
+
+    def state(self, ns, x):
+        """A new state; its source if it can be answered now, else None."""
+        if self.pending is not None:
+            if ns < self.pending[0]:
+                return None          # overtaken by a newer one already
+            self.dropped += 1
+            self.in_a_row += 1       # it waited for its estimate in vain
+        self.pending = (ns, x)
+        if len(self.estimates) > 1:
+            last = self.clock.last_ns
+            oldest = ns if last is None else last
+            for stamp in [s for s in self.estimates if s < oldest]:
+                del self.estimates[stamp]
+        return self.source()
+
+    def estimate(self, ns, estimate):
+        """A valid estimate of the observer's; the source of the waiting state if it can be
+        answered now, else None."""
+        if self.newest is None or ns > self.newest[0]:
+            self.newest = (ns, estimate)          # the observer is alive
+        completed = self.completed
+        if completed is not None and completed[0] == ns:
+            a, b = completed[1]
+            if abs(a - estimate.d_hat_f) > 1e-9 * (1.0 + abs(estimate.d_hat_f)) or \
+                    abs(b - estimate.d_hat_f_dot) > 1e-9 * (1.0 + abs(estimate.d_hat_f_dot)):
+                self.mismatched += 1
+        last = self.clock.last_ns
+        if last is not None and ns <= last:
+            if ns < last:
+                return None          # older than any sample still to answer
+            self.in_a_row = 0        # it answered the sample just used: it keeps up within a
+        self.estimates[ns] = estimate    # period, so it is waited for again from the next
+        return self.source() if self.pending is not None else None
+
+    def source(self):
+        """How the waiting state is answered now (RECEIVED, COMPLETED, HELD, WITHOUT) or None."""
+        if not self.use_observer:
+            return WITHOUT
+        ns = self.pending[0]
+        found = self._observers(ns)
+        if found is not None:
+            self.fallback = None
+            self.in_a_row = 0
+            return found
+        clock, newest = self.clock, self.newest
+        if clock.lockstep or newest is None:
+            return None
+        age = (ns - newest[0]) * 1e-9 / clock.period
+        if age <= self.estimate_timeout and self.in_a_row < self.estimate_timeout:
+            return None
+        # (a negative age is an estimate stamped after this state: not one to hold)
+        held = newest[1] is not None and 0 <= age <= self.estimate_timeout + self.estimate_hold
+        self.fallback = HELD if held else WITHOUT
+        return self.fallback
+
+    def _observers(self, ns):
+        estimates = self.estimates
+        if ns in estimates:
+            return RECEIVED
+        previous = self.clock.last_ns
+        before = estimates.get(previous)
+        if before is None or not self.completable:
+            return None
+        limit = self.limit
+        if not (math.isfinite(before.z) and math.isfinite(before.d_hat) and
+                abs(before.z) <= limit and abs(before.d_hat) <= limit):
+            return None
+        # the observer estimated a state between that this controller did not answer (it
+        # lacks that sample's f, u): its estimate of ns is on its way
+        if len(estimates) > 1 and any(previous < stamp < ns for stamp in estimates):
+            return None
+        return COMPLETED
+
+    def take(self, source):
+        """(stamp, x, estimate) of the waiting state, answered now from ``source``: the
+        estimate is its own (RECEIVED), the last answered sample's, to complete from
+        (COMPLETED), the newest (HELD), or None (WITHOUT)."""
+        ns, x = self.pending
+        self.pending = None
+        if source == RECEIVED:
+            return ns, x, self.estimates[ns]
+        if source == COMPLETED:
+            return ns, x, self.estimates[self.clock.last_ns]
+        return ns, x, self.newest[1] if source == HELD else None

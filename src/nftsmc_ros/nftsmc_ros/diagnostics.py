@@ -1,0 +1,139 @@
+"""Each loop node's health on ``/diagnostics``, once a second, as ROS control stacks report it.
+
+A fault that can happen on every message (a garbled input, a late state, an estimate the
+controller completed differently) is *counted*, never logged where it happens: rclpy's
+logger builds its caller record before ``throttle_duration_sec`` applies, so a throttled
+log on a per-message path costs as much as an unthrottled one, and a loop whose faults
+grow under load would fall further behind the more it falls behind.  Once a second a
+timer publishes one ``diagnostic_msgs/DiagnosticStatus`` per node on ``/diagnostics``
+(a ``DiagnosticArray``, as ros2_control's controller_manager reports its periodicity):
+its rate, the period mean/std/max of the samples it took, and the counts of the second;
+and logs one line naming the faults of that second, if there were any.  A change of state
+(a fallback entered or left, the safe command) is logged by the node once, when it
+happens.
+
+:class:`LoopStats` is the counting, free of ROS; :class:`Diagnostics` the node's timer and
+publisher.
+"""
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+__all__ = ['LoopStats', 'Diagnostics', 'read_status', 'TOPIC', 'OK', 'WARN', 'ERROR',
+           'LATE_LIMIT']
+
+TOPIC = '/diagnostics'
+OK, WARN, ERROR = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+LEVELS = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
+LATE_LIMIT = 0.01      # share of a second's samples late or unanswered beyond which: WARN
+
+
+class LoopStats:
+    """Samples and fault counts of one node over the current window (a second) and in all.
+
+    :meth:`sample` takes the stamp (ns) of each sample the node handled; the period
+    statistics are of the stamps' differences, so they cost no clock read.  :meth:`count`
+    adds to a named count.  :meth:`window` returns the window's figures and starts the next.
+    Nothing here allocates per sample.
+    """
+
+    def __init__(self, rate_hz, names=()):
+        self.nominal_ms = 1e3 / rate_hz
+        self.totals = dict.fromkeys(names, 0)
+        self.counts = dict.fromkeys(names, 0)
+        self.samples = 0
+        self._last = None
+        self._n = 0
+        self._sum = self._sumsq = self._max = 0.0
+
+    def sample(self, stamp_ns):
+        self.samples += 1
+        last, self._last = self._last, stamp_ns
+        if last is not None and stamp_ns > last:
+            period = (stamp_ns - last) * 1e-6
+            self._n += 1
+            self._sum += period
+            self._sumsq += period * period
+            if period > self._max:
+                self._max = period
+
+    def count(self, name, n=1):
+        self.counts[name] = self.counts.get(name, 0) + n
+
+    def restart(self):
+        """A new run: the next sample's period is not measured from the old run's last."""
+        self._last = None
+
+    def window(self, seconds):
+        """The figures of the window of ``seconds`` just ended ({name: value}); the counts
+        and period statistics start again, the totals go on."""
+        figures = {'samples': self.samples, 'rate_hz': self.samples / seconds}
+        if self._n:
+            mean = self._sum / self._n
+            figures.update(period_mean_ms=mean, period_std_ms=math.sqrt(
+                max(self._sumsq / self._n - mean * mean, 0.0)), period_max_ms=self._max)
+        for name, value in self.counts.items():
+            self.totals[name] = self.totals.get(name, 0) + value
+            figures[name] = value
+        figures.update({f'{name}_total': value for name, value in self.totals.items()})
+        self.counts = dict.fromkeys(self.counts, 0)
+        self.samples = self._n = 0
+        self._sum = self._sumsq = self._max = 0.0
+        return figures
+
+
+class Diagnostics:
+    """One DiagnosticStatus of ``node`` a second on ``/diagnostics`` from ``stats``.
+
+    ``assess(figures)`` returns (level, message) for the window's figures; ``extra()`` any
+    {name: value} to report beside them (a fallback mode, a state).  Faults counted in the
+    window (the names in ``faults``) are logged in one line.  The timer runs on the node's
+    clock: wall time in realtime, the driven clock in tests, sim time in lockstep.
+    """
+
+    def __init__(self, node, stats, assess, faults=(), extra=dict, period=1.0):
+        self.node, self.stats, self.assess, self.extra = node, stats, assess, extra
+        self.faults = tuple(faults)
+        self.period = period
+        self.name = f'{node.get_name()}: loop'
+        self.last = None             # the last status published, as {name: value}
+        self._publisher = node.create_publisher(DiagnosticArray, TOPIC, 10)
+        node.create_timer(period, self.report)
+
+    def report(self):
+        figures = self.stats.window(self.period)
+        figures.update(self.extra())
+        level, message = self.assess(figures)
+        status = DiagnosticStatus(level=level, name=self.name, message=message,
+                                  hardware_id='nftsmc')
+        status.values = [KeyValue(key=key, value=_text(value)) for key, value in figures.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+        self.last = {'level': LEVELS[level], 'message': message, **figures}
+        seen = [f'{figures[name]} {name.replace("_", " ")}' for name in self.faults
+                if figures.get(name)]
+        if seen:
+            self.node.get_logger().warning(f'in the last {self.period:g} s: ' + ', '.join(seen)
+                                           + f' ({LEVELS[level]}: {message})')
+
+
+def _text(value):
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return '' if value is None else str(value)
+
+
+def read_status(status):
+    """{name: value} of a DiagnosticStatus message's values (numbers parsed), with its
+    ``level`` (OK/WARN/ERROR) and ``message``: what `nftsmc run` and the dashboard show."""
+    values = {'level': LEVELS.get(bytes(status.level), repr(status.level)),
+              'message': status.message}
+    for pair in status.values:
+        try:
+            number = float(pair.value)
+            values[pair.key] = int(number) if number.is_integer() and '.' not in pair.value \
+                and 'e' not in pair.value else number
+        except ValueError:
+            values[pair.key] = pair.value
+    return values
