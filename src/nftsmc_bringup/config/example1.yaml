@@ -22,6 +22,7 @@ observer:
     drop_rate: 0.0
     drop_seed: 0
     niceness: -10
+    thread_priority: 50
 controller:
   ros__parameters:
     law: nftsmc
@@ -56,6 +57,7 @@ controller:
     drop_rate: 0.0
     drop_seed: 0
     niceness: -10
+    thread_priority: 50
 plant:
   ros__parameters:
     model: example1
@@ -78,4 +80,5 @@ plant:
     drop_rate: 0.0
     drop_seed: 0
     niceness: -10
+    thread_priority: 50
     duration: 0.0

@@ -23,6 +23,7 @@ observer:
     drop_rate: 0.0
     drop_seed: 0
     niceness: -10
+    thread_priority: 50
 controller:
   ros__parameters:
     law: nftsmc
@@ -57,6 +58,7 @@ controller:
     drop_rate: 0.0
     drop_seed: 0
     niceness: -10
+    thread_priority: 50
 plant:
   ros__parameters:
     model: example2
@@ -79,4 +81,5 @@ plant:
     drop_rate: 0.0
     drop_seed: 0
     niceness: -10
+    thread_priority: 50
     duration: 0.0

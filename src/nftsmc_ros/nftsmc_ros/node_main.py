@@ -99,22 +99,35 @@ def limit_discovery():
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
-def raise_priority(node, niceness):
-    """Set ``niceness`` (negative: more CPU under contention) on every thread of the process.
+def raise_priority(node, niceness, thread_priority=0):
+    """Set ``niceness`` (negative: more CPU under contention) on every thread of the process,
+    and SCHED_FIFO at ``thread_priority`` (0: none) on this one, which spins the executor.
 
     Linux keeps a niceness per thread, and the DDS threads exist by now (they were made
     with the participant), so each thread of /proc/self/task is set, not just this one.
-    Where not permitted the node logs it and keeps its niceness.
+    The realtime class goes to the executor's thread only, as ros2_control's
+    controller_manager gives it to its update loop (realtime_tools): DDS's own threads
+    stay under the scheduler's fairness.  Where not permitted the node logs it in one line
+    and keeps what it has.
     """
-    if niceness == 0:
-        return
-    try:
-        for tid in os.listdir('/proc/self/task'):
-            os.setpriority(os.PRIO_PROCESS, int(tid), niceness)
-    except PermissionError:
-        node.get_logger().info(f'niceness {niceness} not permitted; running at {os.nice(0)}')
-    except (FileNotFoundError, ProcessLookupError):
-        pass     # a thread ended meanwhile, or no /proc: the rest keep what they have
+    if niceness:
+        try:
+            for tid in os.listdir('/proc/self/task'):
+                os.setpriority(os.PRIO_PROCESS, int(tid), niceness)
+        except PermissionError:
+            node.get_logger().info(f'niceness {niceness} not permitted; running at '
+                                   f'{os.nice(0)}')
+        except (FileNotFoundError, ProcessLookupError):
+            pass     # a thread ended meanwhile, or no /proc: the rest keep what they have
+    if thread_priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(thread_priority))
+        except PermissionError:
+            node.get_logger().info(f'SCHED_FIFO priority {thread_priority} not permitted '
+                                   '(it needs CAP_SYS_NICE or an rtprio limit): the executor '
+                                   'runs at normal priority')
+        else:
+            node.get_logger().info(f'executor thread at SCHED_FIFO priority {thread_priority}')
 
 
 def run_node(node_class, args=None):
@@ -151,9 +164,12 @@ def run_nodes(node_classes, args=None):
         for failing in node_classes:
             nodes.append(failing())
         failing = None
+        schema_nodes = [node for node in nodes if getattr(node, 'params', None)]
         raise_priority(nodes[0], min(node.params.values['niceness']
                                      if getattr(node, 'params', None) else node.niceness
-                                     for node in nodes))  # the recorder has no schema
+                                     for node in nodes),  # the recorder has no schema:
+                       max((node.params.values['thread_priority'] for node in schema_nodes),
+                           default=0))                    # its thread stays SCHED_OTHER
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
