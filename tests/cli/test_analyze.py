@@ -66,6 +66,8 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
              io.PLANT_STATUS: 'std_msgs/msg/String',
              'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}     # quiet: a short run
+    if 'diagnostics' in names.values():       # an older recording: no DiagnosticArray
+        skip = (*skip, 'diagnostics')
     for topic, msgtype in types.items():
         if topic not in skip:
             bag.add_topic('/' + names.get(topic, topic), msgtype)
@@ -163,7 +165,7 @@ def test_an_older_bag_with_the_controller_state_on_diagnostics_analyses_the_same
     values, trace = lockstep
     run = load_run(write_bag(tmp_path / 'bag', trace, values,
                              names={io.CONTROLLER_STATE: 'diagnostics'}))
-    assert run.missing == [] and run.counts[io.CONTROLLER_STATE] == trace.t.size
+    assert run.missing == ['diagnostics'] and run.counts[io.CONTROLLER_STATE] == trace.t.size
     for name in ('u', 's', 'sigma', 'saturated'):
         np.testing.assert_array_equal(run.trace[name], trace[name], err_msg=name)
 

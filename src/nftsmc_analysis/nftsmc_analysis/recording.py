@@ -13,6 +13,7 @@ as the reference overlay.
 from dataclasses import dataclass, field
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.parameter import parameter_value_to_python
 from rclpy.serialization import deserialize_message
@@ -25,13 +26,15 @@ from nftsmc_core.plants import EXAMPLES, load_plant
 from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import REINDEX_HINT, BagError, open_bag
 from nftsmc_ros import interface as io
+from nftsmc_ros.diagnostics import LATE_LIMIT, read_status as read_diagnostic
 
 from . import RecordingError
 from .alignment import decode_records, loop_timing, timing_series, trace_from_records
 from .report import write_comparison, write_run
 
 __all__ = ['RecordedRun', 'load_run', 'load_runs', 'write_analysis', 'reference_trace', 'run_timing',
-           'compare_runs', 'summary_lines', 'EXPECTED_TOPICS']
+           'compare_runs', 'summary_lines', 'diagnostics_summary', 'diagnostics_lines',
+           'EXPECTED_TOPICS']
 
 LOOP_NODES = ('plant', 'observer', 'controller')
 # what a complete recording holds, and what is lost without each
@@ -43,6 +46,7 @@ EXPECTED_TOPICS = {
     io.CONFIG: 'the scenario is assumed (schema defaults of the example)',
     'parameter_events': 'tuning changes are not marked',
     io.PLANT_STATUS: "the plant's safe-command periods are unknown",
+    'diagnostics': "the nodes' own counts of late, unanswered and refused samples are unknown",
 }
 # topics of older recordings, (name, type) -> today's name (docs/recording.md); a real
 # diagnostic_msgs/DiagnosticArray on /diagnostics is someone else's and stays as it is
@@ -61,6 +65,7 @@ class RecordedRun:
     custom_data: dict = field(default_factory=dict)
     trace: object = None
     statuses: list = field(default_factory=list)   # the plant's plant_status documents
+    diagnostics: dict = field(default_factory=dict)  # node -> its /diagnostics, in order
     run_id: str = None       # the plant's id of the run, where plant_status says it
     first_stamp: int = None  # the stamp of its first sample, where plant_status says it
 
@@ -99,7 +104,7 @@ def load_runs(path, example=None):
     except BagError as exc:
         raise RecordingError(str(exc)) from None
     raw = {topic: [] for topic in io.FIELDS}
-    configs, events, statuses, counts = [], [], [], {}
+    configs, events, statuses, counts, diagnostics = [], [], [], {}, {}
     try:
         custom = dict(reader.storage.metadata.custom or {})
         recorded = {_topic(connection) for connection in reader.connections}
@@ -114,14 +119,20 @@ def load_runs(path, example=None):
                 events.append((received, _decode(data, ParameterEvent, topic)))
             elif topic == io.PLANT_STATUS:
                 statuses.append(_status(_decode(data, String, topic).data))
+            elif topic == 'diagnostics' and connection.msgtype.endswith('DiagnosticArray'):
+                for status in _decode(data, DiagnosticArray, topic).status:
+                    node, _, task = status.name.partition(': ')
+                    if task == 'loop' and node in LOOP_NODES:
+                        diagnostics.setdefault(node, []).append(read_diagnostic(status))
     except (ReaderError, OSError, ValueError, KeyError) as exc:
         raise RecordingError(f'{path}: the storage file is damaged ({str(exc).splitlines()[0]}); '
                        + REINDEX_HINT.format(path=path)) from None
     finally:
         reader.close()
-    # /parameter_events may be silent (no change made); the others carry every run's data
+    # /parameter_events may be silent (no change made), /diagnostics of a short run too
+    quiet = ('parameter_events', 'diagnostics')
     missing = [topic for topic in EXPECTED_TOPICS
-               if topic not in recorded or (topic != 'parameter_events' and not counts.get(topic))]
+               if topic not in recorded or (topic not in quiet and not counts.get(topic))]
     if io.STATE in missing:
         raise RecordingError(f'{path} holds no /state message: nothing to analyse '
                        f'(topics: {", ".join(sorted(counts)) or "none"})')
@@ -157,6 +168,7 @@ def load_runs(path, example=None):
             run.changes = _changes_by_arrival(events, part[io.STATE], run.trace,
                                               params['rate_hz'])
         run.statuses = [s for s in statuses if run_id is None or s.get('run') in (run_id, None)]
+        run.diagnostics = diagnostics
         safe = [s for s in run.statuses if s['state'] == 'safe']
         if safe:
             run_notes.append(f'the plant applied its safe command {len(safe)} time(s), at t = '
@@ -318,7 +330,8 @@ def write_analysis(run, out, reference=True):
     extra = {'bag': {'path': run.path, 'messages': run.counts, 'missing_topics':
                      ['/' + t for t in run.missing], 'notes': run.notes,
                      'recorder': run.custom_data},
-             'parameter_changes': run.changes, 'loop': timing, 'plant_status': run.statuses}
+             'parameter_changes': run.changes, 'loop': timing, 'plant_status': run.statuses,
+             'diagnostics': diagnostics_summary(run)}
     if ref is not None:
         n = min(ref.t.size, run.trace.t.size)
         deviation = np.sqrt(sum((run.trace[f'x{i}'][:n] - ref[f'x{i}'][:n]) ** 2
@@ -329,6 +342,41 @@ def write_analysis(run, out, reference=True):
     metrics = write_run(run.trace, out, reference=ref, marks=marks, extra=extra,
                         timing=series)
     return metrics, timing, extra
+
+
+def diagnostics_summary(run):
+    """{node: {'worst': level, 'last': its last status}} of the nodes' /diagnostics, and for
+    the plant the worst second's share of samples late or unanswered."""
+    order = {'OK': 0, 'WARN': 1, 'ERROR': 2}
+    summary = {}
+    for node, statuses in run.diagnostics.items():
+        worst = max(statuses, key=lambda s: order.get(s['level'], 3))
+        summary[node] = {'worst': worst['level'], 'worst_message': worst['message'],
+                         'last': statuses[-1]}
+        if node == 'plant' and 'late' in statuses[-1]:
+            shares = [(s['late'] + s['unanswered']) / s['samples'] for s in statuses
+                      if s.get('samples')]
+            summary[node]['worst_late_share'] = max(shares, default=0.0)
+    return summary
+
+
+def diagnostics_lines(summary, rate_hz):
+    """The lines ``run`` prints of the nodes' /diagnostics (:func:`diagnostics_summary`)."""
+    if not summary:
+        return []
+    lines = ['  diagnostics: ' + ', '.join(
+        f'{node} {entry["last"]["level"]}' + (f' (worst {entry["worst"]}: '
+                                              f'{entry["worst_message"]})'
+                                              if entry['worst'] != entry['last']['level']
+                                              else '')
+        for node, entry in sorted(summary.items()))]
+    share = summary.get('plant', {}).get('worst_late_share', 0.0)
+    if share > LATE_LIMIT:
+        lines.append(f'  the loop did not hold {rate_hz:g} Hz on this machine: up to '
+                     f'{share:.1%} of a second\'s samples late or unanswered, '
+                     f'{rate_hz * (1.0 - share):.0f} answered in time in that second '
+                     '(--rate sets another; docs/benchmarks.md)')
+    return lines
 
 
 def run_timing(run):

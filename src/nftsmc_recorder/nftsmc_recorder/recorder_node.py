@@ -38,12 +38,13 @@ from .bag import BagError, BagWriter, default_bag_name
 
 __all__ = ['Recorder', 'RECORDED_TOPICS', 'main']
 
-# The loop's topics, the plant's status, /clock (lockstep) and /parameter_events (tuning).
+# The loop's topics, the plant's status, /clock (lockstep), /parameter_events (tuning) and
+# the nodes' /diagnostics.
 # Not /command: its u is the controller_state's, stamped (add it to `topics` for a
 # controller that publishes only /command, command_source: bare).
 RECORDED_TOPICS = tuple('/' + t for t in (io.STATE, io.DISTURBANCE, io.ESTIMATE,
                                           io.CONTROLLER_STATE, io.CONFIG, io.PLANT_STATUS)) + (
-    '/clock', '/parameter_events')
+    '/clock', '/parameter_events', '/diagnostics')
 SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
 
 

@@ -56,7 +56,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
     then analyse the bag into ``out``.  Returns the exit status."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from nftsmc_analysis.recording import load_runs, summary_lines, write_analysis
+    from nftsmc_analysis.recording import (diagnostics_lines, load_runs, summary_lines,
+                                           write_analysis)
     from nftsmc_analysis.report import write_json
     from nftsmc_ros import interface as io
     from nftsmc_ros.node_main import Spinner
@@ -121,7 +122,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
         notes = _complete_bag(bag)
         runs = load_runs(bag)
         run = runs[-1]          # the run of ``duration``; earlier ones were cut by a new x0
-        metrics, timing, _ = write_analysis(run, out)
+        metrics, timing, extra = write_analysis(run, out)
     except (CliError, RecordingError) as exc:
         print(f'nftsmc: error: {exc}; see the node logs in {out}/', file=sys.stderr)
         return 1
@@ -134,7 +135,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
                               None if seconds is None else seconds / wall}
                        for name, seconds in cpu.items()}
     write_json(path, document)
-    print('\n'.join(summary_lines(metrics, timing, values)))
+    print('\n'.join(summary_lines(metrics, timing, values)
+                    + diagnostics_lines(extra['diagnostics'], values['rate_hz'])))
     if len(runs) > 1:
         print(f'  note: the bag holds {len(runs)} runs (x0 was set); this is the last: '
               f'nftsmc analyze {bag} reports each')
