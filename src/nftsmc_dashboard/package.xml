@@ -12,6 +12,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <!-- Also needs the PyPI package aiohttp, pinned (Ubuntu's python3-aiohttp is older):
        requirements.txt on the pip path, pip in docker/Dockerfile.  The page's plotting
        library, uPlot, ships in nftsmc_dashboard/static/ (MIT). -->

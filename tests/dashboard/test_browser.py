@@ -158,6 +158,24 @@ def test_the_page_loads_with_a_form_per_node_and_the_plots_move(setup):
     assert path.stat().st_size > 10_000
 
 
+def test_each_loop_nodes_diagnostics_show_as_a_badge_with_its_level(setup):
+    loop, _, browser = setup
+
+    def badges():
+        found = {}
+        for node in ('plant', 'observer', 'controller'):
+            try:
+                badge = browser.find_element(By.ID, f'health-{node}')
+            except Exception:            # not reported yet
+                return None
+            found[node] = (badge.get_attribute('data-level'), badge.text)
+        return found
+    until(browser, badges, "every loop node's /diagnostics")
+    for node, (level, text) in badges().items():
+        # what the node itself reported: a level of the three, under its name
+        assert level in ('OK', 'WARN', 'ERROR') and text == f'{node}: {level}', (node, text)
+
+
 def test_kappa_set_in_the_page_reaches_the_controller(setup):
     loop, _, browser = setup
     forms_ready(browser)

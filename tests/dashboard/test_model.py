@@ -243,6 +243,10 @@ def test_messages_are_json_without_nan():
     assert model.parameters_message('observer', [{'name': 'k'}], available=False)[
         'parameters'] == []
     assert model.hello_message(10.0, 250.0, 25.0)['signals'] == list(model.SIGNALS)
+    assert model.diagnostics_message('plant', {'level': 'WARN', 'message': 'late',
+                                               'late': 12, 'period_max_ms': math.nan}) == {
+        'type': 'diagnostics', 'node': 'plant', 'level': 'WARN', 'message': 'late',
+        'figures': {'late': 12, 'period_max_ms': None}}
 
 
 def test_messages_taken_before_their_state_wait_for_it():

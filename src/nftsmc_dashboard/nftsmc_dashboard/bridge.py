@@ -14,6 +14,7 @@ the bag like any other; changes made elsewhere come from ``/parameter_events``.
 import asyncio
 from collections import deque
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
@@ -21,7 +22,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import (HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy,
                        qos_profile_parameter_events)
 
-from nftsmc_ros import interface as io
+from nftsmc_ros import diagnostics, interface as io
 
 from . import model
 
@@ -39,8 +40,9 @@ NOT_SETTABLE = ('use_sim_time',)   # the nodes refuse it while they run
 
 
 class DashboardNode(Node):
-    """Reads ``state``, ``disturbance``, ``estimate``, ``controller_state`` and
-    ``plant_status``; calls the parameter services of :data:`model.NODES`.
+    """Reads ``state``, ``disturbance``, ``estimate``, ``controller_state``,
+    ``plant_status`` and the loop nodes' ``/diagnostics``; calls the parameter services of
+    :data:`model.NODES`.
 
     The backend methods (:attr:`catalogue`, :meth:`initial_messages`, :meth:`drain`,
     :meth:`set`, :meth:`watch`) are called in the asyncio ``loop``'s thread.
@@ -65,6 +67,8 @@ class DashboardNode(Node):
             kind, topic, lambda data: None, SAMPLE_QOS, raw=True))
             for topic, (kind, _) in io.FIELDS.items()]
         self.create_subscription(io.String, io.PLANT_STATUS, self._on_status, io.CONFIG_QOS)
+        self._health = {}            # node -> its last diagnostics message
+        self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diagnostics, 10)
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_event,
                                  qos_profile_parameter_events)
         namespace = self.get_namespace().rstrip('/')
@@ -82,6 +86,14 @@ class DashboardNode(Node):
         except ValueError:
             return
         self._events.append({'type': 'status', 'status': status})
+
+    def _on_diagnostics(self, array):
+        for status in array.status:
+            node, _, task = status.name.rpartition(': ')
+            node = node.rsplit('/', 1)[-1]
+            if task == 'loop' and node in model.NODES:
+                self._events.append(model.diagnostics_message(
+                    node, diagnostics.read_status(status)))
 
     def _on_event(self, event):
         node = self.full_names.get(event.node)
@@ -102,6 +114,7 @@ class DashboardNode(Node):
                      for node in model.NODES]
         if self._status is not None:
             messages.append({'type': 'status', 'status': self._status})
+        messages += list(self._health.values())
         messages.append(model.samples_message(self._history.snapshot(), new_run=True))
         return messages
 
@@ -116,6 +129,8 @@ class DashboardNode(Node):
                         known[name]['value'] = value
             elif message['type'] == 'status':
                 self._status = message['status']
+            elif message['type'] == 'diagnostics':
+                self._health[message['node']] = message
             messages.append(message)
         self._take_samples()
         rows = self._joiner.take()

@@ -366,6 +366,14 @@ def changed_message(node, values):
     return {'type': 'changed', 'node': node, 'values': {k: _plain(v) for k, v in values.items()}}
 
 
+def diagnostics_message(node, status):
+    """A loop node's last second as it reported it on /diagnostics (nftsmc_ros.diagnostics:
+    ``level``, ``message`` and its figures); a figure that is not finite becomes None."""
+    return {'type': 'diagnostics', 'node': node, 'level': str(status.get('level', '')),
+            'message': str(status.get('message', '')),
+            'figures': {k: _plain(v) for k, v in status.items() if k not in ('level', 'message')}}
+
+
 def result_message(request_id, node, names, successful, reason=''):
     """The answer to a set request: the node's own reason when it refused."""
     return {'type': 'result', 'id': request_id, 'node': node, 'names': list(names),

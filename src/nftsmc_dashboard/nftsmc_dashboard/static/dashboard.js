@@ -1,5 +1,5 @@
 // The dashboard page: live plots (uPlot) and one form per node, over one websocket.
-// The server sends hello, samples, parameters, changed, status and result messages
+// The server sends hello, samples, parameters, changed, status, diagnostics and result messages
 // (nftsmc_dashboard/model.py); the page sends only {"type": "set", ...} requests.
 'use strict';
 
@@ -337,6 +337,20 @@
     badge.textContent = `plant: ${status.state}${status.reason ? ' (' + status.reason + ')' : ''}`;
   }
 
+  // each loop node's last /diagnostics report: a badge with its level, the message as its title
+  function onDiagnostics(message) {
+    let badge = document.getElementById(`health-${message.node}`);
+    if (!badge) {
+      badge = document.createElement('span');
+      badge.id = `health-${message.node}`;
+      badge.className = 'badge';
+      document.getElementById('health').appendChild(badge);
+    }
+    badge.dataset.level = message.level;
+    badge.textContent = `${message.node}: ${message.level}`;
+    badge.title = message.message;
+  }
+
   // --- the websocket ------------------------------------------------------------------
   function connect() {
     const badge = document.getElementById('connection');
@@ -362,6 +376,7 @@
         case 'parameters': buildForm(message.node, message.parameters, message.available); break;
         case 'changed': onChanged(message); break;
         case 'status': onStatus(message.status); break;
+        case 'diagnostics': onDiagnostics(message); break;
         case 'result': onResult(message); break;
       }
     });
