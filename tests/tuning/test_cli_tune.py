@@ -8,7 +8,7 @@ import yaml
 from nftsmc_bringup import cli
 from nftsmc_bringup.api.scenario import LOOP_NODES
 from nftsmc_bringup.verb import tune as tune_verb
-from nftsmc_core.params import specs_for, validate
+from nftsmc_core.params import for_example, specs_for, validate
 
 from .conftest import TINY, once_per_session
 
@@ -49,6 +49,9 @@ def test_tune_writes_params_report_and_figures(tuned):
     assert summary['trials'] == 6 and summary['workers_used'] == ['local']
     assert set(summary['tuned_gains']) == {'kappa', 'gamma', 'lambda', 'mu', 'eta', 'c1', 'c0',
                                            'k', 'beta', 'epsilon'}
+    # a trial of the resumed run beat the paper's gains, so the files below tell them apart
+    paper = for_example(1)
+    assert any(value != paper[name] for name, value in summary['tuned_gains'].items())
 
 
 def test_a_resumed_study_keeps_its_trials_and_goes_on_to_the_total(tuned):
