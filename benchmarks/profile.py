@@ -1,0 +1,126 @@
+"""Where a sample goes in each process of the main job: py-spy on every node while it runs.
+
+    bash scripts/bench.sh profile [--rate 1000] [--duration 12] [--seconds 6] [--top 12]
+
+Starts the main job's four processes as ``nftsmc run`` does (recorder, observer, controller,
+plant, the parameter file of Example 1) at ``--rate``, and once the run is under way samples
+each process with ``py-spy record --nonblocking`` (100 Hz, ``--seconds``) at once.  Prints, per
+process, its CPU share over those seconds and the ``--top`` functions by the share of its
+samples spent in them and below (inclusive) and in them alone (self), so the next person
+can see where a sample goes.  Idle waits (the executor's wait for work) are counted like
+any frame: a process that mostly waits shows it.  Figures for docs/benchmarks.md.
+"""
+import collections
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+from nftsmc_bringup.api import CliError
+from nftsmc_bringup.api.arguments import positive
+from nftsmc_bringup.api.loop import LoopProcesses
+from nftsmc_bringup.api.scenario import resolve_params, write_node_params
+
+from .common import bench_environment, machine, parser, positive_int, run
+
+NODES = ('plant', 'observer', 'controller', 'recorder')
+SAMPLE_RATE = 100         # py-spy samples a second
+
+
+def main(argv=None):
+    cmd = parser('profile', "py-spy's top frames of each node of the main job")
+    cmd.add_argument('--rate', type=positive(float), default=1000.0,
+                     help='the loop rate in Hz (default 1000)')
+    cmd.add_argument('--duration', type=positive(float), default=12.0,
+                     help='seconds of the run (default 12)')
+    cmd.add_argument('--seconds', type=positive_int, default=6,
+                     help='seconds each node is sampled, from 2 s into the run (default 6)')
+    cmd.add_argument('--top', type=positive_int, default=12, help='frames shown per node')
+    run(cmd, _profile, argv)
+
+
+def _profile(args):
+    # the venv's, beside this Python, else one on PATH
+    spy = shutil.which('py-spy', path=os.pathsep.join((os.path.dirname(sys.executable),
+                                                       os.environ.get('PATH', ''))))
+    if spy is None:
+        raise CliError('py-spy is not installed (it is in requirements.txt: '
+                       'scripts/bootstrap.sh installs it)')
+    if args.seconds + 2.0 > args.duration:
+        raise CliError(f'--seconds {args.seconds:g} needs a --duration of at least '
+                       f'{args.seconds + 2.0:g}')
+    env = bench_environment()
+    work = tempfile.mkdtemp(prefix='nftsmc-profile-')
+    values = resolve_params(1, None, None, None, args.rate, [
+        f'duration={args.duration}', 'wait_for_subscribers=3'])
+    params = write_node_params(values, os.path.join(work, 'params.yaml'))
+    loop = LoopProcesses(env, work, params)
+    print(machine())
+    print(f'main job at {args.rate:g} Hz, each node sampled {args.seconds:g} s at '
+          f'{SAMPLE_RATE} Hz by py-spy ({work})')
+    try:
+        loop.start('recorder', '-p', f'output:={os.path.join(work, "bag")}')
+        loop.start_loop()
+        time.sleep(2.0)                      # past the run's start
+        cpu_before = loop.cpu_seconds()
+        seconds = args.seconds
+        spies = {name: subprocess.Popen(
+            [spy, 'record', '--nonblocking', '--format', 'raw', '--rate', str(SAMPLE_RATE),
+             '--duration', str(seconds), '--pid', str(loop.process(name).pid),
+             '--output', os.path.join(work, f'{name}.txt')],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for name in NODES}
+        errors = {name: spy_process.communicate(timeout=args.seconds + 60)[1]
+                  for name, spy_process in spies.items()}
+        cpu_after = loop.cpu_seconds()
+    finally:
+        loop.stop()
+    for name in NODES:
+        path = os.path.join(work, f'{name}.txt')
+        if not os.path.exists(path):
+            print(f'\n{name}: py-spy recorded nothing: {errors[name].strip()[-300:]}')
+            continue
+        share = (cpu_after[name] - cpu_before[name]) / args.seconds
+        print(f'\n{name}: {share:.0%} of one core')
+        print(table(read_collapsed(path), args.top))
+    return 0
+
+
+def read_collapsed(path):
+    """[(frames root first, count)] of a py-spy ``--format raw`` (collapsed stacks) file."""
+    stacks = []
+    with open(path) as stream:
+        for line in stream:
+            line = line.rstrip('\n')
+            if not line:
+                continue
+            stack, _, count = line.rpartition(' ')
+            stacks.append((stack.split(';'), int(count)))
+    return stacks
+
+
+def table(stacks, top):
+    """The ``top`` frames by inclusive share, with their self share, as text."""
+    total = sum(count for _, count in stacks) or 1
+    inclusive, alone = collections.Counter(), collections.Counter()
+    for frames, count in stacks:
+        names = [_short(frame) for frame in frames]
+        for name in set(names):
+            inclusive[name] += count
+        alone[names[-1]] += count
+    rows = [f'  {"incl":>6} {"self":>6}  frame']
+    for name, count in sorted(inclusive.items(), key=lambda item: (-item[1], item[0]))[:top]:
+        rows.append(f'  {count / total:6.1%} {alone[name] / total:6.1%}  {name}')
+    return '\n'.join(rows)
+
+
+def _short(frame):
+    """``function (file.py:line)`` -> ``function (file.py)``: one row per function."""
+    function, _, where = frame.partition(' (')
+    return f'{function} ({os.path.basename(where.split(":")[0].rstrip(")"))})' if where \
+        else function
+
+
+if __name__ == '__main__':
+    main()
