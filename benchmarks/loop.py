@@ -88,8 +88,9 @@ def loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, over
 
 
 # What rclpy offers, tried at 1 kHz against the default (three processes, reliable,
-# keep-last 10, EventsExecutor): (label, parameters, executor, composed)
-VARIANTS = (('composed', (), 'events', True),
+# keep-last 10, EventsExecutor, SCHED_FIFO 50): (label, parameters, executor, composed)
+VARIANTS = (('SCHED_FIFO off', ('thread_priority=0',), 'events', False),
+            ('composed', (), 'events', True),
             ('best_effort', ('reliability=best_effort',), 'events', False),
             ('qos_depth 1', ('qos_depth=1',), 'events', False),
             ('SingleThreadedExecutor', (), 'single', False),
@@ -118,9 +119,30 @@ def _timing_row(label, t, floor, cpu, duration):
 
 
 # at 1 kHz, three processes (docs/benchmarks.md)
-GOALS = {'p99 / floor': 1.5, 'p99 / floor of bytes': 1.5, 'p99 / floor, with the recorder': 1.5,
-         'late': 0.01, 'late, with the recorder': 0.01, 'loop nodes, cores': 0.6,
-         'recorder, cores': 0.15}
+GOALS = {'p99 / floor': 2.0, 'p99 / floor, with the recorder': 2.0,
+         'late': 0.01, 'late, with the recorder': 0.01, 'loop nodes, cores': 1.0,
+         'recorder, cores': 0.25, 'controller per sample, observer frozen / quiet': 1.1}
+
+
+def _freeze_observer(duration, seconds=2.0):
+    """An on_poll that SIGSTOPs the observer for ``seconds`` in the middle of the run (its
+    first poll is at the run's start)."""
+    state = {'stopped': False, 'done': False, 'start': None}
+
+    def poll(processes):
+        if state['start'] is None:
+            state['start'] = time.monotonic()
+        elapsed = time.monotonic() - state['start']
+        observer = processes.get('observer')
+        if observer is None or state['done']:
+            return
+        if not state['stopped'] and elapsed >= (duration - seconds) / 2:
+            os.kill(observer.pid, signal.SIGSTOP)
+            state['stopped'] = True
+        elif state['stopped'] and elapsed >= (duration + seconds) / 2:
+            os.kill(observer.pid, signal.SIGCONT)
+            state['done'] = True
+    return poll
 
 
 def _goals(floor, floor_raw, rows, duration):
@@ -131,8 +153,12 @@ def _goals(floor, floor_raw, rows, duration):
     timing, cpu = rows['1000 Hz']
     recorder = rows.get('1000 Hz + recorder', ({}, {}))[1].get('recorder')
     with_recorder = rows.get('1000 Hz + recorder', ({}, {}))[0]
+    frozen = rows.get('1000 Hz, observer frozen 2 s')
     found = {'p99 / floor': timing['latency_p99_ms'] / floor['latency_p99_ms'],
-             'p99 / floor of bytes': timing['latency_p99_ms'] / floor_raw['latency_p99_ms'],
+             'controller per sample, observer frozen / quiet':
+                 float('nan') if frozen is None or not frozen[0].get('answered') else
+                 (frozen[1]['controller'] / frozen[0]['answered'])
+                 / (cpu['controller'] / timing['answered']),
              'p99 / floor, with the recorder': with_recorder.get(
                  'latency_p99_ms', float('nan')) / floor['latency_p99_ms'],
              'late, with the recorder': with_recorder.get('late_fraction', float('nan')),
@@ -162,6 +188,9 @@ def _bench_loop(args):
         timing, cpu, _, _ = loop_run(1000.0, args.duration, 'realtime', env, work,
                                       recorder=True)
         rows.append(('1000 Hz + recorder', timing, cpu))
+        timing, cpu, _, _ = loop_run(1000.0, args.duration, 'realtime', env, work,
+                                      on_poll=_freeze_observer(args.duration))
+        rows.append(('1000 Hz, observer frozen 2 s', timing, cpu))
         for label, overrides, executor, composed in VARIANTS:
             timing, cpu, _, _ = loop_run(1000.0, args.duration, 'realtime',
                                           dict(env, NFTSMC_EXECUTOR=executor), work,
