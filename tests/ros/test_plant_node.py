@@ -10,7 +10,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.plants import EXAMPLES
-from nftsmc_core.sim import rk4_zoh, simulate
+from nftsmc_core.sim import ControllerOutage, rk4_zoh, simulate
 from nftsmc_plant.plant_node import PlantNode
 from nftsmc_ros import interface as io
 
@@ -128,3 +128,23 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
     assert plant.started and plant.missing_links() == []
     plant.destroy_node()
     executor.shutdown()
+
+
+def test_the_interval_after_a_command_is_integrated_when_it_comes_not_at_the_tick(make_loop):
+    loop = make_loop()
+    loop.step(50)
+    plant = loop.nodes['plant']
+    at_tick = []
+    integrate = plant.integrate
+    plant.integrate = lambda *args: (at_tick.append(args), integrate(*args))
+    loop.step(100)
+    # each command came with its state (the driven clock), so every tick published the
+    # state integrated ahead: none integrated at the tick
+    assert at_tick == []
+    loop.destroy('controller')
+    loop.step(10)
+    # no command: each tick integrates its period, but the first: the last command's
+    # interval was integrated ahead
+    assert len(at_tick) == 9
+    assert_same_run(loop.trace(), offline(loop, 50 + 100 + 10, outages=[
+        ControllerOutage(150)]))

@@ -9,6 +9,7 @@ import math
 
 from rosgraph_msgs.msg import Clock as ClockMessage
 
+from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface as io
 from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampling import decoded
@@ -29,6 +30,13 @@ class RealtimeStepping:
     refused; ``command_source: bare`` takes ``command``, whose age cannot be known.
     Watchdog: after ``command_timeout`` samples without a valid command the plant applies
     ``safe_command`` (zero or hold) until commands return.
+
+    Once a command is applied, the rest of the interval to the next tick (its time
+    predicted: this tick's plus one period) is integrated at once with the new u, so the
+    tick publishes without integrating first: the state goes out a step's RK4 sooner.  The
+    same spans and substeps as integrating at the tick: the same numbers (bit for bit on the
+    tests' driven clock); a tick later than predicted integrates the difference, and a
+    second command, a new run or a parameter change drops what was integrated ahead.
 
     Counted for ``/diagnostics``: samples ``unanswered`` (no valid command before the next),
     commands ``late`` (valid, but for a sample older than the newest sent), ``refused``
@@ -65,6 +73,10 @@ class RealtimeStepping:
         self.unanswered = 0           # states published since the last valid command
         self.safe = False
         self.timeouts = 0
+        self.period_ns = round(1e9 / node.rate_hz)
+        self.next_tick_ns = None      # predicted ROS time of the next tick
+        self.ahead = None             # (model time, x) at the next tick, with the u held now
+        node.params.on_change(lambda values: self.drop_ahead())
 
     def restart(self):
         """A new run (the node reset x, t and u): its first tick is t = 0 and announces it
@@ -75,17 +87,40 @@ class RealtimeStepping:
         self.last_command_ns = None
         self.unanswered = 0
         self.safe = False
+        self.next_tick_ns = None
+        self.drop_ahead()
+
+    def drop_ahead(self):
+        self.ahead = None
+
+    def substeps(self, span):
+        """RK4 substeps of a span of model time: ``substeps`` a period, scaled.  A nominal
+        span is one period up to the rounding of t = ns / 1e9: the allowance keeps its
+        ceiling at ``substeps``, not one more."""
+        node = self.node
+        return max(1, math.ceil(node.params.values['substeps'] * span * node.rate_hz - 1e-6))
 
     def advance_to(self, t):
-        """Integrate with the held u up to model time t (substeps scaled to the span)."""
+        """Integrate with the held u up to model time t (substeps scaled to the span), from
+        the state integrated ahead to a time up to t, if there is one."""
         node = self.node
+        ahead, self.ahead = self.ahead, None
+        if ahead is not None and node.t < ahead[0] <= t:
+            node.t, node.x = ahead
         span = t - node.t
         if span > 0.0:
-            # a nominal span is one period up to the rounding of t = ns / 1e9: the allowance
-            # keeps its ceiling at `substeps`, not one more
-            substeps = max(1, math.ceil(node.params.values['substeps'] * span * node.rate_hz
-                                        - 1e-6))
-            node.integrate(span, substeps, t)
+            node.integrate(span, self.substeps(span), t)
+
+    def integrate_ahead(self):
+        """The state at the predicted next tick, with the u held now (not applied yet)."""
+        node = self.node
+        if self.next_tick_ns is None:
+            return
+        t_next = (self.next_tick_ns - self.start_ns) / 1e9
+        span = t_next - node.t
+        if span > 0.0:
+            self.ahead = (t_next, rk4_zoh(node.model, node.t, node.x, node.u, span,
+                                          self.substeps(span)))
 
     def model_time(self):
         now = self.node.get_clock().now().nanoseconds
@@ -101,6 +136,7 @@ class RealtimeStepping:
             return
         now, t = self.model_time()
         self.advance_to(t)
+        self.next_tick_ns = now + self.period_ns
         safe = self.watch_commands(now, t)
         self.publish(now)
         if node.params.pending:          # a change acts from this sample on
@@ -193,6 +229,8 @@ class RealtimeStepping:
                 node.publish_status('running', reason='commands back', t=t,
                                     timeouts=self.timeouts)
         node.u = node.actuator(u)
+        if self.start_ns is not None:
+            self.integrate_ahead()
 
     def watch_commands(self, now, t):
         """Apply the safe command once no valid command came for ``command_timeout``
