@@ -115,5 +115,5 @@ def test_function_local_imports_only_defer_heavy_modules():
 def test_benchmarks_live_outside_the_packages():
     assert not [path for path in SRC.rglob('*.py') if 'bench' in path.stem]
     assert sorted(p.stem for p in (ROOT / 'benchmarks').glob('*.py')) == [
-        '__init__', 'alloc', 'common', 'dashboard', 'loop', 'loss', 'pingpong', 'record', 'sim',
-        'soak', 'tune']
+        '__init__', 'alloc', 'common', 'dashboard', 'loop', 'loss', 'pingpong', 'profile',
+        'record', 'sim', 'soak', 'tune']

@@ -370,6 +370,13 @@ def diagnostics_lines(summary, rate_hz):
                                               if entry['worst'] != entry['last']['level']
                                               else '')
         for node, entry in sorted(summary.items()))]
+    plant = summary.get('plant', {}).get('last', {})
+    if 'late_total' in plant and plant.get('samples_total'):
+        behind = plant['late_total'] + plant['unanswered_total']
+        lines.append(f'  at the plant: {plant["late_total"]} commands late, '
+                     f'{plant["unanswered_total"]} samples unanswered of '
+                     f'{plant["samples_total"]} ({behind / plant["samples_total"]:.2%}), '
+                     f'{plant["timeouts_total"]} safe command(s)')
     share = summary.get('plant', {}).get('worst_late_share', 0.0)
     if share > LATE_LIMIT:
         lines.append(f'  the loop did not hold {rate_hz:g} Hz on this machine: up to '

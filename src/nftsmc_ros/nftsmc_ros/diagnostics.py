@@ -41,7 +41,7 @@ class LoopStats:
         self.nominal_ms = 1e3 / rate_hz
         self.totals = dict.fromkeys(names, 0)
         self.counts = dict.fromkeys(names, 0)
-        self.samples = 0
+        self.samples = self.samples_total = 0
         self._last = None
         self._n = 0
         self._sum = self._sumsq = self._max = 0.0
@@ -67,7 +67,9 @@ class LoopStats:
     def window(self, seconds):
         """The figures of the window of ``seconds`` just ended ({name: value}); the counts
         and period statistics start again, the totals go on."""
-        figures = {'samples': self.samples, 'rate_hz': self.samples / seconds}
+        self.samples_total += self.samples
+        figures = {'samples': self.samples, 'samples_total': self.samples_total,
+                   'rate_hz': self.samples / seconds}
         if self._n:
             mean = self._sum / self._n
             figures.update(period_mean_ms=mean, period_std_ms=math.sqrt(

@@ -101,33 +101,52 @@ def limit_discovery():
 
 def raise_priority(node, niceness, thread_priority=0):
     """Set ``niceness`` (negative: more CPU under contention) on every thread of the process,
-    and SCHED_FIFO at ``thread_priority`` (0: none) on this one, which spins the executor.
+    and SCHED_FIFO (``thread_priority``; 0: none) on this one, which spins the executor, and
+    one priority below on the others.
 
-    Linux keeps a niceness per thread, and the DDS threads exist by now (they were made
-    with the participant), so each thread of /proc/self/task is set, not just this one.
-    The realtime class goes to the executor's thread only, as ros2_control's
-    controller_manager gives it to its update loop (realtime_tools): DDS's own threads
-    stay under the scheduler's fairness.  Where not permitted the node logs it in one line
-    and keeps what it has.
+    Linux keeps a niceness and a scheduling class per thread, and the DDS threads exist by
+    now (they were made with the participant), so each thread of /proc/self/task is set,
+    not just this one.  ros2_control's controller_manager gives SCHED_FIFO to its update
+    loop (realtime_tools); here the loop runs through DDS, whose receive threads hand the
+    executor each state and command, so they run at realtime priority too, one below the
+    executor's: left to the fair scheduler, they wait behind the other nodes' realtime
+    threads on a two-core machine, and the loop's messages with them
+    (docs/benchmarks.md).  Where not permitted the node logs it in one line and keeps what
+    it has.
     """
+    this = threading.get_native_id()
     if niceness:
         try:
-            for tid in os.listdir('/proc/self/task'):
-                os.setpriority(os.PRIO_PROCESS, int(tid), niceness)
+            for tid in _threads():
+                os.setpriority(os.PRIO_PROCESS, tid, niceness)
         except PermissionError:
             node.get_logger().info(f'niceness {niceness} not permitted; running at '
                                    f'{os.nice(0)}')
-        except (FileNotFoundError, ProcessLookupError):
-            pass     # a thread ended meanwhile, or no /proc: the rest keep what they have
+        except ProcessLookupError:
+            pass     # a thread ended meanwhile: the rest keep what they have
     if thread_priority:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(thread_priority))
+            for tid in _threads():
+                priority = thread_priority if tid == this else max(1, thread_priority - 1)
+                try:
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+                except ProcessLookupError:
+                    pass             # it ended meanwhile
         except PermissionError:
             node.get_logger().info(f'SCHED_FIFO priority {thread_priority} not permitted '
-                                   '(it needs CAP_SYS_NICE or an rtprio limit): the executor '
+                                   '(it needs CAP_SYS_NICE or an rtprio limit): the loop '
                                    'runs at normal priority')
         else:
-            node.get_logger().info(f'executor thread at SCHED_FIFO priority {thread_priority}')
+            node.get_logger().info(f'executor thread at SCHED_FIFO priority {thread_priority}, '
+                                   'the DDS threads one below')
+
+
+def _threads():
+    """The thread ids of this process (/proc/self/task); none without /proc."""
+    try:
+        return [int(tid) for tid in os.listdir('/proc/self/task')]
+    except FileNotFoundError:
+        return []
 
 
 def run_node(node_class, args=None):
