@@ -46,18 +46,20 @@ def test_a_pareto_run_returns_the_tuned_gains_and_writes_a_file_per_front_trial(
         written[path] = (dict(values), header)
         open(path, 'w').close()
 
-    # one generation of two: the paper's gains and a trade-off against them, a front of two
-    options = TuneOptions(_scenario(), trials=2, population=2, out=str(tmp_path),
+    # generations of two (NSGA-II's smallest): the paper's gains and one other, then a
+    # trial that beats the paper's on both objectives
+    options = TuneOptions(_scenario(), trials=3, population=2, out=str(tmp_path),
                           objectives=('settle', 'peak_u'), gains=('kappa', 'lambda'),
                           command='nftsmc tune (test)', **TINY)
     result = tune(options, write_params, progress=lines.append)
     assert set(result.tuned) == {'kappa', 'lambda'}
+    assert result.tuned != {name: _scenario()[name] for name in result.tuned}
     assert {name: result.params[name] for name in result.tuned} == result.tuned
-    assert lines[0].startswith('tuning kappa, lambda of example1') and len(lines) == 3
+    assert lines[0].startswith('tuning kappa, lambda of example1') and len(lines) == 4
     assert tuple(result.fresh) == LABELS
     assert result.params_file == str(tmp_path / 'params.yaml')
     assert result.report == str(tmp_path / 'report.md')
-    assert len(result.pareto_files) == len(result.front) == 2
+    assert len(result.pareto_files) == len(result.front) >= 1
     assert set(written) == {result.params_file, *result.pareto_files}
     values, header = written[result.params_file]
     assert values == dict(result.params)
