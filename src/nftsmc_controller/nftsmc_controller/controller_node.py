@@ -88,7 +88,8 @@ class ControllerNode(SampledNode):
                     self.command_pub.publish(io.encode_command(self.last_output[2]))
             return
         # late first: a sample re-sent after a long outage must not start a new run
-        if self.clock.max_age and self.clock.late(ns, self.get_clock().now().nanoseconds):
+        if not self.clock.lockstep and self.clock.max_age and \
+                self.clock.late(ns, self.get_clock().now().nanoseconds):
             self.late += 1
             self.stats.count('late')
             return

@@ -187,7 +187,10 @@ def run_nodes(node_classes, args=None):
         raise_priority(nodes[0], min(node.params.values['niceness']
                                      if getattr(node, 'params', None) else node.niceness
                                      for node in nodes),  # the recorder has no schema:
-                       max((node.params.values['thread_priority'] for node in schema_nodes),
+                       max((node.params.values['thread_priority'] for node in schema_nodes
+                            # lockstep has no deadline, and a realtime loop running flat out
+                            # would starve the recorder of every sample it must keep
+                            if node.params.values['mode'] == 'realtime'),
                            default=0))                    # its thread stays SCHED_OTHER
         executor = make_executor()
         for node in nodes:
