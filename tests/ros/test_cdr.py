@@ -161,3 +161,13 @@ def test_what_cannot_be_encoded_is_refused():
         cdr.StampedCodec('a\0b', 3)
     with pytest.raises(ValueError):
         cdr.encode_float64('1.0')
+
+
+def test_a_clock_encoded_here_is_the_message_rclpy_reads():
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 123_456_789_012):
+        msg = deserialize_message(cdr.encode_clock(ns), Clock)
+        assert msg.clock.sec * 1_000_000_000 + msg.clock.nanosec == ns
+    with pytest.raises(ValueError, match='cannot encode clock'):
+        cdr.encode_clock(2 ** 80)

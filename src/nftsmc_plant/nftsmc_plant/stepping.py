@@ -10,7 +10,7 @@ import math
 from rosgraph_msgs.msg import Clock as ClockMessage
 
 from nftsmc_core.sim import rk4_zoh
-from nftsmc_ros import interface as io
+from nftsmc_ros import cdr, interface as io
 from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampling import decoded
 from nftsmc_ros.timing import PlantTiming
@@ -333,9 +333,7 @@ class LockstepStepping:
 
     def publish(self):
         ns = self.sample_ns(self.k)
-        clock = ClockMessage()
-        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
-        self.clock_pub.publish(clock)
+        self.clock_pub.publish(cdr.encode_clock(ns))      # serialized, as every loop topic
         self.node.publish_sample(ns)
 
     def on_command(self, data):

@@ -15,18 +15,20 @@ from there, so a float64 starts at a multiple of 8)::
         float64 * 3    Vector3Stamped: vector.x, y, z
         float64 * 6    TwistStamped: twist.linear.x, y, z, angular.x, y, z
 
-std_msgs/Float64 is the encapsulation header and one float64.  rmw_fastrtps leaves the
+std_msgs/Float64 is the encapsulation header and one float64; rosgraph_msgs/Clock the header,
+int32 sec and uint32 nanosec.  rmw_fastrtps leaves the
 padding bytes uninitialised, so they are never checked when reading (written as zeros).
 """
 from functools import lru_cache
 import struct
 
 __all__ = ['StampedCodec', 'encode_stamped', 'decode_stamped', 'encode_float64',
-           'decode_float64']
+           'decode_float64', 'encode_clock']
 
 CDR_LE = b'\x00\x01'           # representation identifier; the 2 option bytes are ignored
 _NS = 1_000_000_000
 _FLOAT64 = struct.Struct('<2s2xd')
+_CLOCK = struct.Struct('<2s2xiI')
 _LENGTH = struct.Struct('<I')
 _KINDS = {3: 'Vector3Stamped', 6: 'TwistStamped'}
 
@@ -125,3 +127,11 @@ def decode_float64(data):
     if head != CDR_LE:
         raise ValueError(_encapsulation_error(head))
     return value
+
+
+def encode_clock(ns):
+    """A rosgraph_msgs/Clock at ``ns`` nanoseconds (>= 0)."""
+    try:
+        return _CLOCK.pack(CDR_LE, ns // _NS, ns % _NS)
+    except struct.error as error:
+        raise ValueError(f'cannot encode clock {ns!r}: {error}') from None
