@@ -353,9 +353,8 @@ def diagnostics_summary(run):
         worst = max(statuses, key=lambda s: order.get(s['level'], 3))
         summary[node] = {'worst': worst['level'], 'worst_message': worst['message'],
                          'last': statuses[-1]}
-        if node == 'plant' and 'late' in statuses[-1]:
-            shares = [(s['late'] + s['unanswered']) / s['samples'] for s in statuses
-                      if s.get('samples')]
+        if node == 'plant' and 'unanswered' in statuses[-1]:
+            shares = [s['unanswered'] / s['samples'] for s in statuses if s.get('samples')]
             summary[node]['worst_late_share'] = max(shares, default=0.0)
     return summary
 
@@ -371,16 +370,16 @@ def diagnostics_lines(summary, rate_hz):
                                               else '')
         for node, entry in sorted(summary.items()))]
     plant = summary.get('plant', {}).get('last', {})
-    if 'late_total' in plant and plant.get('samples_total'):
-        behind = plant['late_total'] + plant['unanswered_total']
-        lines.append(f'  at the plant: {plant["late_total"]} commands late, '
-                     f'{plant["unanswered_total"]} samples unanswered of '
-                     f'{plant["samples_total"]} ({behind / plant["samples_total"]:.2%}), '
+    if 'unanswered_total' in plant and plant.get('samples_total'):
+        share = plant['unanswered_total'] / plant['samples_total']
+        lines.append(f'  at the plant: {plant["unanswered_total"]} of {plant["samples_total"]} '
+                     f'samples not answered before the next ({share:.2%}; '
+                     f'{plant["late_total"]} of those answered late), '
                      f'{plant["timeouts_total"]} safe command(s)')
     share = summary.get('plant', {}).get('worst_late_share', 0.0)
     if share > LATE_LIMIT:
         lines.append(f'  the loop did not hold {rate_hz:g} Hz on this machine: up to '
-                     f'{share:.1%} of a second\'s samples late or unanswered, '
+                     f'{share:.1%} of a second\'s samples not answered before the next, '
                      f'{rate_hz * (1.0 - share):.0f} answered in time in that second '
                      '(--rate sets another; docs/benchmarks.md)')
     return lines
@@ -437,7 +436,7 @@ def summary_lines(metrics, timing, values):
                 else 'none (no command recorded)')]
     if 'latency_p50_ms' in timing:
         lines.append(f'  period {timing["period_mean_ms"]:.3f} ± {timing["period_std_ms"]:.3f} ms'
-                     f'   state->command latency at the recorder p50 '
+                     f'   as the recorder received them: state->command latency p50 '
                      f'{timing["latency_p50_ms"]:.3f} / p99 '
                      f'{timing["latency_p99_ms"]:.3f} / max {timing["latency_max_ms"]:.3f} ms'
                      f'   late {timing["late_commands"]}, missing {timing["missing_commands"]}')

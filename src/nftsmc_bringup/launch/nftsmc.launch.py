@@ -29,8 +29,7 @@ def generate_launch_description():
     params_file = PathJoinSubstitution([FindPackageShare('nftsmc_bringup'), 'config',
                                         PythonExpression(["'example", example, ".yaml'"])])
     record = LaunchConfiguration('record')
-    overrides = {'mode': mode,
-                 'use_sim_time': PythonExpression(["'", mode, "' == 'lockstep'"])}
+    overrides = {'mode': mode}    # the loop nodes time every sample by its stamp: no sim time
     subscribers = {'wait_for_subscribers': PythonExpression(["3 if '", record,
                                                              "' == 'true' else 2"])}
     composed = LaunchConfiguration('composed')

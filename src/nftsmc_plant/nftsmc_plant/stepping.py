@@ -38,9 +38,10 @@ class RealtimeStepping:
     tests' driven clock); a tick later than predicted integrates the difference, and a
     second command, a new run or a parameter change drops what was integrated ahead.
 
-    Counted for ``/diagnostics``: samples ``unanswered`` (no valid command before the next),
-    commands ``late`` (valid, but for a sample older than the newest sent), ``refused``
-    (too old, from the future, from before this run, of a foreign frame) and ``garbled``.
+    Counted for ``/diagnostics``: samples ``unanswered`` (no valid command before the next
+    was sent: late or lost), commands ``late`` (valid, but for a sample older than the
+    newest sent: those of the unanswered samples that came after all), ``refused`` (too
+    old, from the future, from before this run, of a foreign frame) and ``garbled``.
     """
 
     COUNTS = ('garbled', 'refused', 'late', 'unanswered', 'timeouts')
@@ -260,11 +261,11 @@ class RealtimeStepping:
         if self.safe:
             return ERROR, f'safe command {self.node.params.values["safe_command"]} applied: ' \
                 'no command'
-        behind = figures['late'] + figures['unanswered']
+        behind = figures['unanswered']        # late or lost: no command before the next
         if behind > LATE_LIMIT * max(figures['samples'], 1):
             share = behind / max(figures['samples'], 1)
             return WARN, (f'the rate does not hold: {share:.1%} of the last second\'s samples '
-                          f'late or unanswered at {self.node.rate_hz:g} Hz')
+                          f'not answered before the next at {self.node.rate_hz:g} Hz')
         return OK, f'{self.node.rate_hz:g} Hz held'
 
     def diagnostic_extra(self):

@@ -112,11 +112,12 @@ def write_node_params(values, path, header=''):
     document = {}
     for node in LOOP_NODES:
         section = {}
+        # no use_sim_time in lockstep either: the loop nodes time every sample by its stamp,
+        # and a /clock subscription in each would cost a callback a sample; /clock is for
+        # the other nodes that follow the run (rviz, a recorder)
         for spec in schema.specs_for(node):
             value = values[spec.name]
             section[spec.name] = list(value) if isinstance(value, tuple) else value
-        if values['mode'] == 'lockstep':
-            section['use_sim_time'] = True      # the plant's /clock is the time of the run
         document[node] = {'ros__parameters': section}
     with open(path, 'w') as stream:
         stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
