@@ -4,11 +4,13 @@
 
 Starts the main job's four processes as ``nftsmc run`` does (recorder, observer, controller,
 plant, the parameter file of Example 1) at ``--rate``, and once the run is under way samples
-each process with ``py-spy record --nonblocking`` (100 Hz, ``--seconds``) at once.  Prints, per
-process, its CPU share over those seconds and the ``--top`` functions by the share of its
-samples spent in them and below (inclusive) and in them alone (self), so the next person
-can see where a sample goes.  Idle waits (the executor's wait for work) are counted like
-any frame: a process that mostly waits shows it.  Figures for docs/benchmarks.md.
+each process with ``py-spy record --native`` (100 Hz, ``--seconds``) at once: Python frames
+and the native ones below them (rclpy's executor, Fast DDS), whose time is most of a loop
+node's.  py-spy runs at SCHED_FIFO above the loop nodes where permitted, so it samples them
+at any moment, not only when they let it run.  Prints, per process, its CPU share over
+those seconds and the ``--top`` functions by the share of its busy samples spent in them and
+below (inclusive) and in them alone (self), so the next person can see where a sample goes
+(a thread waiting for work is not sampled).  Figures for docs/benchmarks.md.
 """
 import collections
 import os
@@ -67,10 +69,11 @@ def _profile(args):
         cpu_before = loop.cpu_seconds()
         seconds = args.seconds
         spies = {name: subprocess.Popen(
-            [spy, 'record', '--nonblocking', '--format', 'raw', '--rate', str(SAMPLE_RATE),
+            [spy, 'record', '--native', '--format', 'raw', '--rate', str(SAMPLE_RATE),
              '--duration', str(seconds), '--pid', str(loop.process(name).pid),
              '--output', os.path.join(work, f'{name}.txt')],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for name in NODES}
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            preexec_fn=_above_the_loop) for name in NODES}
         errors = {name: spy_process.communicate(timeout=args.seconds + 60)[1]
                   for name, spy_process in spies.items()}
         cpu_after = loop.cpu_seconds()
@@ -87,6 +90,14 @@ def _profile(args):
     return 0
 
 
+def _above_the_loop():
+    """In py-spy's process: SCHED_FIFO above the loop nodes' 50, where permitted."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(60))
+    except PermissionError:
+        pass
+
+
 def read_collapsed(path):
     """[(frames root first, count)] of a py-spy ``--format raw`` (collapsed stacks) file."""
     stacks = []
@@ -100,26 +111,40 @@ def read_collapsed(path):
     return stacks
 
 
+IDLE = ('pthread_cond_timedwait', 'pthread_cond_wait', 'epoll_wait', 'poll', 'select',
+        'futex_wait', 'sem_timedwait', 'nanosleep', 'clock_nanosleep')
+
+
 def table(stacks, top):
-    """The ``top`` frames by inclusive share, with their self share, as text."""
-    total = sum(count for _, count in stacks) or 1
+    """The ``top`` frames by self share of the busy samples (those not waiting), with their
+    inclusive share, as text; native frames without a symbol count as their library."""
     inclusive, alone = collections.Counter(), collections.Counter()
+    idle = busy = 0
     for frames, count in stacks:
         names = [_short(frame) for frame in frames]
+        if any(name.split(' (')[0] in IDLE for name in names[-3:]):   # in a wait, or below
+            idle += count
+            continue
+        busy += count
         for name in set(names):
             inclusive[name] += count
         alone[names[-1]] += count
-    rows = [f'  {"incl":>6} {"self":>6}  frame']
-    for name, count in sorted(inclusive.items(), key=lambda item: (-item[1], item[0]))[:top]:
-        rows.append(f'  {count / total:6.1%} {alone[name] / total:6.1%}  {name}')
+    total = busy or 1
+    rows = [f'  busy {busy / max(busy + idle, 1):.0%} of the samples (the rest wait for work)',
+            f'  {"self":>6} {"incl":>6}  frame']
+    for name, count in sorted(alone.items(), key=lambda item: (-item[1], item[0]))[:top]:
+        rows.append(f'  {count / total:6.1%} {inclusive[name] / total:6.1%}  {name}')
     return '\n'.join(rows)
 
 
 def _short(frame):
-    """``function (file.py:line)`` -> ``function (file.py)``: one row per function."""
+    """``function (file.py:line)`` -> ``function (file.py)``: one row per function; a native
+    frame without a symbol (``0x7f.. (libx.so)``) -> ``[libx.so]``."""
     function, _, where = frame.partition(' (')
-    return f'{function} ({os.path.basename(where.split(":")[0].rstrip(")"))})' if where \
-        else function
+    place = os.path.basename(where.split(':')[0].rstrip(')')) if where else ''
+    if function.startswith('0x'):
+        return f'[{place}]'
+    return f'{function} ({place})' if place else function
 
 
 if __name__ == '__main__':
