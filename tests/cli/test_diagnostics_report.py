@@ -25,7 +25,7 @@ def test_the_worst_second_of_the_plant_and_its_run_totals_are_reported():
     assert lines[0] == ('  diagnostics: controller OK, plant OK (worst WARN: the rate does '
                         'not hold)')
     assert lines[1] == ('  at the plant: 44 of 3000 samples not answered before the next '
-                        '(1.47%; 31 of those answered late), 0 safe command(s)')
+                        '(1.47%; 31 commands came after it), 0 safe command(s)')
     assert lines[2].startswith('  the loop did not hold 1000 Hz on this machine: up to 4.2% ')
     assert '958 answered in time' in lines[2]
 

@@ -374,7 +374,7 @@ def diagnostics_lines(summary, rate_hz):
         share = plant['unanswered_total'] / plant['samples_total']
         lines.append(f'  at the plant: {plant["unanswered_total"]} of {plant["samples_total"]} '
                      f'samples not answered before the next ({share:.2%}; '
-                     f'{plant["late_total"]} of those answered late), '
+                     f'{plant["late_total"]} commands came after it), '
                      f'{plant["timeouts_total"]} safe command(s)')
     share = summary.get('plant', {}).get('worst_late_share', 0.0)
     if share > LATE_LIMIT:

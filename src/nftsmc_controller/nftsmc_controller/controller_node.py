@@ -33,7 +33,8 @@ FLAGS = {HELD: io.FLAG_HELD_ESTIMATE, WITHOUT: io.FLAG_NO_ESTIMATE}
 
 
 class ControllerNode(SampledNode):
-    COUNTS = ('dropped', 'late', 'mismatched', 'completed', 'held_estimate', 'no_estimate')
+    COUNTS = ('dropped', 'late', 'mismatched', 'completed', 'held_estimate', 'no_estimate',
+              'fallbacks')
     FAULTS = ('dropped', 'late', 'mismatched')
 
     def __init__(self, **node_options):
@@ -56,6 +57,8 @@ class ControllerNode(SampledNode):
         self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
         self.params.on_change(self._configure_pairing)
         self.fallback = None         # the pairing's fallback as last logged
+        self.fallback_seen = None    # ... and as last counted
+        self.fallback_logged = None  # stamp of the last line about it
 
     @property
     def mismatched(self):
@@ -150,7 +153,6 @@ class ControllerNode(SampledNode):
 
     def answer(self, source):
         """Run the law on the waiting state with the estimate ``source`` says; publish."""
-        previous = self.clock.last_ns
         ns, x, estimate = self.pairing.take(source)
         t, dt = self.clock.advance(ns)
         if source == COMPLETED:      # (the law stepped on the last sample: its f, b are known)
@@ -178,12 +180,22 @@ class ControllerNode(SampledNode):
             self.stats.count('held_estimate' if source == HELD else 'no_estimate')
         if self.params.pending:          # the first sample computed with a change
             self.params.applied(ns)
-        if self.pairing.fallback != self.fallback:
-            self._log_fallback(ns, previous)
+        if self.pairing.fallback != self.fallback or self.pairing.fallback != self.fallback_seen:
+            self._log_fallback(ns)
 
-    def _log_fallback(self, ns, previous):
-        """One line per change of the observer fallback (None, HELD, WITHOUT)."""
-        mode, log = self.pairing.fallback, self.get_logger()
+    def _log_fallback(self, ns):
+        """Count each change of the observer fallback (None, HELD, WITHOUT) on /diagnostics
+        (``fallbacks``) and log the mode it is in, at most once a second of stamps: an
+        observer that lags around estimate_timeout flaps in and out."""
+        mode = self.pairing.fallback
+        if mode != self.fallback_seen:
+            self.fallback_seen = mode
+            self.stats.count('fallbacks')
+        if mode == self.fallback or (self.fallback_logged is not None
+                                     and ns - self.fallback_logged < 1_000_000_000):
+            return                   # told already, or within the second: told within it
+        self.fallback_logged = ns
+        log = self.get_logger()
         newest = self.pairing.newest
         age = (ns - newest[0]) * 1e-9 / self.clock.period if newest else float('nan')
         if mode is None:

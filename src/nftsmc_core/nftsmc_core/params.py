@@ -250,7 +250,7 @@ SCHEMA = (
               '(like ros2_control\'s realtime priority); 0 leaves it', '', '', ALL_NODES,
               low=-20, high=19, read_only=True),
     ParamSpec('thread_priority', 50, 'realtime: SCHED_FIFO priority of the thread that runs '
-              'the node\'s callbacks (its DDS threads one below), where permitted, as '
+              'the node\'s callbacks (its DDS threads one above), where permitted, as '
               'ros2_control\'s controller_manager runs its loop (one line in the log where '
               'not); 0 leaves them at SCHED_OTHER, as lockstep does', '', '',
               ALL_NODES, low=0, high=99, read_only=True),

@@ -102,16 +102,16 @@ def limit_discovery():
 def raise_priority(node, niceness, thread_priority=0):
     """Set ``niceness`` (negative: more CPU under contention) on every thread of the process,
     and SCHED_FIFO (``thread_priority``; 0: none) on this one, which spins the executor, and
-    one priority below on the others.
+    one priority above on the others.
 
     Linux keeps a niceness and a scheduling class per thread, and the DDS threads exist by
     now (they were made with the participant), so each thread of /proc/self/task is set,
     not just this one.  ros2_control's controller_manager gives SCHED_FIFO to its update
     loop (realtime_tools); here the loop runs through DDS, whose receive threads hand the
-    executor each state and command, so they run at realtime priority too, one below the
-    executor's: left to the fair scheduler, they wait behind the other nodes' realtime
-    threads on a two-core machine, and the loop's messages with them
-    (docs/benchmarks.md).  Where not permitted the node logs it in one line and keeps what
+    executor each state and command, so they run at realtime priority too, and one above the
+    executors' (their work is short, as an interrupt handler's): left to the fair scheduler,
+    or below the executors, they wait behind the other nodes' realtime threads on a two-core
+    machine, and the loop's messages with them (docs/benchmarks.md).  Where not permitted the node logs it in one line and keeps what
     it has.
     """
     this = threading.get_native_id()
@@ -127,7 +127,7 @@ def raise_priority(node, niceness, thread_priority=0):
     if thread_priority:
         try:
             for tid in _threads():
-                priority = thread_priority if tid == this else max(1, thread_priority - 1)
+                priority = thread_priority if tid == this else min(99, thread_priority + 1)
                 try:
                     os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
                 except ProcessLookupError:
@@ -138,7 +138,7 @@ def raise_priority(node, niceness, thread_priority=0):
                                    'runs at normal priority')
         else:
             node.get_logger().info(f'executor thread at SCHED_FIFO priority {thread_priority}, '
-                                   'the DDS threads one below')
+                                   'the DDS threads one above')
 
 
 def _threads():
