@@ -42,7 +42,8 @@ if [ "$#" -gt 0 ]; then
   run_pytest "$@"
   exit $?
 fi
+# --durations: the slowest tests of each phase, so the suite's time budget can be watched
 status=0
-run_pytest -n 2 -m "not integration" || status=$?
-run_pytest -m integration || { code=$?; [ "$status" -ne 0 ] || status=$code; }
+run_pytest -n 2 -m "not integration" --durations=25 || status=$?
+run_pytest -m integration --durations=25 || { code=$?; [ "$status" -ne 0 ] || status=$code; }
 exit "$status"
