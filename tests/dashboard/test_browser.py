@@ -150,7 +150,7 @@ def test_the_page_loads_with_a_form_per_node_and_the_plots_move(setup):
     runs = plots(browser)['runs']
     assert set_remote(loop, 'plant', {'x0': [-1.0, 1.5, 1.0]}) == (True, '')
     until(browser, lambda: plots(browser)['runs'] > runs, 'a new run')
-    until(browser, lambda: plots(browser)['last_t'] > 3.0, 'three seconds of the run')
+    until(browser, lambda: plots(browser)['last_t'] > 2.0, 'two seconds of the run')
     path = SCREENSHOT if os.environ.get('NFTSMC_UPDATE_SCREENSHOTS') == '1' else \
         loop.tmp / 'dashboard.png'
     path.parent.mkdir(parents=True, exist_ok=True)

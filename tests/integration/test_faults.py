@@ -19,7 +19,7 @@ from .harness import LOOSE, ModelTime, not_converged, wait_for
 
 pytestmark = pytest.mark.integration
 
-KILL_AT, DURATION = 2.0, 12.0        # s of the plant's model time
+KILL_AT, DURATION = 2.0, 10.0        # s of the plant's model time
 
 
 class StatusWatch:

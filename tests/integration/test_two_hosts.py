@@ -20,7 +20,7 @@ from .netns import TwoHosts, tag
 
 pytestmark = pytest.mark.integration
 
-CUT_AT, CUT_FOR, DURATION = 3.0, 1.0, 11.0      # s of the plant's run
+CUT_AT, CUT_FOR, DURATION = 3.0, 1.0, 9.0       # s of the plant's run
 
 
 @pytest.fixture

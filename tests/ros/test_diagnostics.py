@@ -96,3 +96,19 @@ def test_a_silent_observer_is_a_warning_of_the_controller_with_its_fallback(make
     controller = reports(loop, 'controller')[-1]
     assert controller['level'] == 'WARN' and controller['fallback'] == 'none'
     assert controller['no_estimate'] > 0 and 'observer silent' in controller['message']
+
+
+def test_commands_held_back_count_each_sample_they_left_unanswered_and_each_late_one(
+        make_loop):
+    loop = make_loop()
+    loop.step(SECOND + 10)
+    before = reports(loop, 'plant')[-1]
+    loop.cut('plant', topics=(io.CONTROLLER_STATE,), hold=True)
+    loop.step(3)                      # three samples go out, their commands held back
+    loop.restore('plant', topics=(io.CONTROLLER_STATE,))
+    loop.step(SECOND)
+    after = reports(loop, 'plant')[-1]
+    # of the three, the first two were not answered before the next went out, and their
+    # commands came late; the third's came (at the restore) before the next sample
+    assert after['late_total'] - before['late_total'] == 2
+    assert after['unanswered_total'] - before['unanswered_total'] == 2

@@ -69,6 +69,7 @@ class RealtimeStepping:
                                          self.on_controller_state, node.qos, raw=True)
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
         self.last_sent_ns = None      # stamp of the newest state sent
+        self.answered_ns = None       # stamp of the newest state a valid command answered
         self.last_command_ns = None   # ROS time of the last valid command (the watchdog is
         #                               armed by the first one)
         self.unanswered = 0           # states published since the last valid command
@@ -86,6 +87,7 @@ class RealtimeStepping:
         first command again."""
         self.start_ns = None
         self.last_command_ns = None
+        self.answered_ns = None
         self.unanswered = 0
         self.safe = False
         self.next_tick_ns = None
@@ -157,7 +159,7 @@ class RealtimeStepping:
                          refused_commands=self.refused)
 
     def publish(self, ns):
-        if self.unanswered and self.last_command_ns is not None:
+        if self.last_command_ns is not None and self.answered_ns < self.last_sent_ns:
             self.node.stats.count('unanswered')    # the sample before got no command
         self.unanswered += 1
         self.last_sent_ns = ns
@@ -201,23 +203,24 @@ class RealtimeStepping:
             return
         if stamp < self.last_sent_ns:
             node.stats.count('late')        # a newer state went out before it came
-        self.apply_command(values[0])
+        if self.apply_command(values[0]):
+            self.answered_ns = max(self.answered_ns or stamp, stamp)
 
     def on_command(self, data):
         node = self.node
         if node.run_done.done() or node.loss.drop():
             return
         u = decoded(node, data, io.decode_command)
-        if u is not None:
-            self.apply_command(u)
+        if u is not None and self.apply_command(u):
+            self.answered_ns = self.last_sent_ns    # a bare command answers the newest
 
     def apply_command(self, u):
         """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the
-        watchdog and lifts the safe command."""
+        watchdog and lifts the safe command.  True if it was applied."""
         node = self.node
         if not math.isfinite(u):
             node.stats.count('refused')
-            return
+            return False
         if self.start_ns is not None:
             now, t = self.model_time()
             self.advance_to(t)                      # the old u acted until now
@@ -232,6 +235,7 @@ class RealtimeStepping:
         node.u = node.actuator(u)
         if self.start_ns is not None:
             self.integrate_ahead()
+        return True
 
     def watch_commands(self, now, t):
         """Apply the safe command once no valid command came for ``command_timeout``
