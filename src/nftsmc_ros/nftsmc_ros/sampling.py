@@ -204,6 +204,8 @@ class EstimatePairing:
         self.limit = float('inf')
         self.use_observer = True     # False: every state is answered at once, d̂ = 0
         self.completable = False     # the observer's parameters are known
+        self.estimates = {}          # stamp -> Estimate, only stamps >= the last answered
+        self.newest = None           # (stamp, Estimate or None) of the newest; None: unseen
         self.reset()
         self.dropped = self.mismatched = 0
 
@@ -212,15 +214,12 @@ class EstimatePairing:
         first stamp (estimates from it on stay); else ``keep``: the stamp of the new run's
         first state (its estimate, if it came first, stays)."""
         self.pending = None          # (stamp, x) of the newest state not yet answered
-        if not hasattr(self, 'estimates'):
-            self.estimates = {}
-        elif floor_ns is not None:
+        if floor_ns is not None:
             self.estimates = {s: e for s, e in self.estimates.items() if s >= floor_ns}
         else:
             self.estimates = {keep: self.estimates[keep]} if keep in self.estimates else {}
-        seen = getattr(self, 'newest', None) is not None
-        # the observer was seen: stay armed, with nothing of this run to hold
-        self.newest = (keep or floor_ns or 0, None) if seen else None
+        if self.newest is not None:  # the observer was seen: stay armed, with nothing of
+            self.newest = (keep or floor_ns or 0, None)   # this run to hold
         self.in_a_row = 0            # states overtaken in a row while waiting
         self.fallback = None         # None, HELD or WITHOUT
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
