@@ -2,9 +2,9 @@
 
 A fault that can happen on every message (a garbled input, a late state, an estimate the
 controller completed differently) is *counted*, never logged where it happens: rclpy's
-logger builds its caller record before ``throttle_duration_sec`` applies, so a throttled
-log on a per-message path costs as much as an unthrottled one, and a loop whose faults
-grow under load would fall further behind the more it falls behind.  Once a second a
+logger builds its caller record before its throttling applies, so a rate-limited log on a
+per-message path costs as much as any other, and a loop whose faults grow under load would
+fall further behind the more it falls behind.  Once a second a
 timer publishes one ``diagnostic_msgs/DiagnosticStatus`` per node on ``/diagnostics``
 (a ``DiagnosticArray``, as ros2_control's controller_manager reports its periodicity):
 its rate, the period mean/std/max of the samples it took, and the counts of the second;
