@@ -140,7 +140,9 @@ E = Estimate(0.1, 0.0, 0.1, 0.0, 1.0)
 
 def pairing(mode='realtime', timeout=10.0, hold=50.0, completable=True):
     clock = SampleClock(mode, 1000.0)
-    p = EstimatePairing(clock)
+    counted = []
+    p = EstimatePairing(clock, counted.append)
+    p.counted = counted               # what it handed to count(), in order
     p.estimate_timeout, p.estimate_hold, p.completable = timeout, hold, completable
     return p
 
@@ -190,7 +192,7 @@ def test_a_newer_state_replaces_the_waiting_one_and_the_replaced_one_is_counted(
     p.estimate(0, E)
     answer(p, p.state(0, 'x0'))
     assert p.state(1 * MS, 'x1') is None
-    assert p.state(2 * MS, 'x2') is None and p.dropped == 1
+    assert p.state(2 * MS, 'x2') is None and p.dropped == 1 and p.counted == ['dropped']
     assert p.state(1 * MS, 'x1') is None and p.pending[0] == 2 * MS   # overtaken already
     assert p.estimate(2 * MS, E) == RECEIVED
     assert answer(p, RECEIVED)[0] == 2 * MS
@@ -250,7 +252,7 @@ def test_an_estimate_completed_here_that_differs_from_the_observers_is_counted()
     assert p.mismatched == 0
     p.completed = (2 * MS, (E.d_hat_f + 1e-6, E.d_hat_f_dot))
     p.estimate(2 * MS, E)
-    assert p.mismatched == 1
+    assert p.mismatched == 1 and p.counted == ['mismatched']
 
 
 def test_without_the_observer_every_state_is_answered_at_once_with_none():

@@ -39,7 +39,7 @@ class ControllerNode(SampledNode):
 
     def __init__(self, **node_options):
         super().__init__('controller', Controller, **node_options)
-        self.pairing = EstimatePairing(self.clock)
+        self.pairing = EstimatePairing(self.clock, self.stats.count)
         self._configure_pairing(self.params.values)
         self.last_output = None      # (stamp, controller_state, u) for re-sent samples
         self.late = 0                # state samples skipped as too late (max_state_age)
@@ -100,10 +100,7 @@ class ControllerNode(SampledNode):
             self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
                                    'controller reset')
             self.start_new_run(keep=ns)
-        dropped = self.pairing.dropped
         source = self.pairing.state(ns, x)
-        if self.pairing.dropped != dropped:
-            self.stats.count('dropped')
         if source is not None:
             self.answer(source)
 
@@ -115,10 +112,7 @@ class ControllerNode(SampledNode):
         if estimate is None or frame_id != io.FRAME_ID:
             self.stats.count('refused')      # non-finite, beyond ±input_limit or foreign
             return
-        mismatched = self.pairing.mismatched
         source = self.pairing.estimate(ns, estimate)
-        if self.pairing.mismatched != mismatched:
-            self.stats.count('mismatched')
         if source is not None:
             self.answer(source)
 

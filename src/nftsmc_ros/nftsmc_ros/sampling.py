@@ -194,12 +194,14 @@ class EstimatePairing:
     inputs); the one replaced is counted ``dropped``.  Only estimates stamped at or after
     the last sample answered are kept.  Counts: ``dropped`` (in all), ``mismatched`` (an
     estimate completed here that was not the observer's own: its inputs differed: a lost or
-    late command, a state it did not answer, a change in flight).  Times are in stamps (ns)
-    and periods of ``clock``: no wall clock here.
+    late command, a state it did not answer, a change in flight), each also handed to
+    ``count(name)`` (the node's diagnostics).  Times are in stamps (ns) and periods of
+    ``clock``: no wall clock here.
     """
 
-    def __init__(self, clock):
+    def __init__(self, clock, count=lambda name: None):
         self.clock = clock
+        self.count = count
         self.estimate_timeout = self.estimate_hold = 0.0   # periods; set by the node
         self.limit = float('inf')
         self.use_observer = True     # False: every state is answered at once, d̂ = 0
@@ -230,6 +232,7 @@ class EstimatePairing:
             if ns < self.pending[0]:
                 return None          # overtaken by a newer one already
             self.dropped += 1
+            self.count('dropped')
             self.in_a_row += 1       # it waited for its estimate in vain
         self.pending = (ns, x)
         if len(self.estimates) > 1:
@@ -250,6 +253,7 @@ class EstimatePairing:
             if abs(a - estimate.d_hat_f) > 1e-9 * (1.0 + abs(estimate.d_hat_f)) or \
                     abs(b - estimate.d_hat_f_dot) > 1e-9 * (1.0 + abs(estimate.d_hat_f_dot)):
                 self.mismatched += 1
+                self.count('mismatched')
         last = self.clock.last_ns
         if last is not None and ns <= last:
             if ns < last:
