@@ -46,9 +46,9 @@ class SampledNode(Node):
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
-        self.stats = LoopStats(p['rate_hz'], ('garbled', 'refused', 'stale', *self.COUNTS))
-        self.diagnostics = Diagnostics(self, self.stats, self.assess,
-                                       ('garbled', 'refused', 'stale', *self.FAULTS),
+        inputs = ('garbled', 'refused', 'stale')     # what admit_state and receive count
+        self.stats = LoopStats(p['rate_hz'], (*inputs, *self.COUNTS))
+        self.diagnostics = Diagnostics(self, self.stats, self.assess, (*inputs, *self.FAULTS),
                                        self.diagnostic_extra)
         self.plant_run = None      # id of the plant run last announced on plant_status
         if not self.clock.lockstep:     # lockstep: a new run is sample 0 again
