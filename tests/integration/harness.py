@@ -114,7 +114,7 @@ class Loop:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain)
-        self.monitor = Monitor(mode, context=self.context)
+        self.monitor = Monitor(mode, context=self.context, clock=mode == 'lockstep')
         self.spinner = Spinner(self.monitor)
 
     @property

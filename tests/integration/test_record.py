@@ -103,7 +103,8 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
         assert len({stamp for stamp, _, _ in monitor[topic]}) == samples, topic
         assert counts['/' + topic] == loop.monitor.count(topic), topic
     assert '/command' not in counts      # its u is the controller_state's, stamped
-    assert counts['/clock'] == counts['/state']             # one /clock per state sent
+    # one /clock per state sent, from the first: the run started once /clock had its readers
+    assert counts['/clock'] == len(loop.monitor.clock) == counts['/state']
     # one per loop node at start; the controller's when it accepted the change and with the
     # first sample it computed with it
     assert counts['/config'] == 5

@@ -41,19 +41,23 @@ def spin_until(executor, condition, what):
 class Listener:
     """A node of the test that keeps every stamped loop message, /clock and plant_status."""
 
-    def __init__(self, context, executor):
+    def __init__(self, context, executor, clock=True):
         self.node = rclpy.create_node('plant_test_listener', context=context)
         self.records = {topic: [] for topic in io.FIELDS}
         self.clock, self.statuses = [], []
         for topic, (kind, _) in io.FIELDS.items():
             self.node.create_subscription(kind, topic, self._keeper(self.records[topic]),
                                           EVERY, raw=True)
-        self.node.create_subscription(
-            ClockMessage, '/clock', lambda msg: self.clock.append(
-                msg.clock.sec * 1_000_000_000 + msg.clock.nanosec), EVERY)
+        if clock:
+            self.listen_to_clock()
         self.node.create_subscription(io.String, io.PLANT_STATUS, lambda msg: self.statuses.append(
             io.read_status(msg.data)), io.CONFIG_READER_QOS)
         executor.add_node(self.node)
+
+    def listen_to_clock(self):
+        self.node.create_subscription(
+            ClockMessage, '/clock', lambda msg: self.clock.append(
+                msg.clock.sec * 1_000_000_000 + msg.clock.nanosec), EVERY)
 
     @staticmethod
     def _keeper(rows):

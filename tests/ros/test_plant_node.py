@@ -100,7 +100,8 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
     # and until the last the plant sends nothing and names what it lacks
     values = lockstep_values(wait_for_subscribers=3)
     executor = SingleThreadedExecutor(context=context)
-    listener = Listener(context, executor)          # state, estimate, controller_state, ...
+    # state, estimate, controller_state, ...; /clock last
+    listener = Listener(context, executor, clock=False)
     plant = PlantNode(context=context, parameter_overrides=overrides('plant', values))
     executor.add_node(plant)
     node, qos = listener.node, io.loop_qos('lockstep', True)
@@ -118,6 +119,8 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
             io.TwistStamped, io.ESTIMATE, lambda _: None, reader)),
         ('controller_state: 2 of 3 readers', lambda: node.create_subscription(
             io.TwistStamped, io.CONTROLLER_STATE, lambda _: None, reader)),
+        # the recorder's sim time: matched late, it would miss the run's first samples
+        ('/clock: 0 of 1 readers', listener.listen_to_clock),
     ]
     for lacking, add in links:
         spin_until(executor, lambda: any(lacking in m for m in plant.missing_links()),
@@ -126,6 +129,8 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
         add()
     spin_until(executor, lambda: listener.records[io.STATE], 'sample 0 once the loop closed')
     assert plant.started and plant.missing_links() == []
+    spin_until(executor, lambda: listener.clock, 'the /clock of sample 0')
+    assert listener.clock[0] == 0
     plant.destroy_node()
     executor.shutdown()
 

@@ -122,7 +122,8 @@ class PlantNode(Node):
         loop must be closed as well: the observer's estimate read by the controller, the
         controller's command by the plant (its own reader matched) and the observer; and
         each reader beyond those two (a recorder, a monitor) must read every loop topic,
-        so it gets the run's first sample of each.
+        ``/clock`` too in lockstep, so it gets the run's first sample of each (a reader
+        matched late gets at most the publisher's depth of history).
         """
         wanted = self.params.values['wait_for_subscribers']
         missing = []
@@ -146,6 +147,9 @@ class PlantNode(Node):
              'the plant, the observer')
         if command == io.COMMAND:     # bare: the other readers take controller_state
             need(io.CONTROLLER_STATE, self.count_subscribers(io.CONTROLLER_STATE), extra,
+                 'beyond observer and controller')
+        if self.stepping.clock_pub is not None:         # lockstep
+            need('/clock', self.stepping.clock_pub.get_subscription_count(), extra,
                  'beyond observer and controller')
         return missing
 

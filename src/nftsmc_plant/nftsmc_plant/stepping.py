@@ -46,6 +46,7 @@ class RealtimeStepping:
 
     COUNTS = ('garbled', 'refused', 'late', 'unanswered', 'timeouts')
     FAULTS = ('garbled', 'refused')
+    clock_pub = None     # sim time is lockstep's
 
     def __init__(self, node):
         self.node = node

@@ -2,6 +2,7 @@
 import time
 
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from nftsmc_analysis.alignment import decode_records
 from nftsmc_ros import interface as io
@@ -13,10 +14,13 @@ class Monitor(Node):
     """Keeps every serialized message of the loop's stamped topics with its arrival time.
 
     Raw subscriptions: a callback only appends bytes, so watching costs the loop
-    little CPU; :meth:`records` decodes after the run.
+    little CPU; :meth:`records` decodes after the run.  With ``clock`` it keeps the
+    ``/clock`` messages too (``self.clock``): a lockstep plant counts it as a reader of
+    the loop that must read ``/clock`` (PlantNode.missing_links).
     """
 
-    def __init__(self, mode, context=None, topics=tuple(io.FIELDS), reliability='reliable'):
+    def __init__(self, mode, context=None, topics=tuple(io.FIELDS), reliability='reliable',
+                 clock=False):
         super().__init__('nftsmc_monitor', context=context)
         # a reader that falls behind a burst must not drop samples: its own depth, in
         # lockstep too (the loop's readers keep 100 there, 0.1 s of a busy test process or
@@ -29,6 +33,9 @@ class Monitor(Node):
             self.create_subscription(kind, topic,
                                      lambda data, store=store: store.append((time.time_ns(), data)),
                                      qos, raw=True)
+        self.clock = []
+        if clock:
+            self.create_subscription(Clock, '/clock', self.clock.append, qos, raw=True)
 
     def count(self, topic):
         return len(self.raw[topic])
