@@ -162,16 +162,13 @@ def test_each_loop_nodes_diagnostics_show_as_a_badge_with_its_level(setup):
     loop, _, browser = setup
 
     def badges():
-        found = {}
-        for node in ('plant', 'observer', 'controller'):
-            try:
-                badge = browser.find_element(By.ID, f'health-{node}')
-            except Exception:            # not reported yet
-                return None
-            found[node] = (badge.get_attribute('data-level'), badge.text)
-        return found
-    until(browser, badges, "every loop node's /diagnostics")
-    for node, (level, text) in badges().items():
+        # one script: the page sets a badge's level and text in one task, so they are
+        # read together (two WebDriver reads can straddle the next report)
+        found = browser.execute_script(
+            "return Object.fromEntries([...document.querySelectorAll('#health .badge')]"
+            ".map(b => [b.id.replace('health-', ''), [b.dataset.level, b.textContent]]))")
+        return found if {'plant', 'observer', 'controller'} <= set(found) else None
+    for node, (level, text) in until(browser, badges, "every loop node's /diagnostics").items():
         # what the node itself reported: a level of the three, under its name
         assert level in ('OK', 'WARN', 'ERROR') and text == f'{node}: {level}', (node, text)
 
