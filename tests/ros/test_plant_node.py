@@ -139,9 +139,11 @@ def test_the_interval_after_a_command_is_integrated_when_it_comes_not_at_the_tic
     loop = make_loop()
     loop.step(50)
     plant = loop.nodes['plant']
-    at_tick = []
-    integrate = plant.integrate
-    plant.integrate = lambda *args: (at_tick.append(args), integrate(*args))
+    # the spans integrated to reach a tick (AheadMotion.advance), not those ahead
+    motion, at_tick, advancing = plant.stepping.motion, [], []
+    steps, advance = motion.steps, motion.advance
+    motion.steps = lambda span: (advancing and at_tick.append(span), steps(span))[1]
+    motion.advance = lambda *args: (advancing.append(1), advance(*args), advancing.clear())[1]
     loop.step(100)
     # each command came with its state (the driven clock), so every tick published the
     # state integrated ahead: none integrated at the tick

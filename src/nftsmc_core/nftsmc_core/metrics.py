@@ -23,8 +23,12 @@ def settle_time(t, norm, threshold=SETTLE_THRESHOLD):
     return np.where(outside[-1], np.nan, times)
 
 
+# np.trapezoid from NumPy 2.0 on; np.trapz before (Ubuntu Noble's python3-numpy is 1.26)
+_trapezoid = getattr(np, 'trapezoid', None) or np.trapz
+
+
 def _integral(t, y):
-    return float(np.trapezoid(y, t))
+    return float(_trapezoid(y, t))
 
 
 def compute_metrics(trace, transient=1.0):

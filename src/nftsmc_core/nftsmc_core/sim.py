@@ -19,6 +19,7 @@ from .controller import Controller
 from .functions import FLOATS, floats, floats_first
 from .observer import TSMObserver
 from .params import controller_params, observer_params, validate
+from .watchdog import CommandWatchdog
 
 __all__ = ['SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate', 'closed_loop_step']
 
@@ -111,9 +112,11 @@ class ControllerOutage:
     where a fresh one takes over, its clock starting at 0, as a restarted controller node.
 
     Meanwhile the plant holds the last u and, once ``command_timeout`` samples went out
-    unanswered, applies ``safe_command``; the observer integrates the u the plant applies
-    (the plant node announces the safe one on ``plant_status``).  Sample ``start`` is the
-    first without a command; the safe command acts from sample start + command_timeout.
+    unanswered, applies ``safe_command`` (:class:`~nftsmc_core.watchdog.CommandWatchdog`,
+    the plant node's); the observer integrates the u the plant applies (the plant node
+    announces the safe one on ``plant_status``).  Sample ``start`` is the first without a
+    command; the safe command acts from sample start + command_timeout, if a command came
+    before ``start`` (the watchdog is armed by the first).
     """
     start: int
     end: int = None
@@ -178,24 +181,20 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     schedule = dict(schedule or {})
     applied = controller.u          # what the plant holds
     t_origin = 0.0                  # the controller's t = 0
-    safe = False                    # the plant's watchdog has fired in this outage
+    watchdog = CommandWatchdog(params['command_timeout'])     # the plant node's
     for k in range(n + 1):
         if k in schedule:
             params = validate({**params, **schedule[k]})
             observer.params = observer_params(params)
             controller.params = controller_params(params)
+            watchdog.timeout = params['command_timeout']
         t = k * period
-        outage = next((o for o in outages if o.covers(k)), None)
-        if outage is not None:
-            # the plant node's watchdog: it counts the samples it sent unanswered
-            timeout = params['command_timeout']
-            if timeout and not safe and k - outage.start >= timeout:
-                safe = True
-                if params['safe_command'] == 'zero':
-                    applied = 0.0 * applied
+        if watchdog.send() and params['safe_command'] == 'zero':
+            applied = 0.0 * applied
+        if any(o.covers(k) for o in outages):
             sample = _unanswered_step(plant, observer, t, x, period, applied)
         else:
-            safe = False
+            watchdog.command()
             if any(o.end == k for o in outages):
                 # a fresh controller, on its own clock
                 controller = Controller(plant, controller_params(params))

@@ -9,11 +9,14 @@ import math
 
 from rosgraph_msgs.msg import Clock as ClockMessage
 
-from nftsmc_core.sim import rk4_zoh
+from nftsmc_core.watchdog import CommandWatchdog
 from nftsmc_ros import cdr, interface as io
 from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampling import decoded
 from nftsmc_ros.timing import PlantTiming
+
+from .commands import LATE, REFUSED, CommandAcceptance
+from .motion import AheadMotion
 
 __all__ = ['RealtimeStepping', 'LockstepStepping', 'RESEND_AFTER']
 
@@ -24,24 +27,16 @@ class RealtimeStepping:
     """Each period of the ROS clock: integrate up to now with the held u, publish the sample.
 
     A command is applied the moment it arrives and held (ZOH).  By default
-    (``command_source: stamped``) it is the u of the controller's ``controller_state``,
-    stamped with the plant's own time of the state it answers, so one for a state more
-    than ``command_max_age`` periods old, from the future or of a foreign frame is
-    refused; ``command_source: bare`` takes ``command``, whose age cannot be known.
-    Watchdog: after ``command_timeout`` samples without a valid command the plant applies
-    ``safe_command`` (zero or hold) until commands return.
+    (``command_source: stamped``) it is the u of the controller's ``controller_state``;
+    ``command_source: bare`` takes ``command``.  Which commands are applied, and which are
+    counted late, refused or unanswered, is :class:`~nftsmc_plant.commands.CommandAcceptance`;
+    the safe command after ``command_timeout`` samples without a valid one,
+    :class:`~nftsmc_core.watchdog.CommandWatchdog` (the offline replay's too); the model
+    between ticks, with the interval after a command integrated ahead,
+    :class:`~nftsmc_plant.motion.AheadMotion`.  This class wires them to the topics.
 
-    Once a command is applied, the rest of the interval to the next tick (its time
-    predicted: this tick's plus one period) is integrated at once with the new u, so the
-    tick publishes without integrating first: the state goes out a step's RK4 sooner.  The
-    same spans and substeps as integrating at the tick: the same numbers (bit for bit on the
-    tests' driven clock); a tick later than predicted integrates the difference, and a
-    second command, a new run or a parameter change drops what was integrated ahead.
-
-    Counted for ``/diagnostics``: samples ``unanswered`` (no valid command before the next
-    was sent: late or lost), commands ``late`` (valid, but for a sample older than the
-    newest sent: those of the unanswered samples that came after all), ``refused`` (too
-    old, from the future, from before this run, of a foreign frame) and ``garbled``.
+    Counted for ``/diagnostics``: samples ``unanswered``, commands ``late``, ``refused``
+    and ``garbled``, ``timeouts`` of the watchdog.
     """
 
     COUNTS = ('garbled', 'refused', 'late', 'unanswered', 'timeouts')
@@ -52,79 +47,45 @@ class RealtimeStepping:
         self.node = node
         p = node.params.values
         self.start_ns = None          # the ROS time of t = 0
-        if p['command_source'] == 'stamped':
-            self.command_topic = io.CONTROLLER_STATE
-            self.command_subscription = node.create_subscription(
-                io.TwistStamped, io.CONTROLLER_STATE, self.on_stamped_command, node.qos,
-                raw=True)
-        else:
-            self.command_topic = io.COMMAND
-            self.command_subscription = node.create_subscription(
-                io.Float64, io.COMMAND, self.on_command, node.qos, raw=True)
+        self.commands = CommandAcceptance(node.rate_hz, io.FRAME_ID)
+        self.watchdog = CommandWatchdog(p['command_timeout'])
+        self.motion = AheadMotion(node.model, node.rate_hz, p['substeps'])
+        stamped = p['command_source'] == 'stamped'
+        self.command_topic = io.CONTROLLER_STATE if stamped else io.COMMAND
+        self.command_subscription = node.create_subscription(
+            io.TwistStamped if stamped else io.Float64, self.command_topic,
+            self.on_stamped_command if stamped else self.on_command, node.qos, raw=True)
         node.create_timer(node.period, self.on_tick)
         self.timing = None
         if p['timing_stats']:
             self.timing = PlantTiming(node.rate_hz)
-            if p['command_source'] == 'bare':
+            if not stamped:
                 node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
                                          self.on_controller_state, node.qos, raw=True)
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
-        self.last_sent_ns = None      # stamp of the newest state sent
-        self.answered_ns = None       # stamp of the newest state a valid command answered
-        self.last_command_ns = None   # ROS time of the last valid command (the watchdog is
-        #                               armed by the first one)
-        self.unanswered = 0           # states published since the last valid command
-        self.safe = False
-        self.timeouts = 0
+        self.last_command_ns = None   # ROS time of the last valid command
         self.period_ns = round(1e9 / node.rate_hz)
         self.next_tick_ns = None      # predicted ROS time of the next tick
-        self.ahead = None             # (model time, x) at the next tick, with the u held now
-        node.params.on_change(lambda values: self.drop_ahead())
+        node.params.on_change(self._on_change)
+
+    def _on_change(self, values):
+        self.watchdog.timeout, self.motion.substeps = (values['command_timeout'],
+                                                       values['substeps'])
+        self.motion.drop()
 
     def restart(self):
         """A new run (the node reset x, t and u): its first tick is t = 0 and announces it
         (plant_status ``run starts``, a new id and first stamp); a command for a state of
         the old run is refused as from before this run, and the watchdog waits for the
         first command again."""
-        self.start_ns = None
-        self.last_command_ns = None
-        self.answered_ns = None
-        self.unanswered = 0
-        self.safe = False
-        self.next_tick_ns = None
-        self.drop_ahead()
-
-    def drop_ahead(self):
-        self.ahead = None
-
-    def substeps(self, span):
-        """RK4 substeps of a span of model time: ``substeps`` a period, scaled.  A nominal
-        span is one period up to the rounding of t = ns / 1e9: the allowance keeps its
-        ceiling at ``substeps``, not one more."""
-        node = self.node
-        return max(1, math.ceil(node.params.values['substeps'] * span * node.rate_hz - 1e-6))
+        self.start_ns = self.last_command_ns = self.next_tick_ns = None
+        self.commands.reset()
+        self.watchdog.reset()
+        self.motion.drop()
 
     def advance_to(self, t):
-        """Integrate with the held u up to model time t (substeps scaled to the span), from
-        the state integrated ahead to a time up to t, if there is one."""
         node = self.node
-        ahead, self.ahead = self.ahead, None
-        if ahead is not None and node.t < ahead[0] <= t:
-            node.t, node.x = ahead
-        span = t - node.t
-        if span > 0.0:
-            node.integrate(span, self.substeps(span), t)
-
-    def integrate_ahead(self):
-        """The state at the predicted next tick, with the u held now (not applied yet)."""
-        node = self.node
-        if self.next_tick_ns is None:
-            return
-        t_next = (self.next_tick_ns - self.start_ns) / 1e9
-        span = t_next - node.t
-        if span > 0.0:
-            self.ahead = (t_next, rk4_zoh(node.model, node.t, node.x, node.u, span,
-                                          self.substeps(span)))
+        node.t, node.x = self.motion.advance(node.t, node.x, node.u, t)
 
     def model_time(self):
         now = self.node.get_clock().now().nanoseconds
@@ -141,14 +102,23 @@ class RealtimeStepping:
         now, t = self.model_time()
         self.advance_to(t)
         self.next_tick_ns = now + self.period_ns
-        safe = self.watch_commands(now, t)
-        self.publish(now)
+        safe = self.watchdog.send()
+        if safe:
+            self.apply_safe_command(now, t)
+        if self.commands.sent(now):
+            node.stats.count('unanswered')        # the sample before got no command
+        node.publish_sample(now)
+        if self.timing is not None:
+            self.timing.published(now)
         if node.params.pending:          # a change acts from this sample on
             node.params.applied(now)
-        if safe is not None:
+        if safe:
             # after the sample: the interval up to it ran on the old u, which the observer
             # integrates on this sample, and on the safe u from the next
-            node.publish_status('safe', **safe)
+            node.publish_status('safe', reason='no command', t=t,
+                                silent_ms=(now - self.last_command_ns) / 1e6,
+                                safe_command=node.params.values['safe_command'], u=node.u,
+                                timeouts=self.watchdog.timeouts)
         duration = node.params.values['duration']
         if duration and t >= duration:
             node.get_logger().info(f'realtime run of {duration:g} s done')
@@ -159,15 +129,6 @@ class RealtimeStepping:
             node.end_run(t=t, timing=summary, dropped_commands=node.loss.dropped,
                          refused_commands=self.refused)
 
-    def publish(self, ns):
-        if self.last_command_ns is not None and self.answered_ns < self.last_sent_ns:
-            self.node.stats.count('unanswered')    # the sample before got no command
-        self.unanswered += 1
-        self.last_sent_ns = ns
-        self.node.publish_sample(ns)
-        if self.timing is not None:
-            self.timing.published(ns)
-
     def on_controller_state(self, data):
         message = decoded(self.node, data)
         if message is not None:
@@ -175,12 +136,7 @@ class RealtimeStepping:
 
     def on_stamped_command(self, data):
         """u of the controller's controller_state, if it answers one of this plant's recent
-        states.
-
-        The stamp is the plant's own time of the state the command answers, so its age
-        needs no common clock: a command for a state more than ``command_max_age`` periods
-        old (re-sent after an outage), from the future or of a foreign frame is refused.
-        """
+        states (CommandAcceptance.judge)."""
         node = self.node
         if node.run_done.done() or node.loss.drop():
             return
@@ -188,24 +144,20 @@ class RealtimeStepping:
         try:
             stamp, frame_id, values = io.decode(data)
         except ValueError:
-            node.stats.count('garbled')
-            self.refused += 1
-            return
-        if self.timing is not None:
+            stamp, verdict = None, 'garbled'
+        else:
+            verdict = self.commands.judge(stamp, frame_id, len(values), now,
+                                          node.params.values['command_max_age'])
+        if self.timing is not None and stamp is not None:
             self.timing.answered_at(stamp, now)
-        limit = node.params.values['command_max_age']
-        if len(values) != 6 or frame_id != io.FRAME_ID or self.start_ns is None \
-                or stamp < self.start_ns or stamp > now \
-                or (limit and (now - stamp) * node.rate_hz > limit * 1e9):
-            # not a controller_state, foreign, from before this run, from the future or
-            # more than command_max_age periods old (re-sent after an outage)
-            node.stats.count('refused')
+        if verdict in ('garbled', REFUSED):
+            node.stats.count(verdict)
             self.refused += 1
             return
-        if stamp < self.last_sent_ns:
+        if verdict == LATE:
             node.stats.count('late')        # a newer state went out before it came
         if self.apply_command(values[0]):
-            self.answered_ns = max(self.answered_ns or stamp, stamp)
+            self.commands.answered(stamp)
 
     def on_command(self, data):
         node = self.node
@@ -213,7 +165,7 @@ class RealtimeStepping:
             return
         u = decoded(node, data, io.decode_command)
         if u is not None and self.apply_command(u):
-            self.answered_ns = self.last_sent_ns    # a bare command answers the newest
+            self.commands.answered()                # a bare command answers the newest
 
     def apply_command(self, u):
         """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the
@@ -226,44 +178,29 @@ class RealtimeStepping:
             now, t = self.model_time()
             self.advance_to(t)                      # the old u acted until now
             self.last_command_ns = now
-            self.unanswered = 0
-            if self.safe:
-                self.safe = False
+            if self.watchdog.command():
                 node.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
                                        'lifted')
                 node.publish_status('running', reason='commands back', t=t,
-                                    timeouts=self.timeouts)
+                                    timeouts=self.watchdog.timeouts)
         node.u = node.actuator(u)
-        if self.start_ns is not None:
-            self.integrate_ahead()
+        if self.next_tick_ns is not None:
+            self.motion.integrate_ahead(node.t, node.x, node.u,
+                                        (self.next_tick_ns - self.start_ns) / 1e9)
         return True
 
-    def watch_commands(self, now, t):
-        """Apply the safe command once no valid command came for ``command_timeout``
-        samples; returns the fields of the ``safe`` status to publish then, else None."""
-        node = self.node
-        p = node.params.values
-        if self.last_command_ns is None:
-            return None                              # armed by the first command
-        # counted in samples the plant sent, not in wall time: a stall of the plant's own
-        # process is not the controller's silence
-        silent = (now - self.last_command_ns) / 1e9
-        if self.safe or not p['command_timeout'] or self.unanswered < p['command_timeout']:
-            return None
-        self.safe = True
-        self.timeouts += 1
+    def apply_safe_command(self, now, t):
+        node, p = self.node, self.node.params.values
         node.stats.count('timeouts')
         if p['safe_command'] == 'zero':
             node.u = 0.0
         node.get_logger().warning(
-            f'no command for {silent * 1e3:.1f} ms (command_timeout = '
-            f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe command '
-            f'{p["safe_command"]} (u = {node.u:g})')
-        return dict(reason='no command', silent_ms=silent * 1e3, t=t,
-                    safe_command=p['safe_command'], u=node.u, timeouts=self.timeouts)
+            f'no command for {(now - self.last_command_ns) / 1e6:.1f} ms (command_timeout = '
+            f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
+            f'command {p["safe_command"]} (u = {node.u:g})')
 
     def assess(self, figures):
-        if self.safe:
+        if self.watchdog.safe:
             return ERROR, f'safe command {self.node.params.values["safe_command"]} applied: ' \
                 'no command'
         behind = figures['unanswered']        # late or lost: no command before the next
@@ -274,7 +211,7 @@ class RealtimeStepping:
         return OK, f'{self.node.rate_hz:g} Hz held'
 
     def diagnostic_extra(self):
-        return {'safe': self.safe, 'u': self.node.u}
+        return {'safe': self.watchdog.safe, 'u': self.node.u}
 
 
 class LockstepStepping:

@@ -32,6 +32,8 @@ arrivals (a plant restarted on a host whose clock differs) becomes the new short
 
 import math
 
+from nftsmc_core.params import defaults
+
 from . import interface as io
 
 __all__ = ['SampleClock', 'EstimatePairing', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART',
@@ -73,8 +75,27 @@ def admit_state(node, clock, data):
     return ns, x, kind
 
 
+_DEFAULTS = defaults()
+
+
 class SampleClock:
-    def __init__(self, mode, rate_hz, max_interval=3.0, restart_after=0.5, max_age=0.0):
+    """Model time, interval and kind of each state sample of one node, from its stamp.
+
+    Parameters
+    ----------
+    mode : {'realtime', 'lockstep'}
+        The plant's mode.
+    rate_hz : float
+        The plant's sample rate.
+    max_interval, restart_after : float
+        The node's parameters of these names; the schema's defaults if not given.
+    max_age : float
+        The controller's ``max_state_age`` (periods); 0, the default: no sample is late.
+    Each may be changed live.
+    """
+
+    def __init__(self, mode, rate_hz, max_interval=_DEFAULTS['max_interval'],
+                 restart_after=_DEFAULTS['restart_after'], max_age=0.0):
         self.lockstep = mode == 'lockstep'
         self.rate_hz = rate_hz
         self.period = 1.0 / rate_hz

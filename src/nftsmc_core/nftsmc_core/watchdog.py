@@ -1,0 +1,64 @@
+"""The plant's command watchdog, counted in the samples it sends (docs/reliability.md).
+
+One class for the plant node and for :func:`nftsmc_core.sim.simulate`'s outage replay, so
+the offline run cannot drift from the node.  Free of ROS and of clocks: the caller says
+when a sample goes out and when a valid command came.
+"""
+
+__all__ = ['CommandWatchdog']
+
+
+class CommandWatchdog:
+    """Safe command once ``timeout`` samples went out without a valid command.
+
+    Counted in samples the plant sent, not in wall time: a stall of the plant's own
+    process is not the controller's silence.  Armed by the first valid command of a run
+    (before it, the loop is starting); ``timeout`` 0 turns it off.  In samples: with the
+    last valid command answering sample ``j - 1``, samples ``j .. j + timeout - 1`` go out
+    on the held u and the safe command acts from sample ``j + timeout``.
+
+    Parameters
+    ----------
+    timeout : int
+        Samples sent without a valid command before the safe command (0: never).  The
+        caller may change it at any time (a live parameter).
+
+    Attributes
+    ----------
+    armed : bool
+        A valid command came in this run.
+    unanswered : int
+        Samples sent since the last valid command.
+    safe : bool
+        The safe command is applied.
+    timeouts : int
+        Times the safe command was applied, over the plant's life.
+    """
+
+    def __init__(self, timeout):
+        self.timeout = timeout
+        self.timeouts = 0
+        self.reset()
+
+    def reset(self):
+        """A new run: disarmed until its first valid command."""
+        self.armed = False
+        self.unanswered = 0
+        self.safe = False
+
+    def send(self):
+        """A sample goes out now.  Returns True if the safe command applies from it on
+        (the interval up to it ran on the u held before)."""
+        fire = (self.armed and not self.safe and bool(self.timeout)
+                and self.unanswered >= self.timeout)
+        if fire:
+            self.safe = True
+            self.timeouts += 1
+        self.unanswered += 1
+        return fire
+
+    def command(self):
+        """A valid command came.  Returns True if it lifts the safe command."""
+        lifted = self.safe
+        self.armed, self.unanswered, self.safe = True, 0, False
+        return lifted
