@@ -26,17 +26,11 @@ RESEND_AFTER = 0.5   # s of steady time without the awaited command before re-se
 class RealtimeStepping:
     """Each period of the ROS clock: integrate up to now with the held u, publish the sample.
 
-    A command is applied the moment it arrives and held (ZOH).  By default
-    (``command_source: stamped``) it is the u of the controller's ``controller_state``;
-    ``command_source: bare`` takes ``command``.  Which commands are applied, and which are
-    counted late, refused or unanswered, is :class:`~nftsmc_plant.commands.CommandAcceptance`;
-    the safe command after ``command_timeout`` samples without a valid one,
-    :class:`~nftsmc_core.watchdog.CommandWatchdog` (the offline replay's too); the model
-    between ticks, with the interval after a command integrated ahead,
-    :class:`~nftsmc_plant.motion.AheadMotion`.  This class wires them to the topics.
-
-    Counted for ``/diagnostics``: samples ``unanswered``, commands ``late``, ``refused``
-    and ``garbled``, ``timeouts`` of the watchdog.
+    The model between ticks, with the interval after a command integrated ahead, is
+    :class:`~nftsmc_plant.motion.AheadMotion`; the commands, their acceptance and the
+    watchdog, :class:`RealtimeCommands`.  Counted for ``/diagnostics``: samples
+    ``unanswered``, commands ``late``, ``refused`` and ``garbled``, ``timeouts`` of the
+    watchdog.
     """
 
     COUNTS = ('garbled', 'refused', 'late', 'unanswered', 'timeouts')
@@ -47,45 +41,32 @@ class RealtimeStepping:
         self.node = node
         p = node.params.values
         self.start_ns = None          # the ROS time of t = 0
-        self.commands = CommandAcceptance(node.rate_hz, io.FRAME_ID)
-        self.watchdog = CommandWatchdog(p['command_timeout'])
-        self.motion = AheadMotion(node.model, node.rate_hz, p['substeps'])
-        stamped = p['command_source'] == 'stamped'
-        self.command_topic = io.CONTROLLER_STATE if stamped else io.COMMAND
-        self.command_subscription = node.create_subscription(
-            io.TwistStamped if stamped else io.Float64, self.command_topic,
-            self.on_stamped_command if stamped else self.on_command, node.qos, raw=True)
-        node.create_timer(node.period, self.on_tick)
-        self.timing = None
-        if p['timing_stats']:
-            self.timing = PlantTiming(node.rate_hz)
-            if not stamped:
-                node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
-                                         self.on_controller_state, node.qos, raw=True)
-        self.refused = 0              # stamped commands refused: too old, foreign or garbage
-        self.last_command_ns = None   # ROS time of the last valid command
         self.period_ns = round(1e9 / node.rate_hz)
         self.next_tick_ns = None      # predicted ROS time of the next tick
+        self.motion = AheadMotion(node.model, node.rate_hz, p['substeps'])
+        self.timing = PlantTiming(node.rate_hz) if p['timing_stats'] else None
+        self.commands = RealtimeCommands(node, self)
+        self.command_topic = self.commands.topic
+        self.command_subscription = self.commands.subscription
+        node.create_timer(node.period, self.on_tick)
         node.params.on_change(self._on_change)
 
     def _on_change(self, values):
-        self.watchdog.timeout, self.motion.substeps = (values['command_timeout'],
-                                                       values['substeps'])
+        self.motion.substeps = values['substeps']
         self.motion.drop()
+
+    @property
+    def refused(self):
+        return self.commands.refused
 
     def restart(self):
         """A new run (the node reset x, t and u): its first tick is t = 0 and announces it
         (plant_status ``run starts``, a new id and first stamp); a command for a state of
         the old run is refused as from before this run, and the watchdog waits for the
         first command again."""
-        self.start_ns = self.last_command_ns = self.next_tick_ns = None
+        self.start_ns = self.next_tick_ns = None
         self.commands.reset()
-        self.watchdog.reset()
         self.motion.drop()
-
-    def advance_to(self, t):
-        node = self.node
-        node.t, node.x = self.motion.advance(node.t, node.x, node.u, t)
 
     def model_time(self):
         now = self.node.get_clock().now().nanoseconds
@@ -95,6 +76,17 @@ class RealtimeStepping:
             self.node.publish_status('running', reason='run starts', first_stamp=now)
         return now, (now - self.start_ns) / 1e9
 
+    def advance_to(self, t):
+        node = self.node
+        node.t, node.x = self.motion.advance(node.t, node.x, node.u, t)
+
+    def integrate_ahead(self):
+        """After a command: the state at the next tick, with the u just applied."""
+        if self.next_tick_ns is not None:
+            node = self.node
+            self.motion.integrate_ahead(node.t, node.x, node.u,
+                                        (self.next_tick_ns - self.start_ns) / 1e9)
+
     def on_tick(self):
         node = self.node
         if node.run_done.done() or not node.loop_connected():
@@ -102,23 +94,16 @@ class RealtimeStepping:
         now, t = self.model_time()
         self.advance_to(t)
         self.next_tick_ns = now + self.period_ns
-        safe = self.watchdog.send()
-        if safe:
-            self.apply_safe_command(now, t)
-        if self.commands.sent(now):
-            node.stats.count('unanswered')        # the sample before got no command
+        safe = self.commands.sending(now, t)
         node.publish_sample(now)
         if self.timing is not None:
             self.timing.published(now)
         if node.params.pending:          # a change acts from this sample on
             node.params.applied(now)
-        if safe:
+        if safe is not None:
             # after the sample: the interval up to it ran on the old u, which the observer
             # integrates on this sample, and on the safe u from the next
-            node.publish_status('safe', reason='no command', t=t,
-                                silent_ms=(now - self.last_command_ns) / 1e6,
-                                safe_command=node.params.values['safe_command'], u=node.u,
-                                timeouts=self.watchdog.timeouts)
+            node.publish_status('safe', **safe)
         duration = node.params.values['duration']
         if duration and t >= duration:
             node.get_logger().info(f'realtime run of {duration:g} s done')
@@ -129,10 +114,84 @@ class RealtimeStepping:
             node.end_run(t=t, timing=summary, dropped_commands=node.loss.dropped,
                          refused_commands=self.refused)
 
+    def assess(self, figures):
+        if self.commands.watchdog.safe:
+            return ERROR, f'safe command {self.node.params.values["safe_command"]} applied: ' \
+                'no command'
+        behind = figures['unanswered']        # late or lost: no command before the next
+        if behind > LATE_LIMIT * max(figures['samples'], 1):
+            share = behind / max(figures['samples'], 1)
+            return WARN, (f'the rate does not hold: {share:.1%} of the last second\'s samples '
+                          f'not answered before the next at {self.node.rate_hz:g} Hz')
+        return OK, f'{self.node.rate_hz:g} Hz held'
+
+    def diagnostic_extra(self):
+        return {'safe': self.commands.watchdog.safe, 'u': self.node.u}
+
+
+class RealtimeCommands:
+    """The realtime plant's commands: applied the moment they arrive and held (ZOH).
+
+    By default (``command_source: stamped``) a command is the u of the controller's
+    ``controller_state``; ``command_source: bare`` takes ``command``.  Which are applied,
+    and which counted late, refused or unanswered, is
+    :class:`~nftsmc_plant.commands.CommandAcceptance`; the safe command after
+    ``command_timeout`` samples without a valid one,
+    :class:`~nftsmc_core.watchdog.CommandWatchdog` (the offline replay's too).  This class
+    wires them to the topics, the log and ``plant_status``.
+    """
+
+    def __init__(self, node, stepping):
+        self.node, self.stepping = node, stepping
+        p = node.params.values
+        self.acceptance = CommandAcceptance(node.rate_hz, io.FRAME_ID)
+        self.watchdog = CommandWatchdog(p['command_timeout'])
+        stamped = p['command_source'] == 'stamped'
+        self.topic = io.CONTROLLER_STATE if stamped else io.COMMAND
+        self.subscription = node.create_subscription(
+            io.TwistStamped if stamped else io.Float64, self.topic,
+            self.on_stamped_command if stamped else self.on_command, node.qos, raw=True)
+        if stepping.timing is not None and not stamped:    # the latency of each answer
+            node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+                                     self.on_controller_state, node.qos, raw=True)
+        self.refused = 0              # stamped commands refused: too old, foreign or garbage
+        self.last_command_ns = None   # ROS time of the last valid command
+        node.params.on_change(self._on_change)
+
+    def _on_change(self, values):
+        self.watchdog.timeout = values['command_timeout']
+
+    def reset(self):
+        self.last_command_ns = None
+        self.acceptance.reset()
+        self.watchdog.reset()
+
+    def sending(self, now, t):
+        """Sample ``now`` (model time ``t``) is about to go out: the watchdog's turn.
+        Returns the fields of the ``safe`` status to publish after it, or None."""
+        node = self.node
+        safe = None
+        if self.watchdog.send():
+            p = node.params.values
+            node.stats.count('timeouts')
+            if p['safe_command'] == 'zero':
+                node.u = 0.0
+            silent_ms = (now - self.last_command_ns) / 1e6
+            node.get_logger().warning(
+                f'no command for {silent_ms:.1f} ms (command_timeout = '
+                f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
+                f'command {p["safe_command"]} (u = {node.u:g})')
+            safe = dict(reason='no command', silent_ms=silent_ms, t=t,
+                        safe_command=p['safe_command'], u=node.u,
+                        timeouts=self.watchdog.timeouts)
+        if self.acceptance.sent(now):
+            node.stats.count('unanswered')        # the sample before got no command
+        return safe
+
     def on_controller_state(self, data):
         message = decoded(self.node, data)
         if message is not None:
-            self.timing.answered_at(message[0], self.node.get_clock().now().nanoseconds)
+            self.stepping.timing.answered_at(message[0], self.node.get_clock().now().nanoseconds)
 
     def on_stamped_command(self, data):
         """u of the controller's controller_state, if it answers one of this plant's recent
@@ -146,37 +205,37 @@ class RealtimeStepping:
         except ValueError:
             stamp, verdict = None, 'garbled'
         else:
-            verdict = self.commands.judge(stamp, frame_id, len(values), now,
-                                          node.params.values['command_max_age'])
-        if self.timing is not None and stamp is not None:
-            self.timing.answered_at(stamp, now)
+            verdict = self.acceptance.judge(stamp, frame_id, len(values), now,
+                                            node.params.values['command_max_age'])
+        if self.stepping.timing is not None and stamp is not None:
+            self.stepping.timing.answered_at(stamp, now)
         if verdict in ('garbled', REFUSED):
             node.stats.count(verdict)
             self.refused += 1
-            return
-        if verdict == LATE:
-            node.stats.count('late')        # a newer state went out before it came
-        if self.apply_command(values[0]):
-            self.commands.answered(stamp)
+        else:
+            if verdict == LATE:
+                node.stats.count('late')        # a newer state went out before it came
+            if self.apply(values[0]):
+                self.acceptance.answered(stamp)
 
     def on_command(self, data):
         node = self.node
         if node.run_done.done() or node.loss.drop():
             return
         u = decoded(node, data, io.decode_command)
-        if u is not None and self.apply_command(u):
-            self.commands.answered()                # a bare command answers the newest
+        if u is not None and self.apply(u):
+            self.acceptance.answered()              # a bare command answers the newest
 
-    def apply_command(self, u):
+    def apply(self, u):
         """Apply a command from now on (ZOH), unless it is NaN/Inf; a valid one feeds the
         watchdog and lifts the safe command.  True if it was applied."""
-        node = self.node
+        node, stepping = self.node, self.stepping
         if not math.isfinite(u):
             node.stats.count('refused')
             return False
-        if self.start_ns is not None:
-            now, t = self.model_time()
-            self.advance_to(t)                      # the old u acted until now
+        if stepping.start_ns is not None:
+            now, t = stepping.model_time()
+            stepping.advance_to(t)                  # the old u acted until now
             self.last_command_ns = now
             if self.watchdog.command():
                 node.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
@@ -184,34 +243,8 @@ class RealtimeStepping:
                 node.publish_status('running', reason='commands back', t=t,
                                     timeouts=self.watchdog.timeouts)
         node.u = node.actuator(u)
-        if self.next_tick_ns is not None:
-            self.motion.integrate_ahead(node.t, node.x, node.u,
-                                        (self.next_tick_ns - self.start_ns) / 1e9)
+        stepping.integrate_ahead()
         return True
-
-    def apply_safe_command(self, now, t):
-        node, p = self.node, self.node.params.values
-        node.stats.count('timeouts')
-        if p['safe_command'] == 'zero':
-            node.u = 0.0
-        node.get_logger().warning(
-            f'no command for {(now - self.last_command_ns) / 1e6:.1f} ms (command_timeout = '
-            f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
-            f'command {p["safe_command"]} (u = {node.u:g})')
-
-    def assess(self, figures):
-        if self.watchdog.safe:
-            return ERROR, f'safe command {self.node.params.values["safe_command"]} applied: ' \
-                'no command'
-        behind = figures['unanswered']        # late or lost: no command before the next
-        if behind > LATE_LIMIT * max(figures['samples'], 1):
-            share = behind / max(figures['samples'], 1)
-            return WARN, (f'the rate does not hold: {share:.1%} of the last second\'s samples '
-                          f'not answered before the next at {self.node.rate_hz:g} Hz')
-        return OK, f'{self.node.rate_hz:g} Hz held'
-
-    def diagnostic_extra(self):
-        return {'safe': self.watchdog.safe, 'u': self.node.u}
 
 
 class LockstepStepping:
