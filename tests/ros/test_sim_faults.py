@@ -16,7 +16,7 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import ControllerOutage
 from nftsmc_ros import interface as io
 
-from .conftest import assert_same_run, offline
+from .conftest import RATE_HZ, assert_same_run, offline
 from .test_stall import stalled_run
 
 TIMEOUT = 50          # command_timeout's default, in samples
@@ -279,7 +279,7 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
     controller = loop.nodes['controller']
     # held states of samples cut..restored-1 arrive 99..0 periods late: more than
     # max_state_age (50) late are skipped
-    assert controller.late == (restored - cut) - (STALE + 1)
+    late = (restored - cut) - (STALE + 1)
     answered = sorted(s for s in flags(loop) if s >= stamp(loop, cut))
     assert answered[0] == stamp(loop, restored - STALE - 1)
     plant = loop.nodes['plant']
@@ -294,6 +294,9 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
     loop.step(1)
     # the freshest of them is the one held from the next sample on
     assert applied(loop)[cut + 100] == command(loop, stamp(loop, cut + 99))
+    # and the controller counted the states it skipped, as its /diagnostics says
+    loop.step(round(RATE_HZ))
+    assert loop.diagnostics['controller'][-1]['late_total'] == late
 
 
 def command(loop, ns):

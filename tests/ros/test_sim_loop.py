@@ -32,7 +32,7 @@ def test_the_controller_answers_a_state_without_waiting_for_its_estimate(make_lo
     loop.step(99)
     assert_same_run(loop.trace(), offline(loop, 200))
     # every completed estimate was the observer's own, when that came
-    assert loop.nodes['controller'].mismatched == 0
+    assert loop.nodes["controller"].pairing.mismatched == 0
 
 
 def test_a_state_overtaken_while_waiting_is_one_longer_step_of_the_completion_counted(
@@ -51,9 +51,9 @@ def test_a_state_overtaken_while_waiting_is_one_longer_step_of_the_completion_co
     answered = [stamp for stamp, _, _ in loop.records[io.CONTROLLER_STATE]]
     assert answered[-1] == stamps[102] and stamps[101] not in answered
     controller = loop.nodes['controller']
-    assert controller.completed[0] == stamps[102] and controller.mismatched == 1
+    assert controller.pairing.completed[0] == stamps[102] and controller.pairing.mismatched == 1
     loop.step(50)
-    assert controller.mismatched == 1
+    assert controller.pairing.mismatched == 1
 
 
 def test_a_state_only_the_controller_lost_is_one_longer_step_and_is_counted(make_loop):
@@ -70,12 +70,12 @@ def test_a_state_only_the_controller_lost_is_one_longer_step_and_is_counted(make
     stamps = [stamp for stamp, _, _ in loop.records[io.STATE]]
     assert loop.records[io.CONTROLLER_STATE][-1][0] == stamps[101]
     controller = loop.nodes['controller']
-    assert controller.mismatched == 0
+    assert controller.pairing.mismatched == 0
     loop.restore('controller', [io.ESTIMATE])
-    assert controller.mismatched == 1
+    assert controller.pairing.mismatched == 1
     loop.step(50)
-    assert controller.mismatched == 1
-    assert controller.completed[0] == loop.records[io.STATE][-1][0]
+    assert controller.pairing.mismatched == 1
+    assert controller.pairing.completed[0] == loop.records[io.STATE][-1][0]
 
 
 def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(make_loop):

@@ -17,7 +17,7 @@ from nftsmc_ros import interface as io
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
-from nftsmc_ros.sampling import REPEAT, RESTART, admit_state, decoded
+from nftsmc_ros.sampling import decoded
 
 _KEEP = 1000   # commands kept by stamp until their state is processed (1 s at 1 kHz)
 # periods a command may come before its state; one stamped further ahead is for no state
@@ -35,7 +35,6 @@ class ObserverNode(SampledNode):
         self.latest_u = 0.0
         self.waiting = []           # lockstep: (stamp, x) in order, until the previous
         #                             sample's command is known
-        self.last_output = None     # (stamp, message) for re-sent samples
         # serialized both ways (io.encode, io.decode): no message objects per sample
         self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
         self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos, raw=True)
@@ -48,21 +47,7 @@ class ObserverNode(SampledNode):
                                      raw=True)
         # ... unless the plant says it applies its safe command instead: on_plant_status
 
-    def on_state(self, data):
-        if self.loss.drop():
-            return
-        sample = admit_state(self, self.clock, data)
-        if sample is None:
-            return
-        ns, x, kind = sample
-        if kind == REPEAT:
-            if self.last_output and self.last_output[0] == ns:
-                self.pub.publish(self.last_output[1])
-            return
-        if kind == RESTART:
-            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
-                                   'observer reset')
-            self.start_new_run()
+    def take_state(self, ns, x):
         if self.clock.lockstep:
             if self.waiting and ns <= self.waiting[-1][0]:
                 return                   # re-sent while it waits already
@@ -130,13 +115,13 @@ class ObserverNode(SampledNode):
         t, dt = self.clock.advance(ns)
         estimate = self.core.estimate(t, x, dt)
         data = io.encode(io.ESTIMATE, ns, io.estimate_values(estimate, self.core.z))
-        self.last_output = (ns, data)
+        self.last_output = (ns, ((self.pub, data),))
         self.pub.publish(data)
         self.stats.sample(ns)
         if self.params.pending:          # the first sample estimated with a change
             self.params.applied(ns)
 
-    def start_new_run(self, floor_ns=None):
+    def start_new_run(self, floor_ns=None, keep=None):
         super().start_new_run(floor_ns)
         self.core.reset()           # z(0) = x3(0) of the new run's first sample
         # commands of the new run that came before its states stay
@@ -144,7 +129,6 @@ class ObserverNode(SampledNode):
                          if floor_ns is not None and s >= floor_ns}
         self.latest_u = 0.0
         self.waiting = []
-        self.last_output = None
 
 
     def assess(self, figures):

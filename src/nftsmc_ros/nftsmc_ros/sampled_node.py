@@ -9,7 +9,7 @@ from . import interface as io
 from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
 from .parameters import LiveParameters, SafeParameterService
-from .sampling import SampleClock, decoded
+from .sampling import REPEAT, RESTART, SampleClock, admit_state, decoded
 
 __all__ = ['SampledNode']
 
@@ -25,8 +25,14 @@ class SampledNode(Node):
 
     ``stats`` counts the samples it handles and the faults of its inputs (``garbled``,
     ``refused``: non-finite, beyond ±input_limit or of a foreign frame, ``stale``, and the
-    subclass's ``COUNTS``), reported on ``/diagnostics`` once a second with the level and
-    message of the subclass's ``assess`` (nftsmc_ros.diagnostics).
+    subclass's ``COUNTS``: the controller's ``late``), reported on ``/diagnostics`` once a second with the
+    level and message of the subclass's ``assess`` (nftsmc_ros.diagnostics).
+
+    :meth:`on_state` is the state topic's callback: a sample is admitted
+    (:func:`~nftsmc_ros.sampling.admit_state`), a re-sent one answered again with what the
+    node published for it (``last_output``: the stamp and (publisher, message) pairs), one
+    that starts a new plant run starts one here, and the rest is the subclass's
+    :meth:`take_state`.
     """
 
     COUNTS = ()
@@ -46,6 +52,7 @@ class SampledNode(Node):
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
+        self.last_output = None    # (stamp, ((publisher, message), ...)) of the last answer
         inputs = ('garbled', 'refused', 'stale')     # what admit_state and receive count
         self.stats = LoopStats(p['rate_hz'], (*inputs, *self.COUNTS))
         self.diagnostics = Diagnostics(self, self.stats, self.assess, (*inputs, *self.FAULTS),
@@ -82,6 +89,34 @@ class SampledNode(Node):
                                f'{self.get_name()} reset')
         self.start_new_run(first_ns)
 
+    def on_state(self, data):
+        if self.loss.drop():
+            return
+        sample = admit_state(self, self.clock, data)
+        if sample is None:
+            return                                   # the outputs stay as they were
+        stamp, x, kind = sample
+        if kind == REPEAT:                           # re-sent: the same answer again
+            if self.last_output and self.last_output[0] == stamp:
+                for publisher, message in self.last_output[1]:
+                    publisher.publish(message)
+            return
+        # late first: a sample re-sent after a long outage must not start a new run (the
+        # controller's max_state_age; the observer's clock has none)
+        if self.clock.max_age and not self.clock.lockstep and \
+                self.clock.late(stamp, self.get_clock().now().nanoseconds):
+            self.stats.count('late')
+            return
+        if kind == RESTART:
+            self.get_logger().info(f'new plant run ({self.clock.restart_reason()}): '
+                                   f'{self.kind} reset')
+            self.start_new_run(keep=stamp)
+        self.take_state(stamp, x)
+
+    def take_state(self, stamp, x):
+        """Hook: a state sample of this run, admitted."""
+        raise NotImplementedError
+
     def receive(self, data, read):
         """A loop message this node takes (serialized): (stamp, frame_id, ``read(values,
         input_limit)``), or None if injected loss drops it or it is garbled (counted).
@@ -105,11 +140,13 @@ class SampledNode(Node):
         """{name: value} to report beside the counts."""
         return {}
 
-    def start_new_run(self, floor_ns=None):
+    def start_new_run(self, floor_ns=None, keep=None):
         """Forget the old run (subclasses clear their own state too); samples stamped
-        before ``floor_ns`` are the old run's."""
+        before ``floor_ns`` are the old run's; else ``keep`` is the stamp of the new run's
+        first state (a subclass may keep what it already has of that sample)."""
         self.clock.reset(floor_ns)
         self.stats.restart()
+        self.last_output = None
 
     def _apply_parameters(self, values):
         self.core.params = component_params(self.kind, values)

@@ -36,7 +36,7 @@ from nftsmc_core.params import defaults
 
 from . import interface as io
 
-__all__ = ['SampleClock', 'EstimatePairing', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART',
+__all__ = ['SampleClock', 'EstimatePairing', 'FallbackNotice', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART',
            'STALE', 'RECEIVED', 'COMPLETED', 'HELD', 'WITHOUT']
 
 NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
@@ -232,6 +232,13 @@ class EstimatePairing:
         self.reset()
         self.dropped = self.mismatched = 0
 
+    def configure(self, values):
+        """The controller's parameters (``values``) the rules follow; called again on each
+        accepted change."""
+        self.estimate_timeout, self.estimate_hold = (values['estimate_timeout'],
+                                                     values['estimate_hold'])
+        self.limit, self.use_observer = values['input_limit'], values['use_observer']
+
     def reset(self, floor_ns=None, keep=None):
         """A new run: forget the old one's states and estimates.  ``floor_ns``: the new run's
         first stamp (estimates from it on stay); else ``keep``: the stamp of the new run's
@@ -333,3 +340,42 @@ class EstimatePairing:
         if source == COMPLETED:
             return ns, x, self.estimates[self.clock.last_ns]
         return ns, x, self.newest[1] if source == HELD else None
+
+
+class FallbackNotice:
+    """What the controller says of its observer fallback (None, HELD or WITHOUT) as the
+    samples it answers go by: each change is counted (``count('fallbacks')``, for
+    /diagnostics), and the mode it is in told in one line (``log(level, text)``) at most
+    once a second of stamps: an observer that lags around ``estimate_timeout`` flaps in
+    and out.  ``clock``: the controller's SampleClock (the period, for ages in periods).
+    """
+
+    def __init__(self, clock, count, log):
+        self.clock, self.count, self.log = clock, count, log
+        self.seen = None             # the mode as last counted
+        self.told = None             # ... and as last logged
+        self.told_at = None          # stamp of the last line
+
+    def update(self, pairing, stamp_ns, estimate_hold):
+        """After the sample stamped ``stamp_ns`` was answered: ``pairing``'s fallback and
+        newest estimate; ``estimate_hold`` the controller's parameter, for the line."""
+        mode = pairing.fallback
+        if mode == self.seen and mode == self.told:
+            return                   # the common case: every sample, nothing to say
+        if mode != self.seen:
+            self.seen = mode
+            self.count('fallbacks')
+        if mode == self.told or (self.told_at is not None
+                                 and stamp_ns - self.told_at < 1_000_000_000):
+            return                   # told already, or within the second: told within it
+        self.told, self.told_at = mode, stamp_ns
+        newest = pairing.newest
+        age = (stamp_ns - newest[0]) * 1e-9 / self.clock.period if newest else float('nan')
+        if mode is None:
+            self.log('info', 'estimates are back: the law uses the observer again')
+        elif mode == HELD:
+            self.log('warning', f'no estimate for {age:.0f} periods: the observer is silent; '
+                     f'holding its last estimate (estimate_hold = {estimate_hold:g} periods)')
+        else:
+            self.log('warning', f'no estimate for {age:.0f} periods: running without the '
+                     'estimate (d̂ = 0) until it is back')
