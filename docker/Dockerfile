@@ -9,17 +9,14 @@
 FROM ros:jazzy-ros-base
 
 # The Python dependencies of package.xml, as Ubuntu packages (what rosdep would install),
-# and the recorder's, the tuner's and the dashboard's PyPI-only ones (no rosdep keys, or
-# an older Ubuntu package), pinned as in requirements.txt.
+# then what rosdep cannot pin or has no key for: requirements-jazzy.txt, as README's
+# sourced-Jazzy path installs it.
+COPY requirements-jazzy.txt /tmp/requirements-jazzy.txt
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
-       python3-numpy python3-matplotlib python3-yaml python3-pip \
+       python3-numpy python3-matplotlib python3-yaml python3-aiohttp python3-pip \
     && rm -rf /var/lib/apt/lists/* \
-    && pip3 install --no-cache-dir --break-system-packages \
-       rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0 \
-       optuna==5.0.0 cmaes==0.13.1 dask==2026.8.0 distributed==2026.8.0 \
-       aiohttp==3.14.5 aiohappyeyeballs==2.7.1 aiosignal==1.4.0 attrs==26.1.0 \
-       frozenlist==1.8.0 multidict==7.2.1 propcache==0.5.4 yarl==1.25.1 idna==3.22
+    && pip3 install --no-cache-dir --break-system-packages -r /tmp/requirements-jazzy.txt
 
 WORKDIR /ws
 COPY src/ src/

@@ -16,8 +16,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- Also needs the PyPI package rosbags (no rosdep key): requirements.txt on the pip
-       path, pip in docker/Dockerfile. -->
+  <!-- rosbags: rosdistro's key is a pip key; its pinned version is in
+       requirements-jazzy.txt (requirements.txt on the pip path). -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -13,8 +13,9 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <!-- Also needs the PyPI package aiohttp, pinned (Ubuntu's python3-aiohttp is older):
-       requirements.txt on the pip path, pip in docker/Dockerfile.  The page's plotting
+  <exec_depend>python3-aiohttp</exec_depend>
+  <!-- Ubuntu's python3-aiohttp is older than the pinned aiohttp of requirements-jazzy.txt
+       (requirements.txt on the pip path), which a sourced Jazzy installs too.  The page's plotting
        library, uPlot, ships in nftsmc_dashboard/static/ (MIT). -->
 
   <test_depend>python3-pytest</test_depend>

@@ -13,8 +13,10 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <!-- Also needs the PyPI packages rosbags and mcap (no rosdep keys): requirements.txt on
-       the pip path, pip in docker/Dockerfile. -->
+  <!-- rosbags: rosdistro's key is a pip key.  Also needs the PyPI package mcap (no
+       rosdep key).  Both pinned in requirements-jazzy.txt (requirements.txt on the pip
+       path). -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -11,8 +11,8 @@
   <exec_depend>nftsmc_analysis</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- Also needs the PyPI packages optuna, cmaes, dask and distributed (pinned in
-       requirements.txt on the pip path, pip in docker/Dockerfile). -->
+  <!-- Also needs the PyPI packages optuna, cmaes, dask and distributed (no rosdep keys),
+       pinned in requirements-jazzy.txt (requirements.txt on the pip path). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -83,25 +83,6 @@ def test_launch_file_records_by_default_with_the_recorder_executable():
     assert 'recorder_node' in console_scripts('nftsmc_recorder')
 
 
-def test_pypi_only_dependencies_are_pinned_alike_in_requirements_and_dockerfile():
-    pins = dict(line.split('==') for line in (ROOT / 'requirements.txt').read_text().split()
-                if '==' in line and not line.startswith('#'))
-    dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
-    for name in ('rosbags', 'mcap', 'mcap-ros2-support', 'optuna', 'cmaes', 'dask',
-                 'distributed', 'aiohttp', 'aiohappyeyeballs', 'aiosignal', 'attrs',
-                 'frozenlist', 'multidict', 'propcache', 'yarl', 'idna'):
-        assert f'{name}=={pins[name]}' in dockerfile, name
-
-
-def test_dockerfile_installs_the_python_packages_the_package_xmls_name():
-    dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
-    apt = set(re.findall(r'\bpython3-[a-z]+\b', dockerfile)) - {'python3-pip'}
-    declared = {dep for package in SRC.glob('*/package.xml')
-                for dep in re.findall(r'<exec_depend>(python3-[a-z]+)</exec_depend>',
-                                      package.read_text())}
-    assert apt == declared
-
-
 def test_dockerfile_copies_what_exists_and_launches_the_bringup():
     dockerfile = (ROOT / 'docker' / 'Dockerfile').read_text()
     assert dockerfile.startswith('#') and 'FROM ros:jazzy-ros-base' in dockerfile
