@@ -242,7 +242,7 @@ def test_simulate_accepts_a_ros_params_file(files, tmp_path, capsys):
 
 
 def test_params_verb_prints_one_table_row_per_parameter(capsys):
-    status, out, _ = run_main(['params'], capsys)
+    status, out, _ = run_main(['tables', 'parameters'], capsys)
     assert status == 0
     for spec in schema.SCHEMA:
         assert f'`{spec.name}`' in out

@@ -56,7 +56,7 @@ def test_parameter_table_is_generated_from_the_schema():
     text = (DOCS / 'parameters.md').read_text()
     assert text.count('<!-- params:begin -->') == 1 and text.count('<!-- params:end -->') == 1
     section = text.split('<!-- params:begin -->\n', 1)[1].split('\n<!-- params:end -->', 1)[0]
-    assert section == markdown_table(), 'run: nftsmc params --update docs/parameters.md'
+    assert section == markdown_table(), 'run: nftsmc tables parameters --update docs/parameters.md'
 
 
 def user_plant_example():
@@ -192,3 +192,40 @@ def test_no_history_markers_in_product_docs_and_code(area):
     found = [f'{rel(path)}: {kind} ({match!r})' for path in files
              for kind, match in history_markers(path.read_text())]
     assert not found, 'history belongs in CHANGELOG.md: ' + '; '.join(found)
+
+
+# --- the topic contract's tables ------------------------------------------------------------
+
+def generated_section(text, name):
+    assert text.count(f'<!-- {name}:begin -->') == 1 and text.count(f'<!-- {name}:end -->') == 1
+    return text.split(f'<!-- {name}:begin -->\n', 1)[1].split(f'\n<!-- {name}:end -->', 1)[0]
+
+
+@pytest.mark.parametrize('document, table', [('docs/nodes.md', 'nodes'),
+                                             ('docs/nodes.md', 'topics'),
+                                             ('README.md', 'nodes')])
+def test_topic_and_node_tables_are_generated_from_the_contract(document, table):
+    from nftsmc_bringup.api.tables import TABLES
+    generate = TABLES[table][0]
+    section = generated_section((ROOT / document).read_text(), TABLES[table][1])
+    assert section == generate(), f'run: nftsmc tables {table} --update {document}'
+
+
+def test_no_topic_or_node_table_is_written_by_hand():
+    for path in [ROOT / 'README.md', *sorted(DOCS.glob('*.md'))]:
+        text = path.read_text()
+        for name in ('nodes', 'topics'):
+            if f'<!-- {name}:begin -->' in text:
+                text = text.replace(generated_section(text, name), '')
+        for header in ('| topic |', '| executable |'):
+            assert header not in text, f'{path.name}: a {header} table not generated'
+
+
+def test_a_changed_field_changes_the_topics_table(monkeypatch):
+    from nftsmc_bringup.api.tables import topics_table
+    from nftsmc_ros import interface
+    before = topics_table()
+    kind, names = interface.FIELDS['state']
+    monkeypatch.setitem(interface.FIELDS, 'state', (kind, ('x1', 'x3', 'x2')))
+    after = topics_table()
+    assert after != before and 'vector.y = x3' in after

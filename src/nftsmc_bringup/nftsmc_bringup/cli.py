@@ -8,7 +8,7 @@
     nftsmc record   [-o BAG]                      (the recorder node alone)
     nftsmc reindex  BAG                           (rebuild a killed recorder's bag)
     nftsmc compare-laws [--doc FILE] [--figures DIR] [--duration S]
-    nftsmc params   [--update FILE]   (the parameter table, markdown)
+    nftsmc tables   parameters|topics|nodes [--update FILE]   (the docs' tables, markdown)
     nftsmc param    list|get|describe|set|dump NODE ...   (live tuning)
     nftsmc tune     [--example N | --plant MODULE:ATTR] [--trials T] [--seed S] [--out DIR]
                     [--scheduler ADDRESS] [--apply NODE] ...   (robust gains, Optuna + Dask)
@@ -24,12 +24,12 @@ from nftsmc_analysis import RecordingError
 
 from .api import CliError
 from .api.arguments import Parser
-from .verb import (analyze, compare, compare_laws, dashboard, param, params, record, reindex, run,
-                   simulate, tune)
+from .verb import (analyze, compare, compare_laws, dashboard, param, record, reindex, run,
+                   simulate, tables, tune)
 
 __all__ = ['main', 'build_parser', 'VERBS']
 
-VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, params, param, tune,
+VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, tables, param, tune,
          dashboard)
 
 

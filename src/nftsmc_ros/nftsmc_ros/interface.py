@@ -5,20 +5,8 @@ on /clock in lockstep, which is how ROS distributes sim time).  Every output
 except the bare ``command`` carries the stamp of the state sample it was
 computed from.
 
-| topic         | type                         | fields                                                   |
-|---------------|------------------------------|----------------------------------------------------------|
-| `state`       | geometry_msgs/Vector3Stamped | vector.x, .y, .z = x1, x2, x3                            |
-| `disturbance` | geometry_msgs/Vector3Stamped | vector.x = true lumped d, .y = u held, .z = model time t |
-| `estimate`    | geometry_msgs/TwistStamped   | linear.x = d̂_f, linear.y = d̂_f', linear.z = d̂ (raw),   |
-|               |                              | angular.x = s_o, angular.y = z                           |
-| `command`     | std_msgs/Float64             | data = u                                                 |
-| `controller_state` | geometry_msgs/TwistStamped   | linear.x = u, linear.y = u̇, linear.z = s,                |
-|               |                              | angular.x = σ, angular.y = w, angular.z = flags          |
-| `config`      | std_msgs/String (latched)    | JSON {"node": name, "parameters": {name: value},         |
-|               |                              | "applies_from": null at start and when a change is       |
-|               |                              | accepted, then the stamp of the first sample computed    |
-|               |                              | with it}                                                 |
-| `plant_status`| std_msgs/String (latched)    | JSON {"state": "running", "safe" or "ended", ...}        |
+The topics, their types, fields, QoS and who writes and reads each: :mod:`nftsmc_ros.topics`
+(docs/nodes.md's tables are generated from it and from :data:`FIELDS`).
 
 ``plant_status`` also says when a run starts (reason ``run starts``, with ``run``, an id,
 and ``first_stamp``, the stamp of its first sample, the run's origin): in realtime observer
