@@ -15,7 +15,7 @@ import rclpy
 from rclpy.node import Node
 
 from nftsmc_bringup.api import CliError
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.node_main import limit_discovery
 
 from .common import parser, run
@@ -55,14 +55,16 @@ def measure(messages, repeats):
     rclpy.init(context=context)
     node = Node('bench_alloc', context=context)
     try:
-        publisher = node.create_publisher(io.TwistStamped, 'bench_alloc',
-                                          io.loop_qos('realtime', publisher=True))
+        publisher = node.create_publisher(interface.TwistStamped, 'bench_alloc',
+                                          interface.loop_qos('realtime', publisher=True))
         values = (0.1, 0.2, 0.3, 0.4, 0.5, 6.0)
-        reused = io.TwistStamped()
+        reused = interface.TwistStamped()
         ways = {
-            WAYS[0]: lambda k: publisher.publish(io.pack(io.CONTROLLER_STATE, k, values)),
-            WAYS[1]: lambda k: publisher.publish(io.pack(io.CONTROLLER_STATE, k, values, reused)),
-            WAYS[2]: lambda k: io.pack(io.CONTROLLER_STATE, k, values),
+            WAYS[0]: lambda k: publisher.publish(interface.pack(interface.CONTROLLER_STATE, k,
+                                                                values)),
+            WAYS[1]: lambda k: publisher.publish(interface.pack(interface.CONTROLLER_STATE, k,
+                                                                values, reused)),
+            WAYS[2]: lambda k: interface.pack(interface.CONTROLLER_STATE, k, values),
             WAYS[3]: lambda k: publisher.publish(reused),
         }
         per_way = {way: [] for way in ways}

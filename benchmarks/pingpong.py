@@ -13,7 +13,7 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.node_main import limit_discovery, make_executor, raise_priority
 from nftsmc_ros.timing import PlantTiming
 
@@ -26,37 +26,37 @@ def _pingpong(role, rate_hz, duration, raw=False):
     limit_discovery()
     rclpy.init()
     node = Node(f'pingpong_{role}')
-    qos = io.loop_qos('realtime')
+    qos = interface.loop_qos('realtime')
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     if role == 'pong':
-        echo = node.create_publisher(io.Vector3Stamped, PONG, qos)
-        node.create_subscription(io.Vector3Stamped, PING, echo.publish, qos, raw=raw)
+        echo = node.create_publisher(interface.Vector3Stamped, PONG, qos)
+        node.create_subscription(interface.Vector3Stamped, PING, echo.publish, qos, raw=raw)
     else:
-        out = node.create_publisher(io.Vector3Stamped, PING, qos)
+        out = node.create_publisher(interface.Vector3Stamped, PING, qos)
         timing = PlantTiming(rate_hz, int(rate_hz * duration) + 10)   # as the plant times
         count = [0]                        # sent
-        message = io.state_message(0, (1.0, 2.0, 3.0))
+        message = interface.state_message(0, (1.0, 2.0, 3.0))
         clock = node.get_clock()
 
         def back(msg):
-            stamp = io.decode(msg)[0] if raw else io.stamp_ns(msg)
+            stamp = interface.decode(msg)[0] if raw else interface.stamp_ns(msg)
             timing.answered_at(stamp, clock.now().nanoseconds)
 
         def tick():
             if count[0] < int(rate_hz * duration):
                 now = clock.now().nanoseconds
                 if raw:
-                    out.publish(io.encode(io.STATE, now, (1.0, 2.0, 3.0)))
+                    out.publish(interface.encode(interface.STATE, now, (1.0, 2.0, 3.0)))
                 else:
-                    io.set_stamp(message, now)
+                    interface.set_stamp(message, now)
                     out.publish(message)
                 timing.published(now)
                 count[0] += 1
             else:
                 stop.append(1)
-        node.create_subscription(io.Vector3Stamped, PONG, back, qos, raw=raw)
+        node.create_subscription(interface.Vector3Stamped, PONG, back, qos, raw=raw)
         while (out.get_subscription_count() < 1 or node.count_publishers(PONG) < 1) \
                 and not stop:              # both directions of the echo matched
             time.sleep(0.01)

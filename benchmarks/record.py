@@ -14,7 +14,7 @@ from rclpy.serialization import serialize_message
 
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_recorder.bag import BagWriter
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.node_main import limit_discovery
 
 from .common import parser, positive_int, run
@@ -36,11 +36,11 @@ def _bench_record(args):
     """Write ``samples`` loop samples (state, disturbance, estimate, controller_state, command:
     the loop's real message sizes) through BagWriter with a flush every 0.25 s, as the
     recorder's writer thread does, and print the rates."""
-    topics = {'/state': io.state_message(1, (1.0, 2.0, 3.0)),
-              '/disturbance': io.disturbance_message(1, 0.1, 0.2, 0.3),
-              '/estimate': io.pack(io.ESTIMATE, 1, range(6)),
-              '/controller_state': io.pack(io.CONTROLLER_STATE, 1, range(6)),
-              '/command': io.command_message(1.0)}
+    topics = {'/state': interface.state_message(1, (1.0, 2.0, 3.0)),
+              '/disturbance': interface.disturbance_message(1, 0.1, 0.2, 0.3),
+              '/estimate': interface.pack(interface.ESTIMATE, 1, range(6)),
+              '/controller_state': interface.pack(interface.CONTROLLER_STATE, 1, range(6)),
+              '/command': interface.command_message(1.0)}
     payloads = [(topic, serialize_message(msg)) for topic, msg in topics.items()]
     types = {topic: f'{type(msg).__module__.split(".")[0]}/msg/{type(msg).__name__}'
              for topic, msg in topics.items()}
@@ -84,12 +84,13 @@ def _bench_record_node(count, folder):
         recorder = processes.start('recorder', '-p', f'output:={bag}')
         try:
             node = rclpy.create_node('bench_publisher', context=context)
-            publisher = node.create_publisher(io.Vector3Stamped, io.STATE, QoSProfile(
+            publisher = node.create_publisher(interface.Vector3Stamped, interface.STATE,
+                                              QoSProfile(
                 depth=1000, reliability=ReliabilityPolicy.RELIABLE))
             deadline = time.monotonic() + 30
             while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
                 time.sleep(0.05)
-            message = io.state_message(0, (1.0, 2.0, 3.0))
+            message = interface.state_message(0, (1.0, 2.0, 3.0))
             start = time.perf_counter()
             for k in range(count):
                 message.header.stamp.nanosec = k

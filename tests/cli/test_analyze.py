@@ -17,7 +17,7 @@ from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import TYPESTORE, BagWriter
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 T = TYPESTORE.types
 START = 1_800_000_000 * 10 ** 9          # wall-clock log times of the synthetic recording
@@ -28,7 +28,7 @@ DURATION = 1.0
 def header(ns):
     return T['std_msgs/msg/Header'](
         stamp=T['builtin_interfaces/msg/Time'](sec=ns // 10 ** 9, nanosec=ns % 10 ** 9),
-        frame_id=io.FRAME_ID)
+        frame_id=interface.FRAME_ID)
 
 
 def vector3(ns, values):
@@ -58,13 +58,13 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
     its stamps two samples after the run before's last, as the lockstep plant does."""
     bag = BagWriter(path)
     names = names or {}
-    types = {io.STATE: 'geometry_msgs/msg/Vector3Stamped',
-             io.DISTURBANCE: 'geometry_msgs/msg/Vector3Stamped',
-             io.ESTIMATE: 'geometry_msgs/msg/TwistStamped',
-             io.CONTROLLER_STATE: 'geometry_msgs/msg/TwistStamped',
-             io.COMMAND: 'std_msgs/msg/Float64', io.CONFIG: 'std_msgs/msg/String',
+    types = {interface.STATE: 'geometry_msgs/msg/Vector3Stamped',
+             interface.DISTURBANCE: 'geometry_msgs/msg/Vector3Stamped',
+             interface.ESTIMATE: 'geometry_msgs/msg/TwistStamped',
+             interface.CONTROLLER_STATE: 'geometry_msgs/msg/TwistStamped',
+             interface.COMMAND: 'std_msgs/msg/Float64', interface.CONFIG: 'std_msgs/msg/String',
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
-             io.PLANT_STATUS: 'std_msgs/msg/String',
+             interface.PLANT_STATUS: 'std_msgs/msg/String',
              'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}     # quiet: a short run
     if 'diagnostics' in names.values():       # an older recording: no DiagnosticArray
         skip = (*skip, 'diagnostics')
@@ -80,48 +80,48 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
         return T['std_msgs/msg/String'](message.data)
 
     for node in ('plant', 'observer', 'controller'):
-        write(io.CONFIG, START, text(io.config_message(node, values)))
+        write(interface.CONFIG, START, text(interface.config_message(node, values)))
     period_ns = round(1e9 / values['rate_hz'])
     runs = [(trace, None)] + list(next_runs)
     first, log = 0, START
     for number, (run, x0) in enumerate(runs):
-        statuses = {0: io.status_message('running', reason='run starts', run=f'run{number}',
+        statuses = {0: interface.status_message('running', reason='run starts', run=f'run{number}',
                                          first_stamp=first)}
         if number == len(runs) - 1:
-            statuses[run.t.size - 1] = io.status_message('ended', t=float(run.t[-1]),
+            statuses[run.t.size - 1] = interface.status_message('ended', t=float(run.t[-1]),
                                                          run=f'run{number}')
         if safe and number == 0:
-            statuses[safe[0]] = io.status_message('safe', reason='no command', run='run0',
+            statuses[safe[0]] = interface.status_message('safe', reason='no command', run='run0',
                                                   t=float(run.t[safe[0]]))
-            statuses[safe[1]] = io.status_message('running', reason='commands back',
+            statuses[safe[1]] = interface.status_message('running', reason='commands back',
                                                   run='run0', t=float(run.t[safe[1]]))
         for k, t in enumerate(run.t):
             ns = first + int(round(t * 1e9))
             log += 1_000_000
             flags = float(run['saturated'][k]) + 2.0 * float(run['held'][k])
             messages = {
-                io.STATE: vector3(ns, (run['x1'][k], run['x2'][k], run['x3'][k])),
-                io.DISTURBANCE: vector3(ns, (run['d'][k], 0.0, t)),
-                io.ESTIMATE: twist(ns, (run['d_hat_f'][k], run['d_hat_f_dot'][k],
+                interface.STATE: vector3(ns, (run['x1'][k], run['x2'][k], run['x3'][k])),
+                interface.DISTURBANCE: vector3(ns, (run['d'][k], 0.0, t)),
+                interface.ESTIMATE: twist(ns, (run['d_hat_f'][k], run['d_hat_f_dot'][k],
                                         run['d_hat'][k], run['s_o'][k], 0.0, 0.0)),
-                io.CONTROLLER_STATE: twist(ns, (run['u'][k], run['udot'][k], run['s'][k],
+                interface.CONTROLLER_STATE: twist(ns, (run['u'][k], run['udot'][k], run['s'][k],
                                            run['sigma'][k], run['w'][k], flags)),
-                io.COMMAND: T['std_msgs/msg/Float64'](run['u'][k])}
+                interface.COMMAND: T['std_msgs/msg/Float64'](run['u'][k])}
             for i, (topic, message) in enumerate(messages.items()):
                 write(topic, log + i * 10, message)
             if k % 250 == 249:
                 bag.flush()                            # as the recorder does, every 0.25 s
-            if k in statuses and io.PLANT_STATUS not in skip:
-                write(io.PLANT_STATUS, log + 90, text(statuses[k]))
+            if k in statuses and interface.PLANT_STATUS not in skip:
+                write(interface.PLANT_STATUS, log + 90, text(statuses[k]))
             if number == 0 and change and k == (change + (change[0],))[2] - 1:  # set before k
                 write('parameter_events', log + 100, parameter_event(change[1]))
-                write(io.CONFIG, log + 105, text(io.config_message(
+                write(interface.CONFIG, log + 105, text(interface.config_message(
                     'controller', {**values, **change[1]})))        # the node accepted it
             if number == 0 and change and stamped and k == change[0]:
-                write(io.CONFIG, log + 110, text(io.config_message(
+                write(interface.CONFIG, log + 110, text(interface.config_message(
                     'controller', {**values, **change[1]}, applies_from=ns)))
             if x0 is not None and k == 0:              # the plant's config of the new x0
-                write(io.CONFIG, log + 110, text(io.config_message(
+                write(interface.CONFIG, log + 110, text(interface.config_message(
                     'plant', {**values, 'x0': tuple(x0)}, applies_from=ns)))
         first = ns + 2 * period_ns
     bag.close()
@@ -164,8 +164,9 @@ def test_an_older_bag_with_the_controller_state_on_diagnostics_analyses_the_same
         tmp_path, lockstep):
     values, trace = lockstep
     run = load_run(write_bag(tmp_path / 'bag', trace, values,
-                             names={io.CONTROLLER_STATE: 'diagnostics'}))
-    assert run.missing == ['diagnostics'] and run.counts[io.CONTROLLER_STATE] == trace.t.size
+                             names={interface.CONTROLLER_STATE: 'diagnostics'}))
+    assert run.missing == ['diagnostics']
+    assert run.counts[interface.CONTROLLER_STATE] == trace.t.size
     for name in ('u', 's', 'sigma', 'saturated'):
         np.testing.assert_array_equal(run.trace[name], trace[name], err_msg=name)
 
@@ -260,7 +261,7 @@ def test_a_bag_of_several_runs_is_analysed_run_by_run_each_against_its_own_refer
 
 def test_a_bag_missing_a_topic_is_analysed_with_what_it_has(tmp_path, lockstep, capsys):
     values, trace = lockstep
-    bag = write_bag(tmp_path / 'bag', trace, values, skip=(io.ESTIMATE, io.CONFIG))
+    bag = write_bag(tmp_path / 'bag', trace, values, skip=(interface.ESTIMATE, interface.CONFIG))
     assert cli.main(['analyze', str(bag), '--out', str(tmp_path / 'a')]) == 0
     printed = capsys.readouterr().out
     assert 'no /estimate in the bag: the observer signals are empty' in printed

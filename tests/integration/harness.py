@@ -16,7 +16,7 @@ import rclpy
 
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_bringup.api.monitor import Monitor
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.node_main import Spinner
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -163,8 +163,9 @@ class ModelTime:
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node('model_time', context=self.context)
         self.latest = 0.0
-        self.node.create_subscription(io.Vector3Stamped, io.DISTURBANCE, self._on_sample,
-                                      io.loop_qos('realtime'))
+        self.node.create_subscription(interface.Vector3Stamped, interface.DISTURBANCE,
+                                      self._on_sample,
+                                      interface.loop_qos('realtime'))
         self.spinner = Spinner(self.node)
 
     def _on_sample(self, msg):

@@ -12,7 +12,7 @@ from std_msgs.msg import String
 
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.params import for_example
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.node_main import Spinner
 
 from .harness import LOOSE, ModelTime, not_converged, wait_for
@@ -29,9 +29,9 @@ class StatusWatch:
         import rclpy
         self.node = rclpy.create_node('status_watch', context=loop.context)
         self.seen = []
-        self.node.create_subscription(String, io.PLANT_STATUS,
-                                      lambda m: self.seen.append(io.read_status(m.data)),
-                                      io.CONFIG_QOS)
+        self.node.create_subscription(String, interface.PLANT_STATUS,
+                                      lambda m: self.seen.append(interface.read_status(m.data)),
+                                      interface.CONFIG_QOS)
         self.spinner = Spinner(self.node)
 
     def has(self, state, reason=None):
@@ -70,7 +70,7 @@ def test_a_killed_controller_process_gives_the_safe_command_and_a_new_one_takes_
     records = loop.monitor.records()
     # every sample the plant took while safe held u = 0 (its disturbance.y)
     back = next(s for s in status.seen if s.get('reason') == 'commands back')
-    held = [values[1] for _, _, values in records[io.DISTURBANCE]
+    held = [values[1] for _, _, values in records[interface.DISTURBANCE]
             if safe['t'] < values[2] < back['t']]
     assert held and not any(held)
     trace = trace_from_records(records, for_example(1))

@@ -19,13 +19,13 @@ from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import TYPESTORE, reindex
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from .harness import ModelTime, wait_for
 
 pytestmark = pytest.mark.integration
 
-STAMPED = tuple(io.FIELDS)          # state, disturbance, estimate, controller_state
+STAMPED = tuple(interface.FIELDS)          # state, disturbance, estimate, controller_state
 
 
 def start_recorder(loop, *ros_args, args=(), cwd=None):
@@ -80,7 +80,8 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
     recorder = start_recorder(loop, '-p', 'niceness:=-10', cwd=tmp_path)
     duration = 2.0
     loop.start_loop('-p', 'mode:=lockstep', '-p', f'duration:={duration}', subscribers=4)
-    wait_for(lambda: loop.monitor.count(io.CONTROLLER_STATE) >= 1000, 60, '1000 lockstep samples')
+    wait_for(lambda: loop.monitor.count(interface.CONTROLLER_STATE) >= 1000, 60,
+             '1000 lockstep samples')
     tool = ParameterTool('controller', 10.0, context=loop.context)
     successful, reason = tool.set({'kappa': 3.0})        # what `nftsmc param set` does
     tool.close()
@@ -118,7 +119,7 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
                 assert qos['durability'] == 'transient_local'
     by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
     for found in (by_rosbags, by_mcap):      # each node's whole parameter set, latched
-        configs = [io.read_config(message.data)[:2] for _, message in found['config']]
+        configs = [interface.read_config(message.data)[:2] for _, message in found['config']]
         first = dict(reversed(configs))
         assert sorted(first) == ['controller', 'observer', 'plant']
         assert first['controller']['kappa'] == for_example(1)['kappa']

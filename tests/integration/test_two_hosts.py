@@ -13,7 +13,7 @@ import pytest
 
 from nftsmc_analysis.recording import load_run
 from nftsmc_bringup.api.loop import LoopProcesses
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from .harness import RATE_HZ, new_domain, not_converged, sourced_environment, wait_for
 from .netns import TwoHosts, tag
@@ -69,7 +69,7 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
     back = [s for s in statuses if s.get('reason') == 'commands back' and s['t'] > safe[0]['t']]
     assert back and back[0]['t'] >= restored, (statuses, log('plant'))
     # the plant applied u = 0 to every sample from safe to commands back
-    held = [(values[2], values[1]) for _, _, values in run.records[io.DISTURBANCE]]
+    held = [(values[2], values[1]) for _, _, values in run.records[interface.DISTURBANCE]]
     while_safe = [u for t, u in held if safe[0]['t'] < t < back[0]['t']]
     assert while_safe and not any(while_safe)
     assert not_converged(run.trace, DURATION - 2.0) is None

@@ -12,7 +12,7 @@ from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from .conftest import RATE_HZ
 
@@ -43,15 +43,16 @@ class Listener:
 
     def __init__(self, context, executor, clock=True):
         self.node = rclpy.create_node('plant_test_listener', context=context)
-        self.records = {topic: [] for topic in io.FIELDS}
+        self.records = {topic: [] for topic in interface.FIELDS}
         self.clock, self.statuses = [], []
-        for topic, (kind, _) in io.FIELDS.items():
+        for topic, (kind, _) in interface.FIELDS.items():
             self.node.create_subscription(kind, topic, self._keeper(self.records[topic]),
                                           EVERY, raw=True)
         if clock:
             self.listen_to_clock()
-        self.node.create_subscription(io.String, io.PLANT_STATUS, lambda msg: self.statuses.append(
-            io.read_status(msg.data)), io.CONFIG_READER_QOS)
+        self.node.create_subscription(interface.String, interface.PLANT_STATUS,
+                                      lambda msg: self.statuses.append(
+            interface.read_status(msg.data)), interface.CONFIG_READER_QOS)
         executor.add_node(self.node)
 
     def listen_to_clock(self):
@@ -62,7 +63,7 @@ class Listener:
     @staticmethod
     def _keeper(rows):
         def keep(data):
-            stamp, _, values = io.decode(data)
+            stamp, _, values = interface.decode(data)
             rows.append((stamp, 0, values))
         return keep
 

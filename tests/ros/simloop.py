@@ -40,15 +40,16 @@ from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import diagnostics, interface as io
+from nftsmc_ros import diagnostics, interface
 
 from integration.harness import new_domain
 
 __all__ = ['SimLoop', 'Stuck', 'GUARD', 'START_NS']
 
 NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
-LOOP_TOPICS = (*io.FIELDS, io.COMMAND, io.PLANT_STATUS, io.CONFIG)
-LATCHED = (io.PLANT_STATUS, io.CONFIG)    # transient-local: a late reader gets each writer's last
+LOOP_TOPICS = (*interface.FIELDS, interface.COMMAND, interface.PLANT_STATUS, interface.CONFIG)
+LATCHED = (interface.PLANT_STATUS,
+           interface.CONFIG)    # transient-local: a late reader gets each writer's last
 GUARD = 30.0                 # s of wall time a step may take before it is a deadlock
 START_NS = 1_000_000_000     # the simulated clock's reading when the harness starts
 
@@ -66,12 +67,12 @@ def _fields(topic, msg):
     it is a message object or serialized bytes (the nodes publish and take those)."""
     if isinstance(msg, bytes):
         try:
-            return (None, None, io.decode_command(msg)) if topic == io.COMMAND else \
-                io.decode(msg)
+            return (None, None, interface.decode_command(msg)) if topic == interface.COMMAND else \
+                interface.decode(msg)
         except ValueError:        # garbage a test injected
             return None, None, msg
     if hasattr(msg, 'header'):
-        return io.stamp_ns(msg), msg.header.frame_id, io.unpack(msg)
+        return interface.stamp_ns(msg), msg.header.frame_id, interface.unpack(msg)
     return None, None, msg.data
 
 
@@ -195,7 +196,7 @@ class SimLoop:
     @property
     def samples(self):
         """State samples the plants have published so far (each with its disturbance)."""
-        return len(self.records[io.DISTURBANCE])
+        return len(self.records[interface.DISTURBANCE])
 
     def step(self, count=1):
         """Move the clock ``count`` periods on, one at a time; each one lets the plant's timer
@@ -374,9 +375,11 @@ class SimLoop:
     def inject(self, topic, msg):
         """Publish ``msg`` on ``topic`` from a foreign node of the test, and deliver it."""
         if topic not in self._injectors:
-            kind = {io.COMMAND: io.Float64, io.PLANT_STATUS: io.String, io.CONFIG: io.String}.get(
-                topic, io.FIELDS.get(topic, (None,))[0])
-            qos = io.CONFIG_QOS if topic in LATCHED else io.loop_qos('realtime', True)
+            kind = {interface.COMMAND: interface.Float64, interface.PLANT_STATUS: interface.String,
+                    interface.CONFIG: interface.String}.get(
+                topic, interface.FIELDS.get(topic, (None,))[0])
+            qos = (interface.CONFIG_QOS if topic in LATCHED
+                   else interface.loop_qos('realtime', True))
             pub = self.tester.create_publisher(kind, topic, qos)
             self._record(pub, topic, 'tester', injected=True)
             self._injectors[topic] = pub
@@ -410,16 +413,17 @@ class SimLoop:
         """The run as a Trace (t from the plant's run start), from what the nodes published;
         ``since``: only samples stamped at or after that ns."""
         records = {topic: [r for r in self.records[topic] if since is None or r[0] >= since]
-                   for topic in io.FIELDS}
+                   for topic in interface.FIELDS}
         return trace_from_records(records, self.values)
 
     def statuses(self):
         """Every plant_status document published, in order."""
-        return [io.read_status(data) for _, _, data in self.records[io.PLANT_STATUS]]
+        return [interface.read_status(data) for _, _, data in self.records[interface.PLANT_STATUS]]
 
     def configs(self, node):
-        """Every config ``node`` published (io.Config), in order."""
-        return [c for c in (io.read_config(data) for _, _, data in self.records[io.CONFIG])
+        """Every config ``node`` published (interface.Config), in order."""
+        return [c for c in (interface.read_config(data) for _, _,
+                            data in self.records[interface.CONFIG])
                 if c.node == node]
 
     def close(self):

@@ -2,7 +2,7 @@
 logging each one; on the driven clock (tests/ros/simloop.py), counted in samples."""
 import pytest
 
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LoopStats
 
 from .conftest import RATE_HZ
@@ -58,9 +58,10 @@ def test_a_flood_of_bad_input_is_counted_exactly_and_logged_once_a_second(make_l
     lines = []
     monkeypatch.setattr(observer.get_logger(), 'warning', lambda text, **_: lines.append(text))
     for _ in range(200):                  # garbage, non-finite states, a foreign frame
-        loop.inject(io.STATE, b'\x00\x01\x00\x00garbage')
+        loop.inject(interface.STATE, b'\x00\x01\x00\x00garbage')
     for _ in range(100):
-        loop.inject(io.STATE, io.encode(io.STATE, loop.now_ns, (float('nan'), 0.0, 0.0)))
+        loop.inject(interface.STATE, interface.encode(interface.STATE, loop.now_ns, (float('nan'),
+                                                                                     0.0, 0.0)))
     loop.step(2 * SECOND)
     last = reports(loop, 'observer')[-1]
     assert last['garbled_total'] == 200 and last['refused_total'] == 100
@@ -79,11 +80,11 @@ def test_a_killed_controller_turns_the_plant_to_error_and_counts_each_unanswered
     assert 'safe command zero applied' in plant[-1]['message'] and plant[-1]['safe'] == 'True'
     # every sample after the last answered one went unanswered (the last one sent is
     # counted only once the next goes out)
-    sent_since = sum(1 for stamp, _, _ in loop.records[io.STATE]
-                     if stamp > loop.records[io.CONTROLLER_STATE][-1][0])
+    sent_since = sum(1 for stamp, _, _ in loop.records[interface.STATE]
+                     if stamp > loop.records[interface.CONTROLLER_STATE][-1][0])
     last_report = plant[-1]['at']
-    after = sum(1 for stamp, _, _ in loop.records[io.STATE]
-                if loop.records[io.CONTROLLER_STATE][-1][0] < stamp <= last_report)
+    after = sum(1 for stamp, _, _ in loop.records[interface.STATE]
+                if loop.records[interface.CONTROLLER_STATE][-1][0] < stamp <= last_report)
     assert plant[-1]['unanswered_total'] == after - 1 and sent_since >= after
     assert plant[-1]['timeouts_total'] == 1
 
@@ -103,9 +104,9 @@ def test_commands_held_back_count_each_sample_they_left_unanswered_and_each_late
     loop = make_loop()
     loop.step(SECOND + 10)
     before = reports(loop, 'plant')[-1]
-    loop.cut('plant', topics=(io.CONTROLLER_STATE,), hold=True)
+    loop.cut('plant', topics=(interface.CONTROLLER_STATE,), hold=True)
     loop.step(3)                      # three samples go out, their commands held back
-    loop.restore('plant', topics=(io.CONTROLLER_STATE,))
+    loop.restore('plant', topics=(interface.CONTROLLER_STATE,))
     loop.step(SECOND)
     after = reports(loop, 'plant')[-1]
     # of the three, the first two were not answered before the next went out, and their

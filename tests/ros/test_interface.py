@@ -2,20 +2,20 @@
 import math
 
 from benchmarks.alloc import WAYS, measure
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 
 def test_a_reused_message_filled_anew_equals_a_new_one_for_every_topic():
-    for topic, (kind, names) in io.FIELDS.items():
+    for topic, (kind, names) in interface.FIELDS.items():
         reused = kind()
         for ns, base in ((1_700_000_000_123_456_789, 1.0), (42, -7.5)):
             values = [base * (j + 1) for j in range(len(names))]
-            fresh = io.pack(topic, ns, values)
-            filled = io.pack(topic, ns, values, into=reused)
+            fresh = interface.pack(topic, ns, values)
+            filled = interface.pack(topic, ns, values, into=reused)
             assert filled is reused and filled == fresh, topic
-            assert io.stamp_ns(filled) == ns and io.unpack(filled) == tuple(values)
-    command = io.Float64()
-    assert io.command_message(2.5, command) is command and command.data == 2.5
+            assert interface.stamp_ns(filled) == ns and interface.unpack(filled) == tuple(values)
+    command = interface.Float64()
+    assert interface.command_message(2.5, command) is command and command.data == 2.5
 
 
 def test_bench_alloc_measures_every_way():
@@ -27,12 +27,12 @@ def test_bench_alloc_measures_every_way():
 
 def test_the_wire_form_of_every_topic_is_the_message_rclpy_would_send():
     from rclpy.serialization import deserialize_message, serialize_message
-    for topic, (kind, names) in io.FIELDS.items():
+    for topic, (kind, names) in interface.FIELDS.items():
         values = [0.5 * (j - 2) for j in range(len(names))]
         ns = 1_700_000_000_123_456_789
-        sent = io.encode(topic, ns, values[:4])        # the rest 0.0, as pack fills it
-        assert deserialize_message(sent, kind) == io.pack(topic, ns, values[:4]), topic
-        assert io.decode(serialize_message(io.pack(topic, ns, values))) == (
-            ns, io.FRAME_ID, tuple(values)), topic
-    assert deserialize_message(io.encode_command(-1.25), io.Float64).data == -1.25
-    assert io.decode_command(serialize_message(io.command_message(3.5))) == 3.5
+        sent = interface.encode(topic, ns, values[:4])        # the rest 0.0, as pack fills it
+        assert deserialize_message(sent, kind) == interface.pack(topic, ns, values[:4]), topic
+        assert interface.decode(serialize_message(interface.pack(topic, ns, values))) == (
+            ns, interface.FRAME_ID, tuple(values)), topic
+    assert deserialize_message(interface.encode_command(-1.25), interface.Float64).data == -1.25
+    assert interface.decode_command(serialize_message(interface.command_message(3.5))) == 3.5

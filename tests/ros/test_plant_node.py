@@ -12,7 +12,7 @@ from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import ControllerOutage, rk4_zoh, simulate
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from .conftest import RATE_HZ, assert_same_run, offline
 from .lockstep import Listener, ended, lockstep_values, overrides, spin_until, start_lockstep
@@ -41,26 +41,26 @@ def test_lockstep_steps_only_on_the_awaited_command_and_resends_a_sample_until_i
     listener = Listener(context, executor)
     plant = PlantNode(context=context, parameter_overrides=overrides('plant', values))
     executor.add_node(plant)
-    answer = listener.node.create_publisher(io.TwistStamped, io.CONTROLLER_STATE,
-                                            io.loop_qos('lockstep', True))
-    states = listener.records[io.STATE]
+    answer = listener.node.create_publisher(interface.TwistStamped, interface.CONTROLLER_STATE,
+                                            interface.loop_qos('lockstep', True))
+    states = listener.records[interface.STATE]
     spin_until(executor, lambda: states, 'sample 0')
     period_ns = round(1e9 / RATE_HZ)
     # not the command of sample 0: another sample's, and a non-finite one
-    answer.publish(io.encode(io.CONTROLLER_STATE, period_ns, (1.0,)))
-    answer.publish(io.encode(io.CONTROLLER_STATE, 0, (float('nan'),)))
+    answer.publish(interface.encode(interface.CONTROLLER_STATE, period_ns, (1.0,)))
+    answer.publish(interface.encode(interface.CONTROLLER_STATE, 0, (float('nan'),)))
     spin_until(executor, lambda: len(states) >= 2, 'sample 0 sent again')
     assert [stamp for stamp, _, _ in states] == [0, 0]
     assert states[1][2] == states[0][2] == tuple(float(v) for v in EXAMPLES[1]().x0)
     # sample 0's command, beyond the actuator's range: applied clipped, one step taken
-    answer.publish(io.encode(io.CONTROLLER_STATE, 0, (1e3,)))
+    answer.publish(interface.encode(interface.CONTROLLER_STATE, 0, (1e3,)))
     spin_until(executor, lambda: len(states) >= 3, 'sample 1')
     u_limit = values['u_limit']
     expected = rk4_zoh(EXAMPLES[1](), 0.0, states[0][2], u_limit, 1.0 / RATE_HZ,
                        values['substeps'])
     assert states[2][0] == period_ns
     assert states[2][2] == pytest.approx(tuple(expected), abs=1e-12)
-    disturbances = listener.records[io.DISTURBANCE]
+    disturbances = listener.records[interface.DISTURBANCE]
     spin_until(executor, lambda: len(disturbances) >= 3, 'the disturbance of sample 1')
     assert disturbances[2][2][1:] == (u_limit, 1.0 / RATE_HZ)     # u held, its model time
     assert ended(plant) is None            # duration 0: the run goes on
@@ -104,30 +104,32 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
     listener = Listener(context, executor, clock=False)
     plant = PlantNode(context=context, parameter_overrides=overrides('plant', values))
     executor.add_node(plant)
-    node, qos = listener.node, io.loop_qos('lockstep', True)
-    reader = io.loop_qos('lockstep')
+    node, qos = listener.node, interface.loop_qos('lockstep', True)
+    reader = interface.loop_qos('lockstep')
     links = [
         ('state: 1 of 3 readers', lambda: node.create_subscription(
-            io.Vector3Stamped, io.STATE, lambda _: None, reader)),
+            interface.Vector3Stamped, interface.STATE, lambda _: None, reader)),
         ('state: 2 of 3 readers', lambda: node.create_subscription(
-            io.Vector3Stamped, io.STATE, lambda _: None, reader)),
+            interface.Vector3Stamped, interface.STATE, lambda _: None, reader)),
         ('controller_state: the plant has no matched writer', lambda: node.create_publisher(
-            io.TwistStamped, io.CONTROLLER_STATE, qos)),
-        ('estimate: no writer', lambda: node.create_publisher(io.TwistStamped, io.ESTIMATE,
+            interface.TwistStamped, interface.CONTROLLER_STATE, qos)),
+        ('estimate: no writer', lambda: node.create_publisher(interface.TwistStamped,
+                                                              interface.ESTIMATE,
                                                               qos)),
         ('estimate: 1 of 2 readers', lambda: node.create_subscription(
-            io.TwistStamped, io.ESTIMATE, lambda _: None, reader)),
+            interface.TwistStamped, interface.ESTIMATE, lambda _: None, reader)),
         ('controller_state: 2 of 3 readers', lambda: node.create_subscription(
-            io.TwistStamped, io.CONTROLLER_STATE, lambda _: None, reader)),
+            interface.TwistStamped, interface.CONTROLLER_STATE, lambda _: None, reader)),
         # the recorder's sim time: matched late, it would miss the run's first samples
         ('/clock: 0 of 1 readers', listener.listen_to_clock),
     ]
     for lacking, add in links:
         spin_until(executor, lambda: any(lacking in m for m in plant.missing_links()),
                    f'the plant to lack {lacking!r}')
-        assert not plant.started and not listener.records[io.STATE]
+        assert not plant.started and not listener.records[interface.STATE]
         add()
-    spin_until(executor, lambda: listener.records[io.STATE], 'sample 0 once the loop closed')
+    spin_until(executor, lambda: listener.records[interface.STATE],
+               'sample 0 once the loop closed')
     assert plant.started and plant.missing_links() == []
     spin_until(executor, lambda: listener.clock, 'the /clock of sample 0')
     assert listener.clock[0] == 0

@@ -11,7 +11,7 @@ from rclpy.serialization import serialize_message
 import yaml
 
 from nftsmc_recorder.recorder_node import Recorder
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from integration.harness import new_domain
 
@@ -52,7 +52,7 @@ def flooded_recorder(messages):
     released = stuck_disk(recorder)
     recorder._subscribe('/state', [publisher_info()])
     keep = recorder.subscriptions_by_topic['/state'].callback
-    raw = serialize_message(io.state_message(1, (1.0, 2.0, 3.0)))
+    raw = serialize_message(interface.state_message(1, (1.0, 2.0, 3.0)))
     for _ in range(messages):
         keep(raw)
     return recorder, released

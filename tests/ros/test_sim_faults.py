@@ -14,7 +14,7 @@ from nftsmc_core.observer import TSMObserver
 from nftsmc_core.params import controller_params, observer_params
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import ControllerOutage
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from .conftest import RATE_HZ, assert_same_run, offline
 from .test_stall import stalled_run
@@ -29,22 +29,22 @@ def applied(loop):
     """Per plant sample: the u the plant held when it took the sample (its disturbance.y):
     the command answering the sample before, or the safe command from the sample on which
     the watchdog applies it."""
-    return np.array([values[1] for _, _, values in loop.records[io.DISTURBANCE]])
+    return np.array([values[1] for _, _, values in loop.records[interface.DISTURBANCE]])
 
 
 def flags(loop):
     """{stamp: controller_state flags} of every command the controller published."""
-    return {stamp: int(values[5]) for stamp, _, values in loop.records[io.CONTROLLER_STATE]}
+    return {stamp: int(values[5]) for stamp, _, values in loop.records[interface.CONTROLLER_STATE]}
 
 
 def stamp(loop, k):
     """The stamp of plant sample k."""
-    return loop.records[io.DISTURBANCE][k][0]
+    return loop.records[interface.DISTURBANCE][k][0]
 
 
 def answers(loop):
     """{stamp: u} of the controller's commands (the last one for a stamp re-sent)."""
-    return {stamp: values[0] for stamp, _, values in loop.records[io.CONTROLLER_STATE]}
+    return {stamp: values[0] for stamp, _, values in loop.records[interface.CONTROLLER_STATE]}
 
 
 def assert_held_between_commands(loop, samples):
@@ -114,16 +114,16 @@ def test_an_observer_that_lags_integrates_the_u_the_plant_applied_on_every_sampl
     observer.core.update = lambda u: (integrated.append(u), update(u))
     lag = HOLD_FROM + 10
     loop.step(100)
-    loop.cut('observer', [io.STATE], hold=True)
+    loop.cut('observer', [interface.STATE], hold=True)
     loop.step(lag)
     assert integrated[-1] == applied(loop)[99]          # nothing since sample 99's state
-    loop.restore('observer', [io.STATE])
+    loop.restore('observer', [interface.STATE])
     loop.step(20)
     # Eq. 14 over the interval after sample j uses the u the plant held over it: the one
     # it had when it took sample j + 1
     u = applied(loop)
     assert integrated[-(lag + 20):] == list(u[100:100 + lag + 20])
-    assert any(f & io.FLAG_HELD_ESTIMATE for f in flags(loop).values())   # it did lag
+    assert any(f & interface.FLAG_HELD_ESTIMATE for f in flags(loop).values())   # it did lag
 
 def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_samples(
         make_loop):
@@ -135,7 +135,7 @@ def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_s
     loop.start('observer')
     loop.step(end - back)
     seen = flags(loop)
-    source = io.FLAG_HELD_ESTIMATE | io.FLAG_NO_ESTIMATE
+    source = interface.FLAG_HELD_ESTIMATE | interface.FLAG_NO_ESTIMATE
     by_sample = [seen.get(stamp(loop, k)) for k in range(end)]
     assert all(f is not None and not f & source for f in by_sample[:killed])
     # the sample it was killed on is still answered as ever: the controller completes the
@@ -146,14 +146,14 @@ def test_a_killed_observer_held_estimate_then_none_then_its_successor_at_exact_s
     assert by_sample[killed + 1:killed + HOLD_FROM] == [None] * (HOLD_FROM - 1)
     # then the last estimate (of sample killed - 1) while it is at most
     # estimate_timeout + estimate_hold periods old, then none
-    assert all(f & source == io.FLAG_HELD_ESTIMATE
+    assert all(f & source == interface.FLAG_HELD_ESTIMATE
                for f in by_sample[killed + HOLD_FROM:killed - 1 + HOLD_FROM + HOLD_FOR + 1])
-    assert all(f & source == io.FLAG_NO_ESTIMATE
+    assert all(f & source == interface.FLAG_NO_ESTIMATE
                for f in by_sample[killed + HOLD_FROM + HOLD_FOR:back])
     # the new observer's first estimate comes after the controller answered that sample
     # without one (the newest estimate it had was too old to wait for); from the next
     # sample on each state is paired with its estimate again
-    assert by_sample[back] & source == io.FLAG_NO_ESTIMATE
+    assert by_sample[back] & source == interface.FLAG_NO_ESTIMATE
     assert all(f is not None and not f & source for f in by_sample[back + 1:])
     # commands never stopped for as long as the plant's watchdog waits; it held the last
     # command over the samples the controller did not answer, and applied each other
@@ -166,7 +166,8 @@ def test_a_controller_that_never_saw_an_estimate_waits_and_the_plant_is_never_sa
     # the estimate fallback is armed by the first estimate, the watchdog by the first command
     loop = make_loop(nodes=('controller', 'plant'))
     loop.step(2 * (HOLD_FROM + HOLD_FOR))
-    assert loop.samples == 2 * (HOLD_FROM + HOLD_FOR) and not loop.records[io.CONTROLLER_STATE]
+    assert loop.samples == 2 * (HOLD_FROM + HOLD_FOR)
+    assert not loop.records[interface.CONTROLLER_STATE]
     assert not statuses(loop, 'safe') and np.all(applied(loop) == 0.0)
 
 
@@ -182,7 +183,7 @@ def test_the_plant_clips_a_command_to_its_actuator_range(make_loop):
 def test_without_the_observer_the_law_runs_on_no_estimate_from_the_start(make_loop):
     loop = make_loop(use_observer=False, nodes=('controller', 'plant'))
     loop.step(300)
-    assert all(f & io.FLAG_NO_ESTIMATE for f in flags(loop).values())
+    assert all(f & interface.FLAG_NO_ESTIMATE for f in flags(loop).values())
     reference = offline(loop, 300)
     assert_same_run(loop.trace(), reference,
                     names=('x1', 'x2', 'x3', 'u', 'udot', 's', 'w', 'sigma'))
@@ -211,7 +212,7 @@ def test_without_its_status_an_immediate_restart_is_not_told(make_loop):
     loop = make_loop(restart_after=30.0)
     loop.step(300)
     for node in ('observer', 'controller'):
-        loop.cut(node, [io.PLANT_STATUS])
+        loop.cut(node, [interface.PLANT_STATUS])
     loop.destroy('plant')
     loop.start('plant')
     loop.step(400)
@@ -221,8 +222,9 @@ def test_without_its_status_an_immediate_restart_is_not_told(make_loop):
 
 # --- a cut link -----------------------------------------------------------------------------
 
-PLANT_SIDE = {'observer': [io.STATE, io.PLANT_STATUS], 'controller': [io.STATE, io.PLANT_STATUS],
-              'plant': [io.CONTROLLER_STATE]}
+PLANT_SIDE = {'observer': [interface.STATE, interface.PLANT_STATUS],
+              'controller': [interface.STATE, interface.PLANT_STATUS],
+              'plant': [interface.CONTROLLER_STATE]}
 
 
 def cut_link(loop, hold=False):
@@ -273,10 +275,9 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
     loop = make_loop()
     cut, restored = 250, 350
     loop.step(cut)
-    loop.cut('controller', [io.STATE], hold=True)
+    loop.cut('controller', [interface.STATE], hold=True)
     loop.step(restored - cut)
-    loop.restore('controller', [io.STATE])
-    controller = loop.nodes['controller']
+    loop.restore('controller', [interface.STATE])
     # held states of samples cut..restored-1 arrive 99..0 periods late: more than
     # max_state_age (50) late are skipped
     late = (restored - cut) - (STALE + 1)
@@ -287,9 +288,9 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
     # now the commands: cut the plant's input and let it re-send 100 of them at once
     loop.step(50)
     cut = loop.samples
-    loop.cut('plant', [io.CONTROLLER_STATE], hold=True)
+    loop.cut('plant', [interface.CONTROLLER_STATE], hold=True)
     loop.step(100)
-    loop.restore('plant', [io.CONTROLLER_STATE])
+    loop.restore('plant', [interface.CONTROLLER_STATE])
     assert plant.refused == 100 - (STALE + 1)        # 99..51 periods old
     loop.step(1)
     # the freshest of them is the one held from the next sample on
@@ -301,7 +302,7 @@ def test_after_an_outage_a_reliable_links_resent_states_and_commands_are_not_act
 
 def command(loop, ns):
     """u of the controller's (last) command answering the state stamped ``ns``."""
-    return [values[0] for s, _, values in loop.records[io.CONTROLLER_STATE] if s == ns][-1]
+    return [values[0] for s, _, values in loop.records[interface.CONTROLLER_STATE] if s == ns][-1]
 
 
 # --- message loss, seeded -------------------------------------------------------------------

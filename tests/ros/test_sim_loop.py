@@ -3,7 +3,7 @@ live re-tuning and a rejected one, counted in samples."""
 import pytest
 
 from nftsmc_core.sim import SIGNALS
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 from integration.harness import ROOT
 
@@ -23,12 +23,12 @@ def test_the_controller_answers_a_state_without_waiting_for_its_estimate(make_lo
     # the sample travels beside them and the controller completes it (docs/theory.md §6)
     loop = make_loop()
     loop.step(100)
-    loop.cut('controller', [io.ESTIMATE], hold=True)
-    answered = len(loop.records[io.CONTROLLER_STATE])
+    loop.cut('controller', [interface.ESTIMATE], hold=True)
+    answered = len(loop.records[interface.CONTROLLER_STATE])
     loop.step(1)
-    assert len(loop.records[io.CONTROLLER_STATE]) == answered + 1
-    assert loop.records[io.CONTROLLER_STATE][-1][0] == loop.records[io.STATE][-1][0]
-    loop.restore('controller', [io.ESTIMATE])
+    assert len(loop.records[interface.CONTROLLER_STATE]) == answered + 1
+    assert loop.records[interface.CONTROLLER_STATE][-1][0] == loop.records[interface.STATE][-1][0]
+    loop.restore('controller', [interface.ESTIMATE])
     loop.step(99)
     assert_same_run(loop.trace(), offline(loop, 200))
     # every completed estimate was the observer's own, when that came
@@ -42,13 +42,13 @@ def test_a_state_overtaken_while_waiting_is_one_longer_step_of_the_completion_co
     # of 100 is there; the observer's own estimate of 102 then shows the difference
     loop = make_loop()
     loop.step(100)
-    loop.cut('controller', [io.ESTIMATE], hold=True)
+    loop.cut('controller', [interface.ESTIMATE], hold=True)
     loop.step(3)
-    answered = {stamp for stamp, _, _ in loop.records[io.CONTROLLER_STATE]}
-    stamps = [stamp for stamp, _, _ in loop.records[io.STATE]]
+    answered = {stamp for stamp, _, _ in loop.records[interface.CONTROLLER_STATE]}
+    stamps = [stamp for stamp, _, _ in loop.records[interface.STATE]]
     assert stamps[100] in answered and not {stamps[101], stamps[102]} & answered
-    loop.restore('controller', [io.ESTIMATE])
-    answered = [stamp for stamp, _, _ in loop.records[io.CONTROLLER_STATE]]
+    loop.restore('controller', [interface.ESTIMATE])
+    answered = [stamp for stamp, _, _ in loop.records[interface.CONTROLLER_STATE]]
     assert answered[-1] == stamps[102] and stamps[101] not in answered
     controller = loop.nodes['controller']
     assert controller.pairing.completed[0] == stamps[102] and controller.pairing.mismatched == 1
@@ -62,20 +62,20 @@ def test_a_state_only_the_controller_lost_is_one_longer_step_and_is_counted(make
     # the observer's own estimate of 101 then shows the difference, counted once
     loop = make_loop()
     loop.step(100)
-    loop.cut('controller', [io.STATE])
-    loop.cut('controller', [io.ESTIMATE], hold=True)
+    loop.cut('controller', [interface.STATE])
+    loop.cut('controller', [interface.ESTIMATE], hold=True)
     loop.step(1)
-    loop.restore('controller', [io.STATE])
+    loop.restore('controller', [interface.STATE])
     loop.step(1)
-    stamps = [stamp for stamp, _, _ in loop.records[io.STATE]]
-    assert loop.records[io.CONTROLLER_STATE][-1][0] == stamps[101]
+    stamps = [stamp for stamp, _, _ in loop.records[interface.STATE]]
+    assert loop.records[interface.CONTROLLER_STATE][-1][0] == stamps[101]
     controller = loop.nodes['controller']
     assert controller.pairing.mismatched == 0
-    loop.restore('controller', [io.ESTIMATE])
+    loop.restore('controller', [interface.ESTIMATE])
     assert controller.pairing.mismatched == 1
     loop.step(50)
     assert controller.pairing.mismatched == 1
-    assert controller.pairing.completed[0] == loop.records[io.STATE][-1][0]
+    assert controller.pairing.completed[0] == loop.records[interface.STATE][-1][0]
 
 
 def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(make_loop):
@@ -87,7 +87,7 @@ def test_a_live_change_of_an_observer_gain_reaches_the_controllers_completion(ma
     # the observer's config at start and at each of the two sets, then once with sample 300,
     # the first estimated with both
     assert [c.applies_from for c in loop.configs('observer')] == \
-        [None, None, None, loop.records[io.STATE][300][0]]
+        [None, None, None, loop.records[interface.STATE][300][0]]
 
 
 @pytest.mark.parametrize('example', [1, 2])
@@ -124,7 +124,7 @@ def test_a_live_change_applies_from_the_next_sample_all_at_once(make_loop, chang
     # ... and the controller's next config says so, with all of the change
     start, accepted, changed = loop.configs('controller')
     assert start.applies_from is accepted.applies_from is None
-    assert changed.applies_from == loop.records[io.STATE][300][0]
+    assert changed.applies_from == loop.records[interface.STATE][300][0]
     assert {k: changed.parameters[k] for k in change} == change
 
 

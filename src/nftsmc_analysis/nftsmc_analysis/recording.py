@@ -25,32 +25,33 @@ from nftsmc_core.metrics import compute_metrics
 from nftsmc_core.plants import EXAMPLES, load_plant
 from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import REINDEX_HINT, BagError, open_bag
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, read_status as read_diagnostic
 
 from . import RecordingError
 from .alignment import decode_records, loop_timing, timing_series, trace_from_records
 from .report import write_comparison, write_run
 
-__all__ = ['RecordedRun', 'load_run', 'load_runs', 'write_analysis', 'reference_trace', 'run_timing',
+__all__ = ['RecordedRun', 'load_run', 'load_runs', 'write_analysis', 'reference_trace',
+           'run_timing',
            'compare_runs', 'summary_lines', 'diagnostics_summary', 'diagnostics_lines',
            'EXPECTED_TOPICS']
 
 LOOP_NODES = ('plant', 'observer', 'controller')
 # what a complete recording holds, and what is lost without each
 EXPECTED_TOPICS = {
-    io.STATE: 'nothing can be analysed',
-    io.DISTURBANCE: 'the true d and the observer error are unknown',
-    io.ESTIMATE: 'the observer signals are empty',
-    io.CONTROLLER_STATE: 'u, s, sigma and the loop timing are empty',
-    io.CONFIG: 'the scenario is assumed (schema defaults of the example)',
+    interface.STATE: 'nothing can be analysed',
+    interface.DISTURBANCE: 'the true d and the observer error are unknown',
+    interface.ESTIMATE: 'the observer signals are empty',
+    interface.CONTROLLER_STATE: 'u, s, sigma and the loop timing are empty',
+    interface.CONFIG: 'the scenario is assumed (schema defaults of the example)',
     'parameter_events': 'tuning changes are not marked',
-    io.PLANT_STATUS: "the plant's safe-command periods are unknown",
+    interface.PLANT_STATUS: "the plant's safe-command periods are unknown",
     'diagnostics': "the nodes' own counts of late, unanswered and refused samples are unknown",
 }
 # topics of older recordings, (name, type) -> today's name (docs/recording.md); a real
 # diagnostic_msgs/DiagnosticArray on /diagnostics is someone else's and stays as it is
-RENAMED_TOPICS = {('diagnostics', 'geometry_msgs/msg/TwistStamped'): io.CONTROLLER_STATE}
+RENAMED_TOPICS = {('diagnostics', 'geometry_msgs/msg/TwistStamped'): interface.CONTROLLER_STATE}
 
 
 @dataclass
@@ -103,7 +104,7 @@ def load_runs(path, example=None):
         reader = open_bag(path)
     except BagError as exc:
         raise RecordingError(str(exc)) from None
-    raw = {topic: [] for topic in io.FIELDS}
+    raw = {topic: [] for topic in interface.FIELDS}
     configs, events, statuses, counts, diagnostics = [], [], [], {}, {}
     try:
         custom = dict(reader.storage.metadata.custom or {})
@@ -113,11 +114,11 @@ def load_runs(path, example=None):
             counts[topic] = counts.get(topic, 0) + 1
             if topic in raw:
                 raw[topic].append((received, bytes(data)))
-            elif topic == io.CONFIG:
+            elif topic == interface.CONFIG:
                 configs.append(_decode(data, String, topic).data)
             elif topic == 'parameter_events':
                 events.append((received, _decode(data, ParameterEvent, topic)))
-            elif topic == io.PLANT_STATUS:
+            elif topic == interface.PLANT_STATUS:
                 statuses.append(_status(_decode(data, String, topic).data))
             elif topic == 'diagnostics' and connection.msgtype.endswith('DiagnosticArray'):
                 for status in _decode(data, DiagnosticArray, topic).status:
@@ -133,7 +134,7 @@ def load_runs(path, example=None):
     quiet = ('parameter_events', 'diagnostics')
     missing = [topic for topic in EXPECTED_TOPICS
                if topic not in recorded or (topic not in quiet and not counts.get(topic))]
-    if io.STATE in missing:
+    if interface.STATE in missing:
         raise RecordingError(f'{path} holds no /state message: nothing to analyse '
                        f'(topics: {", ".join(sorted(counts)) or "none"})')
     notes = [f'no /{topic} in the bag: {EXPECTED_TOPICS[topic]}' for topic in missing]
@@ -153,7 +154,7 @@ def load_runs(path, example=None):
         high = starts[i + 1][1] if i + 1 < len(starts) else None
         part = {topic: [row for row in rows if (low is None or row[0] >= low)
                         and (high is None or row[0] < high)] for topic, rows in records.items()}
-        if not part[io.STATE]:
+        if not part[interface.STATE]:
             continue                # announced, but no state of it recorded
         run_notes = list(notes)
         params = _scenario(configs, example, run_notes, until=first)
@@ -165,7 +166,7 @@ def load_runs(path, example=None):
         if stamped:
             run.changes = _changes(configs, run.trace, part, params['rate_hz'], first, high)
         else:               # a bag from before configs said where a change applies
-            run.changes = _changes_by_arrival(events, part[io.STATE], run.trace,
+            run.changes = _changes_by_arrival(events, part[interface.STATE], run.trace,
                                               params['rate_hz'])
         run.statuses = [s for s in statuses if run_id is None or s.get('run') in (run_id, None)]
         run.diagnostics = diagnostics
@@ -195,7 +196,7 @@ def _run_starts(statuses):
 
 def _status(text):
     try:
-        return io.read_status(text)
+        return interface.read_status(text)
     except ValueError:
         return None           # not ours: a foreign publisher on the topic
 
@@ -208,11 +209,11 @@ def _decode(data, kind, topic):
 
 
 def _read_configs(texts, notes):
-    """The loop nodes' configs (io.Config), in the order recorded."""
+    """The loop nodes' configs (interface.Config), in the order recorded."""
     configs = []
     for text in texts:
         try:
-            config = io.read_config(text)
+            config = interface.read_config(text)
         except ValueError:
             notes.append('a /config message could not be read; ignored')
             continue
@@ -270,7 +271,7 @@ def _changes(configs, trace, records, rate_hz, first, high):
     parameters a node's config changed, at its ``applies_from`` stamp, between the run's
     first stamp (its scenario) and ``high`` (the next run's)."""
     names = {spec.name for spec in schema.SCHEMA}
-    stamps = sorted({stamp for stamp, _, _ in records[io.STATE]})
+    stamps = sorted({stamp for stamp, _, _ in records[interface.STATE]})
     start_ns = stamps[0] - round(float(trace.t[0]) * 1e9)      # the stamp of t = 0
     known, changes = {}, []
     for config in configs:          # each node's start (the unstamped ones after it only
@@ -391,7 +392,7 @@ def run_timing(run):
         timing['measured_at'] = ('the recorder callback (wall clock): latency includes the '
                                  "recorder's own wake-up delay")
         return timing
-    states = run.records[io.STATE]
+    states = run.records[interface.STATE]
     timing = {'samples': len(states)}
     if len(states) > 1:
         received = [r for _, r, _ in states]

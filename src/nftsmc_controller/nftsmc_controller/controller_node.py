@@ -20,7 +20,7 @@ left is logged once.
 from rclpy.event_handler import PublisherEventCallbacks
 
 from nftsmc_core.controller import Controller
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
@@ -28,7 +28,7 @@ from nftsmc_ros.sampling import COMPLETED, HELD, WITHOUT, EstimatePairing, Fallb
 
 from .twin import ObserverTwin
 
-FLAGS = {HELD: io.FLAG_HELD_ESTIMATE, WITHOUT: io.FLAG_NO_ESTIMATE}
+FLAGS = {HELD: interface.FLAG_HELD_ESTIMATE, WITHOUT: interface.FLAG_NO_ESTIMATE}
 
 
 class ControllerNode(SampledNode):
@@ -44,16 +44,19 @@ class ControllerNode(SampledNode):
         self.twin = ObserverTwin(self.core.plant, self.params.values['model'])
         self.notice = FallbackNotice(self.clock, self.stats.count, self._log)
         self.controller_state_pub = self.create_publisher(
-            io.TwistStamped, io.CONTROLLER_STATE, self.publisher_qos)
+            interface.TwistStamped, interface.CONTROLLER_STATE, self.publisher_qos)
         # bare ``command``: only while something reads it (the loop takes controller_state)
         self.command_readers = 0
         self.command_pub = self.create_publisher(
-            io.Float64, io.COMMAND, self.publisher_qos, event_callbacks=PublisherEventCallbacks(
-                matched=self._on_command_matched))
-        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos, raw=True)
-        self.create_subscription(io.TwistStamped, io.ESTIMATE, self.on_estimate, self.qos,
+            interface.Float64, interface.COMMAND, self.publisher_qos,
+            event_callbacks=PublisherEventCallbacks(matched=self._on_command_matched))
+        self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
+                                 self.qos, raw=True)
+        self.create_subscription(interface.TwistStamped, interface.ESTIMATE, self.on_estimate,
+                                 self.qos,
                                  raw=True)
-        self.create_subscription(io.String, io.CONFIG, self.on_config, io.CONFIG_READER_QOS)
+        self.create_subscription(interface.String, interface.CONFIG, self.on_config,
+                                 interface.CONFIG_READER_QOS)
 
     def _on_command_matched(self, status):
         self.command_readers = status.current_count
@@ -64,13 +67,10 @@ class ControllerNode(SampledNode):
             self.answer(source)
 
     def on_estimate(self, data):
-        message = self.receive(data, io.read_estimate)
+        message = self.receive(data, interface.read_estimate)
         if message is None:
             return
-        stamp, frame_id, estimate = message
-        if estimate is None or frame_id != io.FRAME_ID:
-            self.stats.count('refused')      # non-finite, beyond ±input_limit or foreign
-            return
+        stamp, estimate = message
         source = self.pairing.estimate(stamp, estimate)
         if source is not None:
             self.answer(source)
@@ -84,7 +84,7 @@ class ControllerNode(SampledNode):
 
     def on_config(self, msg):
         try:
-            node, values, _ = io.read_config(msg.data)
+            node, values, _ = interface.read_config(msg.data)
         except ValueError as exc:
             line = self.twin.forget(exc)
         else:
@@ -109,14 +109,14 @@ class ControllerNode(SampledNode):
         else:
             d_hat_f = d_hat_f_dot = 0.0
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
-        flags = ((io.FLAG_SATURATED if control.saturated else 0)
-                 | (io.FLAG_HELD if control.held else 0) | FLAGS.get(source, 0))
-        controller_state = io.encode(io.CONTROLLER_STATE, stamp,
-                                     io.controller_state_values(control, flags))
+        flags = ((interface.FLAG_SATURATED if control.saturated else 0)
+                 | (interface.FLAG_HELD if control.held else 0) | FLAGS.get(source, 0))
+        controller_state = interface.encode(interface.CONTROLLER_STATE, stamp,
+                                     interface.controller_state_values(control, flags))
         self.controller_state_pub.publish(controller_state)
         outputs = ((self.controller_state_pub, controller_state),)
         if self.command_readers:
-            command = io.encode_command(control.u)
+            command = interface.encode_command(control.u)
             self.command_pub.publish(command)
             outputs += ((self.command_pub, command),)
         self.last_output = (stamp, outputs)

@@ -1,15 +1,17 @@
-"""The dashboard's ROS side: a node that reads the loop topics and sets parameters, nothing else.
+"""The dashboard's ROS side: a node that reads the loop topics and sets parameters, nothing
+else.
 
-Its callbacks run on an executor in a background thread (nftsmc_ros.node_main.Spinner); the web server
-runs in the asyncio loop of the main thread and uses the node as its backend
+Its callbacks run on an executor in a background thread (nftsmc_ros.node_main.Spinner); the
+web server runs in the asyncio loop of the main thread and uses the node as its backend
 (nftsmc_dashboard.server).  The hot path is the loop topics, 4000 messages a second at
 1 kHz: they are not dispatched one callback each (a wake-up of this process per message,
 competing with the loop for the cores) but taken in a batch at each push, 25 times a
 second, from subscriptions of a second node that no executor spins; raw, one struct decode
 each (nftsmc_ros.interface.decode), rows for the states of a new time bucket only
-(model.SampleJoiner).  Best effort: no writer of the loop re-sends anything for it.  Parameters go through each node's standard
-services (rclpy.parameter_client), so a change made here is on ``/parameter_events`` and in
-the bag like any other; changes made elsewhere come from ``/parameter_events``.
+(model.SampleJoiner).  Best effort: no writer of the loop re-sends anything for it.
+Parameters go through each node's standard services (rclpy.parameter_client), so a change
+made here is on ``/parameter_events`` and in the bag like any other; changes made
+elsewhere come from ``/parameter_events``.
 """
 import asyncio
 from collections import deque
@@ -22,7 +24,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import (HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy,
                        qos_profile_parameter_events)
 
-from nftsmc_ros import diagnostics, interface as io
+from nftsmc_ros import diagnostics, interface
 
 from . import model
 
@@ -53,7 +55,7 @@ class DashboardNode(Node):
         self.loop = loop
         self.window, self.max_rate, self.push_rate = window, max_rate, push_rate
         self._joiner = model.SampleJoiner({topic: names for topic, (_, names)
-                                           in io.FIELDS.items()}, max_rate)
+                                           in interface.FIELDS.items()}, max_rate)
         self._history = model.History(window)
         self._events = deque()       # messages from the ROS thread, for every page
         self._reload = set()         # nodes that (re)declared parameters: describe again
@@ -65,8 +67,9 @@ class DashboardNode(Node):
                             start_parameter_services=False)
         self._samples = [(topic, self.sampler.create_subscription(
             kind, topic, lambda data: None, SAMPLE_QOS, raw=True))
-            for topic, (kind, _) in io.FIELDS.items()]
-        self.create_subscription(io.String, io.PLANT_STATUS, self._on_status, io.CONFIG_QOS)
+            for topic, (kind, _) in interface.FIELDS.items()]
+        self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
+                                 interface.CONFIG_QOS)
         self._health = {}            # node -> its last diagnostics message
         self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diagnostics, 10)
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_event,
@@ -82,7 +85,7 @@ class DashboardNode(Node):
     # --- ROS thread -----------------------------------------------------------------------
     def _on_status(self, msg):
         try:
-            status = io.read_status(msg.data)
+            status = interface.read_status(msg.data)
         except ValueError:
             return
         self._events.append({'type': 'status', 'status': status})
@@ -144,7 +147,7 @@ class DashboardNode(Node):
         for topic, subscription in self._samples:
             for data in take_serialized(subscription):
                 try:
-                    stamp, _, values = io.decode(data)
+                    stamp, _, values = interface.decode(data)
                 except ValueError:
                     continue          # not a loop message: nothing to plot
                 joiner.add(topic, stamp, values)

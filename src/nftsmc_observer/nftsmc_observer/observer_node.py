@@ -13,7 +13,7 @@ counted and reported on ``/diagnostics`` once a second.
 import math
 
 from nftsmc_core.observer import TSMObserver
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
@@ -35,26 +35,29 @@ class ObserverNode(SampledNode):
         self.latest_u = 0.0
         self.waiting = []           # lockstep: (stamp, x) in order, until the previous
         #                             sample's command is known
-        # serialized both ways (io.encode, io.decode): no message objects per sample
-        self.pub = self.create_publisher(io.TwistStamped, io.ESTIMATE, self.publisher_qos)
-        self.create_subscription(io.Vector3Stamped, io.STATE, self.on_state, self.qos, raw=True)
+        # serialized both ways (interface.encode, interface.decode): no message objects per sample
+        self.pub = self.create_publisher(interface.TwistStamped, interface.ESTIMATE,
+                                         self.publisher_qos)
+        self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
+                                 self.qos, raw=True)
         if self.clock.lockstep or self.params.values['command_source'] == 'stamped':
             # the command of each sample, identified by its stamp
-            self.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+            self.create_subscription(interface.TwistStamped, interface.CONTROLLER_STATE,
                                      self.on_controller_state, self.qos, raw=True)
         else:                     # the latest command is all a bare one tells
-            self.create_subscription(io.Float64, io.COMMAND, self.on_command, self.qos,
+            self.create_subscription(interface.Float64, interface.COMMAND, self.on_command,
+                                     self.qos,
                                      raw=True)
         # ... unless the plant says it applies its safe command instead: on_plant_status
 
-    def take_state(self, ns, x):
+    def take_state(self, stamp_ns, x):
         if self.clock.lockstep:
-            if self.waiting and ns <= self.waiting[-1][0]:
+            if self.waiting and stamp_ns <= self.waiting[-1][0]:
                 return                   # re-sent while it waits already
-            self.waiting.append((ns, x))
+            self.waiting.append((stamp_ns, x))
             self.process_waiting()
         else:
-            self.process(ns, x)
+            self.process(stamp_ns, x)
 
     def process_waiting(self):
         """Lockstep: process the waiting samples, in order, while the command of the sample
@@ -66,10 +69,10 @@ class ObserverNode(SampledNode):
     def on_command(self, data):
         if self.loss.drop():
             return
-        u = decoded(self, data, io.decode_command)
+        u = decoded(self, data, interface.decode_command)
         if u is None:
             return
-        if io.read_command(u, self.params.values['input_limit']) is not None:
+        if interface.read_command(u, self.params.values['input_limit']) is not None:
             self.latest_u = u
         else:
             self.stats.count('refused')     # non-finite or beyond ±input_limit
@@ -83,25 +86,23 @@ class ObserverNode(SampledNode):
             self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
     def on_controller_state(self, data):
-        message = self.receive(data, io.read_controller_state)
+        message = self.receive(data, interface.read_controller_state)
         if message is None:
             return
-        ns, frame_id, answer = message
-        if answer is None or frame_id != io.FRAME_ID:
-            self.stats.count('refused')     # non-finite, beyond ±input_limit or foreign
-            return
+        stamp_ns, answer = message
         newest = self.clock.last_ns
-        if newest is not None and (ns < newest or ns > newest + AHEAD * self.clock.period * 1e9):
+        if newest is not None and (stamp_ns < newest or
+                                   stamp_ns > newest + AHEAD * self.clock.period * 1e9):
             return      # for a sample integrated already, or for none this run will have
         # the first answer to a sample counts: the controller re-sends the same one.  It may
         # come before its state does (this node lags): it waits here until that is processed
-        self.commands.setdefault(ns, answer.u)
+        self.commands.setdefault(stamp_ns, answer.u)
         if len(self.commands) > _KEEP:
             self.commands.pop(next(iter(self.commands)))
-        if self.waiting and ns == self.clock.last_ns:
+        if self.waiting and stamp_ns == self.clock.last_ns:
             self.process_waiting()
 
-    def process(self, ns, x):
+    def process(self, stamp_ns, x):
         previous = self.clock.last_ns
         if previous is not None:
             # the command of the sample before; if it was lost, the plant held the one
@@ -112,14 +113,15 @@ class ObserverNode(SampledNode):
             else:
                 self.latest_u = u
             self.core.update(self.latest_u)
-        t, dt = self.clock.advance(ns)
+        t, dt = self.clock.advance(stamp_ns)
         estimate = self.core.estimate(t, x, dt)
-        data = io.encode(io.ESTIMATE, ns, io.estimate_values(estimate, self.core.z))
-        self.last_output = (ns, ((self.pub, data),))
+        data = interface.encode(interface.ESTIMATE, stamp_ns,
+                                interface.estimate_values(estimate, self.core.z))
+        self.last_output = (stamp_ns, ((self.pub, data),))
         self.pub.publish(data)
-        self.stats.sample(ns)
+        self.stats.sample(stamp_ns)
         if self.params.pending:          # the first sample estimated with a change
-            self.params.applied(ns)
+            self.params.applied(stamp_ns)
 
     def start_new_run(self, floor_ns=None, keep=None):
         super().start_new_run(floor_ns)

@@ -19,7 +19,7 @@ from rclpy.task import Future
 
 from nftsmc_core.plants import load_plant
 from nftsmc_core.sim import rk4_zoh
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import Diagnostics, LoopStats
 from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.node_main import run_node
@@ -40,7 +40,7 @@ class PlantNode(Node):
         self.run_done = Future()   # its result, the exit status, ends the run (node_main)
         self.params = LiveParameters(self, 'plant')
         p = self.params.values
-        self.qos = io.node_qos(p)
+        self.qos = interface.node_qos(p)
         self.loss = InjectedLoss.following(self.params)
         self.model = load_plant(p['model'])
         self.model_d = (self.model.scalar or self.model).d     # floats: the scalar twin
@@ -52,11 +52,13 @@ class PlantNode(Node):
         self.run_id = uuid.uuid4().hex[:12]
         # after LiveParameters accepted it (validated); runs before its own post-set callback
         self.add_post_set_parameters_callback(self._on_set)
-        publisher_qos = io.node_qos(p, publisher=True)
-        self.state_pub = self.create_publisher(io.Vector3Stamped, io.STATE, publisher_qos)
-        self.disturbance_pub = self.create_publisher(io.Vector3Stamped, io.DISTURBANCE,
+        publisher_qos = interface.node_qos(p, publisher=True)
+        self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
+                                               publisher_qos)
+        self.disturbance_pub = self.create_publisher(interface.Vector3Stamped,
+                                                     interface.DISTURBANCE,
                                                      publisher_qos)
-        # serialized both ways (io.encode, io.decode): no message objects per sample
+        # serialized both ways (interface.encode, interface.decode): no message objects per sample
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.started = False
         self.waiting_since = self.waiting_logged = None   # steady ns, while the loop is open
@@ -65,7 +67,8 @@ class PlantNode(Node):
         self.stepping = stepping(self)
         self.diagnostics = Diagnostics(self, self.stats, self.stepping.assess,
                                        self.stepping.FAULTS, self.stepping.diagnostic_extra)
-        self.status_pub = self.create_publisher(io.String, io.PLANT_STATUS, io.CONFIG_QOS)
+        self.status_pub = self.create_publisher(interface.String, interface.PLANT_STATUS,
+                                                interface.CONFIG_QOS)
         self.publish_status('running', reason='started')
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
@@ -131,22 +134,25 @@ class PlantNode(Node):
         def need(topic, have, count, what):
             if have < count:
                 missing.append(f'{topic}: {have} of {count} readers ({what})')
-        need(io.STATE, self.state_pub.get_subscription_count(), wanted, 'wait_for_subscribers')
+        need(interface.STATE, self.state_pub.get_subscription_count(), wanted,
+             'wait_for_subscribers')
         if wanted < 2:
             return missing           # not the observer-and-controller loop: readers only
         extra = wanted - 2
         command = self.stepping.command_topic
         if not self.stepping.command_subscription.get_publisher_count():
             missing.append(f'{command}: the plant has no matched writer (the controller)')
-        if not self.count_publishers(io.ESTIMATE):
-            missing.append(f'{io.ESTIMATE}: no writer (the observer)')
-        need(io.ESTIMATE, self.count_subscribers(io.ESTIMATE), 1 + extra, 'the controller')
-        need(io.DISTURBANCE, self.disturbance_pub.get_subscription_count(), extra,
+        if not self.count_publishers(interface.ESTIMATE):
+            missing.append(f'{interface.ESTIMATE}: no writer (the observer)')
+        need(interface.ESTIMATE, self.count_subscribers(interface.ESTIMATE), 1 + extra,
+             'the controller')
+        need(interface.DISTURBANCE, self.disturbance_pub.get_subscription_count(), extra,
              'beyond observer and controller')
-        need(command, self.count_subscribers(command), 2 + extra * (command != io.COMMAND),
+        need(command, self.count_subscribers(command), 2 + extra * (command != interface.COMMAND),
              'the plant, the observer')
-        if command == io.COMMAND:     # bare: the other readers take controller_state
-            need(io.CONTROLLER_STATE, self.count_subscribers(io.CONTROLLER_STATE), extra,
+        if command == interface.COMMAND:     # bare: the other readers take controller_state
+            need(interface.CONTROLLER_STATE, self.count_subscribers(interface.CONTROLLER_STATE),
+                 extra,
                  'beyond observer and controller')
         if self.stepping.clock_pub is not None:         # lockstep
             need('/clock', self.stepping.clock_pub.get_subscription_count(), extra,
@@ -163,17 +169,18 @@ class PlantNode(Node):
         limit = self.params.values['u_limit']
         return min(max(u, -limit), limit)
 
-    def publish_sample(self, ns):
-        """x as the state stamped ``ns``, with the true d and the u held at it."""
-        self.state_pub.publish(io.encode(io.STATE, ns, self.x))
+    def publish_sample(self, stamp_ns):
+        """x as the state stamped ``stamp_ns``, with the true d and the u held at it."""
+        self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, self.x))
         d = self.model_d(self.t, self.x, self.u)
-        self.disturbance_pub.publish(io.encode(io.DISTURBANCE, ns, (d, self.u, self.t)))
-        self.stats.sample(ns)
+        self.disturbance_pub.publish(interface.encode(interface.DISTURBANCE, stamp_ns, (d, self.u,
+                                                                                        self.t)))
+        self.stats.sample(stamp_ns)
 
     def publish_status(self, state, **fields):
         """plant_status, with the run id in every one: a node that joins late learns the
         run it follows from the latched last one."""
-        self.status_pub.publish(io.status_message(state, run=self.run_id, **fields))
+        self.status_pub.publish(interface.status_message(state, run=self.run_id, **fields))
 
     def end_run(self, **fields):
         """The run of ``duration`` is done: say so on plant_status (with ``fields``), exit 0."""

@@ -10,7 +10,7 @@ import math
 from rosgraph_msgs.msg import Clock as ClockMessage
 
 from nftsmc_core.watchdog import CommandWatchdog
-from nftsmc_ros import cdr, interface as io
+from nftsmc_ros import cdr, interface
 from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampling import decoded
 from nftsmc_ros.timing import PlantTiming
@@ -144,15 +144,15 @@ class RealtimeCommands:
     def __init__(self, node, stepping):
         self.node, self.stepping = node, stepping
         p = node.params.values
-        self.acceptance = CommandAcceptance(node.rate_hz, io.FRAME_ID)
+        self.acceptance = CommandAcceptance(node.rate_hz, interface.FRAME_ID)
         self.watchdog = CommandWatchdog(p['command_timeout'])
         stamped = p['command_source'] == 'stamped'
-        self.topic = io.CONTROLLER_STATE if stamped else io.COMMAND
+        self.topic = interface.CONTROLLER_STATE if stamped else interface.COMMAND
         self.subscription = node.create_subscription(
-            io.TwistStamped if stamped else io.Float64, self.topic,
+            interface.TwistStamped if stamped else interface.Float64, self.topic,
             self.on_stamped_command if stamped else self.on_command, node.qos, raw=True)
         if stepping.timing is not None and not stamped:    # the latency of each answer
-            node.create_subscription(io.TwistStamped, io.CONTROLLER_STATE,
+            node.create_subscription(interface.TwistStamped, interface.CONTROLLER_STATE,
                                      self.on_controller_state, node.qos, raw=True)
         self.refused = 0              # stamped commands refused: too old, foreign or garbage
         self.last_command_ns = None   # ROS time of the last valid command
@@ -201,7 +201,7 @@ class RealtimeCommands:
             return
         now = node.get_clock().now().nanoseconds
         try:
-            stamp, frame_id, values = io.decode(data)
+            stamp, frame_id, values = interface.decode(data)
         except ValueError:
             stamp, verdict = None, 'garbled'
         else:
@@ -222,7 +222,7 @@ class RealtimeCommands:
         node = self.node
         if node.run_done.done() or node.loss.drop():
             return
-        u = decoded(node, data, io.decode_command)
+        u = decoded(node, data, interface.decode_command)
         if u is not None and self.apply(u):
             self.acceptance.answered()              # a bare command answers the newest
 
@@ -268,9 +268,10 @@ class LockstepStepping:
         self.k = 0                    # the sample awaiting its command
         self.first_k = 0              # the run's first sample: model time 0
         self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.qos)
-        self.command_topic = io.CONTROLLER_STATE
+        self.command_topic = interface.CONTROLLER_STATE
         self.command_subscription = node.create_subscription(
-            io.TwistStamped, io.CONTROLLER_STATE, self.on_command, node.qos, raw=True)
+            interface.TwistStamped, interface.CONTROLLER_STATE, self.on_command, node.qos,
+            raw=True)
         self.last_sent = None         # steady time sample k was last sent
         node.create_timer(0.01, self.resend, clock=node.steady)
 
@@ -308,9 +309,9 @@ class LockstepStepping:
         self.publish()
 
     def publish(self):
-        ns = self.sample_ns(self.k)
-        self.clock_pub.publish(cdr.encode_clock(ns))      # serialized, as every loop topic
-        self.node.publish_sample(ns)
+        stamp_ns = self.sample_ns(self.k)
+        self.clock_pub.publish(cdr.encode_clock(stamp_ns))      # serialized, as every loop topic
+        self.node.publish_sample(stamp_ns)
 
     def on_command(self, data):
         node = self.node
@@ -321,7 +322,7 @@ class LockstepStepping:
         if node.run_done.done() or self.last_sent is None \
                 or stamp != self.sample_ns(self.k) or len(values) != 6:
             return                              # not the command of the awaited sample
-        controller_state = io.read_controller_state(values)
+        controller_state = interface.read_controller_state(values)
         if controller_state is None:
             node.stats.count('refused')     # non-finite
             return

@@ -30,7 +30,7 @@ from rclpy.utilities import remove_ros_args
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.parameters import SafeParameterService
 
@@ -42,9 +42,9 @@ __all__ = ['Recorder', 'RECORDED_TOPICS', 'main']
 # the nodes' /diagnostics.
 # Not /command: its u is the controller_state's, stamped (add it to `topics` for a
 # controller that publishes only /command, command_source: bare).
-RECORDED_TOPICS = tuple('/' + t for t in (io.STATE, io.DISTURBANCE, io.ESTIMATE,
-                                          io.CONTROLLER_STATE, io.CONFIG, io.PLANT_STATUS)) + (
-    '/clock', '/parameter_events', '/diagnostics')
+RECORDED_TOPICS = tuple('/' + t for t in (
+    interface.STATE, interface.DISTURBANCE, interface.ESTIMATE, interface.CONTROLLER_STATE,
+    interface.CONFIG, interface.PLANT_STATUS)) + ('/clock', '/parameter_events', '/diagnostics')
 SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
 
 

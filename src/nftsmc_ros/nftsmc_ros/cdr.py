@@ -55,14 +55,17 @@ class StampedCodec:
         self._struct = struct.Struct(f'<2s2xiI{len(self._string)}s{padding}x{n_values}d')
         self.size = self._struct.size
 
-    def encode(self, ns, values):
-        """The message stamped ``ns`` (int nanoseconds >= 0) holding the floats ``values``."""
-        if ns < 0:                 # would pack as a negative sec
-            raise ValueError(f'stamp {ns} ns is negative')
+    def encode(self, stamp_ns, values):
+        """The message stamped ``stamp_ns`` (int nanoseconds >= 0) holding the floats
+        ``values``."""
+        if stamp_ns < 0:                 # would pack as a negative sec
+            raise ValueError(f'stamp {stamp_ns} ns is negative')
         try:
-            return self._struct.pack(CDR_LE, ns // _NS, ns % _NS, self._string, *values)
+            return self._struct.pack(CDR_LE, stamp_ns // _NS, stamp_ns % _NS, self._string,
+                                     *values)
         except struct.error as error:     # stamp beyond int32 s, wrong count or type
-            raise ValueError(f'cannot encode stamp {ns!r}, values {values!r}: {error}') from None
+            raise ValueError(f'cannot encode stamp {stamp_ns!r}, values {values!r}: '
+                             f'{error}') from None
 
     def decode(self, data):
         """``(ns, values)`` of the message ``data``; ValueError unless it has this layout."""
@@ -84,9 +87,9 @@ def _codec(frame_id, n_values):
     return StampedCodec(frame_id, n_values)
 
 
-def encode_stamped(ns, frame_id, values):
-    """A Vector3Stamped (3 values) or TwistStamped (6) stamped ``ns`` nanoseconds."""
-    return _codec(frame_id, len(values)).encode(ns, values)
+def encode_stamped(stamp_ns, frame_id, values):
+    """A Vector3Stamped (3 values) or TwistStamped (6) stamped ``stamp_ns`` nanoseconds."""
+    return _codec(frame_id, len(values)).encode(stamp_ns, values)
 
 
 def decode_stamped(data):
@@ -107,8 +110,8 @@ def decode_stamped(data):
     if rest not in (24, 48):
         raise ValueError(f'{len(data)} bytes with a frame_id of {n - 1} bytes leave {rest} '
                          'for the values; 24 (Vector3Stamped) or 48 (TwistStamped) expected')
-    ns, values = _codec(frame_id, rest // 8).decode(data)
-    return ns, frame_id, values
+    stamp_ns, values = _codec(frame_id, rest // 8).decode(data)
+    return stamp_ns, frame_id, values
 
 
 def encode_float64(value):
@@ -129,9 +132,9 @@ def decode_float64(data):
     return value
 
 
-def encode_clock(ns):
-    """A rosgraph_msgs/Clock at ``ns`` nanoseconds (>= 0)."""
+def encode_clock(stamp_ns):
+    """A rosgraph_msgs/Clock at ``stamp_ns`` nanoseconds (>= 0)."""
     try:
-        return _CLOCK.pack(CDR_LE, ns // _NS, ns % _NS)
+        return _CLOCK.pack(CDR_LE, stamp_ns // _NS, stamp_ns % _NS)
     except struct.error as error:
-        raise ValueError(f'cannot encode clock {ns!r}: {error}') from None
+        raise ValueError(f'cannot encode clock {stamp_ns!r}: {error}') from None

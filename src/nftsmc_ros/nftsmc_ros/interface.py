@@ -12,7 +12,8 @@ The topics, their types, fields, QoS and who writes and reads each: :mod:`nftsmc
 and ``first_stamp``, the stamp of its first sample, the run's origin): in realtime observer
 and controller start a new run on it.  Stamps never repeat across the runs of one plant:
 a new run continues the clock where the old one stopped (in lockstep one sample is skipped
-between runs, so the gap itself tells a new run), so every stamp names one sample of one run.  The plant applies the u of ``controller_state`` (whose
+between runs, so the gap itself tells a new run), so every stamp names one sample of one
+run.  The plant applies the u of ``controller_state`` (whose
 stamp says which of its states the command answers, so it can refuse an old one), or
 with ``command_source: bare`` the u of ``command``.
 
@@ -143,9 +144,9 @@ def stamp_ns(msg):
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def set_stamp(msg, ns):
+def set_stamp(msg, stamp_ns):
     """Set header.stamp from integer nanoseconds and the stack's frame id; returns ``msg``."""
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
     msg.header.frame_id = FRAME_ID
     return msg
 
@@ -168,8 +169,8 @@ def _fields_of(topic, values):
     return values + [0.0] * (len(FIELDS[topic][1]) - len(values))
 
 
-def pack(topic, ns, values, into=None):
-    """The message of ``topic`` stamped ``ns`` carrying ``values`` in FIELDS order.
+def pack(topic, stamp_ns, values, into=None):
+    """The message of ``topic`` stamped ``stamp_ns`` carrying ``values`` in FIELDS order.
 
     ``into``: a message of the topic's type to fill and return instead of a new one, for
     code that publishes message objects every period (the loop nodes publish bytes:
@@ -178,7 +179,7 @@ def pack(topic, ns, values, into=None):
     """
     kind = FIELDS[topic][0]
     values = _fields_of(topic, values)
-    msg = set_stamp(kind() if into is None else into, ns)
+    msg = set_stamp(kind() if into is None else into, stamp_ns)
     if kind is Vector3Stamped:
         msg.vector.x, msg.vector.y, msg.vector.z = values
     else:
@@ -209,10 +210,10 @@ CODECS = {topic: cdr.StampedCodec(FRAME_ID, 3 if kind is Vector3Stamped else 6)
           for topic, (kind, _) in FIELDS.items()}
 
 
-def encode(topic, ns, values):
-    """The serialized message of ``topic`` stamped ``ns`` with ``values`` in FIELDS order
+def encode(topic, stamp_ns, values):
+    """The serialized message of ``topic`` stamped ``stamp_ns`` with ``values`` in FIELDS order
     (the rest 0.0), frame FRAME_ID."""
-    return CODECS[topic].encode(ns, _fields_of(topic, values))
+    return CODECS[topic].encode(stamp_ns, _fields_of(topic, values))
 
 
 # the loop's own layouts by size: one of ours is decoded with one struct call
@@ -225,8 +226,8 @@ def decode(data):
     ours = _OURS.get(len(data))
     if ours is not None:
         try:
-            ns, values = ours.decode(data)
-            return ns, FRAME_ID, values
+            stamp_ns, values = ours.decode(data)
+            return stamp_ns, FRAME_ID, values
         except ValueError:
             pass             # another frame or encapsulation of that size: read it out
     return cdr.decode_stamped(bytes(data))
@@ -243,8 +244,8 @@ def decode_command(data):
 
 
 # --- the values of each topic ---------------------------------------------------------------
-def state_message(ns, x, into=None):
-    return pack(STATE, ns, x, into)
+def state_message(stamp_ns, x, into=None):
+    return pack(STATE, stamp_ns, x, into)
 
 
 def read_state(x, limit=math.inf):
@@ -253,9 +254,9 @@ def read_state(x, limit=math.inf):
     return tuple(x) if len(x) == 3 and finite(*x, limit=limit) else None
 
 
-def disturbance_message(ns, d, u, t, into=None):
-    """The true disturbance of the sample stamped ``ns``, taken at model time ``t``."""
-    return pack(DISTURBANCE, ns, (d, u, t), into)
+def disturbance_message(stamp_ns, d, u, t, into=None):
+    """The true disturbance of the sample stamped ``stamp_ns``, taken at model time ``t``."""
+    return pack(DISTURBANCE, stamp_ns, (d, u, t), into)
 
 
 def estimate_values(estimate, z):
@@ -263,8 +264,8 @@ def estimate_values(estimate, z):
     return (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat, estimate.s_o, z)
 
 
-def estimate_message(ns, estimate, z, into=None):
-    return pack(ESTIMATE, ns, estimate_values(estimate, z), into)
+def estimate_message(stamp_ns, estimate, z, into=None):
+    return pack(ESTIMATE, stamp_ns, estimate_values(estimate, z), into)
 
 
 def read_estimate(values, limit=math.inf):
@@ -286,8 +287,8 @@ def controller_state_values(control, flags):
     return (control.u, control.u_dot, control.s, control.sigma, control.w, flags)
 
 
-def controller_state_message(ns, control, flags, into=None):
-    return pack(CONTROLLER_STATE, ns, controller_state_values(control, flags), into)
+def controller_state_message(stamp_ns, control, flags, into=None):
+    return pack(CONTROLLER_STATE, stamp_ns, controller_state_values(control, flags), into)
 
 
 def read_controller_state(values, limit=math.inf):

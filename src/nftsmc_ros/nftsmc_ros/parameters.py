@@ -19,7 +19,7 @@ from rclpy.parameter_service import ParameterService
 
 from nftsmc_core import params as schema
 
-from . import interface as io
+from . import interface
 
 __all__ = ['LiveParameters', 'descriptor_for', 'SafeParameterService']
 
@@ -82,8 +82,9 @@ class LiveParameters:
             raise ValueError(f'invalid startup parameters: {exc}') from None
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
-        self._config = node.create_publisher(io.String, io.CONFIG, io.CONFIG_QOS)
-        self._config.publish(io.config_message(node_kind, self.values))
+        self._config = node.create_publisher(interface.String, interface.CONFIG,
+                                             interface.CONFIG_QOS)
+        self._config.publish(interface.config_message(node_kind, self.values))
         self.pending = False         # a change accepted, its config not yet published
 
     def on_change(self, callback):
@@ -120,7 +121,7 @@ class LiveParameters:
                             if p.name in self.values)
         if changed:
             self._node.get_logger().info(f'parameters changed: {changed}')
-        self._config.publish(io.config_message(self._kind, self.values))
+        self._config.publish(interface.config_message(self._kind, self.values))
         self.pending = True
         for callback in self._callbacks:
             callback(self.values)
@@ -129,7 +130,8 @@ class LiveParameters:
         """The node computed the sample stamped ``stamp_ns`` with the values changed since
         the last config: publish them, applying from it."""
         self.pending = False
-        self._config.publish(io.config_message(self._kind, self.values, applies_from=stamp_ns))
+        self._config.publish(interface.config_message(self._kind, self.values,
+                                                      applies_from=stamp_ns))
 
 
 class SafeParameterService(ParameterService):

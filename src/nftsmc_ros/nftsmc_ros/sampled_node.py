@@ -5,7 +5,7 @@ from rclpy.task import Future
 from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
-from . import interface as io
+from . import interface
 from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
 from .parameters import LiveParameters, SafeParameterService
@@ -25,8 +25,9 @@ class SampledNode(Node):
 
     ``stats`` counts the samples it handles and the faults of its inputs (``garbled``,
     ``refused``: non-finite, beyond ±input_limit or of a foreign frame, ``stale``, and the
-    subclass's ``COUNTS``: the controller's ``late``), reported on ``/diagnostics`` once a second with the
-    level and message of the subclass's ``assess`` (nftsmc_ros.diagnostics).
+    subclass's ``COUNTS``: the controller's ``late``), reported on ``/diagnostics`` once a
+    second with the level and message of the subclass's ``assess``
+    (nftsmc_ros.diagnostics).
 
     :meth:`on_state` is the state topic's callback: a sample is admitted
     (:func:`~nftsmc_ros.sampling.admit_state`), a re-sent one answered again with what the
@@ -45,8 +46,8 @@ class SampledNode(Node):
         self.run_done = Future()
         self.params = LiveParameters(self, kind)
         p = self.params.values
-        self.qos = io.node_qos(p)
-        self.publisher_qos = io.node_qos(p, publisher=True)
+        self.qos = interface.node_qos(p)
+        self.publisher_qos = interface.node_qos(p, publisher=True)
         self.loss = InjectedLoss.following(self.params)
         self.core = core_class(load_plant(p['model']), component_params(kind, p))
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
@@ -59,12 +60,12 @@ class SampledNode(Node):
                                        self.diagnostic_extra)
         self.plant_run = None      # id of the plant run last announced on plant_status
         if not self.clock.lockstep:     # lockstep: a new run is sample 0 again
-            self.create_subscription(io.String, io.PLANT_STATUS, self._on_status,
-                                     io.CONFIG_QOS)
+            self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
+                                     interface.CONFIG_QOS)
 
     def _on_status(self, msg):
         try:
-            status = io.read_status(msg.data)
+            status = interface.read_status(msg.data)
         except ValueError:
             return                 # not the plant's
         if status.get('reason') == 'run starts':
@@ -118,16 +119,21 @@ class SampledNode(Node):
         raise NotImplementedError
 
     def receive(self, data, read):
-        """A loop message this node takes (serialized): (stamp, frame_id, ``read(values,
-        input_limit)``), or None if injected loss drops it or it is garbled (counted).
-        ``read`` gives None for values that are not finite or beyond ±input_limit."""
+        """(stamp, ``read(values, input_limit)``) of a loop message this node takes
+        (serialized), or None if injected loss drops it, it is garbled (counted
+        ``garbled``), or ``read`` finds its values non-finite or beyond ±input_limit, or it
+        is of a foreign frame (counted ``refused``)."""
         if self.loss.drop():
             return None
         message = decoded(self, data)
         if message is None:
             return None
-        ns, frame_id, values = message
-        return ns, frame_id, read(values, self.params.values['input_limit'])
+        stamp, frame_id, values = message
+        value = read(values, self.params.values['input_limit'])
+        if value is None or frame_id != interface.FRAME_ID:
+            self.stats.count('refused')
+            return None
+        return stamp, value
 
     def on_plant_status(self, status):
         """Hook: every plant_status document (realtime)."""

@@ -34,15 +34,16 @@ import math
 
 from nftsmc_core.params import defaults
 
-from . import interface as io
+from . import interface
 
-__all__ = ['SampleClock', 'EstimatePairing', 'FallbackNotice', 'admit_state', 'decoded', 'NEW', 'REPEAT', 'RESTART',
+__all__ = ['SampleClock', 'EstimatePairing', 'FallbackNotice', 'admit_state', 'decoded',
+           'NEW', 'REPEAT', 'RESTART',
            'STALE', 'RECEIVED', 'COMPLETED', 'HELD', 'WITHOUT']
 
 NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
 
 
-def decoded(node, data, decode=io.decode):
+def decoded(node, data, decode=interface.decode):
     """``decode(data)`` of a raw message, or None, counted ``garbled`` in the node's stats
     (what it is is not logged here: this runs per message), if it is garbled."""
     try:
@@ -63,16 +64,16 @@ def admit_state(node, clock, data):
     message = decoded(node, data)
     if message is None:
         return None
-    ns, frame_id, values = message
-    x = io.read_state(values, node.params.values['input_limit'])
-    if x is None or frame_id != io.FRAME_ID:
+    stamp_ns, frame_id, values = message
+    x = interface.read_state(values, node.params.values['input_limit'])
+    if x is None or frame_id != interface.FRAME_ID:
         node.stats.count('refused')
         return None
-    kind = clock.classify(ns)
+    kind = clock.classify(stamp_ns)
     if kind == STALE:
         node.stats.count('stale')
         return None
-    return ns, x, kind
+    return stamp_ns, x, kind
 
 
 _DEFAULTS = defaults()
@@ -125,10 +126,10 @@ class SampleClock:
             self.shortest_transit = None
             self.late_since = None
 
-    def late(self, ns, arrived_ns):
-        """True if the sample stamped ``ns`` that arrived at ``arrived_ns`` (the receiver's
+    def late(self, stamp_ns, arrived_ns):
+        """True if the sample stamped ``stamp_ns`` that arrived at ``arrived_ns`` (the receiver's
         clock) came more than ``max_age`` periods later than the quickest of the run."""
-        transit = arrived_ns - ns
+        transit = arrived_ns - stamp_ns
         if self.shortest_transit is None or transit < self.shortest_transit:
             self.shortest_transit = transit
         if self.lockstep or not self.max_age or \
@@ -143,30 +144,30 @@ class SampleClock:
             return False
         return True
 
-    def classify(self, ns):
+    def classify(self, stamp_ns):
         """NEW, REPEAT (the last stamp used), RESTART (lockstep a skipped sample or sample 0;
         realtime a gap over ``restart_after``) or STALE."""
-        if self.floor_ns is not None and ns < self.floor_ns:
+        if self.floor_ns is not None and stamp_ns < self.floor_ns:
             self.below_floor += 1
             if self.below_floor <= self.restart_after * self.rate_hz:
                 return STALE
             self.floor_ns = None
         if self.last_ns is None:
             return NEW
-        if ns > self.last_ns:
+        if stamp_ns > self.last_ns:
             if self.lockstep:
                 # the newest stamp seen, not the last used: an observer that waits for a
                 # command may be handed the next sample before it used this one
                 newest = max(self.last_ns, self.seen_ns or 0)
-                if ns - newest > 1.5 * self.period * 1e9:
+                if stamp_ns - newest > 1.5 * self.period * 1e9:
                     return RESTART
-                self.seen_ns = max(newest, ns)
+                self.seen_ns = max(newest, stamp_ns)
                 return NEW
-            gap = (ns - self.last_ns) / 1e9
+            gap = (stamp_ns - self.last_ns) / 1e9
             return RESTART if gap > self.restart_after else NEW
-        if ns == self.last_ns:
+        if stamp_ns == self.last_ns:
             return REPEAT
-        return RESTART if self.lockstep and ns == 0 else STALE
+        return RESTART if self.lockstep and stamp_ns == 0 else STALE
 
     def restart_reason(self):
         """Why a RESTART sample starts a new run, for the log."""
@@ -174,17 +175,18 @@ class SampleClock:
             return 'lockstep: a skipped sample or sample 0 again'
         return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
-    def advance(self, ns):
-        """(t, dt) of the sample stamped ``ns``; it becomes the last sample used."""
+    def advance(self, stamp_ns):
+        """(t, dt) of the sample stamped ``stamp_ns``; it becomes the last sample used."""
         if self.origin_ns is None:
-            self.origin_ns = ns
+            self.origin_ns = stamp_ns
         if self.lockstep:
-            t, dt = round((ns - self.origin_ns) * self.rate_hz / 1e9) * self.period, self.period
+            k = round((stamp_ns - self.origin_ns) * self.rate_hz / 1e9)
+            t, dt = k * self.period, self.period
         else:
-            t = (ns - self.origin_ns) / 1e9
+            t = (stamp_ns - self.origin_ns) / 1e9
             dt = self.period if self.last_ns is None else min(
-                (ns - self.last_ns) / 1e9, self.max_interval * self.period)
-        self.last_ns = ns
+                (stamp_ns - self.last_ns) / 1e9, self.max_interval * self.period)
+        self.last_ns = stamp_ns
         return t, dt
 
 
@@ -197,13 +199,13 @@ class EstimatePairing:
 
     Fed the controller's inputs in the order they arrive (:meth:`state`, :meth:`estimate`),
     it returns, each time a state can be answered, its source; otherwise None (wait).  The
-    rules, for the newest state not yet answered (stamp ``ns``):
+    rules, for the newest state not yet answered (stamp ``stamp_ns``):
 
-    * RECEIVED: the observer's estimate of ``ns`` came.
+    * RECEIVED: the observer's estimate of ``stamp_ns`` came.
     * COMPLETED: the observer's estimate of the last sample answered came, its z and d̂ are
       finite within ±``limit``, the observer's parameters are known (``completable``) and
       it estimated no state between that this controller did not answer: the controller
-      completes the observer's step for ``ns`` itself (docs/theory.md §6).
+      completes the observer's step for ``stamp_ns`` itself (docs/theory.md §6).
     * WITHOUT at once if ``use_observer`` is off;
     * otherwise wait, in lockstep always; in realtime until the newest estimate is more than
       ``estimate_timeout`` periods older than the state, or ``estimate_timeout`` states in
@@ -254,48 +256,48 @@ class EstimatePairing:
         self.fallback = None         # None, HELD or WITHOUT
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
 
-    def state(self, ns, x):
+    def state(self, stamp_ns, x):
         """A new state; its source if it can be answered now, else None."""
         if self.pending is not None:
-            if ns < self.pending[0]:
+            if stamp_ns < self.pending[0]:
                 return None          # overtaken by a newer one already
             self.dropped += 1
             self.count('dropped')
             self.in_a_row += 1       # it waited for its estimate in vain
-        self.pending = (ns, x)
+        self.pending = (stamp_ns, x)
         if len(self.estimates) > 1:
             last = self.clock.last_ns
-            oldest = ns if last is None else last
+            oldest = stamp_ns if last is None else last
             for stamp in [s for s in self.estimates if s < oldest]:
                 del self.estimates[stamp]
         return self.source()
 
-    def estimate(self, ns, estimate):
+    def estimate(self, stamp_ns, estimate):
         """A valid estimate of the observer's; the source of the waiting state if it can be
         answered now, else None."""
-        if self.newest is None or ns > self.newest[0]:
-            self.newest = (ns, estimate)          # the observer is alive
+        if self.newest is None or stamp_ns > self.newest[0]:
+            self.newest = (stamp_ns, estimate)          # the observer is alive
         completed = self.completed
-        if completed is not None and completed[0] == ns:
+        if completed is not None and completed[0] == stamp_ns:
             a, b = completed[1]
             if abs(a - estimate.d_hat_f) > 1e-9 * (1.0 + abs(estimate.d_hat_f)) or \
                     abs(b - estimate.d_hat_f_dot) > 1e-9 * (1.0 + abs(estimate.d_hat_f_dot)):
                 self.mismatched += 1
                 self.count('mismatched')
         last = self.clock.last_ns
-        if last is not None and ns <= last:
-            if ns < last:
+        if last is not None and stamp_ns <= last:
+            if stamp_ns < last:
                 return None          # older than any sample still to answer
             self.in_a_row = 0        # it answered the sample just used: it keeps up within a
-        self.estimates[ns] = estimate    # period, so it is waited for again from the next
+        self.estimates[stamp_ns] = estimate    # period, so it is waited for again from the next
         return self.source() if self.pending is not None else None
 
     def source(self):
         """How the waiting state is answered now (RECEIVED, COMPLETED, HELD, WITHOUT) or None."""
         if not self.use_observer:
             return WITHOUT
-        ns = self.pending[0]
-        found = self._observers(ns)
+        stamp_ns = self.pending[0]
+        found = self._observers(stamp_ns)
         if found is not None:
             self.fallback = None
             self.in_a_row = 0
@@ -303,7 +305,7 @@ class EstimatePairing:
         clock, newest = self.clock, self.newest
         if clock.lockstep or newest is None:
             return None
-        age = (ns - newest[0]) * 1e-9 / clock.period
+        age = (stamp_ns - newest[0]) * 1e-9 / clock.period
         if age <= self.estimate_timeout and self.in_a_row < self.estimate_timeout:
             return None
         # (a negative age is an estimate stamped after this state: not one to hold)
@@ -311,9 +313,9 @@ class EstimatePairing:
         self.fallback = HELD if held else WITHOUT
         return self.fallback
 
-    def _observers(self, ns):
+    def _observers(self, stamp_ns):
         estimates = self.estimates
-        if ns in estimates:
+        if stamp_ns in estimates:
             return RECEIVED
         previous = self.clock.last_ns
         before = estimates.get(previous)
@@ -324,8 +326,8 @@ class EstimatePairing:
                 abs(before.z) <= limit and abs(before.d_hat) <= limit):
             return None
         # the observer estimated a state between that this controller did not answer (it
-        # lacks that sample's f, u): its estimate of ns is on its way
-        if len(estimates) > 1 and any(previous < stamp < ns for stamp in estimates):
+        # lacks that sample's f, u): its estimate of stamp_ns is on its way
+        if len(estimates) > 1 and any(previous < stamp < stamp_ns for stamp in estimates):
             return None
         return COMPLETED
 
@@ -333,13 +335,13 @@ class EstimatePairing:
         """(stamp, x, estimate) of the waiting state, answered now from ``source``: the
         estimate is its own (RECEIVED), the last answered sample's, to complete from
         (COMPLETED), the newest (HELD), or None (WITHOUT)."""
-        ns, x = self.pending
+        stamp_ns, x = self.pending
         self.pending = None
         if source == RECEIVED:
-            return ns, x, self.estimates[ns]
+            return stamp_ns, x, self.estimates[stamp_ns]
         if source == COMPLETED:
-            return ns, x, self.estimates[self.clock.last_ns]
-        return ns, x, self.newest[1] if source == HELD else None
+            return stamp_ns, x, self.estimates[self.clock.last_ns]
+        return stamp_ns, x, self.newest[1] if source == HELD else None
 
 
 class FallbackNotice:

@@ -8,14 +8,14 @@ from collections import namedtuple
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from . import interface as io
+from . import interface
 from .diagnostics import TOPIC as DIAGNOSTICS
 
 __all__ = ['Topic', 'TOPICS', 'LOOP_NODES', 'field_text', 'qos_text']
 
 LOOP_NODES = ('plant', 'observer', 'controller')
 
-#: What each stamped field carries (the names of io.FIELDS)
+#: What each stamped field carries (the names of interface.FIELDS)
 FIELD_DOCS = {
     'x1': 'x1', 'x2': 'x2', 'x3': 'x3',
     'd': 'true lumped d', 'u_held': 'u held at the sample',
@@ -23,29 +23,31 @@ FIELD_DOCS = {
     'd_hat_f': 'd̂_f', 'd_hat_f_dot': "d̂_f'", 'd_hat': 'raw d̂ (Eq. 15)',
     's_o': 's_o (Eq. 13)', 'z': 'z (Eq. 14)',
     'u': 'u', 'udot': 'u̇', 's': 's', 'sigma': 'σ (Eq. 26)', 'w': 'w = ṡ + λs',
-    'flags': f'flags ({io.FLAG_SATURATED} saturated, {io.FLAG_HELD} held: non-finite u '
-             f'refused, {io.FLAG_NO_ESTIMATE} no estimate used, {io.FLAG_HELD_ESTIMATE} the '
-             'observer was silent: its last estimate held)',
+    'flags': f'flags ({interface.FLAG_SATURATED} saturated, {interface.FLAG_HELD} held: '
+             f'non-finite u refused, {interface.FLAG_NO_ESTIMATE} no estimate used, '
+             f'{interface.FLAG_HELD_ESTIMATE} the observer was silent: its last estimate held)',
 }
 
 #: ``writers`` and ``readers``: ((node, note), ...), the note '' or when or what for.
-#: ``qos``: 'loop' (io.loop_qos, realtime / lockstep), 'lockstep' (lockstep only),
-#: 'latched' (io.CONFIG_QOS) or 'diagnostics' (depth 10, the ROS default).
+#: ``qos``: 'loop' (interface.loop_qos, realtime / lockstep), 'lockstep' (lockstep only),
+#: 'latched' (interface.CONFIG_QOS) or 'diagnostics' (depth 10, the ROS default).
 Topic = namedtuple('Topic', 'name type fields qos rate writers readers')
 
 _REALTIME_BARE = 'realtime with `command_source: bare`'
 TOPICS = (
-    Topic(io.STATE, 'geometry_msgs/msg/Vector3Stamped', None, 'loop',
+    Topic(interface.STATE, 'geometry_msgs/msg/Vector3Stamped', None, 'loop',
           'one per sample (`rate_hz`, 1 kHz)', (('plant', ''),),
           (('observer', ''), ('controller', ''))),
-    Topic(io.DISTURBANCE, 'geometry_msgs/msg/Vector3Stamped', None, 'loop', 'one per sample',
+    Topic(interface.DISTURBANCE, 'geometry_msgs/msg/Vector3Stamped', None, 'loop',
+          'one per sample',
           (('plant', ''),), ()),
-    Topic(io.ESTIMATE, 'geometry_msgs/msg/TwistStamped', None, 'loop', 'one per state sample',
+    Topic(interface.ESTIMATE, 'geometry_msgs/msg/TwistStamped', None, 'loop',
+          'one per state sample',
           (('observer', ''),), (('controller', ''),)),
-    Topic(io.CONTROLLER_STATE, 'geometry_msgs/msg/TwistStamped', None, 'loop',
+    Topic(interface.CONTROLLER_STATE, 'geometry_msgs/msg/TwistStamped', None, 'loop',
           'one per answered sample', (('controller', ''),),
           (('plant', 'the stamped u'), ('observer', 'the stamped u'))),
-    Topic(io.COMMAND, 'std_msgs/msg/Float64',
+    Topic(interface.COMMAND, 'std_msgs/msg/Float64',
           "data = u (the contract's control topic; the loop itself applies the stamped u of "
           '`controller_state`, and the recorder does not take it)', 'loop',
           'one per answered sample, while something reads it',
@@ -53,7 +55,7 @@ TOPICS = (
           (('plant', _REALTIME_BARE), ('observer', _REALTIME_BARE))),
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'sim time of sample k', 'lockstep',
           'one per sample (lockstep only)', (('plant', 'lockstep'),), ()),
-    Topic(io.CONFIG, 'std_msgs/msg/String',
+    Topic(interface.CONFIG, 'std_msgs/msg/String',
           'JSON `{"node": name, "parameters": {...}, "applies_from": stamp}`: the node\'s '
           "whole parameter set (the controller takes the observer's); `applies_from` null "
           'at start and when a change is accepted, then the stamp of the first sample '
@@ -61,7 +63,7 @@ TOPICS = (
           'at start, when a change is accepted and with the first sample computed with it',
           tuple((node, '') for node in LOOP_NODES),
           (('controller', "the observer's parameters"),)),
-    Topic(io.PLANT_STATUS, 'std_msgs/msg/String',
+    Topic(interface.PLANT_STATUS, 'std_msgs/msg/String',
           'JSON `{"state": "running" \\| "safe" \\| "ended", ...}`: running at start, and '
           'with reason `run starts`, the run\'s `run` id and `first_stamp` at its first '
           'sample; safe = no command for `command_timeout` periods, `safe_command` applied '
@@ -82,10 +84,10 @@ _SLOTS = {'geometry_msgs/msg/Vector3Stamped': ('vector.x', 'vector.y', 'vector.z
 
 
 def field_text(topic):
-    """The fields column: from io.FIELDS for the stamped topics."""
+    """The fields column: from interface.FIELDS for the stamped topics."""
     if topic.fields is not None:
         return topic.fields
-    names = io.FIELDS[topic.name][1]
+    names = interface.FIELDS[topic.name][1]
     return ', '.join(f'{slot} = {FIELD_DOCS[name]}'
                      for slot, name in zip(_SLOTS[topic.type], names) if name)
 
@@ -100,10 +102,10 @@ def _abbreviation(profile):
 def qos_text(topic):
     """The QoS column: the readers' profiles, realtime / lockstep."""
     if topic.qos == 'latched':
-        return f'{_abbreviation(io.CONFIG_QOS)} (latched)'
+        return f'{_abbreviation(interface.CONFIG_QOS)} (latched)'
     if topic.qos == 'diagnostics':
         return _abbreviation(QoSProfile(depth=10))      # what an int depth gives
-    lockstep = _abbreviation(io.loop_qos('lockstep'))
+    lockstep = _abbreviation(interface.loop_qos('lockstep'))
     if topic.qos == 'lockstep':
         return f'— / {lockstep}'
-    return f"{_abbreviation(io.loop_qos('realtime'))} / {lockstep}"
+    return f"{_abbreviation(interface.loop_qos('realtime'))} / {lockstep}"

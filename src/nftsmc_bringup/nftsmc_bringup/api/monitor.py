@@ -5,7 +5,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from nftsmc_analysis.alignment import decode_records
-from nftsmc_ros import interface as io
+from nftsmc_ros import interface
 
 __all__ = ['Monitor']
 
@@ -19,19 +19,20 @@ class Monitor(Node):
     the loop that must read ``/clock`` (PlantNode.missing_links).
     """
 
-    def __init__(self, mode, context=None, topics=tuple(io.FIELDS), reliability='reliable',
+    def __init__(self, mode, context=None, topics=tuple(interface.FIELDS), reliability='reliable',
                  clock=False):
         super().__init__('nftsmc_monitor', context=context)
         # a reader that falls behind a burst must not drop samples: its own depth, in
         # lockstep too (the loop's readers keep 100 there, 0.1 s of a busy test process or
         # main job)
-        qos = io.loop_qos(mode, reliability=reliability)
+        qos = interface.loop_qos(mode, reliability=reliability)
         qos.depth = 10000
-        self.raw = {topic: [] for topic in io.FIELDS}
+        self.raw = {topic: [] for topic in interface.FIELDS}
         for topic in topics:
-            kind, store = io.FIELDS[topic][0], self.raw[topic]
+            kind, store = interface.FIELDS[topic][0], self.raw[topic]
             self.create_subscription(kind, topic,
-                                     lambda data, store=store: store.append((time.time_ns(), data)),
+                                     lambda data, store=store: store.append((time.time_ns(),
+                                                                             data)),
                                      qos, raw=True)
         self.clock = []
         if clock:

@@ -59,7 +59,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
     from nftsmc_analysis.recording import (diagnostics_lines, load_runs, summary_lines,
                                            write_analysis)
     from nftsmc_analysis.report import write_json
-    from nftsmc_ros import interface as io
+    from nftsmc_ros import interface
     from nftsmc_ros.node_main import Spinner
     from ..api.monitor import Monitor
     # This process handles SIGINT/SIGTERM itself (stop the nodes, then report), so rclpy
@@ -69,7 +69,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
                 for number in (signal.SIGINT, signal.SIGTERM)}      # ignored (a `&` job)
     # In lockstep the monitor counts the answers still in flight after the plant's last
     # sample; in realtime it only watches the graph (every subscription costs the loop CPU)
-    watched = (io.CONTROLLER_STATE,) if values['mode'] == 'lockstep' else ()
+    watched = (interface.CONTROLLER_STATE,) if values['mode'] == 'lockstep' else ()
     monitor = Monitor(values['mode'], topics=watched)
     spinner = Spinner(monitor)
     bag = os.path.join(out, 'bag')
@@ -91,8 +91,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: any(name != 'recorder' for name in loop.ended()), limit)
         count = -1
-        while count != monitor.count(io.CONTROLLER_STATE):   # let what is in flight arrive
-            count = monitor.count(io.CONTROLLER_STATE)
+        while count != monitor.count(interface.CONTROLLER_STATE):   # let what is in flight arrive
+            count = monitor.count(interface.CONTROLLER_STATE)
             time.sleep(0.1)
     except KeyboardInterrupt:
         interrupted = True
