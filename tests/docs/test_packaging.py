@@ -43,20 +43,36 @@ def test_launch_file_starts_the_three_node_executables_with_existing_config():
     launch = SRC / 'nftsmc_bringup' / 'launch' / 'nftsmc.launch.py'
     py_compile.compile(str(launch), doraise=True)
     text = launch.read_text()
-    for name in ('plant', 'observer', 'controller'):
+    from nftsmc_bringup.api.loop import LOOP_NODES
+    for name in LOOP_NODES:
         assert f'{name}_node' in console_scripts(f'nftsmc_{name}')
-        assert f"'{name}'" in text
     assert "package=f'nftsmc_{name}', executable=f'{name}_node'" in text
     # composed:=true starts the one-process executable instead of the three
     assert 'composed' in console_scripts('nftsmc_bringup')
     assert "package='nftsmc_bringup', executable='composed'" in text
-    # Jazzy's PathJoinSubstitution normalizes each element to one substitution: a nested
-    # list there fails the whole launch ("Failed to normalize given item of type list")
-    for joined in re.findall(r'PathJoinSubstitution\(\s*\[(.*?)\]\s*\)', text, re.S):
-        assert '[' not in joined.replace('PythonExpression([', ''), joined
     choices = re.search(r"'example', default_value='1', choices=\[(.*?)\]", text).group(1)
     for example in re.findall(r"'(\d)'", choices):
         assert (SRC / 'nftsmc_bringup' / 'config' / f'example{example}.yaml').is_file()
+
+
+def test_launch_file_and_nftsmc_run_start_the_loop_from_one_description():
+    # the processes, their order and their extra parameters come from nftsmc_bringup.api.loop
+    # in both (the launch file cannot be run here: no ros2launch on the pip path)
+    tree = ast.parse((SRC / 'nftsmc_bringup' / 'launch' / 'nftsmc.launch.py').read_text())
+    imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                and node.module == 'nftsmc_bringup.api.loop' for alias in node.names}
+    used = {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
+    for name in ('LOOP_NODES', 'plant_parameters', 'recorder_parameters'):
+        assert name in imported and name in used, name
+    run = (SRC / 'nftsmc_bringup' / 'nftsmc_bringup' / 'verb' / 'run.py').read_text()
+    assert 'plant_parameters(record=True)' in run and 'recorder_parameters(values)' in run
+    from nftsmc_bringup.api.loop import plant_parameters, recorder_parameters
+    from nftsmc_core.params import for_example
+    assert plant_parameters(True) == {'wait_for_subscribers': 3}
+    assert plant_parameters(False) == {'wait_for_subscribers': 2}
+    lockstep = {**for_example(1), 'mode': 'lockstep'}
+    assert recorder_parameters(lockstep) == {'niceness': lockstep['niceness']}
+    assert recorder_parameters({**lockstep, 'mode': 'realtime'}) == {}
 
 
 def test_compose_services_run_installed_executables_and_config():

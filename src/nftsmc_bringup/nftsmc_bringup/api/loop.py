@@ -14,9 +14,29 @@ import time
 from .processes import (EXECUTABLES, cpu_seconds, executable_argv, last_line, start_process,
                         stop_processes)
 
-__all__ = ['LoopProcesses', 'LoopStartError', 'RECORDER_STOP_TIMEOUT']
+__all__ = ['LoopProcesses', 'LoopStartError', 'RECORDER_STOP_TIMEOUT', 'LOOP_NODES',
+           'plant_parameters', 'recorder_parameters']
 
 RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
+
+# The description of the loop's processes that every starter follows (LoopProcesses here,
+# so ``nftsmc run``, the benchmarks and the tests; and the launch file): the recorder
+# first, then these three at once, with these parameters beside the parameter file's.
+LOOP_NODES = ('observer', 'controller', 'plant')
+
+
+def plant_parameters(record):
+    """The plant's: its run starts once observer and controller (and the recorder, if one
+    records) read its state and the loop is closed."""
+    return {'wait_for_subscribers': 3 if record else 2}
+
+
+def recorder_parameters(values):
+    """The recorder's, for a loop of schema ``values``: in lockstep the loop's niceness (the
+    loop waits for every sample, so there is no deadline to protect, while a recorder
+    starved behind other load loses samples in DDS); in realtime its own default (above 0:
+    it yields the CPU to the loop, and its queue absorbs the delay)."""
+    return {'niceness': values['niceness']} if values['mode'] == 'lockstep' else {}
 
 
 class LoopStartError(Exception):
@@ -76,7 +96,7 @@ class LoopProcesses:
         it says its run starts.  LoopStartError names a process that ended meanwhile, or,
         after ``timeout`` s, what the plant's loop still lacked."""
         plant = 'loop' if self.composed else 'plant'
-        for name in (plant,) if self.composed else ('observer', 'controller', 'plant'):
+        for name in (plant,) if self.composed else LOOP_NODES:
             self.start(name, *node_args, *(plant_args if name == plant else ()))
         try:
             self.wait_for_line(plant, 'run starts', timeout, watch_all=True)

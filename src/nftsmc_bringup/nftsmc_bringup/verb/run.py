@@ -16,7 +16,7 @@ from nftsmc_analysis import RecordingError
 
 from ..api import CliError
 from ..api.arguments import add_scenario_arguments, scenario_params
-from ..api.loop import LoopProcesses, LoopStartError
+from ..api.loop import LoopProcesses, LoopStartError, plant_parameters, recorder_parameters
 from ..api.processes import ros_environment
 from ..api.scenario import write_node_params
 
@@ -29,7 +29,8 @@ def add_arguments(cmd):
     cmd.add_argument('--mode', choices=('realtime', 'lockstep'), default=None,
                      help='timing mode (default realtime)')
     cmd.add_argument('--duration', type=float, default=10.0,
-                     help='seconds to run: wall (realtime) or simulated (lockstep); default 10')
+                     help="seconds of model time to run (the plant's duration: in realtime as "
+                          'many on the wall clock); default 10')
     cmd.add_argument('--composed', action='store_true',
                      help='the three nodes in one process on one executor (composed mode)')
 
@@ -38,8 +39,8 @@ def main(args):
     if not (args.duration > 0 and args.duration < float('inf')):
         raise CliError(f'--duration must be a finite number > 0, got {args.duration}')
     overrides = [f'mode={args.mode}'] if args.mode else []
-    overrides += [f'duration={args.duration!r}',
-                  'wait_for_subscribers=3']      # observer, controller and the recorder
+    overrides += [f'duration={args.duration!r}',     # it records: the recorder too
+                  *(f'{k}={v}' for k, v in plant_parameters(record=True).items())]
     values = scenario_params(args, overrides)
     out = args.out or os.path.join('out', time.strftime('run-%Y%m%d-%H%M%S'))
     os.makedirs(out, exist_ok=True)
@@ -79,10 +80,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
 
     try:
         recorder_args = ['-p', f'output:={bag}']
-        if values['mode'] == 'lockstep':
-            # the loop waits for every sample: no deadline to protect, while a recorder
-            # starved behind other load loses samples in DDS: the loop's priority
-            recorder_args += ['-p', f'niceness:={values["niceness"]}']
+        for name, value in recorder_parameters(values).items():
+            recorder_args += ['-p', f'{name}:={value}']
         loop.start('recorder', *recorder_args)
         # the plant's wait_for_subscribers counts the recorder: the run starts once it and
         # the loop nodes are matched on every loop topic
