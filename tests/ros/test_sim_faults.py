@@ -347,3 +347,21 @@ def test_a_stall_is_integrated_by_the_plant_and_capped_at_max_interval_by_the_lo
     ours = np.column_stack([trace['x1'], trace['x2'], trace['x3'], trace['u']])
     np.testing.assert_allclose(ours, stalled_run(loop.values, 300, periods * loop.period_ns, 401),
                                rtol=0, atol=1e-9)
+
+
+def test_the_controller_tells_each_fallback_on_its_logger_and_goes_on(make_loop, capfd):
+    # the real rclpy logger (it refuses a second severity from one call site): the silence
+    # is told with warnings, the return with an info line more than a second of stamps after
+    loop = make_loop()
+    second = round(RATE_HZ)
+    loop.step(50)
+    loop.destroy('observer')
+    loop.step(2 * second)
+    loop.start('observer')
+    loop.step(second + 10)
+    err = capfd.readouterr().err
+    assert 'holding its last estimate' in err and 'running without the estimate' in err
+    assert 'estimates are back: the law uses the observer again' in err
+    by_sample = flags(loop)
+    assert by_sample[stamp(loop, loop.samples - 1)] & (
+        interface.FLAG_HELD_ESTIMATE | interface.FLAG_NO_ESTIMATE) == 0

@@ -128,7 +128,11 @@ class ControllerNode(SampledNode):
         self.notice.update(self.pairing, stamp, self.params.values['estimate_hold'])
 
     def _log(self, level, text):
-        getattr(self.get_logger(), level)(text)
+        # one call site per severity: rclpy refuses another severity from the same line
+        if level == 'info':
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     def assess(self, figures):
         if self.pairing.fallback is not None:
