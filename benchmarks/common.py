@@ -8,7 +8,7 @@ import numpy as np
 import scipy
 
 from nftsmc_bringup.api import CliError
-from nftsmc_bringup.api.arguments import Parser
+from nftsmc_bringup.api.arguments import Parser, positive
 
 __all__ = ['parser', 'run', 'positive_int', 'machine', 'bench_environment']
 
@@ -26,6 +26,19 @@ def run(parser, main, argv=None):
         print(f'{parser.prog}: error: {exc}', file=sys.stderr)
         status = 2
     sys.exit(status)
+
+
+def add_rate(cmd, default=1000.0):
+    """The ``--rate`` option of a benchmark that runs the loop: its rate in Hz."""
+    cmd.add_argument('--rate', type=positive(float), default=default,
+                     help=f'the loop rate in Hz (default {default:g})')
+
+
+def add_duration(cmd, default, what, kind=None):
+    """The ``--duration`` option: ``what`` its seconds are (``kind``: the argparse type,
+    default a positive float)."""
+    cmd.add_argument('--duration', type=kind or positive(float), default=default,
+                     help=f'{what} (default {default:g})')
 
 
 def positive_int(text):

@@ -17,19 +17,17 @@ import time
 
 import aiohttp
 
-from nftsmc_bringup.api.arguments import positive
 from nftsmc_bringup.api.loop import LoopProcesses
 
-from .common import bench_environment, machine, parser, positive_int, run
+from .common import (add_duration, add_rate, bench_environment, machine, parser, positive_int,
+                     run)
 from .loop import loop_run
 
 
 def main(argv=None):
     cmd = parser('dashboard', "the loop's timing and CPU with and without the dashboard")
-    cmd.add_argument('--rate', type=positive(float), default=1000.0,
-                     help='loop rate (default 1000 Hz)')
-    cmd.add_argument('--duration', type=positive(float), default=10.0,
-                     help='seconds of each realtime run (default 10)')
+    add_rate(cmd)
+    add_duration(cmd, 10.0, 'seconds of each realtime run')
     cmd.add_argument('--repeats', type=positive_int, default=1,
                      help='runs of each kind, alternating (default 1)')
     cmd.add_argument('--niceness', type=int, default=None,

@@ -24,15 +24,14 @@ from nftsmc_bringup.api.arguments import positive
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_bringup.api.scenario import resolve_params, write_node_params
 
-from .common import bench_environment, parser, run
+from .common import add_duration, bench_environment, parser, run
 
 
 def main(argv=None):
     cmd = parser('loop', 'loop timing against an rclpy ping-pong floor')
     cmd.add_argument('--rates', type=positive(float), nargs='+',
                      default=[250.0, 500.0, 1000.0])
-    cmd.add_argument('--duration', type=positive(float), default=10.0,
-                     help='seconds of each realtime run and of the ping-pong (default 10)')
+    add_duration(cmd, 10.0, 'seconds of each realtime run and of the ping-pong')
     run(cmd, _bench_loop, argv)
 
 

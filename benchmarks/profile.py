@@ -21,11 +21,11 @@ import tempfile
 import time
 
 from nftsmc_bringup.api import CliError
-from nftsmc_bringup.api.arguments import positive
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_bringup.api.scenario import resolve_params, write_node_params
 
-from .common import bench_environment, machine, parser, positive_int, run
+from .common import (add_duration, add_rate, bench_environment, machine, parser, positive_int,
+                     run)
 
 NODES = ('plant', 'observer', 'controller', 'recorder')
 SAMPLE_RATE = 100         # py-spy samples a second
@@ -33,10 +33,8 @@ SAMPLE_RATE = 100         # py-spy samples a second
 
 def main(argv=None):
     cmd = parser('profile', "py-spy's top frames of each node of the main job")
-    cmd.add_argument('--rate', type=positive(float), default=1000.0,
-                     help='the loop rate in Hz (default 1000)')
-    cmd.add_argument('--duration', type=positive(float), default=12.0,
-                     help='seconds of the run (default 12)')
+    add_rate(cmd)
+    add_duration(cmd, 12.0, 'seconds of the run')
     cmd.add_argument('--seconds', type=positive_int, default=6,
                      help='seconds each node is sampled, from 2 s into the run (default 6)')
     cmd.add_argument('--top', type=positive_int, default=12, help='frames shown per node')

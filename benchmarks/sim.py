@@ -43,7 +43,7 @@ from nftsmc_core.params import controller_params, for_example, observer_params
 from nftsmc_core.plants import EXAMPLES, example1
 from nftsmc_core.sim import rk4_zoh, simulate
 
-from .common import machine, parser, positive_int, run
+from .common import add_duration, machine, parser, positive_int, run
 
 SPEEDUP_GOAL = 100.0
 # µs per sample on this project's reference machine (docs/benchmarks.md)
@@ -57,8 +57,7 @@ def main(argv=None):
     cmd = parser('sim', 'simulated seconds per wall second: single, batch and solve_ivp paths')
     cmd.add_argument('--runs', type=positive_int, default=1000,
                      help='Monte-Carlo runs of the batch path (default 1000)')
-    cmd.add_argument('--duration', type=_seconds, default=10.0,
-                     help='simulated seconds of the single and batch paths (default 10)')
+    add_duration(cmd, 10.0, 'simulated seconds of the single and batch paths', _seconds)
     cmd.add_argument('--seed', type=int, default=0,
                      help='seed of the random x(0) and disturbance phases (default 0)')
     cmd.add_argument('--ivp-duration', type=_seconds, default=None, metavar='S',

@@ -7,14 +7,14 @@ import time
 
 from nftsmc_bringup.api.arguments import positive
 
-from .common import bench_environment, parser, run
+from .common import add_rate, bench_environment, parser, run
 from .loop import loop_run
 
 
 def main(argv=None):
     cmd = parser('soak', 'a long realtime run: memory and rate drift')
     cmd.add_argument('--minutes', type=positive(float), default=10.0)
-    cmd.add_argument('--rate', type=positive(float), default=1000.0)
+    add_rate(cmd)
     run(cmd, _bench_soak, argv)
 
 

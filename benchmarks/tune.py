@@ -28,9 +28,8 @@ from nftsmc_tuning.objective import Problem, evaluate
 from nftsmc_tuning.space import DEFAULT_GAINS
 from nftsmc_tuning.uncertainty import UncertaintySet
 
-from nftsmc_bringup.api.arguments import positive
 
-from .common import machine, parser, positive_int, run
+from .common import add_duration, machine, parser, positive_int, run
 
 EXAMPLE = 1
 
@@ -44,8 +43,7 @@ def main(argv=None):
                      help='Monte-Carlo runs per candidate for the throughput (default 64)')
     cmd.add_argument('--batch-sizes', type=positive_int, nargs='+', default=[16, 64, 256, 1000],
                      metavar='N', help='batch sizes of the cost table (default 16 64 256 1000)')
-    cmd.add_argument('--duration', type=positive(float), default=10.0,
-                     help='simulated seconds of each run (default 10)')
+    add_duration(cmd, 10.0, 'simulated seconds of each run')
     cmd.add_argument('--workers', type=positive_int, default=2,
                      help='worker processes of the LocalCluster (default 2)')
     cmd.add_argument('--seed', type=int, default=0, help='seed of the candidates and batch')
