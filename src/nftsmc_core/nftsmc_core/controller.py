@@ -31,7 +31,22 @@ __all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_pla
 
 
 def state_surface(x, c1, c0):
-    """s = x3 + c1 x2 + c0 x1 (docs/theory.md §4); λ² + c1 λ + c0 Hurwitz for c1, c0 > 0."""
+    """The state surface s = x3 + c1 x2 + c0 x1 (docs/theory.md §4).
+
+    λ² + c1 λ + c0 is Hurwitz for c1, c0 > 0.
+
+    Parameters
+    ----------
+    x : sequence of float or sequence of numpy.ndarray
+        The state (x1, x2, x3).
+    c1, c0 : float
+        The surface gains.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        s.
+    """
     return x[2] + c1 * x[1] + c0 * x[0]
 
 
@@ -43,16 +58,41 @@ def _reaching(sigma, p, ops):
 def nftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
     """u̇ of the corrected NFTSMC (Eqs. 26-27, docs/theory.md §4).
 
-    ``s_ddot_free`` is s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
+    Parameters
+    ----------
+    s : float or numpy.ndarray
+        The state surface s (:func:`state_surface`).
+    s_dot : float or numpy.ndarray
+        ṡ.
+    s_ddot_free : float or numpy.ndarray
+        s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
+    b : float or numpy.ndarray
+        The input gain b.
+    p : mapping
+        The law's parameters; eta, mu, lambda, w_min, kappa, gamma and phi are read.
+    ops : types.SimpleNamespace, optional
+        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
 
-    σ = s + (1/μ) sig(w)^(1/η), w = ṡ + λ s                          (Eq. 26)
-    ẇ = -μ η max(|w|, w_min)^(1-1/η) (ṡ + κ sig(σ)^η + γ σ)         (Eq. 27 corrected)
-    b u̇ = ẇ - λ ṡ - (ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3)
+    Returns
+    -------
+    u_dot : float or numpy.ndarray
+        u̇.
+    w : float or numpy.ndarray
+        w = ṡ + λ s.
+    sigma : float or numpy.ndarray
+        σ (Eq. 26).
+
+    Notes
+    -----
+    ::
+
+        σ = s + (1/μ) sig(w)^(1/η), w = ṡ + λ s                          (Eq. 26)
+        ẇ = -μ η max(|w|, w_min)^(1-1/η) (ṡ + κ sig(σ)^η + γ σ)         (Eq. 27 corrected)
+        b u̇ = ẇ - λ ṡ - (ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3)
 
     which gives σ' = -κ sig(σ)^η - γ σ (Eq. 31) wherever |w| >= w_min.  The
-    floor w_min bounds the factor |w|^(1-1/η), singular at w = 0 for η < 1.
-
-    Returns (u̇, w, σ).
+    floor w_min bounds the factor |w|^(1-1/η), singular at w = 0 for η < 1.  The sgn of
+    the reaching law becomes sat with Φ > 0 (Eq. 32).
     """
     eta, mu = p['eta'], p['mu']
     w = s_dot + p['lambda'] * s
@@ -66,11 +106,39 @@ def nftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
 def ftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
     """u̇ of the FTSMC, Eqs. 20-21, on the state surface, unbounded as printed.
 
-    σ = ṡ + λ s + μ sig(s)^η                                          (Eq. 20)
-    s̈ = -κ sig(σ)^η - γ σ - (λ + μ η |s|^(η-1)) ṡ                    (Eq. 21)
+    Parameters
+    ----------
+    s : float or numpy.ndarray
+        The state surface s (:func:`state_surface`).
+    s_dot : float or numpy.ndarray
+        ṡ.
+    s_ddot_free : float or numpy.ndarray
+        s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
+    b : float or numpy.ndarray
+        The input gain b.
+    p : mapping
+        The law's parameters; eta, mu, lambda, kappa, gamma and phi are read.
+    ops : types.SimpleNamespace, optional
+        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
 
-    |s|^(η-1) is infinite at s = 0: this is the singularity the NFTSMC removes.
-    Returns (u̇, w, σ) with w = ṡ + λ s for comparison.
+    Returns
+    -------
+    u_dot : float or numpy.ndarray
+        u̇.
+    w : float or numpy.ndarray
+        w = ṡ + λ s, for comparison.
+    sigma : float or numpy.ndarray
+        σ (Eq. 20).
+
+    Notes
+    -----
+    ::
+
+        σ = ṡ + λ s + μ sig(s)^η                                          (Eq. 20)
+        s̈ = -κ sig(σ)^η - γ σ - (λ + μ η |s|^(η-1)) ṡ                    (Eq. 21)
+
+    |s|^(η-1) is infinite at s = 0: this is the singularity the NFTSMC removes.  It is
+    computed with numpy's warnings off (``ops.errors()``).
     """
     eta = p['eta']
     w = s_dot + p['lambda'] * s
@@ -82,7 +150,18 @@ def ftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
 
 
 def pole_placement_gains(poles):
-    """k̄ = (k̄0, k̄1, k̄2) with s³ + k̄2 s² + k̄1 s + k̄0 = Π (s - p_i) (Eq. 4)."""
+    """k̄ = (k̄0, k̄1, k̄2) with s³ + k̄2 s² + k̄1 s + k̄0 = Π (s - p_i) (Eq. 4).
+
+    Parameters
+    ----------
+    poles : sequence of float
+        The closed-loop poles p_i (three).
+
+    Returns
+    -------
+    tuple of float
+        (k̄0, k̄1, k̄2), the real parts of the coefficients; cached per tuple of poles.
+    """
     return _characteristic_coefficients(tuple(poles))
 
 
@@ -95,13 +174,53 @@ def _characteristic_coefficients(poles):
 
 
 def pole_placement_u(x, f, b, d_hat_f, p):
-    """u = b⁻¹ (-f - k̄ x - d̂_f), the paper's Section 2 law (Eqs. 4-6) with the estimate."""
+    """u = b⁻¹ (-f - k̄ x - d̂_f), the paper's Section 2 law (Eqs. 4-6) with the estimate.
+
+    Parameters
+    ----------
+    x : sequence of float or sequence of numpy.ndarray
+        The state (x1, x2, x3).
+    f, b : float or numpy.ndarray
+        The nominal drift and input gain.
+    d_hat_f : float or numpy.ndarray
+        The estimate d̂_f.
+    p : mapping
+        The law's parameters; pp_poles gives k̄ (:func:`pole_placement_gains`).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        u.
+    """
     k0, k1, k2 = pole_placement_gains(p['pp_poles'])
     return (-f - k0 * x[0] - k1 * x[1] - k2 * x[2] - d_hat_f) / b
 
 
 def smc_u(x, s, f, b, d_hat_f, p, ops=NUMPY):
-    """Classic SMC: u = b⁻¹ (-f - d̂_f - c1 x3 - c0 x2 - λ s - K sgn(s)); chatters by design."""
+    """Classic SMC: u = b⁻¹ (-f - d̂_f - c1 x3 - c0 x2 - λ s - K sgn(s)); chatters by design.
+
+    With Φ > 0 the sgn becomes sat(s/Φ) (Eq. 32).
+
+    Parameters
+    ----------
+    x : sequence of float or sequence of numpy.ndarray
+        The state (x1, x2, x3).
+    s : float or numpy.ndarray
+        The state surface s (:func:`state_surface`).
+    f, b : float or numpy.ndarray
+        The nominal drift and input gain.
+    d_hat_f : float or numpy.ndarray
+        The estimate d̂_f.
+    p : mapping
+        The law's parameters; c1, c0, lambda, smc_gain (K) and phi (Φ) are read.
+    ops : types.SimpleNamespace, optional
+        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        u.
+    """
     return (-f - d_hat_f - p['c1'] * x[2] - p['c0'] * x[1] - p['lambda'] * s
             - p['smc_gain'] * ops.switch(s, p['phi'])) / b
 
@@ -115,7 +234,27 @@ def _finite(result):
 
 @dataclass(frozen=True)
 class ControlOutput:
-    """What the controller publishes for sample k."""
+    """What the controller publishes for sample k.
+
+    Parameters
+    ----------
+    u : float or numpy.ndarray
+        The command u_k, clipped to ±u_max.
+    u_dot : float or numpy.ndarray
+        u̇_k = (u_k - u_(k-1)) / dt.
+    s : float or numpy.ndarray
+        The state surface s.
+    s_dot : float or numpy.ndarray
+        ṡ.
+    w : float or numpy.ndarray
+        w = ṡ + λ s.
+    sigma : float or numpy.ndarray
+        σ of the law (Eq. 26 or 20); s for pole placement and the classic SMC.
+    saturated : bool or numpy.ndarray
+        The law's u was beyond ±u_max and was clipped.
+    held : bool or numpy.ndarray
+        The law's u was not finite: u_(k-1) was held.
+    """
 
     u: object
     u_dot: object
@@ -130,11 +269,26 @@ class ControlOutput:
 class Controller:
     """The discrete controller of docs/theory.md §5; explicit state u_(k-1), f_(k-1), b_(k-1).
 
-    ``plant`` supplies only the nominal f, b (and their gradients).  ``params`` holds
-    exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`, as
-    :func:`~.params.controller_params` cuts them from a validated mapping; any other
-    name, or a missing one, is a ``ValueError``.  It is read once per step and may be
-    replaced between steps by another such mapping (live tuning).
+    Parameters
+    ----------
+    plant : Plant
+        Supplies only the nominal f, b (and their gradients).
+    params : mapping
+        Exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`, as
+        :func:`~.params.controller_params` cuts them from a validated mapping.
+
+    Attributes
+    ----------
+    params : mapping
+        The parameters as given.  Read once per step; may be replaced between steps by
+        another such mapping (live tuning).
+    u : float or numpy.ndarray
+        u_(k-1), the last command.
+
+    Raises
+    ------
+    ValueError
+        If ``params`` has any other name, or lacks one.
     """
 
     def __init__(self, plant, params):
@@ -143,7 +297,13 @@ class Controller:
         self.reset()
 
     def reset(self, shape=()):
-        """u(0^-) = 0 and no derivative history; ``shape`` () is one run (floats)."""
+        """u(0^-) = 0 and no derivative history.
+
+        Parameters
+        ----------
+        shape : tuple of int, optional
+            () (the default) is one run (floats); else the shape of a batch of u.
+        """
         self.u = 0.0 if shape == () else np.zeros(shape)
         self.v = None           # integrator of the smooth part of u̇ (see _compute)
         self._previous = None   # (f, b) of the last sample, for Remark 3
@@ -155,7 +315,29 @@ class Controller:
         return self._previous
 
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
-        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)); ``dt`` is the sample interval."""
+        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)).
+
+        The state (u, its integrator and the (f, b) history) moves on to sample k.
+
+        Parameters
+        ----------
+        t : float
+            The controller's model time of sample k.
+        x : tuple of float or tuple of numpy.ndarray
+            The sampled state x_k = (x1, x2, x3).
+        d_hat_f : float or numpy.ndarray
+            The estimate d̂_f,k (taken as 0 with ``use_observer`` false).
+        d_hat_f_dot : float or numpy.ndarray
+            Its rate d̂_f',k (taken as 0 with ``use_observer`` false).
+        dt : float
+            The sample interval.
+
+        Returns
+        -------
+        ControlOutput
+            The output of sample k.  A non-finite command is never output: u_(k-1) is held and
+            the sample flagged ``held``.
+        """
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
         (output, state), ops = floats_first(
             functools.partial(self._compute, t, x, d_hat_f, d_hat_f_dot, dt),

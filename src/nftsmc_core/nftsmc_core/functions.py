@@ -19,25 +19,73 @@ __all__ = ['sgn', 'sat', 'sig', 'switch', 'NUMPY', 'FLOATS', 'FLOAT_ERRORS', 'fl
 
 
 def sgn(a):
-    """Signum with sgn(0) = 0 (the paper's sgn in Eqs. 14, 15, 21, 27)."""
+    """Signum with sgn(0) = 0 (the paper's sgn in Eqs. 14, 15, 21, 27).
+
+    Parameters
+    ----------
+    a : float or numpy.ndarray
+        The argument; elementwise.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        -1, 0 or 1 for each element (``numpy.sign``).
+    """
     return np.sign(a)
 
 
 def sat(a, phi):
     """Saturation of Eq. 32: sgn(a) outside the layer |a| > phi, a / phi inside.
 
-    ``phi`` must be positive; use :func:`switch` to select sgn for phi == 0.
+    Parameters
+    ----------
+    a : float or numpy.ndarray
+        The argument; elementwise.
+    phi : float
+        Width of the boundary layer; must be positive: use :func:`switch` to select sgn
+        for phi == 0.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        a / phi clipped to [-1, 1], as floats.
     """
     return np.clip(np.asarray(a, dtype=float) / phi, -1.0, 1.0)
 
 
 def switch(a, phi):
-    """The switching function of the laws: sgn(a) if phi == 0, else sat(a / phi) (Eq. 32)."""
+    """The switching function of the laws: sgn(a) if phi == 0, else sat(a / phi) (Eq. 32).
+
+    Parameters
+    ----------
+    a : float or numpy.ndarray
+        The argument; elementwise.
+    phi : float
+        Boundary layer: 0 selects :func:`sgn`, > 0 :func:`sat`.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        sgn(a) or sat(a / phi) of each element.
+    """
     return sgn(a) if phi == 0.0 else sat(a, phi)
 
 
 def sig(a, r):
-    """Signed power sig(a)^r = |a|^r sgn(a): the real odd root the paper writes a^(p/q)."""
+    """Signed power sig(a)^r = |a|^r sgn(a): the real odd root the paper writes a^(p/q).
+
+    Parameters
+    ----------
+    a : float or numpy.ndarray
+        The argument; elementwise.
+    r : float
+        The exponent.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        |a|^r sgn(a) of each element.
+    """
     return np.abs(a) ** r * np.sign(a)
 
 
@@ -67,9 +115,29 @@ FLOAT_ERRORS = (ArithmeticError, ValueError)
 
 
 def floats_first(compute, finite, eligible=True):
-    """(``compute(FLOATS)``, FLOATS) if ``eligible`` (one run, on floats) and it raises none
-    of FLOAT_ERRORS and ``finite(result)`` holds; else (``compute(NUMPY)``, NUMPY) with
-    numpy's warnings off: numpy defines the result of a batch and of a wild sample."""
+    """Compute with :data:`FLOATS` where it applies, else with :data:`NUMPY`.
+
+    ``compute(FLOATS)`` is tried if ``eligible`` (one run, on floats); its result is taken if
+    it raises none of :data:`FLOAT_ERRORS` and ``finite(result)`` holds.  Otherwise
+    ``compute(NUMPY)`` is returned, computed with numpy's warnings off: numpy defines the
+    result of a batch and of a wild sample.
+
+    Parameters
+    ----------
+    compute : callable
+        ``compute(ops)``, with ``ops`` :data:`FLOATS` or :data:`NUMPY`.
+    finite : callable
+        ``finite(result)``: True if the FLOATS result is finite throughout.
+    eligible : bool, optional
+        True (the default) if FLOATS applies: one run, on floats.
+
+    Returns
+    -------
+    result : object
+        What ``compute`` returned.
+    ops : types.SimpleNamespace
+        The namespace it was computed with, :data:`FLOATS` or :data:`NUMPY`.
+    """
     if eligible:
         try:
             result = compute(FLOATS)
@@ -82,8 +150,20 @@ def floats_first(compute, finite, eligible=True):
 
 
 def floats(*values):
-    """True if every value is a Python float (not np.float64, whose operators are numpy's):
-    one run, FLOATS applies."""
+    """True if every value is a Python float: one run, :data:`FLOATS` applies.
+
+    Not np.float64, whose operators are numpy's.
+
+    Parameters
+    ----------
+    *values : object
+        The values to test.
+
+    Returns
+    -------
+    bool
+        True if the type of each value is exactly ``float``.
+    """
     for value in values:
         if type(value) is not float:
             return False

@@ -10,6 +10,22 @@ def settle_time(t, norm, threshold=SETTLE_THRESHOLD):
     """First time after which ‖x‖ < threshold for the rest of the record, or None.
 
     Works on batches: ``norm`` of shape (n, N) gives N values (NaN where not settled).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times, shape (n,).
+    norm : numpy.ndarray
+        ‖x‖ of each sample, shape (n,) for one run or (n, N) for a batch of N runs.  A NaN
+        (a lost or blown-up sample) is not settled.
+    threshold : float, optional
+        The bound on ‖x‖, :data:`SETTLE_THRESHOLD` (1e-2) by default.
+
+    Returns
+    -------
+    float or None or numpy.ndarray
+        One run: the time of the first sample from which every sample is settled, or None
+        if the last one is not.  A batch: the N times, NaN where not settled.
     """
     outside = ~(norm < threshold)        # NaN (a lost or blown-up sample) is not settled
     if outside.ndim == 1:
@@ -34,10 +50,30 @@ def _integral(t, y):
 def compute_metrics(trace, transient=1.0):
     """The metrics.json figures of one run.
 
-    settle_time: time to ‖x‖ < 1e-2 and staying there (None if never);
-    x_final_norm: ‖x(T)‖; max_abs_u; max_abs_udot; ise_x = ∫‖x‖² dt; ise_u = ∫u² dt;
-    tv_u = Σ|u_k - u_(k-1)| (chattering index); rms observer errors of d̂_f and
-    raw d̂ against the true d after ``transient`` seconds.
+    Parameters
+    ----------
+    trace : Trace
+        The run (:class:`~nftsmc_core.sim.Trace`): its x1, x2, x3, u, udot, d, d_hat and
+        d_hat_f signals, and ``saturated`` and ``held`` where it has them.
+    transient : float, optional
+        Seconds after which the observer errors are taken, 1.0 by default.
+
+    Returns
+    -------
+    dict
+        ``settle_time``: time to ‖x‖ < 1e-2 and staying there (None if never), with
+        ``settle_threshold``; ``x_final_norm``: ‖x(T)‖; ``max_abs_u``; ``max_abs_udot``;
+        ``ise_x`` = ∫‖x‖² dt; ``ise_u`` = ∫u² dt; ``tv_u`` = Σ|u_k - u_(k-1)| (chattering
+        index); ``rms_observer_error_filtered`` and ``rms_observer_error_raw``: the rms
+        observer errors of d̂_f and raw d̂ against the true d after ``transient`` seconds
+        (``observer_transient``); ``saturated_samples`` and ``held_samples`` (0 without the
+        signal); ``samples`` and ``samples_without_command``.
+
+    Notes
+    -----
+    A trace rebuilt from recorded messages may lack some samples (NaN): samples without a
+    command (u NaN) are left out of the u figures, and samples whose d̂_f or d is not finite
+    out of the observer errors.  A maximum or rms of no samples is None.
     """
     t = trace.t
     norm = np.linalg.norm(trace.x, axis=1)

@@ -36,6 +36,23 @@ def observer_injection(s_o, f, params, ops=NUMPY):
     """The common part of Eqs. 14 and 15: -k s_o - β sgn - ε sig^(p0/q0) - |f| sgn.
 
     With Φ_o > 0 the sgn of both switching terms becomes sat(s_o/Φ_o) (Eq. 32).
+
+    Parameters
+    ----------
+    s_o : float or numpy.ndarray
+        The observer's sliding variable s_o = z - x3 (Eq. 13).
+    f : float or numpy.ndarray
+        The nominal drift f(t, x).
+    params : mapping
+        The observer's parameters (:data:`~.params.OBSERVER_PARAMS`); k, beta, epsilon, p0,
+        q0 and phi_o are read.
+    ops : types.SimpleNamespace, optional
+        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        -k s_o - β sgn(s_o) - ε sig(s_o)^(p0/q0) - |f| sgn(s_o).
     """
     switching = ops.switch(s_o, params['phi_o'])
     return (-params['k'] * s_o - params['beta'] * switching
@@ -51,7 +68,19 @@ def _finite(result):
 
 @dataclass(frozen=True)
 class ObserverEstimate:
-    """What the observer publishes for sample k."""
+    """What the observer publishes for sample k.
+
+    Parameters
+    ----------
+    s_o : float or numpy.ndarray
+        s_o = z - x3 (Eq. 13).
+    d_hat : float or numpy.ndarray
+        The raw estimate d̂ (Eq. 15).
+    d_hat_f : float or numpy.ndarray
+        The low-pass filtered estimate d̂_f, which the controller uses.
+    d_hat_f_dot : float or numpy.ndarray
+        Its rate d̂_f' = (d̂ - d̂_f) / τ_d.
+    """
 
     s_o: object
     d_hat: object
@@ -62,10 +91,27 @@ class ObserverEstimate:
 class TSMObserver:
     """Eqs. 13-15 with a filtered estimate; explicit state (z, d̂_f), no I/O.
 
-    ``params`` holds exactly the observer's parameters, :data:`~.params.OBSERVER_PARAMS`,
-    as :func:`~.params.observer_params` cuts them from a validated mapping; any other
-    name, or a missing one, is a ``ValueError``.  It is read once per call and may be
-    replaced between samples by another such mapping (live tuning).
+    Parameters
+    ----------
+    plant : Plant
+        The nominal model: its f and b, and its ``scalar`` twin for one run.
+    params : mapping
+        Exactly the observer's parameters, :data:`~.params.OBSERVER_PARAMS`, as
+        :func:`~.params.observer_params` cuts them from a validated mapping.
+
+    Attributes
+    ----------
+    params : mapping
+        The parameters as given.  Read once per call; may be replaced between samples by
+        another such mapping (live tuning).
+    z, d_hat_f : float or numpy.ndarray or None
+        The state (z, d̂_f) after the last estimate; None before the first sample of a run
+        started without x3.
+
+    Raises
+    ------
+    ValueError
+        If ``params`` has any other name, or lacks one.
     """
 
     def __init__(self, plant, params):
@@ -78,7 +124,12 @@ class TSMObserver:
     def reset(self, x3=None):
         """Start a run: z(0) = x3(0), d̂_f(0) = 0, no previous sample.
 
-        With ``x3`` None, x3(0) is taken from the next sample's state.
+        Parameters
+        ----------
+        x3 : float or numpy.ndarray, optional
+            x3(0): a scalar starts one run (on floats, :data:`~.functions.FLOATS` applies), an
+            array a batch.  With ``x3`` None, the default, x3(0) is taken from the next sample's
+            state.
         """
         self._last = None
         if x3 is None:
@@ -91,7 +142,31 @@ class TSMObserver:
             self.d_hat_f = np.zeros_like(self.z)
 
     def estimate(self, t, x, dt):
-        """Advance (z, d̂_f) over ``dt`` from the previous sample, then estimate at x_k (Eqs. 13, 15)."""
+        """Advance (z, d̂_f) from the previous sample, then estimate at x_k (Eqs. 13, 15).
+
+        At the first sample of a run started without x3, z(0) is the x3 of this sample.
+
+        Parameters
+        ----------
+        t : float
+            Model time of sample k (f and b are taken at it).
+        x : tuple of float or tuple of numpy.ndarray
+            The sampled state x_k = (x1, x2, x3).
+        dt : float
+            The interval t_k - t_(k-1) over which (z, d̂_f) advance; not used at the first
+            sample of a run.
+
+        Returns
+        -------
+        ObserverEstimate
+            s_o, d̂, d̂_f and d̂_f' of sample k.
+
+        Notes
+        -----
+        One run (Python floats) is computed with ``math`` and the plant's ``scalar`` twin; a
+        sample that raises there or is not finite is computed again with numpy
+        (:func:`~.functions.floats_first`), and the state stays on floats.
+        """
         if self.z is None:
             self.reset(x[2])
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
@@ -124,16 +199,38 @@ class TSMObserver:
         return ObserverEstimate(s_o, d_hat, d_hat_f, d_hat_f_dot), (z, d_hat_f, last)
 
     def resume(self, z, d_hat_f, d_hat, f, b, u):
-        """Continue another observer from its sample k-1: its z and d̂_f after that sample's
-        estimate, the raw d̂ it estimated, f and b at that sample and the command u_(k-1)
-        (Eq. 14 integrates it).  With the same parameters and interval, the next
-        :meth:`estimate` is then the one that observer makes at sample k, to the last bit
-        (docs/theory.md §6)."""
+        """Continue another observer from its sample k-1.
+
+        With the same parameters and interval, the next :meth:`estimate` is then the one that
+        observer makes at sample k, to the last bit (docs/theory.md §6).
+
+        Parameters
+        ----------
+        z, d_hat_f : float
+            Its z and d̂_f after that sample's estimate.
+        d_hat : float
+            The raw d̂ it estimated at that sample.
+        f, b : float
+            f and b at that sample.
+        u : float
+            The command u_(k-1) (Eq. 14 integrates it).
+        """
         self.z, self.d_hat_f = z, d_hat_f
         self._last = (d_hat, f, b, u)
 
     def update(self, u):
-        """Record u_k, the command held after sample k, for z' of that sample (Eq. 14)."""
+        """Record u_k, the command held after sample k, for z' of that sample (Eq. 14).
+
+        Parameters
+        ----------
+        u : float or numpy.ndarray
+            The command u_k.
+
+        Raises
+        ------
+        RuntimeError
+            If no :meth:`estimate` came first (since the construction or :meth:`reset`).
+        """
         if self._last is None:
             raise RuntimeError('update() needs an estimate() first')
         self._last = self._last[:3] + (u,)

@@ -35,12 +35,43 @@ COMPONENTS = ('observer', 'controller')
 class ParamSpec:
     """Declaration of one tunable parameter.
 
-    ``low``/``high`` bound the value; ``low_open``/``high_open`` make a bound
-    strict.  ``length`` is set for fixed-length float arrays.  ``nodes`` names
-    the nodes that declare the parameter (plant, observer, controller).
-    ``component`` names the core object whose mathematics reads it: 'observer'
-    (TSMObserver, Eqs. 13-15 and the filter), 'controller' (Controller, the
-    law) or '' (the loop around them: rates, transport, timeouts, the plant).
+    Parameters
+    ----------
+    name : str
+        The parameter's name.
+    default : object
+        The default value (Example 1 of the paper); its type is the parameter's, a tuple of
+        floats for a fixed-length float array.
+    description : str
+        What the parameter means.
+    symbol : str, optional
+        The paper's symbol; '' by default.
+    equation : str, optional
+        The paper's equation, or the section of docs/theory.md that derives it; '' by default.
+    nodes : tuple of str, optional
+        The nodes that declare the parameter (plant, observer, controller); ('controller',)
+        by default.
+    low, high : float or None, optional
+        Bound the value (each item of an array); None, the default: no bound.
+    low_open, high_open : bool, optional
+        Make a bound strict; False by default.
+    choices : tuple of str, optional
+        The admissible values of a string parameter; () by default: any non-empty string.
+    length : int or None, optional
+        Set for fixed-length float arrays; None by default.
+    read_only : bool, optional
+        True if a change needs a restart (a read-only ROS parameter); False by default.
+    component : {'observer', 'controller', ''}, optional
+        The core object whose mathematics reads it: 'observer' (TSMObserver, Eqs. 13-15 and
+        the filter), 'controller' (Controller, the law) or '', the default (the loop around
+        them: rates, transport, timeouts, the plant).
+
+    Raises
+    ------
+    TypeError
+        If ``nodes`` is not a tuple.
+    ValueError
+        If ``component`` is set but is not one of :data:`COMPONENTS` or not among ``nodes``.
     """
 
     name: str
@@ -72,7 +103,14 @@ class ParamSpec:
         return tuple if self.length else type(self.default)
 
     def range_text(self):
-        """Human-readable admissible range, e.g. ``(0.5, 1)`` or ``> 0``."""
+        """Human-readable admissible range, e.g. ``(0.5, 1)`` or ``> 0``.
+
+        Returns
+        -------
+        str
+            The choices, 'true, false', 'non-empty string', an interval, a one-sided bound or
+            'any'.
+        """
         if self.choices:
             return ', '.join(self.choices)
         if self.kind is bool:
@@ -89,7 +127,19 @@ class ParamSpec:
         return 'any'
 
     def check(self, value):
-        """Return ``None`` if ``value`` is admissible, else the reason it is not."""
+        """Return ``None`` if ``value`` is admissible, else the reason it is not.
+
+        Parameters
+        ----------
+        value : object
+            A value of the parameter's type (:func:`coerce`).
+
+        Returns
+        -------
+        str or None
+            The reason (a wrong length, not one of the choices, an empty string, not finite,
+            outside the range), or None.  A bool is always admissible.
+        """
         if self.kind is bool:
             return None
         if self.kind is tuple:
@@ -274,7 +324,18 @@ EXAMPLE_PARAMS = MappingProxyType({
 
 
 def specs_for(node):
-    """The specs the ``node`` ('plant', 'observer' or 'controller') declares."""
+    """The specs the ``node`` declares.
+
+    Parameters
+    ----------
+    node : {'plant', 'observer', 'controller'}
+        The node.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        Its specs, in schema order.
+    """
     return tuple(spec for spec in SCHEMA if node in spec.nodes)
 
 
@@ -294,10 +355,25 @@ def _names_of(component):
 
 
 def component_params(component, values):
-    """The parameters of ``component`` ('observer' or 'controller') in ``values``, a
-    validated mapping (:func:`validate`, or a node's), as a read-only mapping of just those.
+    """The parameters of ``component`` in ``values``, as a read-only mapping of just those.
 
-    Raises ``ValueError`` naming the parameters of ``component`` that ``values`` lacks.
+    Parameters
+    ----------
+    component : {'observer', 'controller'}
+        The core object.
+    values : mapping
+        A validated mapping (:func:`validate`, or a node's).
+
+    Returns
+    -------
+    types.MappingProxyType
+        {name: value} of the parameters of ``component``, in schema order.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameters of ``component`` that ``values`` lacks; or if ``component``
+        is neither 'observer' nor 'controller'.
     """
     names = _names_of(component)
     missing = [name for name in names if name not in values]
@@ -307,19 +383,69 @@ def component_params(component, values):
 
 
 def observer_params(values):
-    """The observer's parameters (:data:`OBSERVER_PARAMS`) of ``values``, read-only."""
+    """The observer's parameters (:data:`OBSERVER_PARAMS`) of ``values``, read-only.
+
+    Parameters
+    ----------
+    values : mapping
+        A validated mapping (:func:`validate`, or a node's).
+
+    Returns
+    -------
+    types.MappingProxyType
+        {name: value} of just those.
+
+    Raises
+    ------
+    ValueError
+        Naming the observer's parameters that ``values`` lacks.
+    """
     return component_params('observer', values)
 
 
 def controller_params(values):
-    """The control law's parameters (:data:`CONTROLLER_PARAMS`) of ``values``, read-only."""
+    """The control law's parameters (:data:`CONTROLLER_PARAMS`) of ``values``, read-only.
+
+    Parameters
+    ----------
+    values : mapping
+        A validated mapping (:func:`validate`, or a node's).
+
+    Returns
+    -------
+    types.MappingProxyType
+        {name: value} of just those.
+
+    Raises
+    ------
+    ValueError
+        Naming the law's parameters that ``values`` lacks.
+    """
     return component_params('controller', values)
 
 
 def check_component(component, params):
-    """Return ``params`` if its names are exactly those of ``component``; else raise
-    ``ValueError`` naming the unknown and the missing ones (a whole parameter set, say,
-    where :func:`observer_params` or :func:`controller_params` of it belongs)."""
+    """Return ``params`` if its names are exactly those of ``component``.
+
+    Parameters
+    ----------
+    component : {'observer', 'controller'}
+        The core object.
+    params : mapping
+        The parameters handed to it.
+
+    Returns
+    -------
+    mapping
+        ``params`` itself.
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown and the missing ones (a whole parameter set, say, where
+        :func:`observer_params` or :func:`controller_params` of it belongs); or if
+        ``component`` is neither 'observer' nor 'controller'.
+    """
     expected = set(_names_of(component))
     unknown = sorted(set(params) - expected)
     missing = [name for name in _names_of(component) if name not in params]
@@ -332,20 +458,57 @@ def check_component(component, params):
 
 
 def defaults():
-    """All parameters at their schema defaults (Example 1)."""
+    """All parameters at their schema defaults (Example 1).
+
+    Returns
+    -------
+    dict
+        {name: default} of every spec of :data:`SCHEMA`.
+    """
     return {spec.name: spec.default for spec in SCHEMA}
 
 
 def for_example(example):
-    """Defaults with the paper's values for ``example`` (1 or 2) applied."""
+    """Defaults with the paper's values for ``example`` applied.
+
+    Parameters
+    ----------
+    example : {1, 2}
+        The paper's example; its values (:data:`EXAMPLE_PARAMS`) and model ``example1`` or
+        ``example2`` replace the defaults.
+
+    Returns
+    -------
+    types.MappingProxyType
+        The validated parameter set (:func:`validate`).
+    """
     return validate({**defaults(), **EXAMPLE_PARAMS[example], 'model': f'example{example}'})
 
 
 def coerce(name, value):
     """Convert ``value`` (e.g. parsed from YAML or a CLI string) to the type of ``name``.
 
-    Raises ``KeyError`` for an unknown name and ``ValueError`` for a wrong type.
-    Integers are accepted for floats; nothing else is converted silently.
+    Integers are accepted for floats, and a float of integral value for an integer (3.0 as
+    3); nothing else is converted silently.
+
+    Parameters
+    ----------
+    name : str
+        A parameter of :data:`SCHEMA`.
+    value : object
+        Its value; a sequence (not a string) of numbers for a float array.
+
+    Returns
+    -------
+    float, int, bool, str or tuple of float
+        ``value`` as the parameter's type.
+
+    Raises
+    ------
+    KeyError
+        For an unknown name.
+    ValueError
+        For a wrong type (a bool is no number).
     """
     if name not in _BY_NAME:
         raise KeyError(f'unknown parameter {name!r}')
@@ -380,9 +543,28 @@ def validate(params, node=None):
     """Check a complete parameter mapping; return it frozen, or raise ``ValueError``.
 
     Complete means every parameter of the schema, or with ``node`` every
-    parameter that node declares.  Checks every value against its spec, then
-    the cross-field rules p0 < q0, τ_d >= Ts and restart_after > max_interval periods.
-    Unknown names are errors, never ignored.
+    parameter that node declares.  Unknown names are errors, never ignored.  Each value is
+    converted (:func:`coerce`) and checked against its spec, then the cross-field rules
+    p0 < q0, τ_d >= Ts and, in realtime, restart_after > max_interval periods are checked;
+    lockstep needs reliability ``reliable`` and drop_rate 0.
+
+    Parameters
+    ----------
+    params : mapping
+        {name: value}.
+    node : {'plant', 'observer', 'controller'}, optional
+        The node whose parameters ``params`` are; None, the default: the whole schema.
+
+    Returns
+    -------
+    types.MappingProxyType
+        The converted values, read-only.
+
+    Raises
+    ------
+    ValueError
+        For an unknown or missing name, a value of the wrong type or outside its range, or a
+        cross-field rule broken.
     """
     expected = {spec.name for spec in (specs_for(node) if node else SCHEMA)}
     unknown = sorted(set(params) - expected)
@@ -421,7 +603,13 @@ def validate(params, node=None):
 
 
 def markdown_table():
-    """The parameter table of the README, generated from :data:`SCHEMA`."""
+    """The parameter table of the README, generated from :data:`SCHEMA`.
+
+    Returns
+    -------
+    str
+        The markdown table, one row per spec.
+    """
     rows = ['| name | nodes | meaning | paper | default | range |',
             '|---|---|---|---|---|---|']
     for spec in SCHEMA:

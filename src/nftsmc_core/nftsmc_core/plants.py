@@ -59,17 +59,24 @@ class Plant:
         Nominal drift and input gain (|b| >= δ > 0).
     d : callable (t, x, u) -> value
         Lumped uncertainty, seen only by the plant simulator.
-    x0 : tuple of 3 floats
-        Default initial state.
+    x0 : tuple of float
+        Default initial state (x1, x2, x3): 3 floats.
     grad_f, grad_b : callable (t, x) -> (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t), optional
         Analytic partial derivatives for the analytic ḟ, ḃ of the controller.
-        If omitted, central differences of ``f``/``b`` are used.
-    example : int or None
-        Paper example number (1 or 2), or None for a user plant.
+        If omitted (None, the default), central differences of ``f``/``b`` are used.
+    example : int or None, optional
+        Paper example number (1 or 2), or None (the default) for a user plant.
+    info : dict, optional
+        Free-form notes on the model; empty by default.  Nothing in nftsmc_core reads it.
     scalar : Plant, optional
         The same model for one run: functions of Python floats, equal to these
         on finite values, which may raise where numpy returns inf or NaN (the
-        callers then fall back to these).  None: one run uses these.
+        callers then fall back to these).  None, the default: one run uses these.
+
+    Raises
+    ------
+    ValueError
+        If ``x0`` does not have 3 values.
     """
 
     name: str
@@ -88,22 +95,89 @@ class Plant:
             raise ValueError(f'x0 needs 3 values, got {len(self.x0)}')
 
     def rhs(self, t, x, u):
-        """Time derivative of the true state (Eq. 2) with input ``u`` held."""
+        """Time derivative of the true state (Eq. 2) with input ``u`` held.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time.
+        x : sequence of float or sequence of numpy.ndarray
+            The state (x1, x2, x3).
+        u : float or numpy.ndarray
+            The input.
+
+        Returns
+        -------
+        tuple
+            (x2, x3, x3'), x3' by :meth:`acceleration`.
+        """
         return (x[1], x[2], self.acceleration(t, x, u))
 
     def acceleration(self, t, x, u):
-        """x3' = f + b u + d (Eq. 2), the one derivative of the chain that is not a state."""
+        """x3' = f + b u + d (Eq. 2), the one derivative of the chain that is not a state.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time.
+        x : sequence of float or sequence of numpy.ndarray
+            The state (x1, x2, x3).
+        u : float or numpy.ndarray
+            The input.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            x3'.
+        """
         return self.f(t, x) + self.b(t, x) * u + self.d(t, x, u)
 
     def gradient(self, which, t, x):
-        """Partial derivatives of ``f`` or ``b`` (``which`` in 'f', 'b')."""
+        """Partial derivatives of ``f`` or ``b``.
+
+        ``grad_f`` or ``grad_b`` where given, else central differences (forward in t, since f
+        may need t >= 0).
+
+        Parameters
+        ----------
+        which : {'f', 'b'}
+            The function; anything but 'f' selects ``b``.
+        t : float or numpy.ndarray
+            Time.
+        x : sequence of float or sequence of numpy.ndarray
+            The state (x1, x2, x3).
+
+        Returns
+        -------
+        tuple
+            (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t).
+        """
         grad = self.grad_f if which == 'f' else self.grad_b
         if grad is not None:
             return grad(t, x)
         return _central_difference(self.f if which == 'f' else self.b, t, x)
 
     def time_derivative(self, which, t, x, x3_dot):
-        """Analytic d/dt of ``f`` or ``b`` along x' = (x2, x3, x3_dot)."""
+        """Analytic d/dt of ``f`` or ``b`` along x' = (x2, x3, x3_dot).
+
+        The chain rule on the partial derivatives of :meth:`gradient`.
+
+        Parameters
+        ----------
+        which : {'f', 'b'}
+            The function; anything but 'f' selects ``b``.
+        t : float or numpy.ndarray
+            Time.
+        x : sequence of float or sequence of numpy.ndarray
+            The state (x1, x2, x3).
+        x3_dot : float or numpy.ndarray
+            x3' (the controller gives its model of it, with the estimate).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ḟ or ḃ.
+        """
         g1, g2, g3, gt = self.gradient(which, t, x)
         return g1 * x[1] + g2 * x[2] + g3 * x3_dot + gt
 
@@ -124,9 +198,20 @@ def _central_difference(fun, t, x, h=1e-6):
 def example1(phase=0.0):
     """Example 1, Eq. 33: a nonlinear third-order system with Δf and d0.
 
+    Parameters
+    ----------
+    phase : float or numpy.ndarray, optional
+        Shifts d0 (scalar or per-run array) for Monte-Carlo batches; 0.0 by default.
+
+    Returns
+    -------
+    Plant
+        The model, with its ``scalar`` twin for a scalar ``phase``.
+
+    Notes
+    -----
     f = -3 x3 - 4 x2 - 2 x1 + x1 x2, b = 1,
     Δf = 0.39 sin(x1 x2 + x3 √t), d0 = 0.6 sin(10 t + phase), x(0) = (-1, 1.5, 1).
-    ``phase`` (scalar or per-run array) shifts d0 for Monte-Carlo batches.
     """
     def f(t, x):
         return -3.0 * x[2] - 4.0 * x[1] - 2.0 * x[0] + x[0] * x[1]
@@ -164,6 +249,18 @@ LURE_P = 1.5
 def example2(phase=0.0):
     """Example 2, Eqs. 34-35: the Lur'e-like chaotic system.
 
+    Parameters
+    ----------
+    phase : float or numpy.ndarray, optional
+        Shifts d0 (scalar or per-run array) for Monte-Carlo batches; 0.0 by default.
+
+    Returns
+    -------
+    Plant
+        The model, with its ``scalar`` twin for a scalar ``phase``.
+
+    Notes
+    -----
     f = -6.8 x1 - 3.9 x2 - x3 + 12 X(x1), X(x1) = P x1 if |x1| < 1/P else sgn(x1),
     P = 1.5, b = 1, d0 = -0.8 cos(5 t + phase), x(0) = (0.5, 1, 1).
     """
@@ -211,9 +308,25 @@ EXAMPLES = {1: example1, 2: example2}
 
 
 def plant_target(spec):
-    """What ``'example1'``, ``'example2'`` or ``'package.module:attribute'`` names: an
-    example's factory, or the attribute (a :class:`Plant` or a callable returning one).
-    Raises ``ValueError`` with the reason if it cannot be imported."""
+    """What ``'example1'``, ``'example2'`` or ``'package.module:attribute'`` names.
+
+    Parameters
+    ----------
+    spec : str
+        ``'example1'`` or ``'example2'`` (or ``'1'``, ``'2'``), or
+        ``'package.module:attribute'``.
+
+    Returns
+    -------
+    callable or Plant
+        An example's factory, or the attribute (a :class:`Plant` or a callable returning
+        one); what the attribute is is not checked here.
+
+    Raises
+    ------
+    ValueError
+        With the reason if ``spec`` is not of that form or cannot be imported.
+    """
     for number, factory in EXAMPLES.items():
         if spec in (f'example{number}', str(number)):
             return factory
@@ -230,7 +343,21 @@ def load_plant(spec):
     """Resolve ``'example1'``, ``'example2'`` or ``'package.module:attribute'`` to a Plant.
 
     The attribute may be a :class:`Plant` or a callable returning one.
-    Raises ``ValueError`` with the reason if the spec cannot be loaded.
+
+    Parameters
+    ----------
+    spec : str
+        What :func:`plant_target` takes.
+
+    Returns
+    -------
+    Plant
+        The plant; a factory or callable is called without arguments.
+
+    Raises
+    ------
+    ValueError
+        With the reason if the spec cannot be loaded, or does not give a Plant.
     """
     target = plant_target(spec)
     plant = target() if callable(target) and not isinstance(target, Plant) else target

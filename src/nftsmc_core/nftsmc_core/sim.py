@@ -29,7 +29,25 @@ SIGNALS = ('x1', 'x2', 'x3', 'u', 'udot', 'd', 'd_hat', 'd_hat_f', 'd_hat_f_dot'
 
 @dataclass
 class Trace:
-    """A sampled run: time ``t`` of shape (n,) and named signals of shape (n, ...)."""
+    """A sampled run: time ``t`` of shape (n,) and named signals of shape (n, ...).
+
+    ``trace[name]`` is the signal ``name``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times, shape (n,); kept as a float array.
+    signals : dict
+        {name: array of shape (n, ...)}: (n,) for one run, (n, N) for a batch of N.
+    meta : dict, optional
+        What the run was (:func:`simulate`: plant, example, duration, params); empty by
+        default.
+
+    Raises
+    ------
+    ValueError
+        If ``t`` is not 1-D or a signal does not have n samples.
+    """
 
     t: np.ndarray
     signals: dict
@@ -53,7 +71,18 @@ class Trace:
         return np.stack([self['x1'], self['x2'], self['x3']], axis=1)
 
     def to_csv(self, path):
-        """Write t and every signal as columns with a header (one run only)."""
+        """Write t and every signal as columns with a header (one run only).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file, written anew.
+
+        Raises
+        ------
+        ValueError
+            If the trace is a batch.
+        """
         names = list(self.signals)
         columns = [self.t] + [np.asarray(self.signals[n], dtype=float) for n in names]
         if any(c.ndim != 1 for c in columns):
@@ -71,6 +100,26 @@ def rk4_zoh(plant, t, x, u, period, substeps):
     batch pays numpy calls only for what the states really need.  One run (Python
     floats) uses the plant's ``scalar`` twin; a sample that leaves the finite floats
     there is integrated again by the numpy model, which defines the result.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (its ``acceleration``).
+    t : float
+        The start of the interval.
+    x : tuple of float or tuple of numpy.ndarray
+        The state (x1, x2, x3) at ``t``.
+    u : float or numpy.ndarray
+        The input, held over the interval.
+    period : float
+        The length of the interval.
+    substeps : int
+        The number of RK4 steps.
+
+    Returns
+    -------
+    tuple of float or tuple of numpy.ndarray
+        The state (x1, x2, x3) at t + period; floats for one run on the scalar twin.
     """
     if plant.scalar is not None and floats(t, u, *x):
         x_next, ops = floats_first(
@@ -108,32 +157,76 @@ _CONTROLLER_SIGNALS = ('u', 'udot', 's', 's_dot', 'w', 'sigma', 'saturated', 'he
 
 @dataclass(frozen=True)
 class ControllerOutage:
-    """No controller from sample ``start`` until sample ``end`` (None: to the end of the run),
-    where a fresh one takes over, its clock starting at 0, as a restarted controller node.
+    """No controller from sample ``start`` until sample ``end``, replayed offline.
 
-    Meanwhile the plant holds the last u and, once ``command_timeout`` samples went out
-    unanswered, applies ``safe_command`` (:class:`~nftsmc_core.watchdog.CommandWatchdog`,
-    the plant node's); the observer integrates the u the plant applies (the plant node
-    announces the safe one on ``plant_status``).  Sample ``start`` is the first without a
-    command; the safe command acts from sample start + command_timeout, if a command came
-    before ``start`` (the watchdog is armed by the first).
+    From ``end`` a fresh controller takes over, its clock starting at 0, as a restarted
+    controller node.  Meanwhile the plant holds the last u and, once ``command_timeout``
+    samples went out unanswered, applies ``safe_command``
+    (:class:`~nftsmc_core.watchdog.CommandWatchdog`, the plant node's); the observer
+    integrates the u the plant applies (the plant node announces the safe one on
+    ``plant_status``).  The safe command acts from sample start + command_timeout, if a
+    command came before ``start`` (the watchdog is armed by the first).
+
+    Parameters
+    ----------
+    start : int
+        The first sample without a command.
+    end : int or None, optional
+        The sample where the fresh controller takes over; None, the default: to the end of
+        the run.
     """
     start: int
     end: int = None
 
     def covers(self, k):
+        """True if sample ``k`` has no controller.
+
+        Parameters
+        ----------
+        k : int
+            The sample index.
+
+        Returns
+        -------
+        bool
+            start <= k, and k < end unless ``end`` is None.
+        """
         return self.start <= k and (self.end is None or k < self.end)
 
 
 def closed_loop_step(plant, observer, controller, t, x, period, t_controller=None,
                      u_held=None):
-    """The computations of sample k, in the order of docs/theory.md §5; returns the
-    sample's signals.
+    """The computations of sample k, in the order of docs/theory.md §5.
 
-    d is the true lumped disturbance at the sampling instant, with the input then
-    held, u_(k-1) (the plant node publishes the same).  ``t_controller``: the controller's
-    own time of the sample, if its clock started later than the plant's (default ``t``);
-    ``u_held``: the u the plant holds, if not the controller's last (default ``controller.u``).
+    The observer estimates, the controller computes u_k and the observer records it; the
+    plant is not moved (the caller integrates the interval).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant; its true d is recorded.
+    observer : TSMObserver
+        The observer of the loop.
+    controller : Controller
+        The controller of the loop.
+    t : float
+        The plant's model time of sample k.
+    x : tuple of float or tuple of numpy.ndarray
+        The sampled state x_k.
+    period : float
+        The sample interval, the dt of observer and controller.
+    t_controller : float, optional
+        The controller's own time of the sample, if its clock started later than the
+        plant's (default ``t``).
+    u_held : float or numpy.ndarray, optional
+        The u the plant holds, if not the controller's last (default ``controller.u``).
+
+    Returns
+    -------
+    dict
+        The sample's signals, {name: value} for every name of :data:`SIGNALS`.  d is the
+        true lumped disturbance at the sampling instant, with the input then held, u_(k-1)
+        (the plant node publishes the same).
     """
     d = plant.d(t, x, controller.u if u_held is None else u_held)
     estimate = observer.estimate(t, x, period)
@@ -153,15 +246,40 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
              schedule=None, outages=()):
     """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
-    The sample rate and the RK4 substeps are ``params['rate_hz']`` and
-    ``params['substeps']``.  ``x0`` defaults to ``params['x0']`` (as the plant node
-    starts), else the plant's; give an array of shape (3, N) for a batch of N runs.  ``record`` selects the signals kept
-    (all by default); samples are k = 0 .. n with t_n = duration, so the trace
-    ends at x(T).  ``integrator(plant, t, x, u, period, substeps) -> x`` moves
-    the plant over one sample with u held (default :func:`rk4_zoh`).
-    ``schedule`` maps a sample index k to parameter overrides that take effect,
-    all together, from sample k on (a live re-tuning, replayed offline).  ``outages``:
-    :class:`ControllerOutage` s, the plant's watchdog and a restarted controller replayed.
+    Parameters
+    ----------
+    plant : Plant
+        The plant, and the nominal model of observer and controller.
+    params : mapping
+        A validated parameter set (:func:`~.params.validate`).  The sample rate and the RK4
+        substeps are ``params['rate_hz']`` and ``params['substeps']``; command_timeout and
+        safe_command set the plant's watchdog.
+    duration : float, optional
+        Seconds of model time, 10.0 by default.
+    x0 : sequence, optional
+        The initial state; defaults to ``params['x0']`` (as the plant node starts), else
+        the plant's.  Give an array of shape (3, N) for a batch of N runs.
+    record : tuple of str, optional
+        The signals kept (all of :data:`SIGNALS` by default).
+    integrator : callable, optional
+        ``integrator(plant, t, x, u, period, substeps) -> x`` moves the plant over one
+        sample with u held (default :func:`rk4_zoh`).
+    schedule : dict, optional
+        Maps a sample index k to parameter overrides that take effect, all together, from
+        sample k on (a live re-tuning, replayed offline); None by default.
+    outages : sequence of ControllerOutage, optional
+        The plant's watchdog and a restarted controller replayed; () by default.
+
+    Returns
+    -------
+    Trace
+        Samples k = 0 .. n with t_n = duration, so the trace ends at x(T); ``meta`` holds
+        plant, example, duration and the params (the last applied).
+
+    Raises
+    ------
+    ValueError
+        If ``duration`` is not > 0, or an entry of ``schedule`` does not validate.
     """
     if not duration > 0:
         raise ValueError(f'duration must be > 0, got {duration}')

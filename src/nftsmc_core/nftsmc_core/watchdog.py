@@ -47,8 +47,14 @@ class CommandWatchdog:
         self.safe = False
 
     def send(self):
-        """A sample goes out now.  Returns True if the safe command applies from it on
-        (the interval up to it ran on the u held before)."""
+        """A sample goes out now.
+
+        Returns
+        -------
+        bool
+            True if the safe command applies from it on (the interval up to it ran on the u held
+            before).
+        """
         fire = (self.armed and not self.safe and bool(self.timeout)
                 and self.unanswered >= self.timeout)
         if fire:
@@ -58,7 +64,13 @@ class CommandWatchdog:
         return fire
 
     def command(self):
-        """A valid command came.  Returns True if it lifts the safe command."""
+        """A valid command came.
+
+        Returns
+        -------
+        bool
+            True if it lifts the safe command.
+        """
         lifted = self.safe
         self.armed, self.unanswered, self.safe = True, 0, False
         return lifted

@@ -40,8 +40,23 @@ def _encapsulation_error(head):
 
 
 class StampedCodec:
-    """The bytes of a Vector3Stamped (``n_values`` 3) or TwistStamped (6) whose frame_id
-    is ``frame_id``: ``encode`` and ``decode`` are one struct call each."""
+    """The bytes of a Vector3Stamped or TwistStamped of one frame_id.
+
+    ``encode`` and ``decode`` are one struct call each.
+
+    Parameters
+    ----------
+    frame_id : str
+        The header.frame_id of every message.
+    n_values : {3, 6}
+        3: Vector3Stamped, 6: TwistStamped.
+
+    Raises
+    ------
+    ValueError
+        If ``n_values`` is neither 3 nor 6, or ``frame_id`` holds a NUL (rmw would cut the
+        string there).
+    """
 
     def __init__(self, frame_id, n_values):
         if n_values not in _KINDS:
@@ -56,8 +71,26 @@ class StampedCodec:
         self.size = self._struct.size
 
     def encode(self, stamp_ns, values):
-        """The message stamped ``stamp_ns`` (int nanoseconds >= 0) holding the floats
-        ``values``."""
+        """The message stamped ``stamp_ns`` holding the floats ``values``.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The stamp, in nanoseconds >= 0.
+        values : sequence of float
+            The ``n_values`` values.
+
+        Returns
+        -------
+        bytes
+            The serialized message.
+
+        Raises
+        ------
+        ValueError
+            If the stamp is negative or beyond int32 seconds, or the values are of the wrong
+            count or type.
+        """
         if stamp_ns < 0:                 # would pack as a negative sec
             raise ValueError(f'stamp {stamp_ns} ns is negative')
         try:
@@ -68,7 +101,25 @@ class StampedCodec:
                              f'{error}') from None
 
     def decode(self, data):
-        """``(ns, values)`` of the message ``data``; ValueError unless it has this layout."""
+        """``(ns, values)`` of the message ``data``; ValueError unless it has this layout.
+
+        Parameters
+        ----------
+        data : bytes
+            A serialized message (any bytes-like object).
+
+        Returns
+        -------
+        stamp_ns : int
+            The stamp, in nanoseconds.
+        values : tuple of float
+            The ``n_values`` values.
+
+        Raises
+        ------
+        ValueError
+            If ``data`` is of another size, encapsulation (CDR_BE, say) or frame_id.
+        """
         if len(data) != self.size:
             if len(data) >= 2 and data[:2] != CDR_LE:   # the more telling reason
                 raise ValueError(_encapsulation_error(data[:2]))
@@ -88,12 +139,53 @@ def _codec(frame_id, n_values):
 
 
 def encode_stamped(stamp_ns, frame_id, values):
-    """A Vector3Stamped (3 values) or TwistStamped (6) stamped ``stamp_ns`` nanoseconds."""
+    """A Vector3Stamped (3 values) or TwistStamped (6) stamped ``stamp_ns`` nanoseconds.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The stamp, in nanoseconds >= 0.
+    frame_id : str
+        The header.frame_id.
+    values : sequence of float
+        3 or 6 values: their number selects the type.
+
+    Returns
+    -------
+    bytes
+        The serialized message.
+
+    Raises
+    ------
+    ValueError
+        As :meth:`StampedCodec.encode` and :class:`StampedCodec` do.
+    """
     return _codec(frame_id, len(values)).encode(stamp_ns, values)
 
 
 def decode_stamped(data):
-    """``(ns, frame_id, values)`` of a Vector3Stamped or TwistStamped, told by the length."""
+    """``(ns, frame_id, values)`` of a Vector3Stamped or TwistStamped, told by the length.
+
+    Parameters
+    ----------
+    data : bytes
+        A serialized message (any bytes-like object).
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    frame_id : str
+        The header.frame_id.
+    values : tuple of float
+        3 (Vector3Stamped) or 6 (TwistStamped) values.
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is too short, not CDR_LE, has no NUL-ended UTF-8 frame_id, or leaves
+        neither 24 nor 48 bytes for the values.
+    """
     if len(data) < 16:
         raise ValueError(f'{len(data)} bytes are too few for a stamped message')
     if data[:2] != CDR_LE:
@@ -115,7 +207,23 @@ def decode_stamped(data):
 
 
 def encode_float64(value):
-    """A std_msgs/Float64 holding ``value``."""
+    """A std_msgs/Float64 holding ``value``.
+
+    Parameters
+    ----------
+    value : float
+        The data.
+
+    Returns
+    -------
+    bytes
+        The serialized message.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` cannot be packed as a float64.
+    """
     try:
         return _FLOAT64.pack(CDR_LE, value)
     except struct.error as error:
@@ -123,7 +231,23 @@ def encode_float64(value):
 
 
 def decode_float64(data):
-    """The value of the std_msgs/Float64 ``data``."""
+    """The value of the std_msgs/Float64 ``data``.
+
+    Parameters
+    ----------
+    data : bytes
+        A serialized message (any bytes-like object).
+
+    Returns
+    -------
+    float
+        Its data.
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is not the size of a Float64 or not CDR_LE.
+    """
     if len(data) != _FLOAT64.size:
         raise ValueError(f'{len(data)} bytes, a Float64 has {_FLOAT64.size}')
     head, value = _FLOAT64.unpack(data)
@@ -133,7 +257,23 @@ def decode_float64(data):
 
 
 def encode_clock(stamp_ns):
-    """A rosgraph_msgs/Clock at ``stamp_ns`` nanoseconds (>= 0)."""
+    """A rosgraph_msgs/Clock at ``stamp_ns`` nanoseconds (>= 0).
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The time, in nanoseconds >= 0.
+
+    Returns
+    -------
+    bytes
+        The serialized message.
+
+    Raises
+    ------
+    ValueError
+        If the stamp cannot be packed (not an int, or seconds beyond int32).
+    """
     try:
         return _CLOCK.pack(CDR_LE, stamp_ns // _NS, stamp_ns % _NS)
     except struct.error as error:

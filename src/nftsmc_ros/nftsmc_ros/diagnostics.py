@@ -35,6 +35,20 @@ class LoopStats:
     statistics are of the stamps' differences, so they cost no clock read.  :meth:`count`
     adds to a named count.  :meth:`window` returns the window's figures and starts the next.
     Nothing here allocates per sample.
+
+    Parameters
+    ----------
+    rate_hz : float
+        The node's nominal sample rate.
+    names : tuple of str, optional
+        The counts known from the start, reported 0 while nothing is counted; () by default.
+
+    Attributes
+    ----------
+    samples, samples_total : int
+        Samples of the current window, and of the windows ended.
+    counts, totals : dict
+        {name: count} of the current window, and of the windows ended.
     """
 
     def __init__(self, rate_hz, names=()):
@@ -47,6 +61,16 @@ class LoopStats:
         self._sum = self._sumsq = self._max = 0.0
 
     def sample(self, stamp_ns):
+        """The node handled the sample stamped ``stamp_ns``.
+
+        Its period, the difference to the previous stamp, is measured if that is older (not
+        after :meth:`restart`).
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The sample's stamp, in nanoseconds.
+        """
         self.samples += 1
         last, self._last = self._last, stamp_ns
         if last is not None and stamp_ns > last:
@@ -58,6 +82,15 @@ class LoopStats:
                 self._max = period
 
     def count(self, name, n=1):
+        """Add ``n`` to the count ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The count; a new name starts at 0.
+        n : int, optional
+            1 by default.
+        """
         self.counts[name] = self.counts.get(name, 0) + n
 
     def restart(self):
@@ -65,8 +98,22 @@ class LoopStats:
         self._last = None
 
     def window(self, seconds):
-        """The figures of the window of ``seconds`` just ended ({name: value}); the counts
-        and period statistics start again, the totals go on."""
+        """The figures of the window of ``seconds`` just ended.
+
+        The counts and period statistics start again, the totals go on.
+
+        Parameters
+        ----------
+        seconds : float
+            The window's length.
+
+        Returns
+        -------
+        dict
+            {name: value}: ``samples``, ``samples_total``, ``rate_hz``; ``period_mean_ms``,
+            ``period_std_ms`` and ``period_max_ms`` if a period was measured; each count, and
+            each count's total as ``<name>_total``.
+        """
         self.samples_total += self.samples
         figures = {'samples': self.samples, 'samples_total': self.samples_total,
                    'rate_hz': self.samples / seconds}
@@ -87,10 +134,25 @@ class LoopStats:
 class Diagnostics:
     """One DiagnosticStatus of ``node`` a second on ``/diagnostics`` from ``stats``.
 
-    ``assess(figures)`` returns (level, message) for the window's figures; ``extra()`` any
-    {name: value} to report beside them (a fallback mode, a state).  Faults counted in the
-    window (the names in ``faults``) are logged in one line.  The timer runs on the node's
-    clock: wall time in realtime, the driven clock in tests, sim time in lockstep.
+    The timer runs on the node's clock: wall time in realtime, the driven clock in tests,
+    sim time in lockstep.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node; the status is named ``<node name>: loop``.
+    stats : LoopStats
+        The node's counting; a window ends with each report.
+    assess : callable
+        ``assess(figures)`` returns (level, message) for the window's figures.
+    faults : tuple of str, optional
+        Faults counted in the window (the names in ``faults``) are logged in one line; ()
+        by default.
+    extra : callable, optional
+        ``extra()`` returns any {name: value} to report beside them (a fallback mode, a
+        state); nothing by default.
+    period : float, optional
+        Seconds between reports, 1.0 by default.
     """
 
     def __init__(self, node, stats, assess, faults=(), extra=dict, period=1.0):
@@ -103,6 +165,7 @@ class Diagnostics:
         node.create_timer(period, self.report)
 
     def report(self):
+        """Publish the window's status and log its faults, if any: the timer's callback."""
         figures = self.stats.window(self.period)
         figures.update(self.extra())
         level, message = self.assess(figures)
@@ -127,8 +190,22 @@ def _text(value):
 
 
 def read_status(status):
-    """{name: value} of a DiagnosticStatus message's values (numbers parsed), with its
-    ``level`` (OK/WARN/ERROR) and ``message``: what `nftsmc run` and the dashboard show."""
+    """{name: value} of a DiagnosticStatus message's values (numbers parsed).
+
+    With its ``level`` (OK/WARN/ERROR) and ``message``: what `nftsmc run` and the dashboard
+    show.
+
+    Parameters
+    ----------
+    status : diagnostic_msgs.msg.DiagnosticStatus
+        The status.
+
+    Returns
+    -------
+    dict
+        ``level``, ``message`` and each value: an int if written as one, else a float if it
+        parses as a number, else the text.
+    """
     values = {'level': LEVELS.get(bytes(status.level), repr(status.level)),
               'message': status.message}
     for pair in status.values:

@@ -63,17 +63,34 @@ FLAG_HELD_ESTIMATE = 8  # the observer was silent: the law ran on its last estim
 def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     """QoS of every loop topic.
 
-    realtime: ``reliability`` (parameter of the same name), volatile, keep-last ``depth``
-    (parameter ``qos_depth``; the nodes act on the freshest sample).
-    lockstep: reliable, transient-local, keep-last 100, so a reader that matches a
-    little after the plant's first sample (a monitor, a recorder) still gets it.
+    Parameters
+    ----------
+    mode : {'realtime', 'lockstep'}
+        realtime: ``reliability`` (parameter of the same name), volatile, keep-last ``depth``
+        (parameter ``qos_depth``; the nodes act on the freshest sample).
+        lockstep: reliable, transient-local, keep-last 100, so a reader that matches a
+        little after the plant's first sample (a monitor, a recorder) still gets it.
+    publisher : bool, optional
+        The profile of a publisher, which keeps the last 1000 in both modes; False by default.
+    reliability : {'reliable', 'best_effort'}, optional
+        Realtime only; 'reliable' by default.
+    depth : int, optional
+        Realtime only: the keep-last depth of a subscription; 10 by default.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    Notes
+    -----
     A publisher keeps the last 1000 (1 s at 1 kHz) in both modes, so a reader that
     falls behind for a while (a recorder at low priority, a busy monitor) gets every
     sample re-sent instead of losing it inside DDS: with only the readers' depths a
     starved reader loses samples under load (docs/recording.md).  Depth is not part of
-    QoS matching; a late-joining
-    loop node still gets at most its own depth of history.  Reliability is: a reliable
-    reader does not match a best-effort writer (rclpy logs the incompatible QoS).
+    QoS matching; a late-joining loop node still gets at most its own depth of history.
+    Reliability is: a reliable reader does not match a best-effort writer (rclpy logs the
+    incompatible QoS).
     """
     if mode == 'lockstep':
         return QoSProfile(depth=1000 if publisher else 100, history=HistoryPolicy.KEEP_LAST,
@@ -86,7 +103,20 @@ def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
 
 
 def node_qos(params, publisher=False):
-    """:func:`loop_qos` of a node with schema parameters ``params``."""
+    """:func:`loop_qos` of a node with schema parameters ``params``.
+
+    Parameters
+    ----------
+    params : mapping
+        The node's parameters; mode, reliability and qos_depth are read.
+    publisher : bool, optional
+        The profile of a publisher; False by default.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+    """
     return loop_qos(params['mode'], publisher, params['reliability'], params['qos_depth'])
 
 
@@ -106,16 +136,47 @@ Config = namedtuple('Config', 'node parameters applies_from')
 
 
 def config_message(node, values, applies_from=None):
-    """The ``config`` message of ``node`` with its parameter ``values``; ``applies_from``:
-    the stamp (ns) of the first sample computed with them, after a change."""
+    """The ``config`` message of ``node`` with its parameter ``values``.
+
+    Parameters
+    ----------
+    node : str
+        The node's kind ('plant', 'observer' or 'controller').
+    values : mapping
+        {name: value}; tuples are sent as lists.
+    applies_from : int or None, optional
+        After a change, the stamp (ns) of the first sample computed with them; None by
+        default.
+
+    Returns
+    -------
+    std_msgs.msg.String
+        JSON ``{"node": ..., "parameters": {...}, "applies_from": ...}``.
+    """
     parameters = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
     return String(data=json.dumps({'node': node, 'parameters': parameters,
                                    'applies_from': applies_from}))
 
 
 def read_config(text):
-    """:class:`Config` (node, {name: value}, applies_from: stamp ns or None) of a ``config``
-    message's data; ValueError if malformed."""
+    """:class:`Config` of a ``config`` message's data.
+
+    Parameters
+    ----------
+    text : str
+        The message's data.
+
+    Returns
+    -------
+    Config
+        (node, {name: value}, applies_from: stamp ns or None).
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is malformed: not JSON, without node or parameters, or with an
+        applies_from that is not an integer stamp.
+    """
     document = json.loads(text)
     if not (isinstance(document, dict) and isinstance(document.get('node'), str)
             and isinstance(document.get('parameters'), dict)):
@@ -127,11 +188,41 @@ def read_config(text):
 
 
 def status_message(state, **fields):
-    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "ended", ...}."""
+    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "ended", ...}.
+
+    Parameters
+    ----------
+    state : {'running', 'safe', 'ended'}
+        The plant's state.
+    **fields : dict
+        Further entries of the document.
+
+    Returns
+    -------
+    std_msgs.msg.String
+        The message.
+    """
     return String(data=json.dumps({'state': state, **fields}))
 
 
 def read_status(text):
+    """The document of a ``plant_status`` message's data.
+
+    Parameters
+    ----------
+    text : str
+        The message's data.
+
+    Returns
+    -------
+    dict
+        The JSON document, its ``state`` one of running, safe and ended.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not JSON or not a plant status.
+    """
     document = json.loads(text)
     if not isinstance(document, dict) or document.get('state') not in ('running', 'safe',
                                                                         'ended'):
@@ -140,12 +231,36 @@ def read_status(text):
 
 
 def stamp_ns(msg):
-    """header.stamp of a stamped message as integer nanoseconds."""
+    """header.stamp of a stamped message as integer nanoseconds.
+
+    Parameters
+    ----------
+    msg : object
+        A message with a header.
+
+    Returns
+    -------
+    int
+        The stamp, in nanoseconds.
+    """
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def set_stamp(msg, stamp_ns):
-    """Set header.stamp from integer nanoseconds and the stack's frame id; returns ``msg``."""
+    """Set header.stamp from integer nanoseconds and the stack's frame id.
+
+    Parameters
+    ----------
+    msg : object
+        A message with a header.
+    stamp_ns : int
+        The stamp, in nanoseconds.
+
+    Returns
+    -------
+    object
+        ``msg``, with header.stamp and header.frame_id (:data:`FRAME_ID`) set.
+    """
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
     msg.header.frame_id = FRAME_ID
     return msg
@@ -172,10 +287,24 @@ def _fields_of(topic, values):
 def pack(topic, stamp_ns, values, into=None):
     """The message of ``topic`` stamped ``stamp_ns`` carrying ``values`` in FIELDS order.
 
-    ``into``: a message of the topic's type to fill and return instead of a new one, for
-    code that publishes message objects every period (the loop nodes publish bytes:
-    :func:`encode`): a new TwistStamped per message costs CPU a reused one does not
-    (``bash scripts/bench.sh alloc``, docs/benchmarks.md).
+    Parameters
+    ----------
+    topic : str
+        A stamped topic of :data:`FIELDS`.
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    values : sequence of float
+        The values in FIELDS order; the unused fields after them are 0.0.
+    into : geometry_msgs.msg.Vector3Stamped or geometry_msgs.msg.TwistStamped, optional
+        A message of the topic's type to fill and return instead of a new one, for
+        code that publishes message objects every period (the loop nodes publish bytes:
+        :func:`encode`): a new TwistStamped per message costs CPU a reused one does not
+        (``bash scripts/bench.sh alloc``, docs/benchmarks.md).  None by default.
+
+    Returns
+    -------
+    geometry_msgs.msg.Vector3Stamped or geometry_msgs.msg.TwistStamped
+        The message, with frame :data:`FRAME_ID`.
     """
     kind = FIELDS[topic][0]
     values = _fields_of(topic, values)
@@ -189,7 +318,18 @@ def pack(topic, stamp_ns, values, into=None):
 
 
 def unpack(msg):
-    """The values of a stamped loop message in FIELDS order (3 or 6 floats)."""
+    """The values of a stamped loop message in FIELDS order (3 or 6 floats).
+
+    Parameters
+    ----------
+    msg : geometry_msgs.msg.Vector3Stamped or geometry_msgs.msg.TwistStamped
+        The message.
+
+    Returns
+    -------
+    tuple of float
+        Vector3 x, y, z or Twist linear x, y, z, angular x, y, z.
+    """
     if isinstance(msg, Vector3Stamped):
         return (msg.vector.x, msg.vector.y, msg.vector.z)
     lin, ang = msg.twist.linear, msg.twist.angular
@@ -197,7 +337,20 @@ def unpack(msg):
 
 
 def finite(*values, limit=math.inf):
-    """All values finite and within ±``limit``."""
+    """All values finite and within ±``limit``.
+
+    Parameters
+    ----------
+    *values : float
+        The values.
+    limit : float, optional
+        The bound on their magnitude; infinite by default.
+
+    Returns
+    -------
+    bool
+        True if every value is finite and within ±``limit``.
+    """
     return all(math.isfinite(v) and abs(v) <= limit for v in values)
 
 
@@ -211,8 +364,29 @@ CODECS = {topic: cdr.StampedCodec(FRAME_ID, 3 if kind is Vector3Stamped else 6)
 
 
 def encode(topic, stamp_ns, values):
-    """The serialized message of ``topic`` stamped ``stamp_ns`` with ``values`` in FIELDS order
-    (the rest 0.0), frame FRAME_ID."""
+    """The serialized message of ``topic`` stamped ``stamp_ns`` with ``values`` in FIELDS order.
+
+    The rest are 0.0; the frame is :data:`FRAME_ID`.
+
+    Parameters
+    ----------
+    topic : str
+        A stamped topic of :data:`FIELDS`.
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    values : sequence of float
+        The values in FIELDS order.
+
+    Returns
+    -------
+    bytes
+        The serialized CDR (:meth:`~nftsmc_ros.cdr.StampedCodec.encode`).
+
+    Raises
+    ------
+    ValueError
+        If the codec cannot encode them (a negative stamp, say).
+    """
     return CODECS[topic].encode(stamp_ns, _fields_of(topic, values))
 
 
@@ -221,8 +395,27 @@ _OURS = {codec.size: codec for codec in CODECS.values()}
 
 
 def decode(data):
-    """(stamp ns, frame_id, values) of a serialized stamped loop message (any frame);
-    ValueError if the bytes are not one."""
+    """(stamp ns, frame_id, values) of a serialized stamped loop message (any frame).
+
+    Parameters
+    ----------
+    data : bytes
+        The message (any bytes-like object).
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    frame_id : str
+        The header.frame_id.
+    values : tuple of float
+        3 or 6 values in FIELDS order.
+
+    Raises
+    ------
+    ValueError
+        If the bytes are not one.
+    """
     ours = _OURS.get(len(data))
     if ours is not None:
         try:
@@ -234,43 +427,161 @@ def decode(data):
 
 
 def encode_command(u):
-    """The serialized ``command`` (std_msgs/Float64) of u."""
+    """The serialized ``command`` (std_msgs/Float64) of u.
+
+    Parameters
+    ----------
+    u : float
+        The command.
+
+    Returns
+    -------
+    bytes
+        The serialized CDR.
+    """
     return cdr.encode_float64(float(u))
 
 
 def decode_command(data):
-    """u of a serialized ``command``; ValueError if the bytes are not a Float64."""
+    """u of a serialized ``command``.
+
+    Parameters
+    ----------
+    data : bytes
+        The message (any bytes-like object).
+
+    Returns
+    -------
+    float
+        u.
+
+    Raises
+    ------
+    ValueError
+        If the bytes are not a Float64.
+    """
     return cdr.decode_float64(bytes(data))
 
 
 # --- the values of each topic ---------------------------------------------------------------
 def state_message(stamp_ns, x, into=None):
+    """The ``state`` message of ``x`` stamped ``stamp_ns`` (:func:`pack`).
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    x : sequence of float
+        The state (x1, x2, x3).
+    into : geometry_msgs.msg.Vector3Stamped, optional
+        A message to fill and return instead of a new one (:func:`pack`); None by default.
+
+    Returns
+    -------
+    geometry_msgs.msg.Vector3Stamped
+        The message.
+    """
     return pack(STATE, stamp_ns, x, into)
 
 
 def read_state(x, limit=math.inf):
-    """(x1, x2, x3) of a state's values, or None if they are not three or any is NaN/Inf or
-    beyond ±limit."""
+    """(x1, x2, x3) of a state's values, or None.
+
+    Parameters
+    ----------
+    x : sequence of float
+        The values of a state message.
+    limit : float, optional
+        The bound on the magnitude of the values checked; infinite by default.
+
+    Returns
+    -------
+    tuple of float or None
+        The state, or None if the values are not three or any is NaN/Inf or beyond ±limit.
+    """
     return tuple(x) if len(x) == 3 and finite(*x, limit=limit) else None
 
 
 def disturbance_message(stamp_ns, d, u, t, into=None):
-    """The true disturbance of the sample stamped ``stamp_ns``, taken at model time ``t``."""
+    """The true disturbance of the sample stamped ``stamp_ns``, taken at model time ``t``.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    d : float
+        The true lumped d.
+    u : float
+        The u held at the sample.
+    t : float
+        The plant's model time (s since its run start).
+    into : geometry_msgs.msg.Vector3Stamped, optional
+        A message to fill and return instead of a new one (:func:`pack`); None by default.
+
+    Returns
+    -------
+    geometry_msgs.msg.Vector3Stamped
+        The ``disturbance`` message.
+    """
     return pack(DISTURBANCE, stamp_ns, (d, u, t), into)
 
 
 def estimate_values(estimate, z):
-    """The ``estimate`` values of an ObserverEstimate and the observer's z, in FIELDS order."""
+    """The ``estimate`` values of an ObserverEstimate and the observer's z, in FIELDS order.
+
+    Parameters
+    ----------
+    estimate : ObserverEstimate
+        The observer's estimate of the sample.
+    z : float
+        The observer's z.
+
+    Returns
+    -------
+    tuple of float
+        (d̂_f, d̂_f', d̂, s_o, z).
+    """
     return (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat, estimate.s_o, z)
 
 
 def estimate_message(stamp_ns, estimate, z, into=None):
+    """The ``estimate`` message of an ObserverEstimate and z stamped ``stamp_ns`` (:func:`pack`).
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    estimate : ObserverEstimate
+        The observer's estimate of the sample.
+    z : float
+        The observer's z.
+    into : geometry_msgs.msg.TwistStamped, optional
+        A message to fill and return instead of a new one (:func:`pack`); None by default.
+
+    Returns
+    -------
+    geometry_msgs.msg.TwistStamped
+        The message.
+    """
     return pack(ESTIMATE, stamp_ns, estimate_values(estimate, z), into)
 
 
 def read_estimate(values, limit=math.inf):
-    """:class:`Estimate` of an estimate's six values, or None if they are not six or d̂_f or
-    d̂_f' is NaN/Inf or beyond ±limit."""
+    """:class:`Estimate` of an estimate's six values, or None.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The values of an estimate message.
+    limit : float, optional
+        The bound on the magnitude of the values checked; infinite by default.
+
+    Returns
+    -------
+    Estimate or None
+        The estimate, or None if the values are not six or d̂_f or d̂_f' is NaN/Inf or beyond
+        ±limit.
+    """
     if len(values) != 6:
         return None
     values = tuple(values[:len(Estimate._fields)])
@@ -278,22 +589,79 @@ def read_estimate(values, limit=math.inf):
 
 
 def read_command(u, limit=math.inf):
-    """u of a ``command``, or None if it is NaN/Inf or beyond ±limit."""
+    """u of a ``command``, or None if it is NaN/Inf or beyond ±limit.
+
+    Parameters
+    ----------
+    u : float
+        The command's data.
+    limit : float, optional
+        The bound on the magnitude of the values checked; infinite by default.
+
+    Returns
+    -------
+    float or None
+        u, or None.
+    """
     return u if finite(u, limit=limit) else None
 
 
 def controller_state_values(control, flags):
-    """The ``controller_state`` values of a ControlOutput and its flags, in FIELDS order."""
+    """The ``controller_state`` values of a ControlOutput and its flags, in FIELDS order.
+
+    Parameters
+    ----------
+    control : ControlOutput
+        The controller's output of the sample.
+    flags : int
+        The sum of the FLAG_* of the sample.
+
+    Returns
+    -------
+    tuple
+        (u, u̇, s, σ, w, flags).
+    """
     return (control.u, control.u_dot, control.s, control.sigma, control.w, flags)
 
 
 def controller_state_message(stamp_ns, control, flags, into=None):
+    """The ``controller_state`` message of a ControlOutput stamped ``stamp_ns`` (:func:`pack`).
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The stamp, in nanoseconds.
+    control : ControlOutput
+        The controller's output of the sample.
+    flags : int
+        The sum of the FLAG_* of the sample.
+    into : geometry_msgs.msg.TwistStamped, optional
+        A message to fill and return instead of a new one (:func:`pack`); None by default.
+
+    Returns
+    -------
+    geometry_msgs.msg.TwistStamped
+        The message.
+    """
     return pack(CONTROLLER_STATE, stamp_ns, controller_state_values(control, flags), into)
 
 
 def read_controller_state(values, limit=math.inf):
-    """:class:`ControllerState` of a controller_state's six values, or None if they are not
-    six or u is NaN/Inf or beyond ±limit."""
+    """:class:`ControllerState` of a controller_state's six values, or None.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The values of a controller_state message.
+    limit : float, optional
+        The bound on the magnitude of the values checked; infinite by default.
+
+    Returns
+    -------
+    ControllerState or None
+        The controller state, its flags an int (0 if not finite), or None if the values are
+        not six or u is NaN/Inf or beyond ±limit.
+    """
     if len(values) != 6 or not finite(values[0], limit=limit):
         return None
     flags = int(values[5]) if math.isfinite(values[5]) else 0
@@ -301,6 +669,20 @@ def read_controller_state(values, limit=math.inf):
 
 
 def command_message(u, into=None):
+    """The ``command`` message (std_msgs/Float64) of u.
+
+    Parameters
+    ----------
+    u : float
+        The command.
+    into : std_msgs.msg.Float64, optional
+        A message to fill and return instead of a new one; None by default.
+
+    Returns
+    -------
+    std_msgs.msg.Float64
+        The message.
+    """
     msg = Float64() if into is None else into
     msg.data = float(u)
     return msg

@@ -27,6 +27,21 @@ def make_executor(context=None):
     rclpy.experimental.EventsExecutor dispatches each event without rebuilding a
     wait set: it takes less CPU than SingleThreadedExecutor for the same 1 kHz timer and
     publisher (docs/benchmarks.md), which is what lets three Python nodes share two cores.
+
+    Parameters
+    ----------
+    context : rclpy.context.Context, optional
+        The context of the executor; None (the default): rclpy's default context.
+
+    Returns
+    -------
+    rclpy.experimental.EventsExecutor or rclpy.executors.SingleThreadedExecutor
+        A new executor.
+
+    Raises
+    ------
+    ValueError
+        If NFTSMC_EXECUTOR names another executor.
     """
     name = os.environ.get('NFTSMC_EXECUTOR', 'events')
     if name not in EXECUTORS:
@@ -37,15 +52,33 @@ def make_executor(context=None):
 def spin(executor, context, keep_going=lambda: True):
     """Dispatch until the context shuts down or ``keep_going()`` is false.
 
-    spin_once in a loop: EventsExecutor.spin() of the Jazzy wheels starves timers.
+    spin_once in a loop, each with a timeout of :data:`SLICE` seconds:
+    EventsExecutor.spin() of the Jazzy wheels starves timers.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor.
+    context : rclpy.context.Context
+        Its context.
+    keep_going : callable, optional
+        ``keep_going()``: False to stop; by default always True.
     """
     while context.ok() and keep_going():
         executor.spin_once(timeout_sec=SLICE)
 
 
 class Spinner:
-    """Dispatches a node's callbacks in a background thread until :meth:`stop` (a monitor,
-    a dashboard: a process whose main thread does something else)."""
+    """Dispatches a node's callbacks in a background thread until :meth:`stop`.
+
+    For a process whose main thread does something else: a monitor, a dashboard.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node; it gets an executor of its own (:func:`make_executor`), spun in a daemon
+        thread.
+    """
 
     def __init__(self, node):
         self.executor = make_executor(node.context)
@@ -56,20 +89,30 @@ class Spinner:
         self._thread.start()
 
     def stop(self):
+        """Stop the thread (waiting up to 5 s for it) and shut the executor down."""
         self._stopping.set()
         self._thread.join(timeout=5.0)
         self.executor.shutdown()
 
 
 def spin_until_done(executor, future, keep_going=lambda: True):
-    """``executor.spin_until_future_complete(future)`` until the context shuts down or
-    ``keep_going()`` is false, which is looked at every :data:`SLICE` seconds.
+    """Spin until ``future`` is done, the context shuts down or ``keep_going()`` is false.
 
-    In slices, each with a timeout: the Jazzy EventsExecutor fires no timer in a spin
-    without one.  Each slice waits on a future of its own that ``future`` completes:
-    Jazzy's SingleThreadedExecutor.spin_once_until_future_complete adds a done callback
-    to the future it waits on for every callback it dispatches (ros2/rclpy#1371): on a
-    future that lives as long as the run they would pile up, thousands a second.
+    ``executor.spin_until_future_complete(future)``, with ``keep_going()`` looked at every
+    :data:`SLICE` seconds.  In slices, each with a timeout: the Jazzy EventsExecutor fires
+    no timer in a spin without one.  Each slice waits on a future of its own that ``future``
+    completes: Jazzy's SingleThreadedExecutor.spin_once_until_future_complete adds a done
+    callback to the future it waits on for every callback it dispatches (ros2/rclpy#1371):
+    on a future that lives as long as the run they would pile up, thousands a second.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor (and its context).
+    future : rclpy.task.Future
+        The future to wait for.
+    keep_going : callable, optional
+        ``keep_going()``: False to stop; by default always True.
     """
     context = executor.context
     while context.ok() and keep_going() and not future.done():
@@ -83,7 +126,18 @@ def spin_until_done(executor, future, keep_going=lambda: True):
 
 
 def first_done(futures):
-    """A Future done, with its result, as soon as the first of ``futures`` is done."""
+    """A Future done, with its result, as soon as the first of ``futures`` is done.
+
+    Parameters
+    ----------
+    futures : iterable of rclpy.task.Future
+        The futures.
+
+    Returns
+    -------
+    rclpy.task.Future
+        A new future.
+    """
     first = Future()
 
     def forward(future):
@@ -100,9 +154,7 @@ def limit_discovery():
 
 
 def raise_priority(node, niceness, thread_priority=0):
-    """Set ``niceness`` (negative: more CPU under contention) on every thread of the process,
-    and SCHED_FIFO (``thread_priority``; 0: none) on this one, which spins the executor, and
-    one priority above on the others.
+    """Set ``niceness`` and SCHED_FIFO ``thread_priority`` on every thread of the process.
 
     Linux keeps a niceness and a scheduling class per thread, and the DDS threads exist by
     now (they were made with the participant), so each thread of /proc/self/task is set,
@@ -111,8 +163,18 @@ def raise_priority(node, niceness, thread_priority=0):
     executor each state and command, so they run at realtime priority too, and one above the
     executors' (their work is short, as an interrupt handler's): left to the fair scheduler,
     or below the executors, they wait behind the other nodes' realtime threads on a two-core
-    machine, and the loop's messages with them (docs/benchmarks.md).  Where not permitted the node logs it in one line and keeps what
-    it has.
+    machine, and the loop's messages with them (docs/benchmarks.md).  Where not permitted
+    the node logs it in one line and keeps what it has.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose logger tells what was set or not permitted.
+    niceness : int
+        Negative: more CPU under contention; 0 leaves it.
+    thread_priority : int, optional
+        SCHED_FIFO priority of this thread, which spins the executor, and one priority above
+        (at most 99) of the others; 0, the default: none.
     """
     this = threading.get_native_id()
     if niceness:
@@ -157,8 +219,20 @@ def run_node(node_class, args=None):
     only set a flag that the spin looks at every :data:`SLICE` seconds: nothing is
     raised inside a callback (the events executor turns an exception in a callback
     into an abort) and no future is completed from a signal handler (it may run in the
-    middle of a callback that holds that future's lock).  A node that cannot start with
-    its parameters prints one line and exits 2.
+    middle of a callback that holds that future's lock).
+
+    Parameters
+    ----------
+    node_class : type
+        The node's class, created without arguments.
+    args : list of str, optional
+        The command line for ``rclpy.init``; None (the default): the process's.
+
+    Returns
+    -------
+    int
+        The exit status: the result of ``run_done`` (0 for None, or when stopped).  A node
+        that cannot start with its parameters prints one line and exits 2.
     """
     return run_nodes([node_class], args)
 
@@ -170,6 +244,18 @@ def run_nodes(node_classes, args=None):
     ``run_done`` futures to be done, and its result, and the process takes the highest
     priority any of them asks for (niceness is per thread, and the executor's thread is
     shared).
+
+    Parameters
+    ----------
+    node_classes : sequence of type
+        The nodes' classes, each created without arguments, in this order.
+    args : list of str, optional
+        The command line for ``rclpy.init``; None (the default): the process's.
+
+    Returns
+    -------
+    int
+        The exit status, as :func:`run_node`'s.
     """
     limit_discovery()
     stop = threading.Event()

@@ -30,7 +30,19 @@ _INT_LIMIT = 2 ** 62
 
 
 def descriptor_for(spec):
-    """The ParameterDescriptor of one schema entry."""
+    """The ParameterDescriptor of one schema entry.
+
+    Parameters
+    ----------
+    spec : ParamSpec
+        The entry (:class:`nftsmc_core.params.ParamSpec`).
+
+    Returns
+    -------
+    rcl_interfaces.msg.ParameterDescriptor
+        Its type, description with the paper's symbol and equation, range (a floating-point
+        range for a bounded float, an integer range for an int) and read-only flag.
+    """
     paper = ', '.join(x for x in (spec.symbol, spec.equation) if x)
     descriptor = ParameterDescriptor(
         name=spec.name, type=_TYPES[spec.kind],
@@ -56,13 +68,32 @@ def _value(parameter_value):
 class LiveParameters:
     """The schema parameters of one node, kept valid.
 
-    ``values`` is the current frozen mapping.  ``on_change(values)`` callbacks
-    run after every accepted change (e.g. to hand the mapping to the
-    observer or controller objects).  The set is published on ``config`` at start and
-    after each change, and again when the node has computed its first sample with the
-    change: the node calls :meth:`applied` with that sample's stamp (``pending`` says one is
-    due), so a recording places the change at the sample it took effect, not where a
-    lagging reader saw it.
+    ``on_change(values)`` callbacks run after every accepted change (e.g. to hand the
+    mapping to the observer or controller objects).  The set is published on ``config`` at
+    start and after each change, and again when the node has computed its first sample with
+    the change: the node calls :meth:`applied` with that sample's stamp, so a recording
+    places the change at the sample it took effect, not where a lagging reader saw it.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node that declares the parameters.
+    node_kind : {'plant', 'observer', 'controller'}
+        Which specs it declares (:func:`nftsmc_core.params.specs_for`).
+    overrides : dict, optional
+        {name: value} declared as the default instead of the schema's; None by default.
+
+    Attributes
+    ----------
+    values : types.MappingProxyType
+        The current frozen mapping.
+    pending : bool
+        A change was accepted whose :meth:`applied` is due.
+
+    Raises
+    ------
+    ValueError
+        If the startup parameters do not validate.
     """
 
     def __init__(self, node, node_kind, overrides=None):
@@ -88,7 +119,13 @@ class LiveParameters:
         self.pending = False         # a change accepted, its config not yet published
 
     def on_change(self, callback):
-        """Register ``callback(values)``, called after each accepted change."""
+        """Register ``callback(values)``, called after each accepted change.
+
+        Parameters
+        ----------
+        callback : callable
+            ``callback(values)``, with the new frozen mapping.
+        """
         self._callbacks.append(callback)
 
     def _candidate(self, parameters):
@@ -127,8 +164,15 @@ class LiveParameters:
             callback(self.values)
 
     def applied(self, stamp_ns):
-        """The node computed the sample stamped ``stamp_ns`` with the values changed since
-        the last config: publish them, applying from it."""
+        """Publish the values, applying from the sample stamped ``stamp_ns``.
+
+        The node computed that sample with the values changed since the last config.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The sample's stamp, in nanoseconds.
+        """
         self.pending = False
         self._config.publish(interface.config_message(self._kind, self.values,
                                                       applies_from=stamp_ns))
@@ -149,8 +193,13 @@ class SafeParameterService(ParameterService):
     callbacks: a parameter that cannot be converted gets ``successful=False`` with the
     reason, an undeclared name is refused by name (the reason of rclpy's
     ``ParameterNotDeclaredException`` there lists none), and any other exception of the
-    set becomes a refusal with its reason.  Nodes are created with
-    ``start_parameter_services=False`` and start this instead.
+    set becomes a refusal with its reason.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose parameters it serves.  Nodes are created with
+        ``start_parameter_services=False`` and start this instead.
     """
 
     def _set_parameters_callback(self, request, response):

@@ -17,12 +17,6 @@ __all__ = ['SampledNode']
 class SampledNode(Node):
     """Schema parameters, loop QoS, nominal model, sample clock, injected loss and the core.
 
-    ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
-    Controller, the node ``kind`` of the same name) as ``self.core`` on its own parameters
-    (nftsmc_core.params.component_params), not the node's transport and fault-injection
-    ones; accepted parameter changes reach it, and the clock, from the next sample on.
-    ``run_done`` is never completed: the node runs until stopped.
-
     ``stats`` counts the samples it handles and the faults of its inputs (``garbled``,
     ``refused``: non-finite, beyond ±input_limit or of a foreign frame, ``stale``, and the
     subclass's ``COUNTS``: the controller's ``late``), reported on ``/diagnostics`` once a
@@ -34,6 +28,38 @@ class SampledNode(Node):
     node published for it (``last_output``: the stamp and (publisher, message) pairs), one
     that starts a new plant run starts one here, and the rest is the subclass's
     :meth:`take_state`.
+
+    Parameters
+    ----------
+    kind : {'observer', 'controller'}
+        The node's name and the schema's node kind.
+    core_class : callable
+        ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
+        Controller, the node ``kind`` of the same name) on its own parameters
+        (nftsmc_core.params.component_params), not the node's transport and fault-injection
+        ones.
+    **node_options : dict
+        Further keyword arguments of ``rclpy.node.Node``; the parameter services are
+        :class:`~nftsmc_ros.parameters.SafeParameterService`.
+
+    Attributes
+    ----------
+    core : TSMObserver or Controller
+        The core object; accepted parameter changes reach it, and the clock, from the next
+        sample on.
+    clock : SampleClock
+        The sample clock.
+    stats : LoopStats
+        The counts above.
+    last_output : tuple or None
+        (stamp, ((publisher, message), ...)) of the last answer, or None.
+    run_done : rclpy.task.Future
+        Never completed: the node runs until stopped.
+
+    Raises
+    ------
+    ValueError
+        If the startup parameters do not validate or the model cannot be loaded.
     """
 
     COUNTS = ()
@@ -91,6 +117,18 @@ class SampledNode(Node):
         self.start_new_run(first_ns)
 
     def on_state(self, data):
+        """The state topic's callback.
+
+        A message dropped by injected loss, or not admitted, changes nothing; a re-sent sample
+        is answered again with ``last_output``, if that is its; in realtime a sample later than
+        ``max_state_age`` periods is counted ``late`` and skipped; one of a new plant run starts
+        one here (:meth:`start_new_run`); the rest goes to :meth:`take_state`.
+
+        Parameters
+        ----------
+        data : bytes
+            The serialized state message (a raw subscription's bytes).
+        """
         if self.loss.drop():
             return
         sample = admit_state(self, self.clock, data)
@@ -115,14 +153,42 @@ class SampledNode(Node):
         self.take_state(stamp, x)
 
     def take_state(self, stamp, x):
-        """Hook: a state sample of this run, admitted."""
+        """Hook: a state sample of this run, admitted.
+
+        Parameters
+        ----------
+        stamp : int
+            The sample's stamp, in nanoseconds.
+        x : tuple of float
+            The state (x1, x2, x3).
+
+        Raises
+        ------
+        NotImplementedError
+            Unless a subclass implements it.
+        """
         raise NotImplementedError
 
     def receive(self, data, read):
-        """(stamp, ``read(values, input_limit)``) of a loop message this node takes
-        (serialized), or None if injected loss drops it, it is garbled (counted
-        ``garbled``), or ``read`` finds its values non-finite or beyond ±input_limit, or it
-        is of a foreign frame (counted ``refused``)."""
+        """(stamp, ``read(values, input_limit)``) of a loop message this node takes, or None.
+
+        None if injected loss drops it, it is garbled (counted ``garbled``), or ``read`` finds
+        its values non-finite or beyond ±input_limit, or it is of a foreign frame (counted
+        ``refused``).
+
+        Parameters
+        ----------
+        data : bytes
+            The message, serialized.
+        read : callable
+            ``read(values, input_limit)``: the value taken, or None to refuse it
+            (e.g. :func:`~nftsmc_ros.interface.read_estimate`).
+
+        Returns
+        -------
+        tuple or None
+            (stamp, value), or None.
+        """
         if self.loss.drop():
             return None
         message = decoded(self, data)
@@ -136,20 +202,57 @@ class SampledNode(Node):
         return stamp, value
 
     def on_plant_status(self, status):
-        """Hook: every plant_status document (realtime)."""
+        """Hook: every plant_status document (realtime).
+
+        Parameters
+        ----------
+        status : dict
+            The document (:func:`~nftsmc_ros.interface.read_status`).
+        """
 
     def assess(self, figures):
-        """(level, message) of a second's figures (nftsmc_ros.diagnostics.Diagnostics)."""
+        """(level, message) of a second's figures (nftsmc_ros.diagnostics.Diagnostics).
+
+        Parameters
+        ----------
+        figures : dict
+            The window's figures (:meth:`~nftsmc_ros.diagnostics.LoopStats.window`).
+
+        Returns
+        -------
+        level : bytes
+            OK, WARN or ERROR of nftsmc_ros.diagnostics.
+        message : str
+            The status message.
+
+        Raises
+        ------
+        NotImplementedError
+            Unless a subclass implements it.
+        """
         raise NotImplementedError
 
     def diagnostic_extra(self):
-        """{name: value} to report beside the counts."""
+        """{name: value} to report beside the counts.
+
+        Returns
+        -------
+        dict
+            Empty here.
+        """
         return {}
 
     def start_new_run(self, floor_ns=None, keep=None):
-        """Forget the old run (subclasses clear their own state too); samples stamped
-        before ``floor_ns`` are the old run's; else ``keep`` is the stamp of the new run's
-        first state (a subclass may keep what it already has of that sample)."""
+        """Forget the old run (subclasses clear their own state too).
+
+        Parameters
+        ----------
+        floor_ns : int or None, optional
+            Samples stamped before ``floor_ns`` are the old run's; None by default.
+        keep : int or None, optional
+            Else the stamp of the new run's first state (a subclass may keep what it already has
+            of that sample); None by default.
+        """
         self.clock.reset(floor_ns)
         self.stats.restart()
         self.last_output = None

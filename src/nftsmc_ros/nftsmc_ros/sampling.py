@@ -44,8 +44,26 @@ NEW, REPEAT, RESTART, STALE = 'new', 'repeat', 'restart', 'stale'
 
 
 def decoded(node, data, decode=interface.decode):
-    """``decode(data)`` of a raw message, or None, counted ``garbled`` in the node's stats
-    (what it is is not logged here: this runs per message), if it is garbled."""
+    """``decode(data)`` of a raw message, or None if it is garbled.
+
+    A garbled message is counted ``garbled`` in the node's stats (what it is is not logged
+    here: this runs per message).
+
+    Parameters
+    ----------
+    node : SampledNode
+        The node (its ``stats``).
+    data : bytes
+        The raw message.
+    decode : callable, optional
+        ``decode(data)``, raising ValueError for a garbled message;
+        :func:`~nftsmc_ros.interface.decode` by default.
+
+    Returns
+    -------
+    object or None
+        What ``decode`` returned, or None.
+    """
     try:
         return decode(data)
     except ValueError:
@@ -54,12 +72,23 @@ def decoded(node, data, decode=interface.decode):
 
 
 def admit_state(node, clock, data):
-    """The gate of a state sample (serialized, a raw subscription's bytes) into the observer
-    or the controller.
+    """The gate of a state sample into the observer or the controller.
 
-    Returns (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a message that
-    is not a state (counted ``garbled``), has non-finite values or values beyond
-    ±``input_limit`` or a foreign frame (``refused``), or a stale stamp (``stale``).
+    Parameters
+    ----------
+    node : SampledNode
+        The node: its ``input_limit`` parameter and its ``stats``.
+    clock : SampleClock
+        The node's clock, which classifies the stamp.
+    data : bytes
+        The serialized state, a raw subscription's bytes.
+
+    Returns
+    -------
+    tuple or None
+        (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a message that
+        is not a state (counted ``garbled``), has non-finite values or values beyond
+        ±``input_limit`` or a foreign frame (``refused``), or a stale stamp (``stale``).
     """
     message = decoded(node, data)
     if message is None:
@@ -88,11 +117,19 @@ class SampleClock:
         The plant's mode.
     rate_hz : float
         The plant's sample rate.
-    max_interval, restart_after : float
+    max_interval, restart_after : float, optional
         The node's parameters of these names; the schema's defaults if not given.
-    max_age : float
+    max_age : float, optional
         The controller's ``max_state_age`` (periods); 0, the default: no sample is late.
-    Each may be changed live.
+
+    Attributes
+    ----------
+    max_interval : float
+        In nominal periods; may be changed live.
+    restart_after : float
+        In seconds (realtime); may be changed live.
+    max_age : float
+        In periods (realtime; 0: no sample is late); may be changed live.
     """
 
     def __init__(self, mode, rate_hz, max_interval=_DEFAULTS['max_interval'],
@@ -110,12 +147,15 @@ class SampleClock:
     def reset(self, floor_ns=None):
         """Forget the run: the next stamp is a first sample.
 
-        ``floor_ns``: the first stamp of a new run the plant announced; older stamps are the
-        old run's, still in flight (refused, unless restart_after's worth of samples in a
-        row is refused: then the announcement was wrong, and the floor goes).  It may be
-        another plant on another clock, so the quickest transit is forgotten too; after a
-        gap in the same plant's stamps it is kept (what a reliable link re-sends after an
-        outage must still count as late).
+        Parameters
+        ----------
+        floor_ns : int or None, optional
+            The first stamp of a new run the plant announced; older stamps are the
+            old run's, still in flight (refused, unless restart_after's worth of samples in a
+            row is refused: then the announcement was wrong, and the floor goes).  It may be
+            another plant on another clock, so the quickest transit is forgotten too; after a
+            gap in the same plant's stamps (None, the default) it is kept (what a reliable link
+            re-sends after an outage must still count as late).
         """
         self.last_ns = None
         self.seen_ns = None               # lockstep: the newest stamp classified NEW
@@ -127,8 +167,24 @@ class SampleClock:
             self.late_since = None
 
     def late(self, stamp_ns, arrived_ns):
-        """True if the sample stamped ``stamp_ns`` that arrived at ``arrived_ns`` (the receiver's
-        clock) came more than ``max_age`` periods later than the quickest of the run."""
+        """True if the sample came more than ``max_age`` periods later than the run's quickest.
+
+        Only the difference of transits (arrival minus stamp) counts.  A transit that stays
+        longer for ``restart_after`` seconds of arrivals becomes the new shortest.  Never late
+        in lockstep or with ``max_age`` 0.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The sample's stamp, in nanoseconds.
+        arrived_ns : int
+            Its arrival, in nanoseconds of the receiver's clock.
+
+        Returns
+        -------
+        bool
+            True if it is too late to act on.
+        """
         transit = arrived_ns - stamp_ns
         if self.shortest_transit is None or transit < self.shortest_transit:
             self.shortest_transit = transit
@@ -145,8 +201,22 @@ class SampleClock:
         return True
 
     def classify(self, stamp_ns):
-        """NEW, REPEAT (the last stamp used), RESTART (lockstep a skipped sample or sample 0;
-        realtime a gap over ``restart_after``) or STALE."""
+        """NEW, REPEAT (the last stamp used), RESTART or STALE.
+
+        RESTART: in lockstep a skipped sample or sample 0; in realtime a gap over
+        ``restart_after``.  A stamp below the floor of :meth:`reset` is STALE, until
+        restart_after's worth of them came (then the floor goes).
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The sample's stamp, in nanoseconds.
+
+        Returns
+        -------
+        str
+            NEW, REPEAT, RESTART or STALE.
+        """
         if self.floor_ns is not None and stamp_ns < self.floor_ns:
             self.below_floor += 1
             if self.below_floor <= self.restart_after * self.rate_hz:
@@ -170,13 +240,34 @@ class SampleClock:
         return RESTART if self.lockstep and stamp_ns == 0 else STALE
 
     def restart_reason(self):
-        """Why a RESTART sample starts a new run, for the log."""
+        """Why a RESTART sample starts a new run, for the log.
+
+        Returns
+        -------
+        str
+            The reason, for the clock's mode.
+        """
         if self.lockstep:
             return 'lockstep: a skipped sample or sample 0 again'
         return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
     def advance(self, stamp_ns):
-        """(t, dt) of the sample stamped ``stamp_ns``; it becomes the last sample used."""
+        """(t, dt) of the sample stamped ``stamp_ns``; it becomes the last sample used.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The sample's stamp, in nanoseconds.
+
+        Returns
+        -------
+        t : float
+            The model time: in lockstep (k - k0) Ts, k0 the run's first sample; in realtime the
+            time since the run's first stamp.
+        dt : float
+            In lockstep Ts; in realtime the interval since the last sample used, at most
+            ``max_interval`` nominal periods (Ts at the first sample of a run).
+        """
         if self.origin_ns is None:
             self.origin_ns = stamp_ns
         if self.lockstep:
@@ -215,11 +306,30 @@ class EstimatePairing:
 
     A state that comes while an older one waits replaces it (realtime acts on the freshest
     inputs); the one replaced is counted ``dropped``.  Only estimates stamped at or after
-    the last sample answered are kept.  Counts: ``dropped`` (in all), ``mismatched`` (an
-    estimate completed here that was not the observer's own: its inputs differed: a lost or
-    late command, a state it did not answer, a change in flight), each also handed to
-    ``count(name)`` (the node's diagnostics).  Times are in stamps (ns) and periods of
+    the last sample answered are kept.  Times are in stamps (ns) and periods of
     ``clock``: no wall clock here.
+
+    Parameters
+    ----------
+    clock : SampleClock
+        The controller's clock: the last sample answered, the period, the mode.
+    count : callable, optional
+        ``count(name)``, handed each count (the node's diagnostics); by default it does
+        nothing.
+
+    Attributes
+    ----------
+    completable : bool
+        The observer's parameters are known.
+    fallback : str or None
+        None, HELD or WITHOUT.
+    newest : tuple or None
+        (stamp, Estimate or None) of the newest estimate; None while the observer is unseen.
+    dropped : int
+        States replaced, in all.
+    mismatched : int
+        Estimates completed here that were not the observer's own: its inputs differed: a
+        lost or late command, a state it did not answer, a change in flight.
     """
 
     def __init__(self, clock, count=lambda name: None):
@@ -235,16 +345,29 @@ class EstimatePairing:
         self.dropped = self.mismatched = 0
 
     def configure(self, values):
-        """The controller's parameters (``values``) the rules follow; called again on each
-        accepted change."""
+        """The controller's parameters the rules follow; called again on each accepted change.
+
+        Parameters
+        ----------
+        values : mapping
+            The controller's parameters; estimate_timeout, estimate_hold, input_limit (the
+            ``limit``) and use_observer are read.
+        """
         self.estimate_timeout, self.estimate_hold = (values['estimate_timeout'],
                                                      values['estimate_hold'])
         self.limit, self.use_observer = values['input_limit'], values['use_observer']
 
     def reset(self, floor_ns=None, keep=None):
-        """A new run: forget the old one's states and estimates.  ``floor_ns``: the new run's
-        first stamp (estimates from it on stay); else ``keep``: the stamp of the new run's
-        first state (its estimate, if it came first, stays)."""
+        """A new run: forget the old one's states and estimates.
+
+        Parameters
+        ----------
+        floor_ns : int or None, optional
+            The new run's first stamp (estimates from it on stay); None by default.
+        keep : int or None, optional
+            Else the stamp of the new run's first state (its estimate, if it came first, stays);
+            None by default.
+        """
         self.pending = None          # (stamp, x) of the newest state not yet answered
         if floor_ns is not None:
             self.estimates = {s: e for s, e in self.estimates.items() if s >= floor_ns}
@@ -257,7 +380,21 @@ class EstimatePairing:
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
 
     def state(self, stamp_ns, x):
-        """A new state; its source if it can be answered now, else None."""
+        """A new state; its source if it can be answered now, else None.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The state's stamp, in nanoseconds.
+        x : tuple of float
+            The state (x1, x2, x3).
+
+        Returns
+        -------
+        str or None
+            RECEIVED, COMPLETED, HELD or WITHOUT (:meth:`source`), or None: wait.  A state older
+            than the one waiting is ignored (None).
+        """
         if self.pending is not None:
             if stamp_ns < self.pending[0]:
                 return None          # overtaken by a newer one already
@@ -273,8 +410,22 @@ class EstimatePairing:
         return self.source()
 
     def estimate(self, stamp_ns, estimate):
-        """A valid estimate of the observer's; the source of the waiting state if it can be
-        answered now, else None."""
+        """A valid estimate of the observer's; the waiting state's source, or None.
+
+        The source if the waiting state can be answered now, else None.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The estimate's stamp, in nanoseconds.
+        estimate : Estimate
+            The estimate (:func:`~nftsmc_ros.interface.read_estimate`).
+
+        Returns
+        -------
+        str or None
+            RECEIVED, COMPLETED, HELD or WITHOUT (:meth:`source`), or None: wait.
+        """
         if self.newest is None or stamp_ns > self.newest[0]:
             self.newest = (stamp_ns, estimate)          # the observer is alive
         completed = self.completed
@@ -293,7 +444,13 @@ class EstimatePairing:
         return self.source() if self.pending is not None else None
 
     def source(self):
-        """How the waiting state is answered now (RECEIVED, COMPLETED, HELD, WITHOUT) or None."""
+        """How the waiting state is answered now (RECEIVED, COMPLETED, HELD, WITHOUT) or None.
+
+        Returns
+        -------
+        str or None
+            The source, or None: wait.
+        """
         if not self.use_observer:
             return WITHOUT
         stamp_ns = self.pending[0]
@@ -332,9 +489,23 @@ class EstimatePairing:
         return COMPLETED
 
     def take(self, source):
-        """(stamp, x, estimate) of the waiting state, answered now from ``source``: the
-        estimate is its own (RECEIVED), the last answered sample's, to complete from
-        (COMPLETED), the newest (HELD), or None (WITHOUT)."""
+        """(stamp, x, estimate) of the waiting state, answered now from ``source``.
+
+        Parameters
+        ----------
+        source : str
+            RECEIVED, COMPLETED, HELD or WITHOUT.
+
+        Returns
+        -------
+        stamp_ns : int
+            The state's stamp.
+        x : tuple of float
+            The state.
+        estimate : Estimate or None
+            Its own (RECEIVED), the last answered sample's, to complete from (COMPLETED), the
+            newest (HELD), or None (WITHOUT).
+        """
         stamp_ns, x = self.pending
         self.pending = None
         if source == RECEIVED:
@@ -345,11 +516,21 @@ class EstimatePairing:
 
 
 class FallbackNotice:
-    """What the controller says of its observer fallback (None, HELD or WITHOUT) as the
-    samples it answers go by: each change is counted (``count('fallbacks')``, for
-    /diagnostics), and the mode it is in told in one line (``log(level, text)``) at most
-    once a second of stamps: an observer that lags around ``estimate_timeout`` flaps in
-    and out.  ``clock``: the controller's SampleClock (the period, for ages in periods).
+    """What the controller says of its observer fallback as the samples it answers go by.
+
+    The fallback is None, HELD or WITHOUT.  Each change is counted
+    (``count('fallbacks')``, for /diagnostics), and the mode it is in told in one line
+    (``log(level, text)``) at most once a second of stamps: an observer that lags around
+    ``estimate_timeout`` flaps in and out.
+
+    Parameters
+    ----------
+    clock : SampleClock
+        The controller's SampleClock (the period, for ages in periods).
+    count : callable
+        ``count(name)``.
+    log : callable
+        ``log(level, text)``, level 'info' or 'warning'.
     """
 
     def __init__(self, clock, count, log):
@@ -359,8 +540,17 @@ class FallbackNotice:
         self.told_at = None          # stamp of the last line
 
     def update(self, pairing, stamp_ns, estimate_hold):
-        """After the sample stamped ``stamp_ns`` was answered: ``pairing``'s fallback and
-        newest estimate; ``estimate_hold`` the controller's parameter, for the line."""
+        """After the sample stamped ``stamp_ns`` was answered: count and tell a change.
+
+        Parameters
+        ----------
+        pairing : EstimatePairing
+            Its fallback and newest estimate.
+        stamp_ns : int
+            The sample's stamp, in nanoseconds.
+        estimate_hold : float
+            The controller's parameter, for the line.
+        """
         mode = pairing.fallback
         if mode == self.seen and mode == self.told:
             return                   # the common case: every sample, nothing to say

@@ -84,7 +84,18 @@ _SLOTS = {'geometry_msgs/msg/Vector3Stamped': ('vector.x', 'vector.y', 'vector.z
 
 
 def field_text(topic):
-    """The fields column: from interface.FIELDS for the stamped topics."""
+    """The fields column: from interface.FIELDS for the stamped topics.
+
+    Parameters
+    ----------
+    topic : Topic
+        The topic.
+
+    Returns
+    -------
+    str
+        ``topic.fields`` where given, else each slot with what it carries.
+    """
     if topic.fields is not None:
         return topic.fields
     names = interface.FIELDS[topic.name][1]
@@ -100,7 +111,18 @@ def _abbreviation(profile):
 
 
 def qos_text(topic):
-    """The QoS column: the readers' profiles, realtime / lockstep."""
+    """The QoS column: the readers' profiles, realtime / lockstep.
+
+    Parameters
+    ----------
+    topic : Topic
+        The topic.
+
+    Returns
+    -------
+    str
+        Reliability/durability/depth, e.g. ``R/TL/1 (latched)``.
+    """
     if topic.qos == 'latched':
         return f'{_abbreviation(interface.CONFIG_QOS)} (latched)'
     if topic.qos == 'diagnostics':
