@@ -171,3 +171,5 @@ def test_a_clock_encoded_here_is_the_message_rclpy_reads():
         assert msg.clock.sec * 1_000_000_000 + msg.clock.nanosec == ns
     with pytest.raises(ValueError, match='cannot encode clock'):
         cdr.encode_clock(2 ** 80)
+    with pytest.raises(ValueError, match='negative'):
+        cdr.encode_clock(-1)

@@ -272,8 +272,11 @@ def encode_clock(stamp_ns):
     Raises
     ------
     ValueError
-        If the stamp cannot be packed (not an int, or seconds beyond int32).
+        If the stamp is negative or cannot be packed (not an int, or seconds beyond
+        int32).
     """
+    if stamp_ns < 0:                  # would pack as a negative sec, as StampedCodec refuses
+        raise ValueError(f'clock {stamp_ns} ns is negative')
     try:
         return _CLOCK.pack(CDR_LE, stamp_ns // _NS, stamp_ns % _NS)
     except struct.error as error:
