@@ -76,6 +76,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
     bag = os.path.join(out, 'bag')
     loop = LoopProcesses(env, out, params_file, composed)
     baseline = {}
+    window = [None, None]        # steady time of the CPU baseline and of the last reading
     interrupted, failure = False, None
 
     try:
@@ -87,6 +88,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
         # the loop nodes are matched on every loop topic
         loop.start_loop()
         baseline.update(loop.cpu_seconds())
+        window[0] = time.monotonic()
         limit = duration * (1.0 if values['mode'] == 'realtime' else 100.0) + 30.0
         _wait_until(lambda: any(name != 'recorder' for name in loop.ended()), limit)
         count = -1
@@ -103,6 +105,7 @@ def main_job(values, params_file, out, env, duration, composed=False):
         # CPU from the run's start on
         cpu = {name: None if seconds is None else seconds - (baseline.get(name) or 0.0)
                for name, seconds in loop.cpu_seconds().items()}
+        window[1] = time.monotonic()
         status = loop.stop()
         spinner.stop()
         monitor.destroy_node()
@@ -129,9 +132,11 @@ def main_job(values, params_file, out, env, duration, composed=False):
     with open(path) as stream:
         document = json.load(stream)
     document['node_exit_codes'] = status
-    wall = max(timing.get('samples', 0) / values['rate_hz'], 1e-9)
+    # the CPU's own window, on the wall: samples / rate would shrink it, and inflate the
+    # shares, exactly when the rate does not hold
+    wall = window[1] - window[0] if window[0] is not None else None
     document['cpu'] = {name: {'seconds': seconds, 'share_of_one_core_during_run':
-                              None if seconds is None else seconds / wall}
+                              None if seconds is None or not wall else seconds / wall}
                        for name, seconds in cpu.items()}
     write_json(path, document)
     print('\n'.join(summary_lines(metrics, timing, values)
@@ -142,7 +147,8 @@ def main_job(values, params_file, out, env, duration, composed=False):
     if values['mode'] == 'realtime':
         print('  CPU, share of one core over the run: ' + ', '.join(
             f'{name} {entry["share_of_one_core_during_run"]:.0%}'
-            for name, entry in document['cpu'].items() if entry['seconds'] is not None))
+            for name, entry in document['cpu'].items()
+            if entry['share_of_one_core_during_run'] is not None))
     for note in notes + run.notes:
         print(f'  note: {note}')
     print(f'  wrote {out}/: bag/ (rosbag2, MCAP), trace.csv, metrics.json, figures, node logs, '
