@@ -53,8 +53,7 @@ class ControllerNode(SampledNode):
         self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
                                  self.qos, raw=True)
         self.create_subscription(interface.TwistStamped, interface.ESTIMATE, self.on_estimate,
-                                 self.qos,
-                                 raw=True)
+                                 self.qos, raw=True)
         self.create_subscription(interface.String, interface.CONFIG, self.on_config,
                                  interface.CONFIG_READER_QOS)
 

@@ -46,8 +46,7 @@ class ObserverNode(SampledNode):
                                      self.on_controller_state, self.qos, raw=True)
         else:                     # the latest command is all a bare one tells
             self.create_subscription(interface.Float64, interface.COMMAND, self.on_command,
-                                     self.qos,
-                                     raw=True)
+                                     self.qos, raw=True)
         # ... unless the plant says it applies its safe command instead: on_plant_status
 
     def take_state(self, stamp_ns, x):

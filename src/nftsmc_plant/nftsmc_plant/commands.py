@@ -62,5 +62,5 @@ class CommandAcceptance:
         answers the newest sample sent)."""
         stamp = self.last_sent_ns if stamp is None else stamp
         if stamp is not None:
-            self.answered_ns = stamp if self.answered_ns is None else max(self.answered_ns,
-                                                                          stamp)
+            self.answered_ns = (stamp if self.answered_ns is None
+                                else max(self.answered_ns, stamp))

@@ -56,8 +56,7 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
                                                publisher_qos)
         self.disturbance_pub = self.create_publisher(interface.Vector3Stamped,
-                                                     interface.DISTURBANCE,
-                                                     publisher_qos)
+                                                     interface.DISTURBANCE, publisher_qos)
         # serialized both ways (interface.encode, interface.decode): no message objects per sample
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.started = False
@@ -152,8 +151,7 @@ class PlantNode(Node):
              'the plant, the observer')
         if command == interface.COMMAND:     # bare: the other readers take controller_state
             need(interface.CONTROLLER_STATE, self.count_subscribers(interface.CONTROLLER_STATE),
-                 extra,
-                 'beyond observer and controller')
+                 extra, 'beyond observer and controller')
         if self.stepping.clock_pub is not None:         # lockstep
             need('/clock', self.stepping.clock_pub.get_subscription_count(), extra,
                  'beyond observer and controller')
@@ -173,8 +171,8 @@ class PlantNode(Node):
         """x as the state stamped ``stamp_ns``, with the true d and the u held at it."""
         self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, self.x))
         d = self.model_d(self.t, self.x, self.u)
-        self.disturbance_pub.publish(interface.encode(interface.DISTURBANCE, stamp_ns, (d, self.u,
-                                                                                        self.t)))
+        self.disturbance_pub.publish(
+            interface.encode(interface.DISTURBANCE, stamp_ns, (d, self.u, self.t)))
         self.stats.sample(stamp_ns)
 
     def publish_status(self, state, **fields):

@@ -30,10 +30,9 @@ class Monitor(Node):
         self.raw = {topic: [] for topic in interface.FIELDS}
         for topic in topics:
             kind, store = interface.FIELDS[topic][0], self.raw[topic]
-            self.create_subscription(kind, topic,
-                                     lambda data, store=store: store.append((time.time_ns(),
-                                                                             data)),
-                                     qos, raw=True)
+            self.create_subscription(
+                kind, topic, lambda data, store=store: store.append((time.time_ns(), data)),
+                qos, raw=True)
         self.clock = []
         if clock:
             self.create_subscription(Clock, '/clock', self.clock.append, qos, raw=True)
