@@ -49,6 +49,19 @@ def test_one_state_in_each_time_bucket_is_kept_and_the_others_messages_dropped()
     assert not joiner.pending and not joiner.early
 
 
+def test_the_first_sample_of_a_new_run_is_kept_though_its_stamp_shares_a_bucket():
+    # realtime: a new run's stamps continue the old run's clock, its model time starts at 0
+    joiner = model.SampleJoiner(FIELDS, max_rate=250)    # 4 ms buckets at a 1 kHz loop
+    for k in range(10):
+        feed(joiner, k * MS, k)
+    for k in range(3):
+        feed(joiner, (10 + k) * MS, k)                   # stamp 10 ms: the bucket of 8 ms
+    rows = joiner.take()
+    assert [row[0] for row in rows] == [0.0, 0.004, 0.008, 0.0]
+    assert rows[-1][1:4] == [0.1, 0.2, 0.3]
+    assert not joiner.pending and not joiner.early
+
+
 def test_a_row_waits_for_its_last_topic_and_keeps_the_order_of_states():
     joiner = model.SampleJoiner(FIELDS, max_rate=1000, expire=0.5)
     feed(joiner, 1 * MS, 1, topics=('state', 'disturbance', 'estimate'))
@@ -77,6 +90,16 @@ def test_an_incomplete_row_goes_after_expire_with_gaps_and_its_time_from_the_pla
     rows = joiner.take()
     assert rows[1] == [0.011, 11.1, 11.2, 11.3, None, None, None, None, None]
     assert len(rows) == 2                       # 200 is recent: it waits
+
+
+def test_a_state_of_the_old_run_without_its_time_is_placed_on_the_old_runs_clock():
+    # its disturbance lost, taken after the new run's first disturbance came
+    joiner = model.SampleJoiner(FIELDS, max_rate=1000)
+    feed(joiner, 100 * MS, 100)
+    feed(joiner, 101 * MS, 101, topics=('state', 'estimate', 'controller_state'))
+    feed(joiner, 102 * MS, 0)                            # the new run, its stamps continue
+    rows = joiner.take()
+    assert [row[0] for row in rows] == [0.1, 0.101, 0.0]
 
 
 def test_non_finite_values_become_gaps():

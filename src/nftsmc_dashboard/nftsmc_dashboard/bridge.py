@@ -7,7 +7,7 @@ web server runs in the asyncio loop of the main thread and uses the node as its 
 1 kHz: they are not dispatched one callback each (a wake-up of this process per message,
 competing with the loop for the cores) but taken in a batch at each push, 25 times a
 second, from subscriptions of a second node that no executor spins; raw, one struct decode
-each (nftsmc_ros.interface.decode), rows for the states of a new time bucket only
+each (nftsmc_ros.interface.decode), joined by stamp and decimated on model time
 (model.SampleJoiner).  Best effort: no writer of the loop re-sends anything for it.
 Parameters go through each node's standard services (rclpy.parameter_client), so a change
 made here is on ``/parameter_events`` and in the bag like any other; changes made

@@ -2,8 +2,9 @@
 messages it sends.
 
 * :class:`SampleJoiner` joins the loop's four stamped topics into rows of :data:`SIGNALS`,
-  by stamp, keeping at most ``max_rate`` rows per second of model time (decimation on the
-  server: the loop runs at 1 kHz, a plot needs far less); :class:`History` keeps the last
+  by stamp, keeping at most ``max_rate`` rows per second of model time and the first
+  sample of every run (decimation on the server: the loop runs at 1 kHz, a plot needs far
+  less); :class:`History` keeps the last
   ``window`` seconds, which a page gets when it connects.
 * :func:`parse_request` checks a request of the page (JSON text) against the parameters the
   nodes declared (:func:`parameter_info` of their descriptors) before anything reaches ROS.
@@ -42,13 +43,15 @@ class SampleJoiner:
     ``fields`` is the topic contract, {topic: names of the values in order}
     (nftsmc_ros.interface.FIELDS); ``t`` is the plant's model time (``t_model`` of
     ``disturbance``), which counts from each run's start in realtime and lockstep alike.
-    A state opens a row if it falls in a new time bucket of 1/``max_rate`` s (so at most
-    that many rows a second, whatever the loop's rate); the other topics fill the rows
-    that are open and are dropped otherwise, so the dashboard keeps little.  A message
-    stamped after the newest state seen waits for its state (messages are taken in
-    batches, topic by topic: its state may be in the next batch).
-    A row is taken once complete, or incomplete after ``expire`` s of newer states (a
-    silent controller: the plant's state still shows, the rest as gaps).
+    Every state opens a row, which the other topics fill; a message stamped after the
+    newest state seen waits for its state (messages are taken in batches, topic by topic:
+    its state may be in the next batch).  A row is taken once complete, or incomplete
+    after ``expire`` s of newer states (a silent controller: the plant's state still
+    shows, the rest as gaps).  Decimation comes at the take, on model time: a row is kept
+    if it falls in a new bucket of 1/``max_rate`` s of its run (so at most that many rows
+    a second, whatever the loop's rate), and always when its t is earlier than the row
+    before, the first sample of a new run (its stamp may share a bucket with the old
+    run's last: stamps continue across runs).
     """
 
     def __init__(self, fields, max_rate=250.0, expire=0.5, state='state',
@@ -63,27 +66,21 @@ class SampleJoiner:
                       for topic, names in fields.items()}
         self.pending = {}          # stamp -> row (dict), in the order the states came
         self.early = {}            # stamp -> values of a state not seen yet
-        self.last_bucket = None
-        self.newest_ns = None      # of the newest row
-        self.seen_ns = None        # of the newest state, kept or not
-        self.offset_ns = None      # stamp - model time, of the newest disturbance
+        self.newest_ns = None      # of the newest state
+        self.offsets = deque(maxlen=8)   # (first stamp seen, stamp - model time) of each run
+        self.last_t = None         # model time of the last row taken, kept or not
+        self.last_bucket = None    # model-time bucket of the last row kept
 
     def add(self, topic, stamp_ns, values):
         """One decoded message of ``topic``: (stamp, values in FIELDS order)."""
         if topic == self.state:
-            self.seen_ns = stamp_ns
-            early = self.early.pop(stamp_ns, {})
-            bucket = stamp_ns // self.bucket_ns
-            if self.last_bucket is not None and bucket == self.last_bucket:
-                return
-            self.last_bucket = bucket    # an older bucket too: a new run, on another clock
             self.newest_ns = stamp_ns
-            row = self.pending[stamp_ns] = early
+            row = self.pending[stamp_ns] = self.early.pop(stamp_ns, {})
         else:
             row = self.pending.get(stamp_ns)
             if row is None:
-                if self.seen_ns is not None and stamp_ns <= self.seen_ns:
-                    return               # of a state decimated away (or lost)
+                if self.newest_ns is not None and stamp_ns <= self.newest_ns:
+                    return               # of a state taken already (or lost)
                 if len(self.early) > 1000:
                     self.early.clear()   # states that never came (a plant gone)
                 row = self.early.setdefault(stamp_ns, {})
@@ -92,10 +89,22 @@ class SampleJoiner:
                 value = values[index]
                 row[name] = value if math.isfinite(value) else None
         if topic == self.disturbance and row.get('t_model') is not None:
-            self.offset_ns = stamp_ns - round(row['t_model'] * 1e9)
+            offset = stamp_ns - round(row['t_model'] * 1e9)
+            if not self.offsets or abs(offset - self.offsets[-1][1]) > 1000:  # a new run
+                self.offsets.append((stamp_ns, offset))
+
+    def _model_time(self, stamp_ns):
+        """The model time of a state whose ``disturbance`` was lost: from the offset of the
+        run that stamp belongs to (stamps grow across runs), None before any."""
+        if not self.offsets:
+            return None
+        offset = next((offset for first_ns, offset in reversed(self.offsets)
+                       if first_ns <= stamp_ns), self.offsets[0][1])
+        return (stamp_ns - offset) / 1e9
 
     def take(self):
-        """The rows done so far, in the order of their states, as lists in SIGNALS order.
+        """The rows done so far and kept, in the order of their states, as lists in SIGNALS
+        order.
 
         Done: complete; or incomplete before a complete one (each topic comes in order, so
         what it lacks was lost on the way: best effort), or older than ``expire``.
@@ -107,13 +116,18 @@ class SampleJoiner:
         for i, stamp in enumerate(stamps):
             row = self.pending[stamp]
             if i > last_complete and 0 <= self.newest_ns - stamp < self.expire_ns:
-                break       # not done yet: keep the order (a row of an older run, stamped
-            #                 later than the new run's states, is done: lockstep restarts)
+                break       # not done yet: keep the order
             del self.pending[stamp]
             t = row.get('t_model')
-            if t is None and self.offset_ns is not None:
-                t = (stamp - self.offset_ns) / 1e9
-            if t is not None:
+            if t is None:
+                t = self._model_time(stamp)
+            if t is None:
+                continue
+            bucket = round(t * 1e9) // self.bucket_ns
+            new_run = self.last_t is not None and t < self.last_t
+            self.last_t = t
+            if new_run or bucket != self.last_bucket:
+                self.last_bucket = bucket
                 rows.append([t] + [row.get(name) for name in SIGNALS[1:]])
         return rows
 
