@@ -11,6 +11,10 @@ batch
     N Monte-Carlo runs at once (vectorised ``simulate``): each component of
     x(0) is the paper's value plus U(-0.5, 0.5), and the phase of d0 is
     U(0, 2π), both drawn from ``numpy.random.default_rng(seed)`` (x(0) first).
+compiled
+    The same batch on the compiled kernel (:func:`nftsmc_core.kernel.simulate_batch`,
+    the tuner's figures only), after its compilation, which is timed apart (on one
+    run of one sample); its settle times are checked against the vectorised batch's.
 solve_ivp
     The same closed loop, the same observer and controller classes called in
     the same order (``simulate`` with the :class:`IvpZoh` integrator), but the plant
@@ -37,6 +41,7 @@ import numpy as np
 import scipy.integrate  # imported before the clocks start: no path pays it
 
 from nftsmc_core.controller import Controller
+from nftsmc_core.kernel import simulate_batch
 from nftsmc_core.metrics import SETTLE_THRESHOLD, settle_time
 from nftsmc_core.observer import TSMObserver
 from nftsmc_core.params import controller_params, for_example, observer_params
@@ -46,6 +51,7 @@ from nftsmc_core.sim import rk4_zoh, simulate
 from .common import add_duration, machine, parser, positive_int, run
 
 SPEEDUP_GOAL = 100.0
+COMPILED_GOAL = 500.0     # the compiled batch / solve_ivp, in sim-s per wall-s
 # µs per sample on this project's reference machine (docs/benchmarks.md)
 SAMPLE_GOALS_US = {'controller': 20.0, 'plant': 40.0}
 IVP_OPTIONS = {'method': 'RK45', 'rtol': 1e-8, 'atol': 1e-10}
@@ -97,6 +103,11 @@ def _bench(args):
                                record=states)
     settle = _settle_times(batch)
     del batch   # the largest buffers of the run; free them before path C
+    _, wall_compile = _timed(simulate_batch, example1(phase=np.zeros(1)), params,
+                             1.0 / params['rate_hz'], x0[:, :1])
+    compiled, wall_compiled = _timed(simulate_batch, plant, params, args.duration, x0)
+    settle_gap = float(np.nanmax(np.abs(compiled.settle - settle), initial=0.0))
+    same_settled = bool(np.array_equal(np.isfinite(compiled.settle), np.isfinite(settle)))
     integrator = IvpZoh()
     ivp, wall_ivp = _timed(simulate, example1(), params, duration=ivp_duration, record=states,
                            integrator=integrator)
@@ -105,16 +116,24 @@ def _bench(args):
     rows = [
         ('single: RK4 ZOH', 1, span, wall_single),
         ('batch: RK4 ZOH, vectorised', args.runs, args.runs * span, wall_batch),
+        ('batch: compiled kernel', args.runs, args.runs * span, wall_compiled),
         ('solve_ivp: RK45 between samples', 1, float(ivp.t[-1]), wall_ivp),
     ]
     rate_ivp = float(ivp.t[-1]) / wall_ivp
     speedup = (args.runs * span / wall_batch) / rate_ivp
+    compiled_speedup = (args.runs * span / wall_compiled) / rate_ivp
     # The ZOH trajectories share the sample instants, so compare them sample by sample.
     common = min(single.t.size, ivp.t.size)
     deviation = float(np.max(np.abs(ivp.x[:common] - single.x[:common])))
     nfev_per_sample = integrator.nfev / max(ivp.t.size - 1, 1)
     print(_report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per_sample,
                   args, load))
+    verdict = 'met' if compiled_speedup >= COMPILED_GOAL else 'NOT met'
+    print(f'\nCompiled batch / solve_ivp: **{_figure(compiled_speedup)}x** (goal >= '
+          f'{COMPILED_GOAL:g}x: {verdict}); its compilation {wall_compile:.2f} s, apart '
+          f'(once per process); settle times against the vectorised batch: max |Δ| '
+          f'{settle_gap:.1e} s, {"the same" if same_settled else "NOT the same"} runs '
+          f'settled.')
     print()
     print(_per_sample_report())
     return 0

@@ -8,6 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <!-- Also needs the PyPI package numba for the compiled batch kernel (optional: without
+       it a batch runs on numpy), pinned in requirements-jazzy.txt (requirements.txt on
+       the pip path). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ['Plant', 'example1', 'example2', 'EXAMPLES', 'load_plant', 'plant_target']
+__all__ = ['Plant', 'CompiledModel', 'example1', 'example2', 'EXAMPLES', 'load_plant', 'plant_target']
 
 
 def _zero_gradient(t, x):
@@ -42,6 +42,44 @@ _sin, _cos, _sqrt = math.sin, math.cos, math.sqrt   # the scalar twins' hot path
 
 def _zero_gradient_scalar(t, x):
     return _ZERO_GRADIENT
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """A plant's compilable form, which the batch kernel runs (nftsmc_core.kernel).
+
+    Parameters
+    ----------
+    functions : str or tuple
+        (f, b, grad_f, grad_b, d) as numba functions (``nftsmc_core.kernel.jit``) of
+        ``(t, x1, x2, x3, c)``, d of ``(t, x1, x2, x3, u, c)``, grad_* returning
+        (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t); or 'module:attribute' naming that tuple, imported
+        only by the kernel (so a plant costs no numba import where nothing compiles).
+    coefficients : array_like
+        ``c``: shape (m,) for every run alike, or (N, m), row i for run i; () by default.
+    delta_f, delta_b : float or numpy.ndarray, optional
+        The true d grown by delta_f f + delta_b b u (per run); 0.0 by default.
+    """
+
+    functions: object
+    coefficients: object = ()
+    delta_f: object = 0.0
+    delta_b: object = 0.0
+
+    def perturbed(self, delta_f, delta_b):
+        """The same model with the true d grown by delta_f f + delta_b b u.
+
+        Parameters
+        ----------
+        delta_f, delta_b : float or numpy.ndarray
+            The relative errors of f and b (per run).
+
+        Returns
+        -------
+        CompiledModel
+            A new model; this one is unchanged.
+        """
+        return CompiledModel(self.functions, self.coefficients, delta_f, delta_b)
 
 
 @dataclass(frozen=True)
@@ -72,6 +110,9 @@ class Plant:
         The same model for one run: functions of Python floats, equal to these
         on finite values, which may raise where numpy returns inf or NaN (the
         callers then fall back to these).  None, the default: one run uses these.
+    compiled : CompiledModel, optional
+        The same model for the compiled batch kernel; None, the default: a batch runs on
+        numpy.
 
     Raises
     ------
@@ -89,6 +130,7 @@ class Plant:
     example: int | None = None
     info: dict = field(default_factory=dict)
     scalar: 'Plant | None' = None
+    compiled: CompiledModel | None = None
 
     def __post_init__(self):
         if len(self.x0) != 3:
@@ -239,8 +281,9 @@ def example1(phase=0.0):
     x0 = (-1.0, 1.5, 1.0)
     scalar = (Plant('example1', f, _unit_gain, d_scalar, x0, grad_f_scalar,
                     _zero_gradient_scalar, example=1) if np.ndim(phase) == 0 else None)
+    compiled = CompiledModel('nftsmc_core.compiled_examples:EXAMPLE1', np.stack([a, b], -1))
     return Plant('example1', f, _unit_gain, d, x0, grad_f, _zero_gradient, example=1,
-                 scalar=scalar)
+                 scalar=scalar, compiled=compiled)
 
 
 LURE_P = 1.5
@@ -296,8 +339,9 @@ def example2(phase=0.0):
         a, b = float(a), float(b)
         scalar = Plant('example2', f_scalar, _unit_gain, d_scalar, x0, grad_f_scalar,
                        _zero_gradient_scalar, example=2)
+    compiled = CompiledModel('nftsmc_core.compiled_examples:EXAMPLE2', np.stack([a, b], -1))
     return Plant('example2', f, _unit_gain, d, x0, grad_f, _zero_gradient, example=2,
-                 scalar=scalar)
+                 scalar=scalar, compiled=compiled)
 
 
 def _unit_gain(t, x):

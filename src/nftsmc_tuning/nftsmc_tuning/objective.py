@@ -1,4 +1,5 @@
-"""One candidate's score: its gains on a vectorised Monte-Carlo batch of closed loops.
+"""One candidate's score: its gains on a Monte-Carlo batch of closed loops, compiled where
+the plant has a compilable form (nftsmc_core.kernel), else vectorised numpy.
 
 The objectives, each over the batch of N runs:
 
@@ -26,9 +27,8 @@ import warnings
 
 import numpy as np
 
-from nftsmc_core.metrics import settle_time
+from nftsmc_core.kernel import simulate_batch
 from nftsmc_core.params import validate
-from nftsmc_core.sim import simulate
 
 from .uncertainty import UncertaintySet, draw_batch, perturbed_plant, plant_factory
 
@@ -43,7 +43,6 @@ OBJECTIVES = {
 #: What an infeasible candidate is charged on top of its values with one objective: it
 #: ranks after every feasible one, the nearer to feasible the better.
 PENALTY = 1e6
-_RECORD = ('x1', 'x2', 'x3', 'u', 'saturated')
 
 
 @dataclass(frozen=True)
@@ -93,7 +92,8 @@ def _plant_and_batch(problem):
 def evaluate(problem, gains, detail=False):
     """Score ``gains`` ({name: value}) on ``problem``'s batch; returns a dict of plain values:
     ``values`` {objective: value}, ``feasible``, ``violation``, the batch statistics,
-    ``seconds`` and ``worker`` (the Dask worker's address, or 'local'); ``detail``: also
+    ``compiled`` (the batch ran on the compiled kernel, nftsmc_core.kernel), ``seconds``
+    and ``worker`` (the Dask worker's address, or 'local'); ``detail``: also
     ``settle_runs``, each run's settle time (None: not settled)."""
     started = time.perf_counter()
     plant, batch = _plant_and_batch(problem)
@@ -101,27 +101,23 @@ def evaluate(problem, gains, detail=False):
     with np.errstate(all='ignore'), warnings.catch_warnings():
         # a candidate that makes the loop diverge is an expected outcome, not a fault
         warnings.simplefilter('ignore', RuntimeWarning)
-        trace = simulate(plant, params, duration=problem.duration, x0=batch.x0, record=_RECORD)
-        result = batch_statistics(trace, problem.duration, problem.u_max, detail)
+        figures = simulate_batch(plant, params, problem.duration, batch.x0)
+        result = batch_statistics(figures, problem.duration, problem.u_max, detail)
     result['values'] = {name: result[name] for name in problem.objectives}
+    result['compiled'] = figures.compiled
     result['seconds'] = time.perf_counter() - started
     result['worker'] = _worker_address()
     return result
 
 
-def batch_statistics(trace, duration, u_max, detail=False):
-    """The objectives, constraints and a few more figures of a batch trace."""
-    x = trace.x                                    # (n, 3, N)
-    norm = np.sqrt(np.sum(x * x, axis=1))
-    settle = np.atleast_1d(settle_time(trace.t, norm))
+def batch_statistics(figures, duration, u_max, detail=False):
+    """The objectives, constraints and a few more figures of a batch's per-run figures
+    (a :class:`nftsmc_core.kernel.BatchResult`)."""
+    settle = figures.settle
     converged = np.isfinite(settle)
     settle_or_all = np.where(converged, settle, duration)
-    u = trace['u']
-    finite_u = np.isfinite(u).all(axis=0)
-    peak = np.where(finite_u, np.max(np.abs(np.nan_to_num(u, nan=np.inf)), axis=0), np.inf)
-    variation = np.where(finite_u, np.sum(np.abs(np.diff(u, axis=0)), axis=0), np.inf)
-    clipped = np.asarray(np.nansum(trace['saturated'], axis=0)) > 0
-    over = clipped | (peak > u_max)
+    peak, variation = figures.peak_u, figures.variation
+    over = figures.saturated | (peak > u_max)
     peak_u = float(np.max(peak))
     excess = max(0.0, peak_u / u_max - 1.0) if np.isfinite(peak_u) else 1.0
     violation = float(np.mean(~converged) + np.mean(over) + excess)

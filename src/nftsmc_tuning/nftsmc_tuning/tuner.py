@@ -12,6 +12,7 @@ import functools
 import os
 from typing import Optional
 
+from nftsmc_core.kernel import available as kernel_available
 from nftsmc_core.params import validate
 from nftsmc_core.sim import simulate
 
@@ -140,6 +141,9 @@ def tune(options, write_params, progress=print):
              f'{options.trials} trials ({held} in {out}/study.db), {sampler}, population '
              f'{population}, {options.runs} runs x {options.duration:g} s at '
              f'{base["rate_hz"]:g} Hz, on {executor.description}')
+    if factory(0.0).compiled is None or not kernel_available():
+        progress(f'{base["model"]} has no compiled form here: its batches run on numpy, '
+                 'many times slower (docs/theory.md §8 says how a plant gets one)')
     try:
         run_study(study, space, functools.partial(evaluate, problem), options.trials,
                   executor, population, objectives, progress=progress)

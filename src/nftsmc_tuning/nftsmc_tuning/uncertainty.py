@@ -103,6 +103,7 @@ def perturbed_plant(factory, batch):
     def d_true(t, x, u):
         return d(t, x, u) + delta_f * f(t, x) + delta_b * b(t, x) * u
 
-    # no scalar twin: the batch runs on numpy arrays
-    return replace(nominal, d=d_true, scalar=None,
+    # no scalar twin: the batch runs on numpy arrays, or compiled with the same d
+    compiled = nominal.compiled and nominal.compiled.perturbed(delta_f, delta_b)
+    return replace(nominal, d=d_true, scalar=None, compiled=compiled,
                    info={**nominal.info, 'uncertainty': 'delta_f f + delta_b b u in d'})

@@ -1,0 +1,124 @@
+"""The compiled batch kernel against the numpy batch path of ``simulate``: the same
+samples to 1e-9 on both examples, every law and derivative mode, the shipped parameter
+files and drawn gains; the tuner's figures as the numpy path computes them; a plant
+without a compiled form on the numpy path; bad input refused."""
+from dataclasses import replace
+import pathlib
+
+from hypothesis import HealthCheck, given, settings, strategies as st
+import numpy as np
+import pytest
+import yaml
+
+from nftsmc_core import params as schema
+from nftsmc_core.kernel import simulate_batch
+from nftsmc_core.plants import example1, example2
+from nftsmc_core.sim import SIGNALS, simulate
+
+EXAMPLES = {1: example1, 2: example2}
+CONFIG = pathlib.Path(__file__).resolve().parents[2] / 'src' / 'nftsmc_bringup' / 'config'
+
+
+def batch(example, runs=6, seed=0, spread=0.5):
+    rng = np.random.default_rng(seed)
+    x0 = np.asarray(EXAMPLES[example]().x0)[:, None] + rng.uniform(-spread, spread, (3, runs))
+    return EXAMPLES[example](phase=rng.uniform(0.0, 2 * np.pi, runs)), x0
+
+
+def assert_same_samples(plant, params, x0, duration):
+    result = simulate_batch(plant, params, duration, x0, record=SIGNALS)
+    assert result.compiled
+    with np.errstate(all='ignore'):
+        reference = simulate(plant, params, duration=duration, x0=x0)
+    for name in SIGNALS:
+        np.testing.assert_allclose(np.asarray(result.trace[name], dtype=float),
+                                   np.asarray(reference[name], dtype=float),
+                                   rtol=1e-9, atol=1e-9, err_msg=name)
+    np.testing.assert_array_equal(result.trace.t, reference.t)
+    return result
+
+
+@pytest.mark.parametrize('example', (1, 2))
+@pytest.mark.parametrize('law', schema.LAWS)
+@pytest.mark.parametrize('mode', ('analytic', 'delayed'))
+def test_every_law_and_mode_equals_the_numpy_batch(example, law, mode):
+    params = schema.validate({**schema.for_example(example), 'law': law,
+                              'derivative_mode': mode})
+    plant, x0 = batch(example, runs=3)
+    assert_same_samples(plant, params, x0, 1.0)
+
+
+@pytest.mark.parametrize('example', (1, 2))
+def test_the_shipped_parameter_files_through_the_transient(example):
+    document = yaml.safe_load((CONFIG / f'example{example}.yaml').read_text())
+    values = {}
+    for node in document.values():
+        values.update(node['ros__parameters'])
+    params = schema.validate(values)
+    plant, x0 = batch(example, runs=3, seed=example)
+    assert_same_samples(plant, params, x0, 3.0)
+
+
+def test_saturation_and_a_smoothed_switch_equal_the_numpy_batch():
+    params = schema.validate({**schema.for_example(1), 'u_max': 2.0, 'phi': 0.05,
+                              'phi_o': 0.02, 'use_observer': True})
+    plant, x0 = batch(1, runs=4, seed=3)
+    result = assert_same_samples(plant, params, x0, 1.5)
+    assert result.saturated.any()                # the case is exercised
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(example=st.sampled_from((1, 2)), law=st.sampled_from(schema.LAWS),
+       kappa=st.floats(0.2, 5.0), gamma=st.floats(0.5, 8.0), eta=st.floats(0.55, 0.95),
+       lam=st.floats(2.0, 20.0), k=st.floats(0.5, 5.0), beta=st.floats(0.5, 3.0),
+       seed=st.integers(0, 2 ** 16), spread=st.floats(0.0, 1.5))
+def test_drawn_gains_and_initial_states_equal_the_numpy_batch(example, law, kappa, gamma, eta,
+                                                              lam, k, beta, seed, spread):
+    params = schema.validate({**schema.for_example(example), 'law': law, 'kappa': kappa,
+                              'gamma': gamma, 'eta': eta, 'lambda': lam, 'k': k,
+                              'beta': beta})
+    plant, x0 = batch(example, runs=2, seed=seed, spread=spread)
+    assert_same_samples(plant, params, x0, 0.3)
+
+
+def test_the_tuners_figures_are_the_numpy_paths():
+    params = schema.validate({**schema.for_example(1), 'u_max': 3.0})
+    plant, x0 = batch(1, runs=6, seed=5)
+    compiled = simulate_batch(plant, params, 3.0, x0)
+    numpy_path = simulate_batch(replace(plant, compiled=None), params, 3.0, x0)
+    assert compiled.compiled and not numpy_path.compiled and compiled.trace is None
+    np.testing.assert_allclose(compiled.settle, numpy_path.settle, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled.peak_u, numpy_path.peak_u, rtol=1e-12)
+    np.testing.assert_allclose(compiled.variation, numpy_path.variation, rtol=1e-9)
+    np.testing.assert_array_equal(compiled.saturated, numpy_path.saturated)
+    assert compiled.saturated.any() and not compiled.saturated.all()
+
+
+def test_a_run_that_does_not_settle_is_nan_and_one_settled_from_the_start_is_zero():
+    params = schema.for_example(1)
+    plant, _ = batch(1, runs=2)
+    x0 = np.array([[0.0, 5.0], [0.0, 0.0], [0.0, 0.0]])
+    result = simulate_batch(plant, params, 0.2, x0)
+    reference = simulate_batch(replace(plant, compiled=None), params, 0.2, x0)
+    assert np.isnan(result.settle[1]) and np.isnan(reference.settle[1])
+    assert result.settle[0] == reference.settle[0]
+
+
+def test_the_uncertain_plant_of_the_tuner_runs_compiled_with_its_own_d():
+    from nftsmc_tuning.uncertainty import UncertaintySet, draw_batch, perturbed_plant
+    drawn = draw_batch(UncertaintySet(), 4, 7, example1().x0)
+    plant = perturbed_plant(example1, drawn)
+    assert plant.compiled is not None and np.any(plant.compiled.delta_f != 0)
+    assert_same_samples(plant, schema.for_example(1), drawn.x0, 1.0)
+
+
+@pytest.mark.parametrize('x0, duration, record, reason', [
+    (np.zeros(3), 1.0, (), 'shape'),
+    (np.zeros((3, 2)), 0.0, (), 'duration'),
+    (np.zeros((3, 2)), 1.0, ('x9',), 'not signals'),
+    (np.zeros((3, 5)), 1.0, (), 'coefficients for 6 runs'),
+])
+def test_bad_input_is_refused_with_the_reason(x0, duration, record, reason):
+    plant, _ = batch(1, runs=6)
+    with pytest.raises(ValueError, match=reason):
+        simulate_batch(plant, schema.for_example(1), duration, x0, record)
