@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from nftsmc_core import params as schema
-from nftsmc_core.kernel import simulate_batch
+from nftsmc_core.kernel import simulate_batch, simulate_candidates
 from nftsmc_core.plants import example1, example2
 from nftsmc_core.sim import SIGNALS, simulate
 
@@ -122,3 +122,24 @@ def test_bad_input_is_refused_with_the_reason(x0, duration, record, reason):
     plant, _ = batch(1, runs=6)
     with pytest.raises(ValueError, match=reason):
         simulate_batch(plant, schema.for_example(1), duration, x0, record)
+
+
+def test_several_parameter_sets_in_one_call_equal_each_alone():
+    plant, x0 = batch(2, runs=4, seed=11)
+    sets = [schema.validate({**schema.for_example(2), 'kappa': kappa, 'eta': eta})
+            for kappa, eta in ((1.0, 0.6), (3.0, 0.9), (0.2, 0.55))]
+    together = simulate_candidates(plant, sets, 2.0, x0)
+    for params, result in zip(sets, together):
+        alone = simulate_batch(plant, params, 2.0, x0)
+        for name in ('settle', 'peak_u', 'variation', 'saturated'):
+            np.testing.assert_array_equal(getattr(result, name), getattr(alone, name))
+    assert len({float(np.sum(r.variation)) for r in together}) == 3
+
+
+def test_sets_of_another_law_are_not_mixed_into_one_call():
+    plant, x0 = batch(1, runs=3)
+    sets = [schema.for_example(1), schema.validate({**schema.for_example(1), 'law': 'smc'})]
+    together = simulate_candidates(plant, sets, 1.0, x0)
+    for params, result in zip(sets, together):
+        np.testing.assert_array_equal(result.variation,
+                                      simulate_batch(plant, params, 1.0, x0).variation)

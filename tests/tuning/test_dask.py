@@ -6,7 +6,7 @@ import functools
 import pytest
 
 from nftsmc_tuning.executors import DaskExecutor, InlineExecutor
-from nftsmc_tuning.objective import Problem, evaluate
+from nftsmc_tuning.objective import Problem, evaluate, evaluate_many
 from nftsmc_tuning.space import SearchSpace
 from nftsmc_tuning.study import open_study, run_study
 
@@ -14,15 +14,17 @@ SPACE = SearchSpace.build(('kappa', 'gamma', 'lambda'))
 START = {'kappa': 1.0, 'gamma': 3.0, 'lambda': 10.0}
 
 
-def tune(executor, problem, trials=4, population=4):
+def tune(executor, problem, trials=4, population=4, shares=False):
     study, _ = open_study(None, {}, problem.objectives, 0, population, START)
     lines = []
     run_study(study, SPACE, functools.partial(evaluate, problem), trials, executor,
-              population, problem.objectives, progress=lines.append)
+              population, problem.objectives, progress=lines.append,
+              score_many=functools.partial(evaluate_many, problem) if shares else None)
     return study, lines
 
 
-def test_a_local_cluster_runs_trials_on_both_its_workers(tiny_problem):
+@pytest.mark.parametrize('shares', (False, True), ids=('a task a candidate', 'a share a worker'))
+def test_a_local_cluster_runs_trials_on_both_its_workers(tiny_problem, shares):
     # The first second of the tiny problem, scored by peak |u|: a value of its own for
     # every candidate (none settles that soon), so a result told to another trial shows.
     problem = Problem(tiny_problem.model, tiny_problem.params, tiny_problem.uncertainty,
@@ -31,7 +33,7 @@ def test_a_local_cluster_runs_trials_on_both_its_workers(tiny_problem):
     executor = DaskExecutor.local(n_workers=2)
     try:
         workers = executor.workers
-        study, lines = tune(executor, problem)
+        study, lines = tune(executor, problem, shares=shares)
     finally:
         executor.close()
     assert len(workers) == 2

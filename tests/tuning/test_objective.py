@@ -2,7 +2,8 @@
 import pytest
 
 from nftsmc_core.params import for_example
-from nftsmc_tuning.objective import OBJECTIVES, PENALTY, Problem, evaluate, penalised
+from nftsmc_tuning.objective import (OBJECTIVES, PENALTY, Problem, evaluate, evaluate_many,
+                                    penalised)
 
 PAPER = {name: for_example(1)[name] for name in ('kappa', 'gamma', 'lambda', 'mu', 'eta')}
 
@@ -46,3 +47,15 @@ def test_gains_too_slow_to_settle_are_infeasible(tiny_problem):
                                      'mu': 0.1})
     assert result['converged'] < 1.0 and not result['feasible']
     assert result['settle'] == pytest.approx(6.0)    # an unsettled run counts as the whole run
+
+
+def test_a_generation_in_one_call_scores_each_candidate_as_alone(tiny_problem):
+    candidates = [{'kappa': 1.0, 'gamma': 3.0}, {'kappa': 4.0, 'gamma': 0.5},
+                  {'kappa': 0.3, 'gamma': 9.0}]
+    together = evaluate_many(tiny_problem, candidates, detail=True)
+    assert len(together) == 3 and all(result['compiled'] for result in together)
+    for gains, result in zip(candidates, together):
+        alone = evaluate(tiny_problem, gains, detail=True)
+        for key in ('values', 'feasible', 'violation', 'settle_runs', 'peak_u', 'chattering'):
+            assert result[key] == alone[key], (gains, key)
+    assert len({result['values']['settle'] for result in together}) == 3

@@ -29,8 +29,8 @@ from .metrics import SETTLE_THRESHOLD, settle_time
 from .plants import CompiledModel
 from .sim import SIGNALS, Trace, simulate
 
-__all__ = ['CompiledModel', 'BatchResult', 'simulate_batch', 'available', 'LAW_CODES',
-           'jit', 'model_functions']
+__all__ = ['CompiledModel', 'BatchResult', 'simulate_batch', 'simulate_candidates',
+           'available', 'LAW_CODES', 'STRUCTURE', 'jit', 'model_functions']
 
 try:
     import numba
@@ -189,6 +189,56 @@ def simulate_batch(plant, params, duration, x0, record=(), threshold=SETTLE_THRE
         If ``duration`` is not > 0, ``x0`` is not of shape (3, N), a name of ``record``
         is not a signal, or the plant's coefficients are for another number of runs.
     """
+    x0 = _checked(x0, duration, record)
+    if numba is None or plant.compiled is None:
+        return _numpy_batch(plant, params, duration, x0, record, threshold)
+    return _compiled(plant, [params], duration, x0, record, threshold)[0]
+
+
+#: What must be the same for parameter sets to share one kernel call.
+STRUCTURE = ('law', 'derivative_mode', 'use_observer', 'substeps', 'rate_hz')
+
+
+def simulate_candidates(plant, param_sets, duration, x0, threshold=SETTLE_THRESHOLD):
+    """Several parameter sets, each on the same batch of runs, in one kernel call.
+
+    The P sets x N runs are one batch of P N runs (a tuner's generation): the compilation
+    and the per-call overhead are paid once.  Each result equals :func:`simulate_batch`
+    of its set alone.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant of the N runs.
+    param_sets : sequence of mapping
+        Validated parameter sets.
+    duration : float
+        Seconds of model time.
+    x0 : array_like
+        The initial states of the N runs, shape (3, N).
+    threshold : float, optional
+        The settle bound on ‖x‖, 1e-2 by default.
+
+    Returns
+    -------
+    list of BatchResult
+        One per set, in order, without traces.
+
+    Raises
+    ------
+    ValueError
+        As :func:`simulate_batch`.
+    """
+    param_sets = list(param_sets)
+    shared = {tuple(params[name] for name in STRUCTURE) for params in param_sets}
+    if numba is None or plant.compiled is None or len(shared) > 1:
+        return [simulate_batch(plant, params, duration, x0, (), threshold)
+                for params in param_sets]
+    x0 = _checked(x0, duration, ())
+    return _compiled(plant, param_sets, duration, x0, (), threshold)
+
+
+def _checked(x0, duration, record):
     x0 = np.array(x0, dtype=float)
     if x0.ndim != 2 or x0.shape[0] != 3:
         raise ValueError(f'x0 must have shape (3, N), got {x0.shape}')
@@ -197,25 +247,31 @@ def simulate_batch(plant, params, duration, x0, record=(), threshold=SETTLE_THRE
     unknown = set(record) - set(SIGNALS)
     if unknown:
         raise ValueError(f'not signals: {sorted(unknown)}')
+    return x0
+
+
+def _compiled(plant, param_sets, duration, x0, record, threshold):
+    """The kernel over len(param_sets) x N runs; a BatchResult per set."""
     model = plant.compiled
-    if numba is None or model is None:
-        return _numpy_batch(plant, params, duration, x0, record, threshold)
     f, b, grad_f, grad_b, d = model_functions(model)
-    runs = x0.shape[1]
+    params = param_sets[0]               # what STRUCTURE names is the same in every set
+    runs, sets = x0.shape[1], len(param_sets)
     period = 1.0 / params['rate_hz']
     n = int(round(duration * params['rate_hz']))
     coefficients = np.atleast_1d(np.asarray(model.coefficients, dtype=float))
     if coefficients.ndim != 1 and coefficients.shape[0] != runs:
         raise ValueError(f'the compiled model has coefficients for {coefficients.shape[0]} '
                          f'runs, x0 for {runs}')
-    coefficients = _per_run(coefficients, (runs, coefficients.shape[-1]))
-    recorded = np.empty((n + 1 if record else 1, len(SIGNALS), runs))
-    figures = np.empty((5, runs))
+    coefficients = np.tile(_per_run(coefficients, (runs, coefficients.shape[-1])), (sets, 1))
+    vectors = np.repeat(np.array([_params_vector(p) for p in param_sets]), runs, axis=0)
+    recorded = np.empty((n + 1 if record else 1, len(SIGNALS), sets * runs))
+    figures = np.empty((5, sets * runs))
     _run_batch(f, b, grad_f, grad_b, d, coefficients,
-              _per_run(model.delta_f, (runs,)), _per_run(model.delta_b, (runs,)), x0,
-              _params_vector(params), LAW_CODES[params['law']],
-              params['derivative_mode'] == 'analytic', bool(params['use_observer']), n,
-              period, int(params['substeps']), bool(record), threshold, recorded, figures)
+               np.tile(_per_run(model.delta_f, (runs,)), sets),
+               np.tile(_per_run(model.delta_b, (runs,)), sets), np.tile(x0, (1, sets)),
+               vectors, LAW_CODES[params['law']], params['derivative_mode'] == 'analytic',
+               bool(params['use_observer']), n, period, int(params['substeps']), bool(record),
+               threshold, recorded, figures)
     trace = None
     if record:
         t = np.arange(n + 1) * period
@@ -228,7 +284,9 @@ def simulate_batch(plant, params, duration, x0, record=(), threshold=SETTLE_THRE
     last_outside = figures[0].astype(int)
     t_settle = np.minimum(last_outside + 1, n) * period
     settle = np.where(last_outside == n, np.nan, np.where(last_outside < 0, 0.0, t_settle))
-    return BatchResult(trace, settle, figures[1], figures[2], figures[3] > 0.5, True)
+    shares = [slice(i * runs, (i + 1) * runs) for i in range(sets)]
+    return [BatchResult(trace, settle[share], figures[1, share], figures[2, share],
+                        figures[3, share] > 0.5, True) for share in shares]
 
 
 def _numpy_batch(plant, params, duration, x0, record, threshold):
@@ -293,10 +351,11 @@ def _finite(a):
 
 
 @_kernel
-def _run_batch(f, b, grad_f, grad_b, d, coefficients, delta_f, delta_b, x0, p, law, analytic,
-               use_observer, n, period, substeps, record, threshold, out, figures):
+def _run_batch(f, b, grad_f, grad_b, d, coefficients, delta_f, delta_b, x0, params, law,
+               analytic, use_observer, n, period, substeps, record, threshold, out, figures):
     runs = x0.shape[1]
     for i in numba.prange(runs):
+        p = params[i]                # this run's parameters: a candidate's, in a generation
         c = coefficients[i]
         df, db = delta_f[i], delta_b[i]
         x1, x2, x3 = x0[0, i], x0[1, i], x0[2, i]

@@ -1,7 +1,10 @@
 """Where candidates are evaluated: in this process, or on Dask distributed.
 
 Both take a list of argument tuples for one function and yield ``(index, result)`` as
-each evaluation finishes.  The Dask executor runs on a LocalCluster it starts (worker
+each evaluation finishes (``run``), or split a list of items into one share per worker,
+each share one call of a function of a list (``run_shares``: a generation as one batch per
+worker, so the cluster's time goes to the simulation, not to scheduling one task per
+candidate).  The Dask executor runs on a LocalCluster it starts (worker
 processes of this machine, one thread each: the simulator is numpy on one core) or on
 a cluster that already runs (``dask scheduler`` / ``dask worker``), by its address.
 """
@@ -23,6 +26,9 @@ class InlineExecutor:
     def run(self, function, arguments):
         for index, args in enumerate(arguments):
             yield index, function(*args)
+
+    def run_shares(self, function, items):
+        yield from enumerate(function(list(items)))
 
     def close(self):
         pass
@@ -84,6 +90,19 @@ class DaskExecutor:
                    for index, args in enumerate(arguments)}
         for future in as_completed(futures):
             yield futures[future], future.result()
+
+    def run_shares(self, function, items):
+        """``function(share)`` per worker on contiguous shares of ``items``, one task each
+        (as many shares as workers); yields ``(index, result)`` per item."""
+        from distributed import as_completed
+        items = list(items)
+        count = max(1, min(len(items), len(self.workers)))
+        bounds = [round(i * len(items) / count) for i in range(count + 1)]
+        futures = {self.client.submit(function, items[low:high], pure=False): low
+                   for low, high in zip(bounds, bounds[1:]) if high > low}
+        for future in as_completed(futures):
+            for offset, result in enumerate(future.result()):
+                yield futures[future] + offset, result
 
     def close(self):
         self.client.close()

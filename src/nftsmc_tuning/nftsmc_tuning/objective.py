@@ -16,8 +16,8 @@ is infeasible; its ``violation`` (0 exactly when feasible) says how far it is: t
 share of runs that do not converge, the share that hit the limit, and the relative
 excess of the peak |u| over u_max, added up.
 
-:func:`evaluate` takes and returns plain data, so it runs in this process or on a Dask
-worker alike.
+:func:`evaluate` and :func:`evaluate_many` take and return plain data, so they run in this
+process or on a Dask worker alike.
 """
 from dataclasses import dataclass, field
 import json
@@ -27,12 +27,12 @@ import warnings
 
 import numpy as np
 
-from nftsmc_core.kernel import simulate_batch
+from nftsmc_core.kernel import simulate_candidates
 from nftsmc_core.params import validate
 
 from .uncertainty import UncertaintySet, draw_batch, perturbed_plant, plant_factory
 
-__all__ = ['OBJECTIVES', 'Problem', 'evaluate', 'penalised', 'PENALTY']
+__all__ = ['OBJECTIVES', 'Problem', 'evaluate', 'evaluate_many', 'penalised', 'PENALTY']
 
 #: name -> (label, unit) of the objectives; all are minimised.
 OBJECTIVES = {
@@ -95,19 +95,31 @@ def evaluate(problem, gains, detail=False):
     ``compiled`` (the batch ran on the compiled kernel, nftsmc_core.kernel), ``seconds``
     and ``worker`` (the Dask worker's address, or 'local'); ``detail``: also
     ``settle_runs``, each run's settle time (None: not settled)."""
+    return evaluate_many(problem, [gains], detail)[0]
+
+
+def evaluate_many(problem, candidates, detail=False):
+    """:func:`evaluate` of each of ``candidates`` (a list of gains), as one batch of all
+    candidates x all runs where the kernel can (nftsmc_core.kernel.simulate_candidates):
+    a generation's share of a worker in one call.  ``seconds`` is each one's share of the
+    wall time."""
     started = time.perf_counter()
     plant, batch = _plant_and_batch(problem)
-    params = validate({**problem.params, **gains})
+    param_sets = [validate({**problem.params, **gains}) for gains in candidates]
     with np.errstate(all='ignore'), warnings.catch_warnings():
         # a candidate that makes the loop diverge is an expected outcome, not a fault
         warnings.simplefilter('ignore', RuntimeWarning)
-        figures = simulate_batch(plant, params, problem.duration, batch.x0)
-        result = batch_statistics(figures, problem.duration, problem.u_max, detail)
-    result['values'] = {name: result[name] for name in problem.objectives}
-    result['compiled'] = figures.compiled
-    result['seconds'] = time.perf_counter() - started
-    result['worker'] = _worker_address()
-    return result
+        figures = simulate_candidates(plant, param_sets, problem.duration, batch.x0)
+        results = [batch_statistics(f, problem.duration, problem.u_max, detail)
+                   for f in figures]
+    seconds = (time.perf_counter() - started) / max(len(results), 1)
+    worker = _worker_address()
+    for result, f in zip(results, figures):
+        result['values'] = {name: result[name] for name in problem.objectives}
+        result['compiled'] = f.compiled
+        result['seconds'] = seconds
+        result['worker'] = worker
+    return results
 
 
 def batch_statistics(figures, duration, u_max, detail=False):

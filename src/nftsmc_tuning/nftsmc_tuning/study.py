@@ -114,12 +114,15 @@ def _dominates(a, b):
     return all(x <= y for x, y in zip(a.values, b.values)) and a.values != b.values
 
 
-def run_study(study, space, score, trials, executor, population, objectives, progress=print):
+def run_study(study, space, score, trials, executor, population, objectives, progress=print,
+              score_many=None):
     """Run ``study`` until it holds ``trials`` finished trials.
 
     ``score(gains) -> result`` is the objective (a dict as :func:`.objective.evaluate`
     returns: ``values``, ``feasible``, ``violation``, ...); it must be picklable for a Dask
-    executor.  ``progress(line)`` gets one line per finished trial.
+    executor.  ``score_many(list of gains) -> list of results``, if given, is used instead:
+    a generation goes out as one share per worker (:meth:`run_shares` of the executors).
+    ``progress(line)`` gets one line per finished trial.
     """
     distributions = space.distributions()
     interrupted = [optuna.trial.Trial(study, t._trial_id) for t in study.trials
@@ -131,8 +134,10 @@ def run_study(study, space, score, trials, executor, population, objectives, pro
         while len(generation) < min(population, trials - done):
             generation.append(study.ask(distributions))
         results = [None] * len(generation)
-        for index, result in executor.run(score, [({n: t.params[n] for n in space.names},)
-                                                  for t in generation]):
+        candidates = [{n: t.params[n] for n in space.names} for t in generation]
+        finished = (executor.run(score, [(gains,) for gains in candidates])
+                    if score_many is None else executor.run_shares(score_many, candidates))
+        for index, result in finished:
             results[index] = result
             done += 1
             progress(_progress_line(study, generation[index], result, done, trials,

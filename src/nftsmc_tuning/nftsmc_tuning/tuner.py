@@ -18,7 +18,7 @@ from nftsmc_core.sim import simulate
 
 from . import TuningError
 from .executors import DaskExecutor, InlineExecutor
-from .objective import OBJECTIVES, Problem, broken_constraints, evaluate
+from .objective import OBJECTIVES, Problem, broken_constraints, evaluate, evaluate_many
 from .report import write_report
 from .space import DEFAULT_GAINS, SearchSpace
 from .study import best_trials, default_population, feasible_trials, open_study, run_study
@@ -146,7 +146,8 @@ def tune(options, write_params, progress=print):
                  'many times slower (docs/theory.md §8 says how a plant gets one)')
     try:
         run_study(study, space, functools.partial(evaluate, problem), options.trials,
-                  executor, population, objectives, progress=progress)
+                  executor, population, objectives, progress=progress,
+                  score_many=functools.partial(evaluate_many, problem))
         trials = [t for t in study.trials if 'objective_values' in t.user_attrs]
         front = best_trials(study)
         if not front:
