@@ -3,6 +3,7 @@ samples to 1e-9 on both examples, every law and derivative mode, the shipped par
 files and drawn gains; the tuner's figures as the numpy path computes them; a plant
 without a compiled form on the numpy path; bad input refused."""
 from dataclasses import replace
+import math
 import pathlib
 
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -143,3 +144,83 @@ def test_sets_of_another_law_are_not_mixed_into_one_call():
     for params, result in zip(sets, together):
         np.testing.assert_array_equal(result.variation,
                                       simulate_batch(plant, params, 1.0, x0).variation)
+
+
+def _user_plant():
+    """A plant of a user's own, with a compiled form whose functions are closures (no
+    module name to import them by: the kernel compiles them in memory)."""
+    from nftsmc_core.kernel import jit
+    from nftsmc_core.plants import CompiledModel, Plant
+
+    gain = 2.0
+
+    @jit
+    def f(t, x1, x2, x3, c, tt):
+        return -x3 - gain * x2 - x1
+
+    @jit
+    def b(t, x1, x2, x3, c, tt):
+        return 1.5 + 0.5 * math.cos(x1)
+
+    @jit
+    def grad_f(t, x1, x2, x3, c, tt):
+        return -1.0, -gain, -1.0, 0.0
+
+    @jit
+    def grad_b(t, x1, x2, x3, c, tt):
+        return -0.5 * math.sin(x1), 0.0, 0.0, 0.0
+
+    @jit
+    def d(t, x1, x2, x3, u, c, tt):
+        return c[0] * math.sin(3.0 * t)
+
+    def f_np(t, x):
+        return -x[2] - gain * x[1] - x[0]
+
+    def b_np(t, x):
+        return 1.5 + 0.5 * np.cos(x[0])
+
+    def grad_f_np(t, x):
+        ones = np.ones_like(np.asarray(x[0], dtype=float))
+        return -1.0 * ones, -gain * ones, -1.0 * ones, 0.0 * ones
+
+    def grad_b_np(t, x):
+        zero = np.zeros_like(np.asarray(x[0], dtype=float))
+        return -0.5 * np.sin(x[0]), zero, zero, zero
+
+    amplitude = np.array([0.2, 0.5, 0.8])
+
+    def d_np(t, x, u):
+        return amplitude * np.sin(3.0 * t)
+
+    return Plant('user', f_np, b_np, d_np, (0.5, 0.0, -0.5), grad_f_np, grad_b_np,
+                 compiled=CompiledModel((f, b, grad_f, grad_b, d), amplitude[:, None]))
+
+
+def test_a_user_plants_compiled_form_without_time_terms_equals_its_numpy_model():
+    plant = _user_plant()
+    params = schema.validate({**schema.for_example(1), 'x0': list(plant.x0)})
+    x0 = np.array([[0.5, -0.3, 1.0], [0.0, 0.4, -0.2], [-0.5, 0.1, 0.3]])
+    assert_same_samples(plant, params, x0, 1.0)
+
+
+def test_a_second_process_loads_the_compiled_loop_from_the_disk_cache(tmp_path):
+    import os
+    import subprocess
+    import sys
+    script = (
+        'import numpy as np\n'
+        'from nftsmc_core import params, kernel\n'
+        'from nftsmc_core.plants import example2\n'
+        'from nftsmc_core.compiled_examples import EXAMPLE2\n'
+        'kernel.simulate_batch(example2(np.zeros(1)), params.for_example(2), 0.01,\n'
+        '                      np.array([[0.5], [1.0], [1.0]]))\n'
+        'run, table = kernel.kernel_for(EXAMPLE2)\n'
+        'print(len(run.stats.cache_hits), len(run.stats.cache_misses))\n')
+    env = {**os.environ, 'NFTSMC_KERNEL_CACHE': str(tmp_path),
+           'PYTHONPATH': os.pathsep.join(sys.path)}     # this process's packages
+    runs = [subprocess.run([sys.executable, '-c', script], env=env, capture_output=True,
+                           text=True, timeout=300, check=True).stdout.split()
+            for _ in range(2)]
+    assert runs == [['0', '1'], ['1', '0']]       # compiled once, then read from the disk
+    assert len(list(tmp_path.glob('nftsmc_kernel_*.py'))) == 1

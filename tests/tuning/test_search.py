@@ -74,3 +74,23 @@ def test_a_stored_study_of_other_settings_is_refused_naming_what_differs(tmp_pat
     search(bowl, 2, path=path, settings={'runs': 8, 'seed': 0})
     with pytest.raises(TuningError, match='other runs'):
         search(bowl, 4, path=path, settings={'runs': 16, 'seed': 0})
+
+
+def test_each_line_tells_the_time_left_at_this_runs_pace():
+    from nftsmc_tuning.study import _Remaining
+    now = [100.0]
+    remaining = _Remaining(2, 10, clock=lambda: now[0])    # resumed: 2 trials held
+    now[0] = 108.0                                          # 4 trials of this run in 8 s
+    assert remaining.text(6) == '  ~0m08s left'
+    now[0] = 160.0
+    assert remaining.text(7) == '  ~0m36s left'             # 12 s a trial, 3 left
+    assert remaining.text(10) == ''
+
+
+def test_a_search_reports_every_trial_with_the_time_left_but_the_last():
+    lines = []
+    study, _ = open_study(None, {'test': 1}, ('settle',), 0, 4, START)
+    run_study(study, SPACE, bowl, 8, InlineExecutor(), 4, ('settle',), progress=lines.append)
+    assert [line.split(' (')[0] for line in lines] == [f'trial {k}/8' for k in range(1, 9)]
+    assert all(line.endswith('s left') for line in lines[:-1])
+    assert not lines[-1].endswith('left')

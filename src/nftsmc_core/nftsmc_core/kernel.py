@@ -3,24 +3,33 @@
 accumulated in the loop.
 
 It is :func:`nftsmc_core.sim.simulate` on a batch, written out per run in scalar float code
-and compiled once per process: numpy pays its per-call overhead on every one of the
-10 000 samples x 10 substeps of a run, however few lanes it has, the kernel does not.  No
-fastmath: every operation is the numpy path's, in its order, so the two agree to
-rounding (tests/core/test_kernel.py holds them to 1e-9); a non-finite value follows
-IEEE as numpy's does (``error_model='numpy'``).
+(the loop: nftsmc_core/_batch_loop.py) and compiled once per plant model, cached on disk
+(:func:`kernel_for`): numpy pays its per-call overhead on every one of the 10 000 samples x
+10 substeps of a run, however few lanes it has, the kernel does not.  No fastmath: every
+operation is the numpy path's, in its order, so the two agree to rounding
+(tests/core/test_kernel.py holds them to 1e-9); a non-finite value follows IEEE as numpy's
+does (``error_model='numpy'``).
 
 A plant runs here when it carries a :class:`~nftsmc_core.plants.CompiledModel`: its f, b,
-their gradients and d as numba functions of ``(t, x1, x2, x3, c)`` (d also takes u before
-``c``), where ``c`` is the run's row of coefficients (the examples keep the phase of d0
-there: nftsmc_core.compiled_examples).  How a user writes one: docs/theory.md §8.  What
-cannot run here (a plant without one, or no numba) runs on the numpy path of
-:func:`~nftsmc_core.sim.simulate`; :attr:`BatchResult.compiled` says which ran.  Schedules
-and controller outages are the offline simulator's only.
+their gradients and d as numba functions of ``(t, x1, x2, x3, c, tt)`` (d also takes u
+before ``c``), where ``c`` is the run's row of coefficients (the examples keep the phase of
+d0 there: nftsmc_core.compiled_examples) and ``tt`` what the model's ``time_terms(t)``
+gives at that t, computed once per instant for the whole batch (the examples' sin(10 t),
+cos(10 t), √t: most of a sample's cost, were they computed per run).  How a user writes
+one: docs/theory.md §8.  What cannot run here (a plant without one, or no numba) runs on
+the numpy path of :func:`~nftsmc_core.sim.simulate`; :attr:`BatchResult.compiled` says
+which ran.  Schedules and controller outages are the offline simulator's only.
 """
 from dataclasses import dataclass
-import functools
+import hashlib
 import importlib
+import importlib.util
+import inspect
 import math
+import os
+import pathlib
+import sys
+import types
 
 import numpy as np
 
@@ -30,7 +39,8 @@ from .plants import CompiledModel
 from .sim import SIGNALS, Trace, simulate
 
 __all__ = ['CompiledModel', 'BatchResult', 'simulate_batch', 'simulate_candidates',
-           'available', 'LAW_CODES', 'STRUCTURE', 'jit', 'model_functions']
+           'available', 'LAW_CODES', 'STRUCTURE', 'jit', 'model_functions', 'kernel_for',
+           'cache_folder']
 
 try:
     import numba
@@ -108,7 +118,7 @@ class BatchResult:
 
 
 def model_functions(model):
-    """The five numba functions of a compiled model.
+    """The numba functions of a compiled model.
 
     Parameters
     ----------
@@ -118,7 +128,8 @@ def model_functions(model):
     Returns
     -------
     tuple
-        (f, b, grad_f, grad_b, d).
+        (f, b, grad_f, grad_b, d, time_terms); time_terms gives (0.0,) where the model
+        has none.
 
     Raises
     ------
@@ -134,10 +145,10 @@ def model_functions(model):
             raise ValueError(f'cannot load the compiled model {model.functions!r}: {exc}') \
                 from None
     functions = tuple(functions)
-    if len(functions) != 5:
-        raise ValueError('a compiled model has five functions (f, b, grad_f, grad_b, d), '
-                         f'got {len(functions)}')
-    return functions
+    if len(functions) not in (5, 6):
+        raise ValueError('a compiled model has five functions (f, b, grad_f, grad_b, d) and '
+                         f'optionally time_terms, got {len(functions)}')
+    return functions if len(functions) == 6 else functions + (_no_time_terms,)
 
 
 def _params_vector(params):
@@ -253,7 +264,7 @@ def _checked(x0, duration, record):
 def _compiled(plant, param_sets, duration, x0, record, threshold):
     """The kernel over len(param_sets) x N runs; a BatchResult per set."""
     model = plant.compiled
-    f, b, grad_f, grad_b, d = model_functions(model)
+    functions = model_functions(model)
     params = param_sets[0]               # what STRUCTURE names is the same in every set
     runs, sets = x0.shape[1], len(param_sets)
     period = 1.0 / params['rate_hz']
@@ -266,7 +277,9 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
     vectors = np.repeat(np.array([_params_vector(p) for p in param_sets]), runs, axis=0)
     recorded = np.empty((n + 1 if record else 1, len(SIGNALS), sets * runs))
     figures = np.empty((5, sets * runs))
-    _run_batch(f, b, grad_f, grad_b, d, coefficients,
+    run_batch, time_table = kernel_for(functions)
+    terms = time_table(n, period, int(params['substeps']), len(functions[-1](0.0)))
+    run_batch(terms, coefficients,
                np.tile(_per_run(model.delta_f, (runs,)), sets),
                np.tile(_per_run(model.delta_b, (runs,)), sets), np.tile(x0, (1, sets)),
                vectors, LAW_CODES[params['law']], params['derivative_mode'] == 'analytic',
@@ -306,15 +319,106 @@ def _numpy_batch(plant, params, duration, x0, record, threshold):
 
 
 # --- the kernel ---------------------------------------------------------------------------
-def _kernel(function, parallel=True):
-    # compiled at the first call, for the plant functions it is given (numba does not cache
-    # a function that takes functions on disk: paid once per process and plant)
-    if numba is None:
-        return function
-    return numba.njit(parallel=parallel, error_model='numpy')(function)
+_TEMPLATE = pathlib.Path(__file__).with_name('_batch_loop.py')
+_NAMES = ('f', 'b', 'grad_f', 'grad_b', 'd', 'time_terms')
+_LOOPS = {}         # the model's functions -> (run_batch, time_table), compiled
+
+
+def cache_folder():
+    """Where the kernels of the plant models and numba's cache of them go:
+    ``$NFTSMC_KERNEL_CACHE``, else ``$XDG_CACHE_HOME/nftsmc/kernels`` (~/.cache by default).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (not created here).
+    """
+    if os.environ.get('NFTSMC_KERNEL_CACHE'):
+        return pathlib.Path(os.environ['NFTSMC_KERNEL_CACHE'])
+    base = os.environ.get('XDG_CACHE_HOME') or os.path.expanduser('~/.cache')
+    return pathlib.Path(base) / 'nftsmc' / 'kernels'
+
+
+def kernel_for(functions):
+    """The compiled loop for a model's six functions: ``(run_batch, time_table)``.
+
+    The loop's text (nftsmc_core/_batch_loop.py) becomes a module with the functions
+    bound to its names.  Where each is importable by its module and name (the examples,
+    a user's plant module), that module is a file in :func:`cache_folder` named by a hash
+    of the loop's text, numba's version and the functions' sources, which numba caches
+    the compiled loop next to: a process compiles only what no process compiled before
+    (a changed plant is another file).  Otherwise it lives in memory and is compiled once
+    per process.
+
+    Parameters
+    ----------
+    functions : tuple
+        (f, b, grad_f, grad_b, d, time_terms), numba functions (:func:`model_functions`).
+
+    Returns
+    -------
+    tuple
+        The numba dispatchers ``run_batch`` and ``time_table``, compiled at their first
+        call.
+    """
+    key = tuple(functions)
+    if key in _LOOPS:
+        return _LOOPS[key]
+    text = _TEMPLATE.read_text()
+    origins = [_origin(function) for function in functions]
+    digest = hashlib.sha256('\0'.join(
+        [text, numba.__version__] + [f'{module}:{name}:{source}'
+                                    for module, name, source in origins]).encode()).hexdigest()
+    name = f'nftsmc_kernel_{digest[:20]}'
+    cached = all(module is not None for module, _, _ in origins)
+    if cached:
+        folder = cache_folder()
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f'{name}.py'
+        if not path.exists():
+            prologue = ''.join(f'from {module} import {function} as {local}\n'
+                               for (module, function, _), local in zip(origins, _NAMES))
+            scratch = folder / f'.{name}.{os.getpid()}.py'
+            scratch.write_text(prologue + text)
+            os.replace(scratch, path)           # whole, for another process writing it too
+        spec = importlib.util.spec_from_file_location(name, path)
+        loop = importlib.util.module_from_spec(spec)
+        sys.modules[name] = loop                # numba finds it by name in its cache
+        spec.loader.exec_module(loop)
+    else:
+        loop = types.ModuleType(name)
+        loop.__dict__.update(zip(_NAMES, functions))
+        exec(compile(text, f'<{name}>', 'exec'), loop.__dict__)     # noqa: S102 (our text)
+    options = {'cache': cached, 'error_model': 'numpy'}
+    loop._acceleration = numba.njit(**options)(loop._acceleration)
+    loop.time_table = numba.njit(**options)(loop.time_table)
+    _LOOPS[key] = (numba.njit(parallel=True, **options)(loop.run_batch), loop.time_table)
+    return _LOOPS[key]
+
+
+def _origin(function):
+    """(module, name, source) of a numba function; module None where it cannot be imported
+    by that name (a closure, __main__, a lambda)."""
+    python = getattr(function, 'py_func', function)
+    module, name = getattr(python, '__module__', None), getattr(python, '__qualname__', '')
+    try:
+        source = inspect.getsource(python)
+    except (OSError, TypeError):
+        source = repr(python)
+    try:
+        importable = (module not in (None, '__main__') and '.' not in name
+                      and getattr(importlib.import_module(module), name, None) is function)
+    except ImportError:
+        importable = False
+    return (module if importable else None), name, source
 
 
 # Scalar twins of functions.py's NUMPY ops, NaN passed through as numpy does.
+
+@jit
+def _no_time_terms(t):
+    return (0.0,)
+
 
 @jit
 def _sgn(a):
@@ -350,152 +454,3 @@ def _finite(a):
     return a - a == 0.0
 
 
-@_kernel
-def _run_batch(f, b, grad_f, grad_b, d, coefficients, delta_f, delta_b, x0, params, law,
-               analytic, use_observer, n, period, substeps, record, threshold, out, figures):
-    runs = x0.shape[1]
-    for i in numba.prange(runs):
-        p = params[i]                # this run's parameters: a candidate's, in a generation
-        c = coefficients[i]
-        df, db = delta_f[i], delta_b[i]
-        x1, x2, x3 = x0[0, i], x0[1, i], x0[2, i]
-        # observer: z, d̂_f and the last sample's (d̂, f, b, u); controller: u, v, (f, b)
-        z, dhf = x3, 0.0
-        last_dhat = last_f = last_b = last_u = 0.0
-        u = 0.0
-        v = 0.0
-        prev_f = prev_b = 0.0
-        last_outside = -1
-        peak, variation, saturated_any = 0.0, 0.0, 0.0
-        h = period / substeps
-        for k in range(n + 1):
-            t = k * period
-            # the true d of the sample, with the u held from before (as the plant publishes)
-            d_true = (d(t, x1, x2, x3, u, c) + df * f(t, x1, x2, x3, c)
-                      + db * b(t, x1, x2, x3, c) * u)
-            # --- observer: complete the last step, then estimate (Eqs. 13-15)
-            if k > 0:
-                z = z + period * (last_dhat + last_f + last_b * last_u)          # Eq. 14
-                dhf = dhf + period * (last_dhat - dhf) / p[_TAU]
-            fo = f(t, x1, x2, x3, c)
-            s_o = z - x3                                                       # Eq. 13
-            switching = _switch(s_o, p[_PHI_O])
-            d_hat = (-p[_K] * s_o - p[_BETA] * switching - p[_EPS] * _sig(s_o, p[_R])
-                     - abs(fo) * switching) - fo                               # Eq. 15
-            dhf_dot = (d_hat - dhf) / p[_TAU]
-            last_dhat, last_f, last_b = d_hat, fo, b(t, x1, x2, x3, c)
-            # --- controller
-            if use_observer:
-                e, e_dot = dhf, dhf_dot
-            else:
-                e, e_dot = 0.0, 0.0
-            u_prev = u
-            fk = f(t, x1, x2, x3, c)
-            bk = b(t, x1, x2, x3, c)
-            x3_dot = fk + bk * u_prev + e
-            s = x3 + p[_C1] * x2 + p[_C0] * x1
-            s_dot = x3_dot + p[_C1] * x3 + p[_C0] * x2
-            if analytic:
-                g1, g2, g3, gt = grad_f(t, x1, x2, x3, c)
-                f_dot = g1 * x2 + g2 * x3 + g3 * x3_dot + gt
-                g1, g2, g3, gt = grad_b(t, x1, x2, x3, c)
-                b_dot = g1 * x2 + g2 * x3 + g3 * x3_dot + gt
-                prev_f, prev_b = fk, bk
-            elif k == 0:
-                f_dot, b_dot = 0.0 * fk, 0.0 * bk
-                prev_f, prev_b = fk, bk
-            else:
-                f_dot = (fk - prev_f) / period
-                b_dot = (bk - prev_b) / period
-                # keep the last finite history, so one bad sample costs one held command
-                prev_f = fk if _finite(fk) else prev_f
-                prev_b = bk if _finite(bk) else prev_b
-            compensation = (e + period * e_dot) / bk
-            v_prev = u_prev + e / bk if k == 0 else v
-            if law <= 1:
-                s_ddot_free = f_dot + b_dot * u_prev + p[_C1] * x3_dot + p[_C0] * x3
-                w = s_dot + p[_LAM] * s
-                if law == 0:                                                   # Eqs. 26-27
-                    sigma = s + _sig(w, 1.0 / p[_ETA]) / p[_MU]
-                    factor = _maximum(abs(w), p[_WMIN]) ** (1.0 - 1.0 / p[_ETA])
-                    reaching = (p[_KAPPA] * abs(sigma) ** p[_ETA] * _switch(sigma, p[_PHI])
-                                + p[_GAMMA] * sigma)
-                    w_dot = -p[_MU] * p[_ETA] * factor * (s_dot + reaching)
-                    v_dot = (w_dot - p[_LAM] * s_dot - s_ddot_free) / bk
-                else:                                                          # Eqs. 20-21
-                    sigma = w + p[_MU] * _sig(s, p[_ETA])
-                    singular = p[_MU] * p[_ETA] * abs(s) ** (p[_ETA] - 1.0)
-                    reaching = (p[_KAPPA] * abs(sigma) ** p[_ETA] * _switch(sigma, p[_PHI])
-                                + p[_GAMMA] * sigma)
-                    s_ddot = -reaching - (p[_LAM] + singular) * s_dot
-                    v_dot = (s_ddot - s_ddot_free) / bk
-                u_raw = v_prev + period * (v_dot - e * b_dot / bk ** 2) - compensation
-            else:
-                if law == 2:                                                   # Eqs. 4-6
-                    u_raw = (-fk - p[_K0] * x1 - p[_K1] * x2 - p[_K2] * x3 - e) / bk
-                else:
-                    u_raw = (-fk - e - p[_C1] * x3 - p[_C0] * x2 - p[_LAM] * s
-                             - p[_SMC] * _switch(s, p[_PHI])) / bk
-                w = s_dot + p[_LAM] * s
-                sigma = s
-            held = not _finite(u_raw)
-            if held:
-                u_raw = u_prev
-            u_max = p[_UMAX]
-            u = -u_max if u_raw < -u_max else u_max if u_raw > u_max else u_raw  # Eq. 32's clip
-            saturated = abs(u_raw) > u_max
-            if not (held or not _finite(compensation)):
-                v = u + compensation
-            else:
-                v = v_prev
-            last_u = u
-            # --- the figures, and the record
-            norm = math.sqrt(x1 * x1 + x2 * x2 + x3 * x3)
-            if not norm < threshold:
-                last_outside = k
-            if _finite(u):
-                if abs(u) > peak:
-                    peak = abs(u)
-                if k > 0:
-                    variation += abs(u - u_prev)
-            else:
-                peak = variation = math.inf
-            if saturated:
-                saturated_any = 1.0
-            if record:
-                row = out[k]
-                row[0, i], row[1, i], row[2, i] = x1, x2, x3
-                row[3, i], row[4, i], row[5, i] = u, (u - u_prev) / period, d_true
-                row[6, i], row[7, i], row[8, i], row[9, i] = d_hat, dhf, dhf_dot, s_o
-                row[10, i], row[11, i], row[12, i], row[13, i] = s, s_dot, w, sigma
-                row[14, i] = 1.0 if saturated else 0.0
-                row[15, i] = 1.0 if held else 0.0
-            # --- the plant over [t_k, t_(k+1)) with u held: RK4 substeps (sim._rk4)
-            if k < n:
-                for j in range(substeps):
-                    ti = t + j * h
-                    a3 = _acceleration(f, b, d, c, df, db, ti, x1, x2, x3, u)
-                    b1, b2 = x2 + h / 2 * x3, x3 + h / 2 * a3
-                    b3 = _acceleration(f, b, d, c, df, db, ti + h / 2, x1 + h / 2 * x2, b1, b2,
-                                       u)
-                    c1, c2 = x2 + h / 2 * b2, x3 + h / 2 * b3
-                    c3 = _acceleration(f, b, d, c, df, db, ti + h / 2, x1 + h / 2 * b1, c1, c2,
-                                       u)
-                    d1, d2 = x2 + h * c2, x3 + h * c3
-                    d3 = _acceleration(f, b, d, c, df, db, ti + h, x1 + h * c1, d1, d2, u)
-                    x1, x2, x3 = (x1 + h / 6 * (x2 + 2 * b1 + 2 * c1 + d1),
-                                  x2 + h / 6 * (x3 + 2 * b2 + 2 * c2 + d2),
-                                  x3 + h / 6 * (a3 + 2 * b3 + 2 * c3 + d3))
-        figures[0, i] = last_outside
-        figures[1, i] = peak
-        figures[2, i] = variation
-        figures[3, i] = saturated_any
-        figures[4, i] = 0.0
-
-
-@functools.partial(_kernel, parallel=False)
-def _acceleration(f, b, d, c, df, db, t, x1, x2, x3, u):
-    """x3' = f + b u + d of the true plant (Plant.acceleration)."""
-    fk = f(t, x1, x2, x3, c)
-    bk = b(t, x1, x2, x3, c)
-    return fk + bk * u + (d(t, x1, x2, x3, u, c) + df * fk + db * bk * u)

@@ -51,10 +51,13 @@ class CompiledModel:
     Parameters
     ----------
     functions : str or tuple
-        (f, b, grad_f, grad_b, d) as numba functions (``nftsmc_core.kernel.jit``) of
-        ``(t, x1, x2, x3, c)``, d of ``(t, x1, x2, x3, u, c)``, grad_* returning
-        (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t); or 'module:attribute' naming that tuple, imported
-        only by the kernel (so a plant costs no numba import where nothing compiles).
+        (f, b, grad_f, grad_b, d[, time_terms]) as numba functions
+        (``nftsmc_core.kernel.jit``) of ``(t, x1, x2, x3, c, tt)``, d of
+        ``(t, x1, x2, x3, u, c, tt)``, grad_* returning (∂/∂x1, ∂/∂x2, ∂/∂x3, ∂/∂t), and
+        ``time_terms(t)`` a tuple of floats of t alone, computed once per instant for all
+        runs and given to the others as ``tt`` ((0.0,) without it); or 'module:attribute'
+        naming that tuple, imported only by the kernel (so a plant costs no numba import
+        where nothing compiles).
     coefficients : array_like
         ``c``: shape (m,) for every run alike, or (N, m), row i for run i; () by default.
     delta_f, delta_b : float or numpy.ndarray, optional

@@ -16,6 +16,7 @@ evaluated again with their parameters, and the search goes on to ``trials`` in a
 """
 import json
 import math
+import time
 import warnings
 
 import optuna
@@ -128,6 +129,7 @@ def run_study(study, space, score, trials, executor, population, objectives, pro
     interrupted = [optuna.trial.Trial(study, t._trial_id) for t in study.trials
                    if t.state == optuna.trial.TrialState.RUNNING]
     done = len(_finished(study))
+    clock = _Remaining(done, trials)
     while done < trials:
         generation = interrupted[:trials - done]
         interrupted = interrupted[len(generation):]
@@ -141,13 +143,29 @@ def run_study(study, space, score, trials, executor, population, objectives, pro
             results[index] = result
             done += 1
             progress(_progress_line(study, generation[index], result, done, trials,
-                                    objectives, results))
+                                    objectives, results) + clock.text(done))
         for trial, result in zip(generation, results):
             _record(trial, result, constrained=len(objectives) > 1)
             values = (penalised(result, objectives[0]) if len(objectives) == 1
                       else [result['values'][name] for name in objectives])
             study.tell(trial, values)
     return study
+
+
+class _Remaining:
+    """The time left, at the pace of this call's trials so far (a resumed study's earlier
+    trials do not count: they ran at another time)."""
+
+    def __init__(self, done, trials, clock=time.monotonic):
+        self.clock = clock
+        self.start, self.first, self.trials = clock(), done, trials
+
+    def text(self, done):
+        if done >= self.trials:
+            return ''
+        pace = (self.clock() - self.start) / max(done - self.first, 1)
+        seconds = round(pace * (self.trials - done))
+        return f'  ~{seconds // 60}m{seconds % 60:02d}s left'
 
 
 def _record(trial, result, constrained):
