@@ -40,7 +40,7 @@ from .sim import SIGNALS, Trace, simulate
 
 __all__ = ['CompiledModel', 'BatchResult', 'simulate_batch', 'simulate_candidates',
            'available', 'LAW_CODES', 'STRUCTURE', 'jit', 'model_functions', 'kernel_for',
-           'cache_folder']
+           'cache_folder', 'set_threads']
 
 try:
     import numba
@@ -66,6 +66,19 @@ def available():
         True if numba is importable, so :func:`simulate_batch` can compile.
     """
     return numba is not None
+
+
+def set_threads(count):
+    """Run the kernel on at most ``count`` threads from this thread on (numba's threads;
+    all cores by default, ``NUMBA_NUM_THREADS``).
+
+    Parameters
+    ----------
+    count : int
+        The threads, at least 1; more than numba started are its number.
+    """
+    if numba is not None:
+        numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
 
 
 def jit(function):

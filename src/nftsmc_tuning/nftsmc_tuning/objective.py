@@ -27,7 +27,7 @@ import warnings
 
 import numpy as np
 
-from nftsmc_core.kernel import simulate_candidates
+from nftsmc_core.kernel import set_threads, simulate_candidates
 from nftsmc_core.params import validate
 
 from .uncertainty import UncertaintySet, draw_batch, perturbed_plant, plant_factory
@@ -104,6 +104,11 @@ def evaluate_many(problem, candidates, detail=False):
     a generation's share of a worker in one call.  ``seconds`` is each one's share of the
     wall time."""
     started = time.perf_counter()
+    worker = _worker()
+    if worker is not None:
+        # a worker's threads are its share of the cores (the cluster runs one a core):
+        # the kernel's threads stay within it
+        set_threads(worker.state.nthreads)
     plant, batch = _plant_and_batch(problem)
     param_sets = [validate({**problem.params, **gains}) for gains in candidates]
     with np.errstate(all='ignore'), warnings.catch_warnings():
@@ -113,12 +118,12 @@ def evaluate_many(problem, candidates, detail=False):
         results = [batch_statistics(f, problem.duration, problem.u_max, detail)
                    for f in figures]
     seconds = (time.perf_counter() - started) / max(len(results), 1)
-    worker = _worker_address()
+    address = 'local' if worker is None else worker.address
     for result, f in zip(results, figures):
         result['values'] = {name: result[name] for name in problem.objectives}
         result['compiled'] = f.compiled
         result['seconds'] = seconds
-        result['worker'] = worker
+        result['worker'] = address
     return results
 
 
@@ -157,14 +162,15 @@ def penalised(result, objective):
     return value if result['feasible'] else value + PENALTY * (1.0 + result['violation'])
 
 
-def _worker_address():
+def _worker():
+    """The Dask worker this runs on, or None."""
     if 'distributed' not in sys.modules:        # not on a Dask worker: nothing to import
-        return 'local'
+        return None
     from distributed import get_worker
     try:
-        return get_worker().address
+        return get_worker()
     except ValueError:                          # distributed is loaded, but this is no worker
-        return 'local'
+        return None
 
 
 def broken_constraints(result):
