@@ -13,7 +13,8 @@ batch
     U(0, 2π), both drawn from ``numpy.random.default_rng(seed)`` (x(0) first).
 compiled
     The same batch on the compiled kernel (:func:`nftsmc_core.kernel.simulate_batch`,
-    the tuner's figures only), after its compilation, which is timed apart (on one
+    the tuner's figures only), after its compilation, which is timed apart: from an
+    empty cache in a process of its own, and loaded from the disk cache here (on one
     run of one sample); its settle times are checked against the vectorised batch's.
 solve_ivp
     The same closed loop, the same observer and controller classes called in
@@ -34,6 +35,9 @@ machine is doing; they are figures for the docs, not a timed test.
 """
 import argparse
 import os
+import subprocess
+import sys
+import tempfile
 import timeit
 import time
 
@@ -52,6 +56,7 @@ from .common import add_duration, machine, parser, positive_int, run
 
 SPEEDUP_GOAL = 100.0
 COMPILED_GOAL = 500.0     # the compiled batch / solve_ivp, in sim-s per wall-s
+WALL_GOALS = {64: 1.0, 1000: 10.0}   # runs of 10 s -> wall s of the compiled batch
 # µs per sample on this project's reference machine (docs/benchmarks.md)
 SAMPLE_GOALS_US = {'controller': 20.0, 'plant': 40.0}
 IVP_OPTIONS = {'method': 'RK45', 'rtol': 1e-8, 'atol': 1e-10}
@@ -103,6 +108,7 @@ def _bench(args):
                                record=states)
     settle = _settle_times(batch)
     del batch   # the largest buffers of the run; free them before path C
+    wall_cold = _cold_compile()
     _, wall_compile = _timed(simulate_batch, example1(phase=np.zeros(1)), params,
                              1.0 / params['rate_hz'], x0[:, :1])
     compiled, wall_compiled = _timed(simulate_batch, plant, params, args.duration, x0)
@@ -129,11 +135,16 @@ def _bench(args):
     print(_report(params, rows, rate_ivp, speedup, deviation, common, settle, nfev_per_sample,
                   args, load))
     verdict = 'met' if compiled_speedup >= COMPILED_GOAL else 'NOT met'
-    print(f'\nCompiled batch / solve_ivp: **{_figure(compiled_speedup)}x** (goal >= '
-          f'{COMPILED_GOAL:g}x: {verdict}); its compilation {wall_compile:.2f} s, apart '
-          f'(once per process); settle times against the vectorised batch: max |Δ| '
-          f'{settle_gap:.1e} s, {"the same" if same_settled else "NOT the same"} runs '
-          f'settled.')
+    wall_goal = WALL_GOALS.get(args.runs) if args.duration == 10.0 else None
+    wall_verdict = '' if wall_goal is None else (
+        f' (goal for {args.runs} runs of 10 s: <= {wall_goal:g} s: '
+        f'{"met" if wall_compiled <= wall_goal else "NOT met"})')
+    print(f'\nCompiled batch: {wall_compiled:.3f} s{wall_verdict}; / solve_ivp: '
+          f'**{_figure(compiled_speedup)}x** (goal >= {COMPILED_GOAL:g}x: {verdict}). '
+          f'Apart: its compilation from an empty cache {wall_cold:.1f} s (a process of its '
+          f'own), loading it from the disk cache {wall_compile:.2f} s (this process). '
+          f'Settle times against the vectorised batch: max |Δ| {settle_gap:.1e} s, '
+          f'{"the same" if same_settled else "NOT the same"} runs settled.')
     print()
     print(_per_sample_report())
     return 0
@@ -179,6 +190,25 @@ def _per_sample_report():
     lines += ['', f'Plant: {params["substeps"]} RK4 substeps per sample. Goals '
               + ('met.' if all(verdicts) else 'NOT met.')]
     return '\n'.join(lines)
+
+
+def _cold_compile():
+    """Seconds a fresh process takes to compile the kernel for Example 1 with an empty
+    cache (its own temporary NFTSMC_KERNEL_CACHE), on one run of one sample."""
+    script = ('import time, numpy as np\n'
+              'from nftsmc_core import kernel, params\n'
+              'from nftsmc_core.plants import example1\n'
+              'p = params.for_example(1)\n'
+              'start = time.perf_counter()\n'
+              'kernel.simulate_batch(example1(np.zeros(1)), p, 1 / p["rate_hz"],\n'
+              '                      np.array(p["x0"])[:, None])\n'
+              'print(time.perf_counter() - start)\n')
+    with tempfile.TemporaryDirectory() as folder:
+        env = {**os.environ, 'NFTSMC_KERNEL_CACHE': folder, 'NUMBA_CACHE_DIR': folder,
+               'PYTHONPATH': os.pathsep.join(sys.path)}
+        done = subprocess.run([sys.executable, '-c', script], env=env, check=True,
+                              capture_output=True, text=True)
+    return float(done.stdout.split()[-1])
 
 
 def _timed(function, *args, **kwargs):

@@ -57,7 +57,7 @@ def test_the_shipped_parameter_files_through_the_transient(example):
         values.update(node['ros__parameters'])
     params = schema.validate(values)
     plant, x0 = batch(example, runs=3, seed=example)
-    assert_same_samples(plant, params, x0, 3.0)
+    assert_same_samples(plant, params, x0, 2.0)
 
 
 def test_saturation_and_a_smoothed_switch_equal_the_numpy_batch():

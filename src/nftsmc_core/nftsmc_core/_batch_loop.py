@@ -18,10 +18,10 @@ from nftsmc_core.kernel import (_C0, _C1, _BETA, _EPS, _ETA, _GAMMA, _K, _K0, _K
 
 
 def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, use_observer,
-              n, period, substeps, record, threshold, out, figures):
+              n, period, substeps, record, slots, threshold, out, figures):
     """The closed loop of each run (numba.prange over the runs), in the order of
-    nftsmc_core.sim.simulate; the figures into ``figures``, the signals into ``out`` if
-    ``record``."""
+    nftsmc_core.sim.simulate; the figures into ``figures``, and if ``record`` signal j of
+    SIGNALS into ``out[:, slots[j]]`` where ``slots[j]`` >= 0."""
     runs = x0.shape[1]
     for i in numba.prange(runs):
         p = params[i]                # this run's parameters: a candidate's, in a generation
@@ -131,14 +131,14 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
                 peak = variation = math.inf
             if saturated:
                 saturated_any = 1.0
-            if record:
+            if record:                   # in nftsmc_core.sim.SIGNALS order, those asked for
+                values = (x1, x2, x3, u, (u - u_prev) / period, d_true, d_hat, dhf, dhf_dot,
+                          s_o, s, s_dot, w, sigma, 1.0 if saturated else 0.0,
+                          1.0 if held else 0.0)
                 row = out[k]
-                row[0, i], row[1, i], row[2, i] = x1, x2, x3
-                row[3, i], row[4, i], row[5, i] = u, (u - u_prev) / period, d_true
-                row[6, i], row[7, i], row[8, i], row[9, i] = d_hat, dhf, dhf_dot, s_o
-                row[10, i], row[11, i], row[12, i], row[13, i] = s, s_dot, w, sigma
-                row[14, i] = 1.0 if saturated else 0.0
-                row[15, i] = 1.0 if held else 0.0
+                for j in range(16):
+                    if slots[j] >= 0:
+                        row[slots[j], i] = values[j]
             # --- the plant over [t_k, t_(k+1)) with u held: RK4 substeps (sim._rk4)
             if k < n:
                 for j in range(substeps):
@@ -161,7 +161,6 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
         figures[1, i] = peak
         figures[2, i] = variation
         figures[3, i] = saturated_any
-        figures[4, i] = 0.0
 
 
 def _acceleration(c, df, db, t, x1, x2, x3, u, tt):

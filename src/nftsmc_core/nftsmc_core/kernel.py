@@ -29,6 +29,7 @@ import math
 import os
 import pathlib
 import sys
+import tempfile
 import types
 
 import numpy as np
@@ -99,7 +100,10 @@ def jit(function):
     """
     if numba is None:
         return function
-    return numba.njit(cache=True, error_model='numpy')(function)
+    try:
+        return numba.njit(cache=True, error_model='numpy')(function)
+    except RuntimeError:        # no folder numba can cache in: compiled in each process
+        return numba.njit(error_model='numpy')(function)
 
 
 @dataclass
@@ -288,8 +292,10 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
                          f'runs, x0 for {runs}')
     coefficients = np.tile(_per_run(coefficients, (runs, coefficients.shape[-1])), (sets, 1))
     vectors = np.repeat(np.array([_params_vector(p) for p in param_sets]), runs, axis=0)
-    recorded = np.empty((n + 1 if record else 1, len(SIGNALS), sets * runs))
-    figures = np.empty((5, sets * runs))
+    record = tuple(record)
+    slots = np.array([record.index(name) if name in record else -1 for name in SIGNALS])
+    recorded = np.empty((n + 1 if record else 1, max(len(record), 1), sets * runs))
+    figures = np.empty((4, sets * runs))
     run_batch, time_table = kernel_for(functions)
     terms = time_table(n, period, int(params['substeps']), len(functions[-1](0.0)))
     run_batch(terms, coefficients,
@@ -297,14 +303,11 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
                np.tile(_per_run(model.delta_b, (runs,)), sets), np.tile(x0, (1, sets)),
                vectors, LAW_CODES[params['law']], params['derivative_mode'] == 'analytic',
                bool(params['use_observer']), n, period, int(params['substeps']), bool(record),
-               threshold, recorded, figures)
+               slots, threshold, recorded, figures)
     trace = None
     if record:
         t = np.arange(n + 1) * period
-        signals = {name: recorded[:, SIGNALS.index(name), :] for name in record}
-        for name in ('saturated', 'held'):
-            if name in signals:
-                signals[name] = signals[name] > 0.5
+        signals = {name: recorded[:, slot, :] for slot, name in enumerate(record)}
         trace = Trace(t, signals, {'plant': plant.name, 'example': plant.example,
                                    'duration': duration, 'params': dict(params)})
     last_outside = figures[0].astype(int)
@@ -379,26 +382,19 @@ def kernel_for(functions):
         return _LOOPS[key]
     text = _TEMPLATE.read_text()
     origins = [_origin(function) for function in functions]
+    # what the compiled loop depends on: its text, this package (the helpers and the
+    # layout of the params vector are compiled into it, the examples' constants too),
+    # numba, and the whole source file of each function
+    package = sorted(pathlib.Path(__file__).parent.glob('*.py'))
     digest = hashlib.sha256('\0'.join(
-        [text, numba.__version__] + [f'{module}:{name}:{source}'
-                                    for module, name, source in origins]).encode()).hexdigest()
-    name = f'nftsmc_kernel_{digest[:20]}'
-    cached = all(module is not None for module, _, _ in origins)
-    if cached:
-        folder = cache_folder()
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / f'{name}.py'
-        if not path.exists():
-            prologue = ''.join(f'from {module} import {function} as {local}\n'
-                               for (module, function, _), local in zip(origins, _NAMES))
-            scratch = folder / f'.{name}.{os.getpid()}.py'
-            scratch.write_text(prologue + text)
-            os.replace(scratch, path)           # whole, for another process writing it too
-        spec = importlib.util.spec_from_file_location(name, path)
-        loop = importlib.util.module_from_spec(spec)
-        sys.modules[name] = loop                # numba finds it by name in its cache
-        spec.loader.exec_module(loop)
-    else:
+        [text, numba.__version__] + [path.read_text() for path in package]
+        + [f'{module}:{name}:{source}' for module, name, source in origins]).encode())
+    name = f'nftsmc_kernel_{digest.hexdigest()[:20]}'
+    loop = None
+    if all(module is not None for module, _, _ in origins):
+        loop = _cached_module(name, text, origins)
+    cached = loop is not None
+    if loop is None:                         # not importable by name, or nowhere to write
         loop = types.ModuleType(name)
         loop.__dict__.update(zip(_NAMES, functions))
         exec(compile(text, f'<{name}>', 'exec'), loop.__dict__)     # noqa: S102 (our text)
@@ -409,13 +405,36 @@ def kernel_for(functions):
     return _LOOPS[key]
 
 
+def _cached_module(name, text, origins):
+    """The loop as the module ``name`` of a file in :func:`cache_folder`, importing the
+    functions by name; None if the folder cannot be written."""
+    folder = cache_folder()
+    path = folder / f'{name}.py'
+    prologue = ''.join(f'from {module} import {function} as {local}\n'
+                       for (module, function, _), local in zip(origins, _NAMES))
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not path.exists():
+            with tempfile.NamedTemporaryFile('w', dir=folder, suffix='.tmp',
+                                             delete=False) as scratch:
+                scratch.write(prologue + text)
+            os.replace(scratch.name, path)       # whole, for another process writing it too
+    except OSError:
+        return None
+    spec = importlib.util.spec_from_file_location(name, path)
+    loop = importlib.util.module_from_spec(spec)
+    sys.modules[name] = loop                     # numba finds it by name in its cache
+    spec.loader.exec_module(loop)
+    return loop
+
+
 def _origin(function):
-    """(module, name, source) of a numba function; module None where it cannot be imported
-    by that name (a closure, __main__, a lambda)."""
+    """(module, name, source) of a numba function, the source its module's whole file;
+    module None where it cannot be imported by that name (a closure, __main__, a lambda)."""
     python = getattr(function, 'py_func', function)
     module, name = getattr(python, '__module__', None), getattr(python, '__qualname__', '')
     try:
-        source = inspect.getsource(python)
+        source = pathlib.Path(inspect.getsourcefile(python)).read_text()
     except (OSError, TypeError):
         source = repr(python)
     try:

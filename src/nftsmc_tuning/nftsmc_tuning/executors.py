@@ -93,13 +93,15 @@ class DaskExecutor:
 
     def run_shares(self, function, items):
         """``function(share)`` per worker on contiguous shares of ``items``, one task each
-        (as many shares as workers); yields ``(index, result)`` per item."""
+        (as many shares as workers, each asked of its own worker, another one only if that
+        one is lost); yields ``(index, result)`` per item."""
         from distributed import as_completed
-        items = list(items)
-        count = max(1, min(len(items), len(self.workers)))
+        items, workers = list(items), self.workers
+        count = max(1, min(len(items), len(workers)))
         bounds = [round(i * len(items) / count) for i in range(count + 1)]
-        futures = {self.client.submit(function, items[low:high], pure=False): low
-                   for low, high in zip(bounds, bounds[1:]) if high > low}
+        futures = {self.client.submit(function, items[low:high], pure=False,
+                                      workers=[worker], allow_other_workers=True): low
+                   for low, high, worker in zip(bounds, bounds[1:], workers) if high > low}
         for future in as_completed(futures):
             for offset, result in enumerate(future.result()):
                 yield futures[future] + offset, result
