@@ -37,11 +37,17 @@ def test_the_simulator_benchmark_prints_its_tables(capsys, monkeypatch):
     # 168,000 calls, nearly all of this test).  Its figures are not judged, so each part is
     # timed on 5 calls x 7 repeats here: the same code path, every row of the table.
     monkeypatch.setattr(sim, '_per_sample_us', functools.partial(sim._per_sample_us, number=5))
+    # The cold compilation is a process of its own compiling the kernel from an empty cache
+    # (10-30 s); tests/core/test_kernel.py runs that case.  Here it is a figure of 12.5 s.
+    monkeypatch.setattr(sim, '_cold_compile', lambda: 12.5)
     with pytest.raises(SystemExit) as exit_:
         sim.main(['--runs', '3', '--duration', '0.05', '--ivp-duration', '0.01'])
     out = capsys.readouterr().out
     assert exit_.value.code == 0
     assert '| batch: RK4 ZOH, vectorised | 3 |' in out
+    assert '| batch: compiled kernel | 3 |' in out
+    assert 'its compilation from an empty cache 12.5 s' in out
+    assert 'the same runs settled' in out           # the kernel's settle times, checked
     assert '### Per sample, one run' in out
     for example in (1, 2):
         for part in ('controller', 'observer', 'plant'):
