@@ -287,7 +287,7 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
     period = 1.0 / params['rate_hz']
     n = int(round(duration * params['rate_hz']))
     coefficients = np.atleast_1d(np.asarray(model.coefficients, dtype=float))
-    if coefficients.ndim != 1 and coefficients.shape[0] != runs:
+    if coefficients.ndim != 1 and coefficients.shape[0] not in (1, runs):
         raise ValueError(f'the compiled model has coefficients for {coefficients.shape[0]} '
                          f'runs, x0 for {runs}')
     coefficients = np.tile(_per_run(coefficients, (runs, coefficients.shape[-1])), (sets, 1))

@@ -59,7 +59,8 @@ class CompiledModel:
         naming that tuple, imported only by the kernel (so a plant costs no numba import
         where nothing compiles).
     coefficients : array_like
-        ``c``: shape (m,) for every run alike, or (N, m), row i for run i; () by default.
+        ``c``: shape (m,) or (1, m) for every run alike, or (N, m), row i for run i; ()
+        by default.
     delta_f, delta_b : float or numpy.ndarray, optional
         The true d grown by delta_f f + delta_b b u (per run); 0.0 by default.
     """
