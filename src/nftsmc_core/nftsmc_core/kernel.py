@@ -35,7 +35,7 @@ import types
 import numpy as np
 
 from .controller import pole_placement_gains
-from .metrics import SETTLE_THRESHOLD, settle_time
+from .metrics import SETTLE_THRESHOLD, settle_time, settle_time_after
 from .plants import CompiledModel
 from .sim import SIGNALS, Trace, simulate
 
@@ -304,15 +304,13 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
                vectors, LAW_CODES[params['law']], params['derivative_mode'] == 'analytic',
                bool(params['use_observer']), n, period, int(params['substeps']), bool(record),
                slots, threshold, recorded, figures)
+    t = np.arange(n + 1) * period
     trace = None
     if record:
-        t = np.arange(n + 1) * period
         signals = {name: recorded[:, slot, :] for slot, name in enumerate(record)}
         trace = Trace(t, signals, {'plant': plant.name, 'example': plant.example,
                                    'duration': duration, 'params': dict(params)})
-    last_outside = figures[0].astype(int)
-    t_settle = np.minimum(last_outside + 1, n) * period
-    settle = np.where(last_outside == n, np.nan, np.where(last_outside < 0, 0.0, t_settle))
+    settle = settle_time_after(t, figures[0])
     shares = [slice(i * runs, (i + 1) * runs) for i in range(sets)]
     return [BatchResult(trace, settle[share], figures[1, share], figures[2, share],
                         figures[3, share] > 0.5, True) for share in shares]

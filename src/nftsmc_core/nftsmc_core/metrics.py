@@ -1,7 +1,7 @@
 """Performance figures of a run, computed from a :class:`~nftsmc_core.sim.Trace`."""
 import numpy as np
 
-__all__ = ['SETTLE_THRESHOLD', 'settle_time', 'compute_metrics']
+__all__ = ['SETTLE_THRESHOLD', 'settle_time', 'settle_time_after', 'compute_metrics']
 
 SETTLE_THRESHOLD = 1e-2
 
@@ -35,8 +35,28 @@ def settle_time(t, norm, threshold=SETTLE_THRESHOLD):
         return float(t[last[-1] + 1]) if last.size else float(t[0])
     last_outside = np.where(outside.any(axis=0),
                             outside.shape[0] - 1 - np.argmax(outside[::-1], axis=0), -1)
+    return settle_time_after(t, last_outside)
+
+
+def settle_time_after(t, last_outside):
+    """The settle times of a batch from the index of each run's last unsettled sample.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times, shape (n,).
+    last_outside : numpy.ndarray
+        Per run, the index of its last sample with ‖x‖ not below the threshold, -1 if none
+        (the compiled batch counts it in its loop, nftsmc_core.kernel).
+
+    Returns
+    -------
+    numpy.ndarray
+        The time of the sample after it (t[0] if none), NaN where it is the last sample.
+    """
+    last_outside = np.asarray(last_outside, dtype=int)
     times = t[np.minimum(last_outside + 1, t.size - 1)]
-    return np.where(outside[-1], np.nan, times)
+    return np.where(last_outside == t.size - 1, np.nan, times)
 
 
 # np.trapezoid from NumPy 2.0 on; np.trapz before (Ubuntu Noble's python3-numpy is 1.26)
