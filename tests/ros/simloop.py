@@ -29,6 +29,8 @@ import os
 import time
 
 import rclpy
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -47,9 +49,10 @@ from integration.harness import new_domain
 __all__ = ['SimLoop', 'Stuck', 'GUARD', 'START_NS']
 
 NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
-LOOP_TOPICS = (*interface.FIELDS, interface.COMMAND, interface.PLANT_STATUS, interface.CONFIG)
-LATCHED = (interface.PLANT_STATUS,
-           interface.CONFIG)    # transient-local: a late reader gets each writer's last
+LOOP_TOPICS = (*interface.FIELDS, interface.COMMAND, interface.PLANT_STATUS, interface.CONFIG,
+               interface.LIFECYCLE)
+LATCHED = (interface.PLANT_STATUS, interface.CONFIG,
+           interface.LIFECYCLE)    # transient-local: a late reader gets each writer's last
 GUARD = 30.0                 # s of wall time a step may take before it is a deadlock
 START_NS = 1_000_000_000     # the simulated clock's reading when the harness starts
 
@@ -236,8 +239,9 @@ class SimLoop:
             gate.callback(msg)
 
     def latched_number(self, topic, data, gate):
-        """The number of the latched message ``data`` that ``gate`` is owed and lacks."""
-        owed = gate.due()
+        """The number of the latched message ``data`` that ``gate`` is owed and lacks (or was
+        owed when it was made: a writer's message replaced since may still come)."""
+        owed = gate.due() | gate.owed
         for seq, published, _ in self._latched[topic]:
             if seq in owed and seq not in gate.got and published == data:
                 return seq
@@ -300,6 +304,17 @@ class SimLoop:
                 if _topic(topic) in LOOP_TOPICS:
                     loop.gates.append(Gate(loop, name, sub))
                 return sub
+
+            def destroy_subscription(self, subscription):
+                # a managed node's cleanup: nothing more comes to it
+                loop.gates = [g for g in loop.gates if g.subscription is not subscription]
+                return super().destroy_subscription(subscription)
+
+            def destroy_publisher(self, publisher):
+                topic = _topic(publisher.topic_name)
+                if topic in LATCHED:                 # its latched message went with it
+                    loop.latest[topic].pop(name, None)
+                return super().destroy_publisher(publisher)
 
             def create_timer(self, period, callback, *args, **kwargs):
                 # on the simulated clock from the start: a timer made on the system clock
@@ -407,6 +422,33 @@ class SimLoop:
         response = future.result()
         self.settle()
         return response.result if atomically else response.results
+
+    # --- lifecycle ---------------------------------------------------------------------
+    def change_state(self, name, transition):
+        """Ask node ``name`` for a lifecycle ``transition`` ('deactivate', ...) through its
+        ``~/change_state`` service, as a lifecycle manager does, between two samples; True if
+        it succeeded."""
+        key = (name, 'change_state')
+        if key not in self._clients:
+            client = self.tester.create_client(ChangeState, f'/{name}/change_state')
+            self.spin_until(client.service_is_ready, f'the change_state service of {name}')
+            self._clients[key] = client
+        future = self._clients[key].call_async(
+            ChangeState.Request(transition=Transition(label=transition)))
+        self.spin_until(future.done, f'the change_state service of {name} to answer')
+        self.settle()
+        return future.result().success
+
+    def get_state(self, name):
+        """The lifecycle state label of node ``name``, from its ``~/get_state`` service."""
+        key = (name, 'get_state')
+        if key not in self._clients:
+            client = self.tester.create_client(GetState, f'/{name}/get_state')
+            self.spin_until(client.service_is_ready, f'the get_state service of {name}')
+            self._clients[key] = client
+        future = self._clients[key].call_async(GetState.Request())
+        self.spin_until(future.done, f'the get_state service of {name} to answer')
+        return future.result().current_state.label
 
     # --- results ----------------------------------------------------------------------
     def trace(self, since=None):

@@ -122,7 +122,15 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
             interface.TwistStamped, interface.CONTROLLER_STATE, lambda _: None, reader)),
         # the recorder's sim time: matched late, it would miss the run's first samples
         ('/clock: 0 of 1 readers', listener.listen_to_clock),
+        # managed nodes: observer and controller active
+        ('lifecycle: the observer is not seen', lambda: announce('observer')),
+        ('lifecycle: the controller is not seen', lambda: announce('controller')),
     ]
+    lifecycle = node.create_publisher(interface.String, interface.LIFECYCLE,
+                                      interface.CONFIG_QOS)
+
+    def announce(kind):
+        lifecycle.publish(interface.lifecycle_message(kind, 'active', 'activate', 0))
     for lacking, add in links:
         spin_until(executor, lambda: any(lacking in m for m in plant.missing_links()),
                    f'the plant to lack {lacking!r}')

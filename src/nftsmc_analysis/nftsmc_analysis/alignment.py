@@ -25,7 +25,8 @@ def trace_from_records(records, params, meta=None):
     ``values`` are in the order of :data:`nftsmc_ros.interface.FIELDS`.
 
     ``params`` gives λ (for ṡ = w - λ s).  t is the time since the plant's run start,
-    as its own model time (``disturbance``) tells it.
+    as its own model time (``disturbance``) tells it: a run the plant paused goes on after
+    the pause at the t it had (docs/nodes.md).
     """
     if not records.get('state'):
         raise ValueError('no state samples')
@@ -47,16 +48,22 @@ def trace_from_records(records, params, meta=None):
     flag_bits = np.where(known, flags, 0).astype(int)
     columns['saturated'] = np.where(known, (flag_bits & 1) != 0, np.nan)
     columns['held'] = np.where(known, (flag_bits & 2) != 0, np.nan)
-    t = (stamps - _run_start(records, stamps)) / 1e9
+    t = (stamps - _run_starts(records, stamps)) / 1e9
     return Trace(t, {name: columns[name] for name in SIGNALS}, dict(meta or {}))
 
 
-def _run_start(records, stamps):
-    """Stamp of the plant's t = 0: its own model time (disturbance.z) says it, even if a
-    late recorder missed the first samples; without it, the first stamp."""
-    starts = [stamp - round(values[2] * 1e9) for stamp, _, values in
-              records.get('disturbance', []) if np.isfinite(values[2])]
-    return int(np.median(starts)) if starts else int(stamps[0])
+def _run_starts(records, stamps):
+    """Per sample, the stamp of the plant's t = 0: its own model time (disturbance.z) says
+    it, even if a late recorder missed the first samples; a sample without it takes that of
+    the sample before (the first: of the first after); without any, the first stamp."""
+    starts = {stamp: stamp - round(values[2] * 1e9) for stamp, _, values in
+              records.get('disturbance', []) if np.isfinite(values[2])}
+    if not starts:
+        return np.full(stamps.size, int(stamps[0]))
+    known = np.array([stamp in starts for stamp in stamps])
+    where = np.maximum.accumulate(np.where(known, np.arange(stamps.size), -1))
+    where[where < 0] = np.argmax(known)
+    return np.array([starts[int(stamps[i])] for i in where])
 
 
 def decode_records(raw):

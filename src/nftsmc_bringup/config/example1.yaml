@@ -23,6 +23,7 @@ observer:
     drop_seed: 0
     niceness: -10
     thread_priority: 50
+    autostart: true
 controller:
   ros__parameters:
     law: nftsmc
@@ -58,6 +59,7 @@ controller:
     drop_seed: 0
     niceness: -10
     thread_priority: 50
+    autostart: true
 plant:
   ros__parameters:
     model: example1
@@ -81,4 +83,5 @@ plant:
     drop_seed: 0
     niceness: -10
     thread_priority: 50
+    autostart: true
     duration: 0.0

@@ -24,6 +24,7 @@ observer:
     drop_seed: 0
     niceness: -10
     thread_priority: 50
+    autostart: true
 controller:
   ros__parameters:
     law: nftsmc
@@ -59,6 +60,7 @@ controller:
     drop_seed: 0
     niceness: -10
     thread_priority: 50
+    autostart: true
 plant:
   ros__parameters:
     model: example2
@@ -82,4 +84,5 @@ plant:
     drop_seed: 0
     niceness: -10
     thread_priority: 50
+    autostart: true
     duration: 0.0

@@ -38,6 +38,9 @@ class ControllerNode(SampledNode):
 
     def __init__(self, **node_options):
         super().__init__('controller', Controller, **node_options)
+
+    def configure_loop(self):
+        super().configure_loop()
         self.pairing = EstimatePairing(self.clock, self.stats.count)
         self.pairing.configure(self.params.values)
         self.params.on_change(self.pairing.configure)
@@ -56,6 +59,28 @@ class ControllerNode(SampledNode):
                                  self.qos, raw=True)
         self.create_subscription(interface.String, interface.CONFIG, self.on_config,
                                  interface.CONFIG_READER_QOS)
+        self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
+                                 interface.CONFIG_READER_QOS)
+
+    def activate_loop(self):
+        super().activate_loop()
+        self.pairing.restart()       # as a controller started now
+
+    def deactivate_loop(self):
+        self.get_logger().info('inactive: answering no state (the plant applies its safe '
+                               'command)')
+
+    def on_lifecycle(self, msg):
+        """An observer that is not active estimates nothing: the fallback starts at once."""
+        try:
+            document = interface.read_lifecycle(msg.data)
+        except ValueError:
+            return
+        if document['node'] == 'observer':
+            self.pairing.observer_active = document['state'] == 'active'
+
+    def restamp(self, old_ns, new_ns):
+        self.pairing.restamp(old_ns, new_ns)
 
     def _on_command_matched(self, status):
         self.command_readers = status.current_count

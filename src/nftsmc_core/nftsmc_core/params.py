@@ -304,6 +304,9 @@ SCHEMA = (
               'ros2_control\'s controller_manager runs its loop (one line in the log where '
               'not); 0 leaves them at SCHED_OTHER, as lockstep does', '', '',
               ALL_NODES, low=0, high=99, read_only=True),
+    ParamSpec('autostart', True, 'configure and activate the node by itself at start (a '
+              'managed node: docs/nodes.md); false: it waits unconfigured for a lifecycle '
+              'manager (launch, nftsmc lifecycle)', '', '', ALL_NODES, read_only=True),
     ParamSpec('duration', 0.0, 'stop after this many seconds of model time (in realtime as '
               'many on the wall clock, from the run\'s first sample; 0: run until stopped)',
               'T', '', PLANT, low=0.0, read_only=True),

@@ -174,9 +174,12 @@ class ControllerOutage:
     end : int or None, optional
         The sample where the fresh controller takes over; None, the default: to the end of
         the run.
+    stopped : bool, optional
+        The controller was stopped on purpose, and the plant told so; False by default.
     """
     start: int
     end: int = None
+    stopped: bool = False
 
     def covers(self, k):
         """True if sample ``k`` has no controller.
@@ -307,6 +310,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
             controller.params = controller_params(params)
             watchdog.timeout = params['command_timeout']
         t = k * period
+        if any(o.stopped and o.start == k for o in outages):
+            watchdog.stop()
         if watchdog.send() and params['safe_command'] == 'zero':
             applied = 0.0 * applied
         if any(o.covers(k) for o in outages):

@@ -31,8 +31,10 @@ class CommandWatchdog:
         Samples sent since the last valid command.
     safe : bool
         The safe command is applied.
+    stopped : bool
+        The controller was stopped on purpose (:meth:`stop`), until its next command.
     timeouts : int
-        Times the safe command was applied, over the plant's life.
+        Times the timeout applied the safe command, over the plant's life.
     """
 
     def __init__(self, timeout):
@@ -45,6 +47,7 @@ class CommandWatchdog:
         self.armed = False
         self.unanswered = 0
         self.safe = False
+        self.stopped = False
 
     def send(self):
         """A sample goes out now.
@@ -55,11 +58,11 @@ class CommandWatchdog:
             True if the safe command applies from it on (the interval up to it ran on the u held
             before).
         """
-        fire = (self.armed and not self.safe and bool(self.timeout)
-                and self.unanswered >= self.timeout)
+        timed_out = (self.armed and bool(self.timeout) and self.unanswered >= self.timeout)
+        fire = not self.safe and (self.stopped or timed_out)
         if fire:
             self.safe = True
-            self.timeouts += 1
+            self.timeouts += not self.stopped
         self.unanswered += 1
         return fire
 
@@ -72,5 +75,10 @@ class CommandWatchdog:
             True if it lifts the safe command.
         """
         lifted = self.safe
-        self.armed, self.unanswered, self.safe = True, 0, False
+        self.armed, self.unanswered, self.safe, self.stopped = True, 0, False, False
         return lifted
+
+    def stop(self):
+        """The controller stopped on purpose (a deactivated controller says so): the safe
+        command applies from the next sample sent, without waiting for the timeout."""
+        self.stopped = True

@@ -31,6 +31,9 @@ class ObserverNode(SampledNode):
 
     def __init__(self, **node_options):
         super().__init__('observer', TSMObserver, **node_options)
+
+    def configure_loop(self):
+        super().configure_loop()
         self.commands = {}          # stamp -> u_k from controller_state
         self.latest_u = 0.0
         self.waiting = []           # lockstep: (stamp, x) in order, until the previous
@@ -122,6 +125,10 @@ class ObserverNode(SampledNode):
         if self.params.pending:          # the first sample estimated with a change
             self.params.applied(stamp_ns)
 
+    def restamp(self, old_ns, new_ns):
+        if old_ns in self.commands:
+            self.commands[new_ns] = self.commands.pop(old_ns)
+
     def start_new_run(self, floor_ns=None, keep=None):
         super().start_new_run(floor_ns)
         self.core.reset()           # z(0) = x3(0) of the new run's first sample
@@ -130,7 +137,6 @@ class ObserverNode(SampledNode):
                          if floor_ns is not None and s >= floor_ns}
         self.latest_u = 0.0
         self.waiting = []
-
 
     def assess(self, figures):
         missing = figures['command_missing']

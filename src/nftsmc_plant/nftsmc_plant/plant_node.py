@@ -9,36 +9,40 @@ on its timer, u applied the moment a command arrives and held, with a watchdog t
 applies ``safe_command`` when commands stop; in lockstep on the command of each sample.
 A run of ``duration`` ends by completing :attr:`PlantNode.run_done` (see node_main).  A
 set of ``x0`` while it runs starts a new run from it (:meth:`PlantNode.new_run`).
+
+A managed node (nftsmc_ros.managed): a run starts once observer and controller are active
+and the loop is closed; deactivated, the plant pauses its run (no states) and activated
+resumes it; a controller that is deactivated gets the safe command from the next sample
+(realtime; docs/nodes.md).
 """
 import uuid
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.node import Node
-from rclpy.task import Future
 
 from nftsmc_core.plants import load_plant
 from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import Diagnostics, LoopStats
 from nftsmc_ros.loss import InjectedLoss
+from nftsmc_ros.managed import ManagedNode
 from nftsmc_ros.node_main import run_node
-from nftsmc_ros.parameters import LiveParameters, SafeParameterService
 
 from .stepping import LockstepStepping, RealtimeStepping
 
 WAIT_LOG = 5.0      # s between the lines that name what the loop still lacks at start
 
 
-class PlantNode(Node):
+class PlantNode(ManagedNode):
     """The model, its state (x at model time t, u held), the outputs and the run's end;
     ``self.stepping`` moves them, realtime or lockstep."""
 
     def __init__(self, **node_options):
-        super().__init__('plant', start_parameter_services=False, **node_options)
-        self.parameter_service = SafeParameterService(self)
-        self.run_done = Future()   # its result, the exit status, ends the run (node_main)
-        self.params = LiveParameters(self, 'plant')
+        super().__init__('plant', **node_options)
+        # after LiveParameters accepted it (validated); runs before its own post-set callback
+        self.add_post_set_parameters_callback(self._on_set)
+
+    def configure_loop(self):
         p = self.params.values
         self.qos = interface.node_qos(p)
         self.loss = InjectedLoss.following(self.params)
@@ -50,8 +54,6 @@ class PlantNode(Node):
         self.u = 0.0
         self.t = 0.0               # model time of self.x
         self.run_id = uuid.uuid4().hex[:12]
-        # after LiveParameters accepted it (validated); runs before its own post-set callback
-        self.add_post_set_parameters_callback(self._on_set)
         publisher_qos = interface.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
                                                publisher_qos)
@@ -61,6 +63,9 @@ class PlantNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.started = False
         self.waiting_since = self.waiting_logged = None   # steady ns, while the loop is open
+        self.peers = {}            # 'observer', 'controller' -> its lifecycle state
+        self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
+                                 interface.CONFIG_READER_QOS)
         stepping = LockstepStepping if p['mode'] == 'lockstep' else RealtimeStepping
         self.stats = LoopStats(self.rate_hz, stepping.COUNTS)
         self.stepping = stepping(self)
@@ -72,7 +77,29 @@ class PlantNode(Node):
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
 
+    def activate_loop(self):
+        self.stepping.activate()
+
+    def deactivate_loop(self):
+        self.stepping.pause()
+
+    def on_lifecycle(self, msg):
+        """The lifecycle of observer and controller: the run starts when both are active; a
+        controller that leaves ``active`` stopped on purpose (RealtimeStepping.stopped)."""
+        try:
+            document = interface.read_lifecycle(msg.data)
+        except ValueError:
+            return
+        kind, state = document['node'], document['state']
+        if kind not in ('observer', 'controller'):
+            return
+        before, self.peers[kind] = self.peers.get(kind), state
+        if kind == 'controller' and before == 'active' and state != 'active':
+            self.stepping.controller_stopped()
+
     def _on_set(self, parameters):
+        if not self.params.loaded:
+            return                 # configure reads x0
         for parameter in parameters:
             if parameter.name == 'x0':
                 self.new_run(parameter.value)
@@ -137,6 +164,10 @@ class PlantNode(Node):
              'wait_for_subscribers')
         if wanted < 2:
             return missing           # not the observer-and-controller loop: readers only
+        for kind in ('observer', 'controller'):
+            if self.peers.get(kind) != 'active':
+                missing.append(f'{interface.LIFECYCLE}: the {kind} is '
+                               f'{self.peers.get(kind, "not seen")}, not active')
         extra = wanted - 2
         command = self.stepping.command_topic
         if not self.stepping.command_subscription.get_publisher_count():

@@ -41,6 +41,8 @@ class RealtimeStepping:
         self.node = node
         p = node.params.values
         self.start_ns = None          # the ROS time of t = 0
+        self.last_stamp = None        # of the last sample published
+        self.paused = False           # the node was deactivated mid-run: resume on activate
         self.period_ns = round(1e9 / node.rate_hz)
         self.next_tick_ns = None      # predicted ROS time of the next tick
         self.motion = AheadMotion(node.model, node.rate_hz, p['substeps'])
@@ -64,9 +66,27 @@ class RealtimeStepping:
         (plant_status ``run starts``, a new id and first stamp); a command for a state of
         the old run is refused as from before this run, and the watchdog waits for the
         first command again."""
-        self.start_ns = self.next_tick_ns = None
+        self.start_ns = self.next_tick_ns = self.last_stamp = None
+        self.paused = False
         self.commands.reset()
         self.motion.drop()
+
+    def activate(self):
+        """Activated: the run goes on at the next tick (:meth:`model_time`)."""
+
+    def pause(self):
+        """Deactivated: no sample goes out until activated again; the model stops at the last
+        one, and the run resumes one period after it (plant_status ``paused``)."""
+        if self.last_stamp is not None and not self.node.run_done.done():
+            self.paused = True
+            node = self.node
+            node.publish_status('paused', t=(self.last_stamp - self.start_ns) / 1e9,
+                                last_stamp=self.last_stamp)
+
+    def controller_stopped(self):
+        """The controller left ``active``: the safe command from the next sample."""
+        if self.start_ns is not None:
+            self.commands.watchdog.stop()
 
     def model_time(self):
         now = self.node.get_clock().now().nanoseconds
@@ -74,6 +94,13 @@ class RealtimeStepping:
             self.start_ns = now
             # a restart that no gap in the stamps shows is told by this (observer, controller)
             self.node.publish_status('running', reason='run starts', first_stamp=now)
+        elif self.paused:        # resumed: one period after the last sample, in model time
+            self.paused = False
+            self.start_ns = now - (self.last_stamp - self.start_ns) - self.period_ns
+            self.next_tick_ns = None
+            # observer and controller move their clocks by as much (SampleClock.resume)
+            self.node.publish_status('running', reason='resumed', first_stamp=now,
+                                     t=(now - self.start_ns) / 1e9)
         return now, (now - self.start_ns) / 1e9
 
     def advance_to(self, t):
@@ -89,13 +116,14 @@ class RealtimeStepping:
 
     def on_tick(self):
         node = self.node
-        if node.run_done.done() or not node.loop_connected():
+        if node.run_done.done() or not node.active or not node.loop_connected():
             return
         now, t = self.model_time()
         self.advance_to(t)
         self.next_tick_ns = now + self.period_ns
         safe = self.commands.sending(now, t)
         node.publish_sample(now)
+        self.last_stamp = now
         if self.timing is not None:
             self.timing.published(now)
         if node.params.pending:          # a change acts from this sample on
@@ -115,9 +143,12 @@ class RealtimeStepping:
                          refused_commands=self.refused)
 
     def assess(self, figures):
-        if self.commands.watchdog.safe:
-            return ERROR, f'safe command {self.node.params.values["safe_command"]} applied: ' \
-                'no command'
+        watchdog = self.commands.watchdog
+        if watchdog.safe:
+            return (WARN, 'controller inactive') if watchdog.stopped else (ERROR, (
+                f'safe command {self.node.params.values["safe_command"]} applied: no command'))
+        if self.paused:
+            return OK, 'paused (inactive)'
         behind = figures['unanswered']        # late or lost: no command before the next
         if behind > LATE_LIMIT * max(figures['samples'], 1):
             share = behind / max(figures['samples'], 1)
@@ -173,16 +204,22 @@ class RealtimeCommands:
         safe = None
         if self.watchdog.send():
             p = node.params.values
-            node.stats.count('timeouts')
             if p['safe_command'] == 'zero':
                 node.u = 0.0
-            silent_ms = (now - self.last_command_ns) / 1e6
-            node.get_logger().warning(
-                f'no command for {silent_ms:.1f} ms (command_timeout = '
-                f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
-                f'command {p["safe_command"]} (u = {node.u:g})')
-            safe = dict(reason='no command', silent_ms=silent_ms, t=t,
-                        safe_command=p['safe_command'], u=node.u,
+            if self.watchdog.stopped:
+                node.get_logger().info(
+                    f'the controller is inactive at t = {t:.3f} s: applying the safe command '
+                    f'{p["safe_command"]} (u = {node.u:g})')
+                safe = dict(reason='controller inactive', t=t)
+            else:
+                node.stats.count('timeouts')
+                silent_ms = (now - self.last_command_ns) / 1e6
+                node.get_logger().warning(
+                    f'no command for {silent_ms:.1f} ms (command_timeout = '
+                    f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
+                    f'command {p["safe_command"]} (u = {node.u:g})')
+                safe = dict(reason='no command', silent_ms=silent_ms, t=t)
+            safe.update(safe_command=p['safe_command'], u=node.u,
                         timeouts=self.watchdog.timeouts)
         if self.acceptance.sent(now):
             node.stats.count('unanswered')        # the sample before got no command
@@ -233,7 +270,7 @@ class RealtimeCommands:
         if not math.isfinite(u):
             node.stats.count('refused')
             return False
-        if stepping.start_ns is not None:
+        if stepping.start_ns is not None and not stepping.paused:
             now, t = stepping.model_time()
             stepping.advance_to(t)                  # the old u acted until now
             self.last_command_ns = now
@@ -283,9 +320,26 @@ class LockstepStepping:
             return                    # nothing sent yet: the run starts at sample k
         self.k += 2
         self.first_k = self.k
+        if not self.node.active:
+            self.last_sent = None     # sent, and announced, once activated (resend)
+            return
         self.last_sent = self.node.steady.now().nanoseconds
         self.announce()
         self.publish()
+
+    def activate(self):
+        """Activated: the awaited sample goes out again at once, if the run had begun."""
+        if self.last_sent is not None and not self.node.run_done.done():
+            self.last_sent = self.node.steady.now().nanoseconds
+            self.publish()
+
+    def pause(self):
+        """Deactivated: nothing goes out, and the awaited command is ignored, until activated
+        (the clock is the plant's samples: it stops too)."""
+
+    def controller_stopped(self):
+        """The controller left ``active``: lockstep waits for its command (nothing else
+        reproduces the offline run)."""
 
     def sample_ns(self, k):
         return round(k * 1e9 / self.node.rate_hz)
@@ -296,6 +350,8 @@ class LockstepStepping:
 
     def resend(self):
         """Send sample k once someone listens; re-send it if its command does not come."""
+        if not self.node.active:
+            return
         now = self.node.steady.now().nanoseconds
         if self.last_sent is None:
             if not self.node.loop_connected():
@@ -319,7 +375,7 @@ class LockstepStepping:
         if message is None:
             return
         stamp, _, values = message
-        if node.run_done.done() or self.last_sent is None \
+        if node.run_done.done() or not node.active or self.last_sent is None \
                 or stamp != self.sample_ns(self.k) or len(values) != 6:
             return                              # not the command of the awaited sample
         controller_state = interface.read_controller_state(values)

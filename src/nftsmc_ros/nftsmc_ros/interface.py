@@ -35,7 +35,8 @@ from . import cdr
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
            'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
-           'Config', 'config_message', 'read_config',
+           'Config', 'config_message', 'read_config', 'LIFECYCLE', 'LIFECYCLE_STATES',
+           'lifecycle_message', 'read_lifecycle',
            'PLANT_STATUS', 'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD',
            'FLAG_NO_ESTIMATE',
            'FLAG_HELD_ESTIMATE', 'stamp_ns',
@@ -50,6 +51,7 @@ STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, CONTROLLER_STATE = 'command', 'controller_state'
 CONFIG = 'config'
 PLANT_STATUS = 'plant_status'
+LIFECYCLE = 'lifecycle'      # latched: each loop node's lifecycle state (docs/nodes.md)
 FRAME_ID = 'nftsmc_state'     # header.frame_id of every stamped output
 
 # controller_state flags (angular.z, a small integer stored as a double).
@@ -187,12 +189,66 @@ def read_config(text):
     return Config(document['node'], document['parameters'], stamp)
 
 
-def status_message(state, **fields):
-    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "ended", ...}.
+LIFECYCLE_STATES = ('unconfigured', 'inactive', 'active', 'finalized')
+
+
+def lifecycle_message(node, state, transition, stamp_ns):
+    """The ``lifecycle`` message of a loop node that has just reached ``state``.
 
     Parameters
     ----------
-    state : {'running', 'safe', 'ended'}
+    node : str
+        The node's kind ('plant', 'observer' or 'controller').
+    state : str
+        One of :data:`LIFECYCLE_STATES`.
+    transition : str or None
+        The transition that reached it ('configure', 'activate', ...), None at start.
+    stamp_ns : int
+        The node's ROS time of the transition: the first sample stamped after it is the
+        first the transition acts on.
+
+    Returns
+    -------
+    std_msgs.msg.String
+        JSON ``{"node": ..., "state": ..., "transition": ..., "stamp": ...}``.
+    """
+    return String(data=json.dumps({'node': node, 'state': state, 'transition': transition,
+                                   'stamp': stamp_ns}))
+
+
+def read_lifecycle(text):
+    """The document of a ``lifecycle`` message's data.
+
+    Parameters
+    ----------
+    text : str
+        The message's data.
+
+    Returns
+    -------
+    dict
+        node, state, transition and stamp (:func:`lifecycle_message`).
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not such a document.
+    """
+    document = json.loads(text)
+    stamp = document.get('stamp') if isinstance(document, dict) else None
+    if not (isinstance(document, dict) and isinstance(document.get('node'), str)
+            and document.get('state') in LIFECYCLE_STATES
+            and isinstance(stamp, int) and not isinstance(stamp, bool)):
+        raise ValueError('not a lifecycle document')
+    return document
+
+
+def status_message(state, **fields):
+    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "paused" | "ended", ...}.
+
+    Parameters
+    ----------
+    state : {'running', 'safe', 'paused', 'ended'}
         The plant's state.
     **fields : dict
         Further entries of the document.
@@ -216,7 +272,7 @@ def read_status(text):
     Returns
     -------
     dict
-        The JSON document, its ``state`` one of running, safe and ended.
+        The JSON document, its ``state`` one of running, safe, paused and ended.
 
     Raises
     ------
@@ -225,7 +281,7 @@ def read_status(text):
     """
     document = json.loads(text)
     if not isinstance(document, dict) or document.get('state') not in ('running', 'safe',
-                                                                        'ended'):
+                                                                        'paused', 'ended'):
         raise ValueError('not a plant status')
     return document
 

@@ -11,9 +11,11 @@ from the next sample on.  The whole set is published on ``config`` at once (the 
 follows a change of the observer's gains from it), and again with that next sample, stamped
 with it (:meth:`LiveParameters.applied`).
 """
+from types import MappingProxyType
+
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
-from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.exceptions import InvalidParameterValueException, ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 
@@ -86,37 +88,68 @@ class LiveParameters:
     Attributes
     ----------
     values : types.MappingProxyType
-        The current frozen mapping.
+        The current frozen mapping: validated once :meth:`load` succeeded, until then the
+        declared values as they are.
+    loaded : bool
+        :meth:`load` succeeded: the values are valid, changes are checked as a whole.
     pending : bool
         A change was accepted whose :meth:`applied` is due.
-
-    Raises
-    ------
-    ValueError
-        If the startup parameters do not validate.
     """
 
     def __init__(self, node, node_kind, overrides=None):
         self._node = node
         self._kind = node_kind
         self._callbacks = []
-        specs = schema.specs_for(node_kind)
+        self._specs = schema.specs_for(node_kind)
         defaults = dict(overrides or {})
-        for spec in specs:
+        self._refused = {}           # name -> why its start value was refused, until set
+        for spec in self._specs:
             default = defaults.get(spec.name, spec.default)
-            node.declare_parameter(spec.name, list(default) if spec.kind is tuple else default,
-                                   descriptor_for(spec))
-        initial = {spec.name: _value(node.get_parameter(spec.name).value) for spec in specs}
-        try:
-            self.values = schema.validate(initial, node=node_kind)
-        except ValueError as exc:
-            raise ValueError(f'invalid startup parameters: {exc}') from None
+            try:
+                node.declare_parameter(spec.name, list(default) if spec.kind is tuple else
+                                       default, descriptor_for(spec))
+            except InvalidParameterValueException as exc:
+                # beyond the descriptor's range: the schema's default stands in, and
+                # configure fails with this until the parameter is set to a valid value
+                self._refused[spec.name] = str(exc).replace(
+                    'Invalid parameter value', spec.name, 1)
+                node.declare_parameter(spec.name, list(spec.default) if spec.kind is tuple
+                                       else spec.default, descriptor_for(spec),
+                                       ignore_override=True)
+        self.values = MappingProxyType(self._declared())
+        self.loaded = False
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
         self._config = node.create_publisher(interface.String, interface.CONFIG,
                                              interface.CONFIG_QOS)
-        self._config.publish(interface.config_message(node_kind, self.values))
         self.pending = False         # a change accepted, its config not yet published
+
+    def _declared(self):
+        return {spec.name: _value(self._node.get_parameter(spec.name).value)
+                for spec in self._specs}
+
+    def load(self):
+        """Validate the declared values as a whole (a node's configure) and publish them.
+
+        Raises
+        ------
+        ValueError
+            If they do not validate; the values stay as declared.
+        """
+        if self._refused:
+            raise ValueError('invalid startup parameters: ' + '; '.join(self._refused.values()))
+        try:
+            self.values = schema.validate(self._declared(), node=self._kind)
+        except ValueError as exc:
+            raise ValueError(f'invalid startup parameters: {exc}') from None
+        self.loaded = True
+        self._config.publish(interface.config_message(self._kind, self.values))
+
+    def unload(self):
+        """Forget the change callbacks (a node's cleanup): the next configure loads again."""
+        self.loaded = False
+        self._callbacks = []
+        self.pending = False
 
     def on_change(self, callback):
         """Register ``callback(values)``, called after each accepted change.
@@ -146,6 +179,8 @@ class LiveParameters:
         if undeclared:
             return SetParametersResult(successful=False, reason='undeclared parameter(s): '
                                        + ', '.join(repr(name) for name in undeclared))
+        if not self.loaded:       # unconfigured: configure validates the whole set
+            return SetParametersResult(successful=True)
         try:
             schema.validate(self._candidate(parameters), node=self._kind)
         except (ValueError, KeyError) as exc:
@@ -153,6 +188,11 @@ class LiveParameters:
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters):
+        for parameter in parameters:
+            self._refused.pop(parameter.name, None)
+        if not self.loaded:
+            self.values = MappingProxyType(self._declared())
+            return
         self.values = schema.validate(self._candidate(parameters), node=self._kind)
         changed = ', '.join(f'{p.name}={_value(p.value)}' for p in parameters
                             if p.name in self.values)

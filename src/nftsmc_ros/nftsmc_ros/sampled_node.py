@@ -1,21 +1,22 @@
 """Base of the observer and controller nodes: what both do with a stream of state samples."""
-from rclpy.node import Node
-from rclpy.task import Future
-
 from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
 from . import interface
 from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
-from .parameters import LiveParameters, SafeParameterService
+from .managed import ManagedNode
 from .sampling import REPEAT, RESTART, SampleClock, admit_state, decoded
 
 __all__ = ['SampledNode']
 
 
-class SampledNode(Node):
+class SampledNode(ManagedNode):
     """Schema parameters, loop QoS, nominal model, sample clock, injected loss and the core.
+
+    A managed node (:class:`~nftsmc_ros.managed.ManagedNode`): ``configure`` makes what
+    follows; while inactive it takes no state; each ``activate`` starts it as a restarted
+    node would, with a fresh core and clock (the controller: a clean integrator).
 
     ``stats`` counts the samples it handles and the faults of its inputs (``garbled``,
     ``refused``: non-finite, beyond ±input_limit or of a foreign frame, ``stale``, and the
@@ -39,8 +40,7 @@ class SampledNode(Node):
         (nftsmc_core.params.component_params), not the node's transport and fault-injection
         ones.
     **node_options : dict
-        Further keyword arguments of ``rclpy.node.Node``; the parameter services are
-        :class:`~nftsmc_ros.parameters.SafeParameterService`.
+        Further keyword arguments of ``rclpy.node.Node`` (ManagedNode).
 
     Attributes
     ----------
@@ -53,29 +53,27 @@ class SampledNode(Node):
         The counts above.
     last_output : tuple or None
         (stamp, ((publisher, message), ...)) of the last answer, or None.
-    run_done : rclpy.task.Future
-        Never completed: the node runs until stopped.
 
     Raises
     ------
     ValueError
-        If the startup parameters do not validate or the model cannot be loaded.
+        With ``autostart``, if the startup parameters do not validate or the model cannot be
+        loaded.
     """
 
     COUNTS = ()
     FAULTS = ()
 
     def __init__(self, kind, core_class, **node_options):
-        super().__init__(kind, start_parameter_services=False, **node_options)
-        self.kind = kind          # 'observer' or 'controller', whatever the node is renamed
-        self.parameter_service = SafeParameterService(self)
-        self.run_done = Future()
-        self.params = LiveParameters(self, kind)
+        self.core_class = core_class
+        super().__init__(kind, **node_options)
+
+    def configure_loop(self):
         p = self.params.values
         self.qos = interface.node_qos(p)
         self.publisher_qos = interface.node_qos(p, publisher=True)
         self.loss = InjectedLoss.following(self.params)
-        self.core = core_class(load_plant(p['model']), component_params(kind, p))
+        self.core = self.core_class(load_plant(p['model']), component_params(self.kind, p))
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
@@ -89,6 +87,9 @@ class SampledNode(Node):
             self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
                                      interface.CONFIG_QOS)
 
+    def activate_loop(self):
+        self.start_new_run()      # as a node started now: its first state is sample 0
+
     def _on_status(self, msg):
         try:
             status = interface.read_status(msg.data)
@@ -96,6 +97,8 @@ class SampledNode(Node):
             return                 # not the plant's
         if status.get('reason') == 'run starts':
             self._run_starts(status.get('run'), status.get('first_stamp'))
+        elif status.get('reason') == 'resumed' and status.get('run') == self.plant_run:
+            self.resume(status.get('first_stamp'))
         elif self.plant_run is None:       # joined late: the latched status names the run
             self.plant_run = status.get('run')
         self.on_plant_status(status)
@@ -116,6 +119,24 @@ class SampledNode(Node):
                                f'{self.get_name()} reset')
         self.start_new_run(first_ns)
 
+    def resume(self, first_ns):
+        """The plant resumes its run after a pause with the sample stamped ``first_ns``:
+        model time and intervals go on as if there had been no pause (SampleClock.resume)."""
+        if isinstance(first_ns, int) and not isinstance(first_ns, bool):
+            moved = self.clock.resume(first_ns)
+            if moved is not None:
+                self.restamp(*moved)
+
+    def restamp(self, old_ns, new_ns):
+        """Hook of :meth:`resume`: what is kept by the stamp of the last sample used,
+        ``old_ns``, is now known by ``new_ns``.
+
+        Parameters
+        ----------
+        old_ns, new_ns : int
+            The stamps, in nanoseconds.
+        """
+
     def on_state(self, data):
         """The state topic's callback.
 
@@ -129,7 +150,7 @@ class SampledNode(Node):
         data : bytes
             The serialized state message (a raw subscription's bytes).
         """
-        if self.loss.drop():
+        if not self.active or self.loss.drop():
             return
         sample = admit_state(self, self.clock, data)
         if sample is None:
@@ -189,7 +210,7 @@ class SampledNode(Node):
         tuple or None
             (stamp, value), or None.
         """
-        if self.loss.drop():
+        if not self.active or self.loss.drop():
             return None
         message = decoded(self, data)
         if message is None:

@@ -251,6 +251,30 @@ class SampleClock:
             return 'lockstep: a skipped sample or sample 0 again'
         return f'no state sample for more than restart_after = {self.restart_after:g} s'
 
+    def resume(self, first_ns):
+        """The plant resumes its run, after a pause, with the sample stamped ``first_ns``.
+
+        The stamps jump by the pause; model time and intervals do not: that sample comes one
+        nominal period after the last one used, and no gap starts a new run.
+
+        Parameters
+        ----------
+        first_ns : int
+            The stamp of the first sample after the pause.
+
+        Returns
+        -------
+        tuple or None
+            (old, new) stamp the last sample used is known by now, or None if there was none
+            before ``first_ns`` (nothing moves).
+        """
+        if self.lockstep or self.last_ns is None or first_ns <= self.last_ns:
+            return None
+        old, new = self.last_ns, first_ns - round(1e9 / self.rate_hz)
+        self.origin_ns += new - old
+        self.last_ns = new
+        return old, new
+
     def advance(self, stamp_ns):
         """(t, dt) of the sample stamped ``stamp_ns``; it becomes the last sample used.
 
@@ -303,6 +327,9 @@ class EstimatePairing:
       a row went unanswered (the observer lags): then HELD, the newest estimate, while it
       is at most ``estimate_timeout + estimate_hold`` periods old, else WITHOUT (d̂ = 0).
       The fallback ends with the first estimate that pairs again.
+    * While the observer is not active (``observer_active`` false: its lifecycle) the fallback
+      starts at once: HELD while the newest estimate is at most ``estimate_hold`` periods
+      old, then WITHOUT; in lockstep the state waits.
 
     A state that comes while an older one waits replaces it (realtime acts on the freshest
     inputs); the one replaced is counted ``dropped``.  Only estimates stamped at or after
@@ -321,6 +348,8 @@ class EstimatePairing:
     ----------
     completable : bool
         The observer's parameters are known.
+    observer_active : bool
+        The observer is active, as far as its lifecycle is known (True until told).
     fallback : str or None
         None, HELD or WITHOUT.
     newest : tuple or None
@@ -339,6 +368,7 @@ class EstimatePairing:
         self.limit = float('inf')
         self.use_observer = True     # False: every state is answered at once, d̂ = 0
         self.completable = False     # the observer's parameters are known
+        self.observer_active = True  # its lifecycle: an inactive one estimates nothing
         self.estimates = {}          # stamp -> Estimate, only stamps >= the last answered
         self.newest = None           # (stamp, Estimate or None) of the newest; None: unseen
         self.reset()
@@ -378,6 +408,28 @@ class EstimatePairing:
         self.in_a_row = 0            # states overtaken in a row while waiting
         self.fallback = None         # None, HELD or WITHOUT
         self.completed = None        # (stamp, (d̂_f, d̂_f')) of the last completed here
+
+    def restart(self):
+        """As a pairing made now: nothing kept, the observer not seen yet (its first
+        estimate is waited for, as a controller started now does)."""
+        self.reset()
+        self.newest = None
+
+    def restamp(self, old_ns, new_ns):
+        """What is kept by the stamp ``old_ns`` is now known by ``new_ns`` (the plant resumed
+        its run after a pause: SampleClock.resume).
+
+        Parameters
+        ----------
+        old_ns, new_ns : int
+            The stamps, in nanoseconds.
+        """
+        if old_ns in self.estimates:
+            self.estimates[new_ns] = self.estimates.pop(old_ns)
+        if self.newest is not None and self.newest[0] == old_ns:
+            self.newest = (new_ns, self.newest[1])
+        if self.completed is not None and self.completed[0] == old_ns:
+            self.completed = (new_ns, self.completed[1])
 
     def state(self, stamp_ns, x):
         """A new state; its source if it can be answered now, else None.
@@ -454,19 +506,27 @@ class EstimatePairing:
         if not self.use_observer:
             return WITHOUT
         stamp_ns = self.pending[0]
-        found = self._observers(stamp_ns)
+        found = self._observers(stamp_ns) if self.observer_active else None
         if found is not None:
             self.fallback = None
             self.in_a_row = 0
             return found
         clock, newest = self.clock, self.newest
-        if clock.lockstep or newest is None:
+        if clock.lockstep:
             return None
+        if newest is None:            # not seen yet: wait for it, unless it is not active
+            if self.observer_active:
+                return None
+            self.fallback = WITHOUT
+            return WITHOUT
         age = (stamp_ns - newest[0]) * 1e-9 / clock.period
-        if age <= self.estimate_timeout and self.in_a_row < self.estimate_timeout:
-            return None
+        hold = self.estimate_hold
+        if self.observer_active:
+            if age <= self.estimate_timeout and self.in_a_row < self.estimate_timeout:
+                return None
+            hold += self.estimate_timeout
         # (a negative age is an estimate stamped after this state: not one to hold)
-        held = newest[1] is not None and 0 <= age <= self.estimate_timeout + self.estimate_hold
+        held = newest[1] is not None and 0 <= age <= hold
         self.fallback = HELD if held else WITHOUT
         return self.fallback
 

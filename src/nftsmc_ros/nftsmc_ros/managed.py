@@ -1,0 +1,171 @@
+"""The loop nodes' lifecycle: managed nodes (rclpy.lifecycle), autostarted by default.
+
+A loop node declares its schema parameters when it is created and nothing more.  Its
+``configure`` validates them as a whole and makes its publishers, subscriptions and timers
+(:meth:`ManagedNode.configure_loop`); a bad set fails the transition with the reason, and the
+node stays unconfigured, answering ``~/get_state``.  ``activate`` lets it take part in the
+loop, ``deactivate`` takes it out (what each node then does: docs/nodes.md), ``cleanup``
+and ``shutdown`` destroy what ``configure`` made.  With ``autostart`` (read-only, true by
+default) the node configures and activates itself at the end of its constructor, so
+``ros2 run`` and ``nftsmc run`` behave as plain nodes; a failing configure then ends the
+process with its reason, as a bad parameter did before.
+
+Each state reached is published, latched, on ``lifecycle`` (std_msgs/String JSON:
+:func:`~nftsmc_ros.interface.lifecycle_message`) with the node's ROS time: the plant waits
+for an active observer and controller there, the controller follows its observer's, a
+recording places each transition at the first sample stamped after it.  rcl's own
+``~/transition_event`` is published too, but volatile: a node that starts later would not
+learn the state from it.
+"""
+from rclpy.client import Client
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
+from rclpy.task import Future
+from rclpy.timer import Timer
+
+from . import interface
+from .parameters import LiveParameters, SafeParameterService
+
+__all__ = ['ManagedNode']
+
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+class ManagedNode(LifecycleNode):
+    """A loop node as a managed node; subclasses implement the ``*_loop`` hooks.
+
+    Parameters
+    ----------
+    kind : {'plant', 'observer', 'controller'}
+        The node's name and the schema's node kind.
+    **node_options : dict
+        Further keyword arguments of ``rclpy.node.Node``; the parameter services are
+        :class:`~nftsmc_ros.parameters.SafeParameterService`.
+
+    Attributes
+    ----------
+    kind : str
+        The schema's node kind, whatever the node is renamed.
+    params : LiveParameters
+        The schema parameters, declared at creation, validated by ``configure``.
+    active : bool
+        The node is active: it takes part in the loop.
+    refusal : str or None
+        Why the last ``configure`` failed, or None.
+    run_done : rclpy.task.Future
+        Completed with the exit status when the node's run ends (node_main): the plant's
+        after ``duration``, any node's at ``shutdown``.
+
+    Raises
+    ------
+    ValueError
+        With ``autostart``, if ``configure`` fails: its reason.
+    """
+
+    def __init__(self, kind, **node_options):
+        super().__init__(kind, start_parameter_services=False, **node_options)
+        self.kind = kind
+        self.parameter_service = SafeParameterService(self)
+        self.run_done = Future()
+        self.active = False
+        self.refusal = None
+        self._made = ()           # what configure made, destroyed by cleanup and shutdown
+        self.params = LiveParameters(self, kind)
+        self._lifecycle = self.create_publisher(interface.String, interface.LIFECYCLE,
+                                                interface.CONFIG_QOS)
+        self._announce('unconfigured', None)
+        self._autostarting = bool(self.params.values['autostart'])
+        if self._autostarting:
+            if self.trigger_configure() != SUCCESS:
+                raise ValueError(self.refusal)     # the process says it, in one line
+            self.trigger_activate()
+            self._autostarting = False
+
+    # --- hooks ----------------------------------------------------------------------
+    def configure_loop(self):
+        """Hook of ``configure``: the parameters are valid (``params.values``); make the
+        model, publishers, subscriptions and timers.
+
+        Raises
+        ------
+        ValueError
+            If the node cannot run with them (the transition fails with the reason).
+        """
+
+    def activate_loop(self):
+        """Hook of ``activate``, after ``active`` is set."""
+
+    def deactivate_loop(self):
+        """Hook of ``deactivate``, after ``active`` is cleared."""
+
+    # --- transitions ----------------------------------------------------------------
+    def on_configure(self, state):
+        before = self._entities()
+        try:
+            self.params.load()
+            self.configure_loop()
+        except ValueError as exc:
+            self._destroy(self._entities() - before)
+            self.params.unload()
+            self.refusal = str(exc)
+            if not self._autostarting:
+                self.get_logger().error(f'configure failed: {exc}')
+            return FAILURE
+        self.refusal = None
+        self._made = self._entities() - before
+        return self._reached('inactive', 'configure', super().on_configure(state))
+
+    def on_activate(self, state):
+        self.active = True
+        self.activate_loop()
+        return self._reached('active', 'activate', super().on_activate(state))
+
+    def on_deactivate(self, state):
+        self.active = False
+        self.deactivate_loop()
+        return self._reached('inactive', 'deactivate', super().on_deactivate(state))
+
+    def on_cleanup(self, state):
+        self._release()
+        return self._reached('unconfigured', 'cleanup', super().on_cleanup(state))
+
+    def on_shutdown(self, state):
+        if self.active:
+            self.active = False
+            self.deactivate_loop()
+        self._release()
+        result = self._reached('finalized', 'shutdown', super().on_shutdown(state))
+        if not self.run_done.done():
+            self.run_done.set_result(0)      # a finalized node's process has nothing to do
+        return result
+
+    # --- helpers ----------------------------------------------------------------------
+    def _reached(self, state, transition, result):
+        if result == SUCCESS:
+            self._announce(state, transition)
+            self.get_logger().info(f'{transition}: {state}')
+        return result
+
+    def _announce(self, state, transition):
+        self.lifecycle_state = state
+        self._lifecycle.publish(interface.lifecycle_message(
+            self.kind, state, transition, self.get_clock().now().nanoseconds))
+
+    def _entities(self):
+        return {*self.publishers, *self.subscriptions, *self.timers, *self.clients}
+
+    def _release(self):
+        self._destroy(self._made)
+        self._made = ()
+        self.params.unload()
+
+    def _destroy(self, entities):
+        destroyers = ((Publisher, self.destroy_publisher),
+                      (Subscription, self.destroy_subscription),
+                      (Timer, self.destroy_timer), (Client, self.destroy_client))
+        for entity in entities:
+            for kind, destroy in destroyers:
+                if isinstance(entity, kind):
+                    destroy(entity)
+                    break
