@@ -17,6 +17,7 @@
   <exec_depend>nftsmc_tuning</exec_depend>
   <exec_depend>nftsmc_dashboard</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>

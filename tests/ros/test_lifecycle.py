@@ -24,7 +24,7 @@ def lifecycle(loop, node):
 def test_a_deactivated_controller_gets_the_safe_command_from_the_next_sample_and_control_back(
         make_loop, safe_command):
     loop = make_loop(safe_command=safe_command)
-    stopped, back, end = 250, 280, 450       # back - stopped < command_timeout: not a timeout
+    stopped, back, end = 250, 280, 560       # back - stopped < command_timeout: not a timeout
     assert back - stopped < TIMEOUT
     loop.step(stopped)
     assert loop.change_state('controller', 'deactivate')
@@ -51,8 +51,11 @@ def test_a_deactivated_controller_gets_the_safe_command_from_the_next_sample_and
     # integrator from `back` on: all as the offline replay of a stop on purpose
     assert_same_run(loop.trace(), offline(loop, end, outages=[
         ControllerOutage(stopped, back, stopped=True)]))
-    # no timeout was counted: a stop on purpose is not a dead controller
+    # a stop on purpose is not a dead controller: no timeout, and the samples it did not
+    # answer are not the loop's lateness (the second from 1 s to 2 s holds them)
     assert loop.nodes['plant'].stepping.commands.watchdog.timeouts == 0
+    reports = loop.diagnostics['plant']
+    assert len(reports) >= 2 and all(r['unanswered'] == 0 for r in reports)
 
 
 def test_a_deactivated_observer_puts_the_controller_on_its_fallback_from_the_next_sample(

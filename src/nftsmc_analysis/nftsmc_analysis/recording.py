@@ -29,7 +29,8 @@ from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, read_status as read_diagnostic
 
 from . import RecordingError
-from .alignment import decode_records, loop_timing, timing_series, trace_from_records
+from .alignment import (decode_records, loop_timing, state_stamps, timing_series,
+                        trace_from_records)
 from .report import write_comparison, write_run
 
 __all__ = ['RecordedRun', 'load_run', 'load_runs', 'write_analysis', 'reference_trace',
@@ -67,6 +68,8 @@ class RecordedRun:
     trace: object = None
     statuses: list = field(default_factory=list)   # the plant's plant_status documents
     diagnostics: dict = field(default_factory=dict)  # node -> its /diagnostics, in order
+    transitions: list = field(default_factory=list)  # [{'t', 'k', 'node', 'transition',
+    #                                                   'state'}] within the run, in order
     run_id: str = None       # the plant's id of the run, where plant_status says it
     first_stamp: int = None  # the stamp of its first sample, where plant_status says it
 
@@ -106,6 +109,7 @@ def load_runs(path, example=None):
         raise RecordingError(str(exc)) from None
     raw = {topic: [] for topic in interface.FIELDS}
     configs, events, statuses, counts, diagnostics = [], [], [], {}, {}
+    lifecycles = []
     try:
         custom = dict(reader.storage.metadata.custom or {})
         recorded = {_topic(connection) for connection in reader.connections}
@@ -120,6 +124,8 @@ def load_runs(path, example=None):
                 events.append((received, _decode(data, ParameterEvent, topic)))
             elif topic == interface.PLANT_STATUS:
                 statuses.append(_status(_decode(data, String, topic).data))
+            elif topic == interface.LIFECYCLE:
+                lifecycles.append(_lifecycle(_decode(data, String, topic).data))
             elif topic == 'diagnostics' and connection.msgtype.endswith('DiagnosticArray'):
                 for status in _decode(data, DiagnosticArray, topic).status:
                     node, _, task = status.name.partition(': ')
@@ -169,6 +175,7 @@ def load_runs(path, example=None):
             run.changes = _changes_by_arrival(events, part[interface.STATE], run.trace,
                                               params['rate_hz'])
         run.statuses = [s for s in statuses if run_id is None or s.get('run') in (run_id, None)]
+        run.transitions = _transitions(lifecycles, part, run.trace, first, high)
         run.diagnostics = diagnostics
         safe = [s for s in run.statuses if s['state'] == 'safe']
         if safe:
@@ -192,6 +199,31 @@ def _run_starts(statuses):
             starts.setdefault(first, status.get('run'))
     return sorted(((run, first) for first, run in starts.items()), key=lambda s: s[1]) \
         or [(None, None)]
+
+
+def _lifecycle(text):
+    try:
+        return interface.read_lifecycle(text)
+    except ValueError:
+        return None
+
+
+def _transitions(documents, records, trace, first, high):
+    """The transitions of the loop nodes within a run, each at the first state sample
+    stamped after it: the first it acted on (the node's ROS time, as the stamps)."""
+    stamps = state_stamps(records)          # one per row of the trace
+    found = []
+    for document in documents:
+        if document is None or document['transition'] is None or document.get('refused'):
+            continue
+        stamp = document['stamp']
+        if (first is not None and stamp < first) or (high is not None and stamp >= high):
+            continue
+        k = int(np.searchsorted(stamps, stamp, side='right'))
+        if k < stamps.size:
+            found.append({'t': float(trace.t[k]), 'k': k, 'node': document['node'],
+                          'transition': document['transition'], 'state': document['state']})
+    return sorted(found, key=lambda item: item['k'])
 
 
 def _status(text):
@@ -326,12 +358,14 @@ def write_analysis(run, out, reference=True):
     """trace.csv, metrics.json and the figures of a recorded run into ``out``."""
     ref = reference_trace(run) if reference else None
     marks = [(c['t'], ', '.join(f'{k}={v}' for k, v in c['parameters'].items()))
-             for c in run.changes]
+             for c in run.changes] + [(c['t'], f'{c["node"]} {c["transition"]}')
+                                      for c in run.transitions]
     timing = run_timing(run)
     extra = {'bag': {'path': run.path, 'messages': run.counts, 'missing_topics':
                      ['/' + t for t in run.missing], 'notes': run.notes,
                      'recorder': run.custom_data},
-             'parameter_changes': run.changes, 'loop': timing, 'plant_status': run.statuses,
+             'parameter_changes': run.changes, 'lifecycle_transitions': run.transitions,
+             'loop': timing, 'plant_status': run.statuses,
              'diagnostics': diagnostics_summary(run)}
     if ref is not None:
         n = min(ref.t.size, run.trace.t.size)

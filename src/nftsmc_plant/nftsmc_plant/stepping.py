@@ -221,8 +221,9 @@ class RealtimeCommands:
                 safe = dict(reason='no command', silent_ms=silent_ms, t=t)
             safe.update(safe_command=p['safe_command'], u=node.u,
                         timeouts=self.watchdog.timeouts)
-        if self.acceptance.sent(now):
-            node.stats.count('unanswered')        # the sample before got no command
+        # the sample before got no command; not a fault while the controller is inactive
+        if self.acceptance.sent(now) and not self.watchdog.stopped:
+            node.stats.count('unanswered')
         return safe
 
     def on_controller_state(self, data):

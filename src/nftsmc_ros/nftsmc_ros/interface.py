@@ -192,7 +192,7 @@ def read_config(text):
 LIFECYCLE_STATES = ('unconfigured', 'inactive', 'active', 'finalized')
 
 
-def lifecycle_message(node, state, transition, stamp_ns):
+def lifecycle_message(node, state, transition, stamp_ns, name=None, refused=None):
     """The ``lifecycle`` message of a loop node that has just reached ``state``.
 
     Parameters
@@ -206,14 +206,23 @@ def lifecycle_message(node, state, transition, stamp_ns):
     stamp_ns : int
         The node's ROS time of the transition: the first sample stamped after it is the
         first the transition acts on.
+    name : str or None, optional
+        The node's fully qualified name; None by default.
+    refused : tuple or None, optional
+        (transition, reason) of a transition that failed just now, the node staying in
+        ``state``; None by default.
 
     Returns
     -------
     std_msgs.msg.String
-        JSON ``{"node": ..., "state": ..., "transition": ..., "stamp": ...}``.
+        JSON ``{"node": ..., "name": ..., "state": ..., "transition": ..., "stamp": ...}``,
+        with ``refused_transition`` and ``refused`` after a failed transition.
     """
-    return String(data=json.dumps({'node': node, 'state': state, 'transition': transition,
-                                   'stamp': stamp_ns}))
+    document = {'node': node, 'name': name, 'state': state, 'transition': transition,
+                'stamp': stamp_ns}
+    if refused is not None:
+        document['refused_transition'], document['refused'] = refused
+    return String(data=json.dumps(document))
 
 
 def read_lifecycle(text):

@@ -101,6 +101,20 @@ class ManagedNode(LifecycleNode):
 
     # --- transitions ----------------------------------------------------------------
     def on_configure(self, state):
+        """Validate the parameters, then :meth:`configure_loop`; a failure destroys what it
+        made and leaves the node unconfigured, with the reason (``refusal``, the log and
+        ``lifecycle``).
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            SUCCESS, or FAILURE with the reason logged.
+        """
         before = self._entities()
         try:
             self.params.load()
@@ -111,26 +125,76 @@ class ManagedNode(LifecycleNode):
             self.refusal = str(exc)
             if not self._autostarting:
                 self.get_logger().error(f'configure failed: {exc}')
+            self._announce('unconfigured', None, refused=('configure', self.refusal))
             return FAILURE
         self.refusal = None
         self._made = self._entities() - before
         return self._reached('inactive', 'configure', super().on_configure(state))
 
     def on_activate(self, state):
+        """Take part in the loop from now on (:meth:`activate_loop`).
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            SUCCESS, or FAILURE with the reason logged.
+        """
         self.active = True
         self.activate_loop()
         return self._reached('active', 'activate', super().on_activate(state))
 
     def on_deactivate(self, state):
+        """Leave the loop (:meth:`deactivate_loop`).
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            SUCCESS, or FAILURE with the reason logged.
+        """
         self.active = False
         self.deactivate_loop()
         return self._reached('inactive', 'deactivate', super().on_deactivate(state))
 
     def on_cleanup(self, state):
+        """Destroy what ``configure`` made; the parameters stay declared.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            SUCCESS, or FAILURE with the reason logged.
+        """
         self._release()
         return self._reached('unconfigured', 'cleanup', super().on_cleanup(state))
 
     def on_shutdown(self, state):
+        """Leave the loop, destroy what ``configure`` made, and end the node's run
+        (``run_done``).
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            SUCCESS, or FAILURE with the reason logged.
+        """
         if self.active:
             self.active = False
             self.deactivate_loop()
@@ -147,10 +211,11 @@ class ManagedNode(LifecycleNode):
             self.get_logger().info(f'{transition}: {state}')
         return result
 
-    def _announce(self, state, transition):
+    def _announce(self, state, transition, refused=None):
         self.lifecycle_state = state
         self._lifecycle.publish(interface.lifecycle_message(
-            self.kind, state, transition, self.get_clock().now().nanoseconds))
+            self.kind, state, transition, self.get_clock().now().nanoseconds,
+            name=self.get_fully_qualified_name(), refused=refused))
 
     def _entities(self):
         return {*self.publishers, *self.subscriptions, *self.timers, *self.clients}

@@ -121,7 +121,13 @@ class SampledNode(ManagedNode):
 
     def resume(self, first_ns):
         """The plant resumes its run after a pause with the sample stamped ``first_ns``:
-        model time and intervals go on as if there had been no pause (SampleClock.resume)."""
+        model time and intervals go on as if there had been no pause (SampleClock.resume).
+
+        Parameters
+        ----------
+        first_ns : int
+            The stamp of the first sample after the pause (anything else is ignored).
+        """
         if isinstance(first_ns, int) and not isinstance(first_ns, bool):
             moved = self.clock.resume(first_ns)
             if moved is not None:

@@ -64,13 +64,26 @@ TOPICS = (
           tuple((node, '') for node in LOOP_NODES),
           (('controller', "the observer's parameters"),)),
     Topic(interface.PLANT_STATUS, 'std_msgs/msg/String',
-          'JSON `{"state": "running" \\| "safe" \\| "ended", ...}`: running at start, and '
-          'with reason `run starts`, the run\'s `run` id and `first_stamp` at its first '
-          'sample; safe = no command for `command_timeout` periods, `safe_command` applied '
-          '(with `silent_ms`, `t`, `u`); ended carries the counts of commands dropped '
-          '(`drop_rate`) and refused (`command_max_age`, frame), and the plant\'s timing '
+          'JSON `{"state": "running" \\| "safe" \\| "paused" \\| "ended", ...}`: running at '
+          'start, and with reason `run starts`, the run\'s `run` id and `first_stamp` at its '
+          'first sample, or `resumed` (and `first_stamp`) after a pause; safe = no command '
+          'for `command_timeout` periods (reason `no command`, with `silent_ms`) or a '
+          'controller not active (reason `controller inactive`), `safe_command` applied '
+          '(with `t`, `u`); paused = the plant deactivated (`t`, `last_stamp`); ended carries '
+          'the counts of commands dropped (`drop_rate`) and refused (`command_max_age`, frame), and the plant\'s timing '
           'with `timing_stats`', 'latched', 'on each change', (('plant', ''),),
           (('observer', 'realtime'), ('controller', 'realtime'))),
+    Topic(interface.LIFECYCLE, 'std_msgs/msg/String',
+          'JSON `{"node": kind, "name": ..., "state": ..., "transition": ..., "stamp": ns}`: '
+          'the state a managed node reached (unconfigured, inactive, active, finalized) and '
+          'its ROS time then; after a failed configure `refused_transition` and `refused` '
+          '(the reason)', 'latched', 'at start and at each transition',
+          tuple((node, '') for node in LOOP_NODES),
+          (('plant', 'starts once observer and controller are active; safe command when the '
+            'controller is not'), ('controller', "the observer's"))),
+    Topic('<node>/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
+          "rcl's own event of each transition (volatile: the state is `lifecycle`'s)",
+          'diagnostics', 'at each transition', tuple((node, '') for node in LOOP_NODES), ()),
     Topic(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray',
           "one DiagnosticStatus `<node>: loop`: the second's samples, rate, period, the "
           'faults counted (late, unanswered, refused, ...), a fallback or safe command, '
