@@ -15,7 +15,7 @@ from nftsmc_analysis.recording import load_run, load_runs, reference_trace, writ
 from nftsmc_bringup import cli
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
-from nftsmc_core.sim import simulate
+from nftsmc_core.sim import ControllerOutage, simulate
 from nftsmc_recorder.bag import TYPESTORE, BagWriter
 from nftsmc_ros import interface
 
@@ -47,12 +47,15 @@ def serialize(message):
 
 
 def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
-              stamped=True, next_runs=()):
+              stamped=True, next_runs=(), stop=None):
     """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time);
     ``change = (k, {name: value})``: a controller change set between samples k-1 and k, its
     config stamped with sample k (``stamped``) or, as in older recordings, not; ``(k,
     {name: value}, j)``: its parameter event recorded between samples j-1 and j instead;
     ``safe = (k0, k1)``: the plant says safe at sample k0 and running again at k1;
+    ``stop = (k0, k1)``: the controller deactivated just before sample k0 and activated just
+    before k1 (its lifecycle, the plant's safe status at k0, commands back at k1: the trace
+    has no controller between);
     ``names``: {topic: the name it is written under} (an older recording);
     ``next_runs``: [(trace, x0)] of later runs of the plant, each started by a set of x0,
     its stamps two samples after the run before's last, as the lockstep plant does."""
@@ -66,6 +69,8 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
              interface.PLANT_STATUS: 'std_msgs/msg/String',
              'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}     # quiet: a short run
+    if stop:
+        types[interface.LIFECYCLE] = 'std_msgs/msg/String'
     if 'diagnostics' in names.values():       # an older recording: no DiagnosticArray
         skip = (*skip, 'diagnostics')
     for topic, msgtype in types.items():
@@ -90,6 +95,11 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
         if number == len(runs) - 1:
             statuses[run.t.size - 1] = interface.status_message('ended', t=float(run.t[-1]),
                                                          run=f'run{number}')
+        if stop and number == 0:
+            statuses[stop[0]] = interface.status_message(
+                'safe', reason='controller inactive', run='run0', t=float(run.t[stop[0]]))
+            statuses[stop[1]] = interface.status_message('running', reason='commands back',
+                                                         run='run0', t=float(run.t[stop[1]]))
         if safe and number == 0:
             statuses[safe[0]] = interface.status_message('safe', reason='no command', run='run0',
                                                   t=float(run.t[safe[0]]))
@@ -107,6 +117,12 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
                 interface.CONTROLLER_STATE: twist(ns, (run['u'][k], run['udot'][k], run['s'][k],
                                            run['sigma'][k], run['w'][k], flags)),
                 interface.COMMAND: T['std_msgs/msg/Float64'](run['u'][k])}
+            if np.isnan(run['u'][k]):              # no controller: no answer
+                del messages[interface.CONTROLLER_STATE], messages[interface.COMMAND]
+            if stop and number == 0 and k in stop:     # the transition just before sample k
+                write(interface.LIFECYCLE, log - 5, text(interface.lifecycle_message(
+                    'controller', 'inactive' if k == stop[0] else 'active',
+                    'deactivate' if k == stop[0] else 'activate', ns - 1)))
             for i, (topic, message) in enumerate(messages.items()):
                 write(topic, log + i * 10, message)
             if k % 250 == 249:
@@ -178,6 +194,28 @@ def test_the_plants_safe_periods_are_read_from_the_bag_and_noted(tmp_path, locks
     assert run.notes == ['the plant applied its safe command 1 time(s), at t = 0.300 s']
     document = write_analysis(run, tmp_path / 'analysis')[2]
     assert document['plant_status'] == run.statuses
+
+
+def test_a_controller_stop_is_marked_at_its_samples_and_replayed_by_the_reference(tmp_path):
+    values = validate({**for_example(1), 'mode': 'lockstep'})
+    stopped, back = 300, 420
+    replay = simulate(EXAMPLES[1](), values, duration=DURATION,
+                      outages=[ControllerOutage(stopped, back, stopped=True)])
+    run = load_run(write_bag(tmp_path / 'bag', replay, values, stop=(stopped, back)))
+    assert run.transitions == [
+        {'t': 0.3, 'k': stopped, 'node': 'controller', 'transition': 'deactivate',
+         'state': 'inactive'},
+        {'t': 0.42, 'k': back, 'node': 'controller', 'transition': 'activate',
+         'state': 'active'}]
+    reference = reference_trace(run)        # the stop replayed: the run itself
+    for name in ('x1', 'x2', 'x3', 'u'):
+        np.testing.assert_array_equal(reference[name], replay[name], err_msg=name)
+    # without the replay it would differ from the stop on
+    assert not np.allclose(simulate(EXAMPLES[1](), values, duration=DURATION)['x1'][back:],
+                           replay['x1'][back:])
+    _, _, document = write_analysis(run, tmp_path / 'analysis')
+    assert document['lifecycle_transitions'] == run.transitions
+    assert document['reference']['max_state_deviation'] == 0.0
 
 
 def test_analyze_writes_the_simulator_outputs_and_marks_a_change(tmp_path, lockstep, capsys):

@@ -251,3 +251,41 @@ def test_x0_set_in_the_page_starts_a_run_from_it(setup):
     browser.find_element(By.ID, 'new-run').click()
     until(browser, lambda: plots(browser)['runs'] > runs, 'another new run')
     until(browser, lambda: plots(browser)['first_x'] == [0.5, -0.5, 0.25], 'it starts at x0')
+
+
+def test_the_controller_is_deactivated_and_activated_again_from_the_page(setup):
+    # last in the module: the loop runs without its controller for a while
+    loop, _, browser = setup
+    from nftsmc_bringup.api.lifecycle import LifecycleTool
+
+    def shown(node):
+        return browser.execute_script(
+            f"const b = document.getElementById('lifecycle-{node}'); "
+            "return b ? b.dataset.lifecycle : null")
+
+    def at_the_node(node):
+        tool = LifecycleTool(node, WAIT, context=loop.context)
+        try:
+            return tool.state()
+        finally:
+            tool.close()
+
+    def plant_status():
+        return browser.find_element(By.ID, 'plant-status').text
+    for node in ('plant', 'observer', 'controller'):
+        until(browser, lambda: shown(node) == 'active', f'the {node} shown active')
+    switch = browser.find_element(By.ID, 'controller-switch')
+    until(browser, lambda: switch.is_enabled() and switch.text == 'Deactivate controller',
+          'the switch offering to deactivate')
+    switch.click()
+    until(browser, lambda: shown('controller') == 'inactive', 'the controller shown inactive')
+    assert at_the_node('controller') == 'inactive'
+    until(browser, lambda: plant_status() == 'plant: safe (controller inactive)',
+          "the plant's safe command shown with its reason")
+    until(browser, lambda: switch.is_enabled() and switch.text == 'Activate controller',
+          'the switch offering to activate')
+    switch.click()
+    until(browser, lambda: shown('controller') == 'active', 'the controller shown active')
+    assert at_the_node('controller') == 'active'
+    until(browser, lambda: plant_status() == 'plant: running (commands back)',
+          'commands back at the plant')

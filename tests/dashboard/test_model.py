@@ -202,7 +202,7 @@ def test_a_good_request_is_typed_as_the_node_declared(values, typed):
     ('{"type": "set", "node": "controller", "values": {"kappa": 1}}', 'integer id'),
     ('{"type": "set", "id": true, "node": "controller", "values": {"kappa": 1}}', 'integer id'),
     ('{"type": "set", "id": -1, "node": "controller", "values": {"kappa": 1}}', 'integer id'),
-    ('{"type": "call", "id": 1, "node": "controller", "values": {}}', 'only request'),
+    ('{"type": "call", "id": 1, "node": "controller", "values": {}}', 'a request is'),
     ('{"type": "set", "id": 1, "node": "controller", "values": {"kappa": 1}, "cmd": "x"}', 'unknown field'),
     (request(node='recorder', values={'kappa': 1}), 'node must be one of'),
     (request(node='observer', values={'k': 1}), 'does not answer'),
@@ -234,6 +234,26 @@ def test_a_good_request_is_typed_as_the_node_declared(values, typed):
 def test_every_bad_request_is_refused_with_a_reason_before_ros(text, reason):
     with pytest.raises(model.RequestError, match=reason):
         model.parse_request(text, catalogue())
+
+
+@pytest.mark.parametrize('document, reason', [
+    ({'node': 'controller', 'transition': 'cleanup'}, 'activate, deactivate'),
+    ({'node': 'recorder', 'transition': 'activate'}, 'node must be one of'),
+    ({'node': 'controller', 'transition': 'activate', 'values': {}}, 'unknown field'),
+])
+def test_a_lifecycle_request_is_checked_before_ros(document, reason):
+    text = json.dumps({'type': 'transition', 'id': 4, **document})
+    with pytest.raises(model.RequestError, match=reason):
+        model.parse_request(text, catalogue())
+
+
+def test_a_lifecycle_request_of_a_loop_node_is_taken_as_it_is():
+    # the node's state decides whether it may: the dashboard does not guess
+    for node in model.NODES:
+        for transition in model.TRANSITIONS:
+            text = json.dumps({'type': 'transition', 'id': 9, 'node': node,
+                               'transition': transition})
+            assert model.parse_request(text, {}) == model.TransitionRequest(9, node, transition)
 
 
 def test_a_refusal_names_the_request_it_answers():

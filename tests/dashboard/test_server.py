@@ -31,6 +31,10 @@ class FakeBackend:
         self.requests.append(request)
         return model.result_message(request.id, request.node, request.values, True)
 
+    async def transition(self, request):
+        self.requests.append(request)
+        return model.result_message(request.id, request.node, (), False, 'refused (inactive)')
+
 
 def run(scenario):
     async def main():
@@ -108,6 +112,26 @@ def test_a_checked_request_reaches_the_backend_and_a_bad_one_never_does():
         accepted = await ws.receive_json(timeout=5)
         assert accepted['ok'] and accepted['id'] == 3
         assert backend.requests == [model.Request(3, 'controller', {'kappa': 2.0}, True)]
+        await ws.close()
+    run(scenario)
+
+
+def test_a_lifecycle_request_reaches_the_backends_transition_and_a_bad_one_never_does():
+    async def scenario(client, backend):
+        ws = await client.ws_connect('/ws', headers={'Origin': ORIGIN})
+        await ws.receive_json(timeout=5)
+        await ws.receive_json(timeout=5)
+        await ws.send_str(json.dumps({'type': 'transition', 'id': 1, 'node': 'controller',
+                                      'transition': 'cleanup'}))
+        refused = await ws.receive_json(timeout=5)
+        assert not refused['ok'] and 'activate, deactivate' in refused['reason']
+        assert backend.requests == []
+        await ws.send_str(json.dumps({'type': 'transition', 'id': 2, 'node': 'controller',
+                                      'transition': 'deactivate'}))
+        answer = await ws.receive_json(timeout=5)
+        # the backend's answer, the node's refusal with it, goes back as it is
+        assert answer == model.result_message(2, 'controller', (), False, 'refused (inactive)')
+        assert backend.requests == [model.TransitionRequest(2, 'controller', 'deactivate')]
         await ws.close()
     run(scenario)
 

@@ -46,7 +46,7 @@ def test_launch_file_starts_the_three_node_executables_with_existing_config():
     from nftsmc_bringup.api.loop import LOOP_NODES
     for name in LOOP_NODES:
         assert f'{name}_node' in console_scripts(f'nftsmc_{name}')
-    assert "package=f'nftsmc_{name}', executable=f'{name}_node'" in text
+    assert "LifecycleNode(package=f'nftsmc_{name}', executable=f'{name}_node'" in text
     # composed:=true starts the one-process executable instead of the three
     assert 'composed' in console_scripts('nftsmc_bringup')
     assert "package='nftsmc_bringup', executable='composed'" in text
@@ -62,7 +62,7 @@ def test_launch_file_and_nftsmc_run_start_the_loop_from_one_description():
     imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
                 and node.module == 'nftsmc_bringup.api.loop' for alias in node.names}
     used = {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
-    for name in ('LOOP_NODES', 'plant_parameters', 'recorder_parameters'):
+    for name in ('LOOP_NODES', 'plant_parameters', 'recorder_parameters', 'LIFECYCLE_SEQUENCE'):
         assert name in imported and name in used, name
     run = (SRC / 'nftsmc_bringup' / 'nftsmc_bringup' / 'verb' / 'run.py').read_text()
     assert 'plant_parameters(record=True)' in run and 'recorder_parameters(values)' in run
@@ -73,6 +73,23 @@ def test_launch_file_and_nftsmc_run_start_the_loop_from_one_description():
     lockstep = {**for_example(1), 'mode': 'lockstep'}
     assert recorder_parameters(lockstep) == {'niceness': lockstep['niceness']}
     assert recorder_parameters({**lockstep, 'mode': 'realtime'}) == {}
+
+
+def test_launch_file_brings_the_managed_nodes_up_in_order_with_jazzys_launch_ros_api():
+    # configure, then activate, observer, controller, plant; each once the one before is in
+    # its state (launch_ros's LifecycleNode, ChangeState and OnStateTransition, as on jazzy)
+    from nftsmc_bringup.api.loop import LIFECYCLE_SEQUENCE
+    assert LIFECYCLE_SEQUENCE == (
+        ('observer', 'configure', 'inactive'), ('controller', 'configure', 'inactive'),
+        ('plant', 'configure', 'inactive'), ('observer', 'activate', 'active'),
+        ('controller', 'activate', 'active'), ('plant', 'activate', 'active'))
+    text = (SRC / 'nftsmc_bringup' / 'launch' / 'nftsmc.launch.py').read_text()
+    assert "{'autostart': False}" in text and "namespace=''" in text
+    for api in ('from launch_ros.actions import LifecycleNode',
+                'from launch_ros.event_handlers import OnStateTransition',
+                'from launch_ros.events.lifecycle import ChangeState',
+                'from launch.events import matches_action', 'handle_once=True'):
+        assert api in text, api
 
 
 def test_compose_services_run_installed_executables_and_config():

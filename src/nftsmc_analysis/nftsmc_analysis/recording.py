@@ -23,7 +23,7 @@ from std_msgs.msg import String
 from nftsmc_core import params as schema
 from nftsmc_core.metrics import compute_metrics
 from nftsmc_core.plants import EXAMPLES, load_plant
-from nftsmc_core.sim import simulate
+from nftsmc_core.sim import ControllerOutage, simulate
 from nftsmc_recorder.bag import REINDEX_HINT, BagError, open_bag
 from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, read_status as read_diagnostic
@@ -344,14 +344,34 @@ def _changes_by_arrival(events, states, trace, rate_hz):
 
 
 def reference_trace(run):
-    """The offline simulator on the run's scenario, with its changes at the same samples."""
+    """The offline simulator on the run's scenario, with its changes at the same samples, and
+    each time the controller was deactivated replayed (the plant's safe command from its
+    ``controller inactive`` status, a fresh controller from its ``commands back``)."""
     plant = load_plant(run.params['model'])
     duration = max(run.trace.t[-1], 1.0 / run.params['rate_hz'])
     schedule = {}
     for change in run.changes:
         schedule.setdefault(change['k'], {}).update(
             {k: tuple(v) if isinstance(v, list) else v for k, v in change['parameters'].items()})
-    return simulate(plant, run.params, duration=duration, schedule=schedule)
+    return simulate(plant, run.params, duration=duration, schedule=schedule,
+                    outages=_stops(run.statuses, run.params['rate_hz']))
+
+
+def _stops(statuses, rate_hz):
+    """ControllerOutage of each stop on purpose that plant_status tells, in samples."""
+    stops, start = [], None
+    for status in statuses:
+        t = status.get('t')
+        if not isinstance(t, (int, float)):
+            continue
+        if status['state'] == 'safe' and status.get('reason') == 'controller inactive':
+            start = round(t * rate_hz)
+        elif start is not None and status.get('reason') == 'commands back':
+            stops.append(ControllerOutage(start, round(t * rate_hz), stopped=True))
+            start = None
+    if start is not None:
+        stops.append(ControllerOutage(start, None, stopped=True))
+    return stops
 
 
 def write_analysis(run, out, reference=True):

@@ -5,6 +5,7 @@
     ros2 launch nftsmc_bringup nftsmc.launch.py record:=false   # no bag
     ros2 launch nftsmc_bringup nftsmc.launch.py bag:=runs/kappa2
     ros2 launch nftsmc_bringup nftsmc.launch.py composed:=true  # one process, one executor
+    ros2 launch nftsmc_bringup nftsmc.launch.py activate:=false # configured, left inactive
 
 The processes, their order and the parameters beside the example's file are the ones
 ``nftsmc run`` starts (nftsmc_bringup.api.loop): the recorder first, then observer,
@@ -14,17 +15,34 @@ lockstep the recorder runs at the loop's priority.  In lockstep the plant publis
 rosbag2 bag (default rosbag2_<date>-<time> in the current directory).  Discovery stays on
 this host unless ROS_AUTOMATIC_DISCOVERY_RANGE is set by the user.  (The pip path has no
 ros2launch; its equivalent is ``nftsmc run``.)
+
+The three loop nodes are managed nodes (docs/nodes.md) started with ``autostart: false``
+and brought up here as a lifecycle manager does, with launch_ros's LifecycleNode and its
+events: configure, then activate, in the order observer, controller, plant
+(nftsmc_bringup.api.loop.LIFECYCLE_SEQUENCE), each transition once the one before reached its
+state.  ``activate:=false`` stops after the configures (``nftsmc lifecycle NODE activate``
+or ``ros2 lifecycle set`` then).  The composed process holds three nodes, which launch_ros
+cannot drive as one LifecycleNode: they start themselves (``autostart``).
 """
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import (DeclareLaunchArgument, EmitEvent, OpaqueFunction,
+                            RegisterEventHandler, SetEnvironmentVariable)
+from launch.events import matches_action
 from launch.substitutions import EnvironmentVariable, LaunchConfiguration
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
+from lifecycle_msgs.msg import Transition
 
-from nftsmc_bringup.api.loop import LOOP_NODES, plant_parameters, recorder_parameters
+from nftsmc_bringup.api.loop import (LIFECYCLE_SEQUENCE, LOOP_NODES, plant_parameters,
+                                     recorder_parameters)
 from nftsmc_core.params import for_example
+
+TRANSITION_IDS = {'configure': Transition.TRANSITION_CONFIGURE,
+                  'activate': Transition.TRANSITION_ACTIVATE}
 
 
 def _processes(context):
@@ -51,12 +69,33 @@ def _processes(context):
                               parameters=[params_file, overrides, plant], output='screen',
                               emulate_tty=True))
     else:
-        processes += [Node(package=f'nftsmc_{name}', executable=f'{name}_node', name=name,
-                           parameters=[params_file, overrides]
-                           + ([plant] if name == 'plant' else []),
-                           output='screen', emulate_tty=True)
-                      for name in LOOP_NODES]
+        managed = {name: LifecycleNode(package=f'nftsmc_{name}', executable=f'{name}_node',
+                                       name=name, namespace='',
+                                       parameters=[params_file, overrides, {'autostart': False}]
+                                       + ([plant] if name == 'plant' else []),
+                                       output='screen', emulate_tty=True)
+                   for name in LOOP_NODES}
+        processes += list(managed.values()) + _bring_up(
+            managed, argument('activate') == 'true')
     return processes
+
+
+def _bring_up(managed, activate):
+    """The lifecycle manager's part: each transition of LIFECYCLE_SEQUENCE once the node of
+    the one before reached its goal state; the first at once (LifecycleNode waits for the
+    node's change_state service)."""
+    sequence = [step for step in LIFECYCLE_SEQUENCE if activate or step[1] != 'activate']
+
+    def change(name, transition):
+        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(managed[name]),
+                                           transition_id=TRANSITION_IDS[transition]))
+    actions = [change(*sequence[0][:2])]
+    for (before, _, goal), (name, transition, _) in zip(sequence, sequence[1:]):
+        actions.append(RegisterEventHandler(OnStateTransition(
+            target_lifecycle_node=managed[before], goal_state=goal,
+            entities=[change(name, transition)],
+            handle_once=True)))       # bring-up only: later transitions are the user's
+    return actions
 
 
 def generate_launch_description():
@@ -69,6 +108,9 @@ def generate_launch_description():
                               description='record the run to a rosbag2 bag'),
         DeclareLaunchArgument('composed', default_value='false', choices=['true', 'false'],
                               description='plant, observer and controller in one process'),
+        DeclareLaunchArgument('activate', default_value='true', choices=['true', 'false'],
+                              description='activate the loop nodes once configured (else '
+                              'they wait inactive)'),
         DeclareLaunchArgument('bag', default_value='',
                               description="bag folder ('' = rosbag2_<date>-<time> here)"),
         SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', EnvironmentVariable(

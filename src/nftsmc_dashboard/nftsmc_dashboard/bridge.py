@@ -11,12 +11,16 @@ each (nftsmc_ros.interface.decode), joined by stamp and decimated on model time
 (model.SampleJoiner).  Best effort: no writer of the loop re-sends anything for it.
 Parameters go through each node's standard services (rclpy.parameter_client), so a change
 made here is on ``/parameter_events`` and in the bag like any other; changes made
-elsewhere come from ``/parameter_events``.
+elsewhere come from ``/parameter_events``.  Lifecycle transitions go through each node's
+``~/change_state`` service, as ``nftsmc lifecycle`` sends them; the states shown are those
+the nodes announce on ``lifecycle``.
 """
 import asyncio
 from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
@@ -43,11 +47,12 @@ NOT_SETTABLE = ('use_sim_time',)   # the nodes refuse it while they run
 
 class DashboardNode(Node):
     """Reads ``state``, ``disturbance``, ``estimate``, ``controller_state``,
-    ``plant_status`` and the loop nodes' ``/diagnostics``; calls the parameter services of
-    :data:`model.NODES`.
+    ``plant_status``, ``lifecycle`` and the loop nodes' ``/diagnostics``; calls the
+    parameter and change_state services of :data:`model.NODES`.
 
     The backend methods (:attr:`catalogue`, :meth:`initial_messages`, :meth:`drain`,
-    :meth:`set`, :meth:`watch`) are called in the asyncio ``loop``'s thread.
+    :meth:`set`, :meth:`transition`, :meth:`watch`) are called in the asyncio ``loop``'s
+    thread.
     """
 
     def __init__(self, loop, window=10.0, max_rate=250.0, push_rate=25.0, context=None):
@@ -72,11 +77,16 @@ class DashboardNode(Node):
                                  interface.CONFIG_QOS)
         self._health = {}            # node -> its last diagnostics message
         self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diagnostics, 10)
+        self._lifecycle = {}         # node -> its last lifecycle message
+        self.create_subscription(interface.String, interface.LIFECYCLE, self._on_lifecycle,
+                                 interface.CONFIG_READER_QOS)
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_event,
                                  qos_profile_parameter_events)
         namespace = self.get_namespace().rstrip('/')
         self.full_names = {f'{namespace}/{node}': node for node in model.NODES}
         self.parameter_clients = {node: AsyncParameterClient(self, node) for node in model.NODES}
+        self.change_state_clients = {node: self.create_client(ChangeState, f'{node}/change_state')
+                                     for node in model.NODES}
 
     def destroy_node(self):
         self.sampler.destroy_node()
@@ -98,6 +108,14 @@ class DashboardNode(Node):
                 self._events.append(model.diagnostics_message(
                     node, diagnostics.read_status(status)))
 
+    def _on_lifecycle(self, msg):
+        try:
+            document = interface.read_lifecycle(msg.data)
+        except ValueError:
+            return
+        if document['node'] in model.NODES:
+            self._events.append(model.lifecycle_message(document['node'], document['state']))
+
     def _on_event(self, event):
         node = self.full_names.get(event.node)
         if node is None:
@@ -117,7 +135,7 @@ class DashboardNode(Node):
                      for node in model.NODES]
         if self._status is not None:
             messages.append({'type': 'status', 'status': self._status})
-        messages += list(self._health.values())
+        messages += list(self._health.values()) + list(self._lifecycle.values())
         messages.append(model.samples_message(self._history.snapshot(), new_run=True))
         return messages
 
@@ -134,6 +152,8 @@ class DashboardNode(Node):
                 self._status = message['status']
             elif message['type'] == 'diagnostics':
                 self._health[message['node']] = message
+            elif message['type'] == 'lifecycle':
+                self._lifecycle[message['node']] = message
             messages.append(message)
         self._take_samples()
         rows = self._joiner.take()
@@ -172,6 +192,23 @@ class DashboardNode(Node):
                                         f'{request.node} did not answer ({exc or "timeout"})')
         return model.result_message(request.id, request.node, names, successful,
                                     reason if not successful else '')
+
+    async def transition(self, request):
+        """Ask the node for the checked lifecycle ``request`` through its change_state service;
+        the result message (why not, if it refused)."""
+        client = self.change_state_clients[request.node]
+        if not client.service_is_ready():
+            return model.result_message(request.id, request.node, (), False,
+                                        f'{request.node} has no lifecycle services')
+        call = ChangeState.Request(transition=Transition(label=request.transition))
+        try:
+            successful = (await self._call(client.call_async(call))).success
+        except (asyncio.TimeoutError, ConnectionError) as exc:
+            return model.result_message(request.id, request.node, (), False,
+                                        f'{request.node} did not answer ({exc or "timeout"})')
+        state = self._lifecycle.get(request.node, {}).get('state', 'unknown')
+        return model.result_message(request.id, request.node, (), successful, '' if successful
+                                    else f'{request.transition} refused (it is {state})')
 
     async def watch(self):
         """Forever: describe a node when it comes (or re-declares its parameters), say when

@@ -228,6 +228,23 @@ class Request:
     atomic: bool
 
 
+#: The lifecycle transitions the page may ask of a loop node (a managed node: docs/nodes.md)
+TRANSITIONS = ('activate', 'deactivate')
+
+
+@dataclass(frozen=True)
+class TransitionRequest:
+    """A checked lifecycle request: ``transition`` (one of :data:`TRANSITIONS`) of ``node``."""
+    id: int
+    node: str
+    transition: str
+
+
+def lifecycle_message(node, state):
+    """A loop node's lifecycle state, as it announced it on ``lifecycle``."""
+    return {'type': 'lifecycle', 'node': node, 'state': str(state)}
+
+
 def _reject_constant(name):
     raise RequestError(f'{name} is not a number the nodes take')
 
@@ -236,11 +253,14 @@ def parse_request(text, catalogue):
     """The :class:`Request` of the page's message ``text``, or :class:`RequestError` with
     the reason.
 
-    ``catalogue``: {node: {name: parameter_info}} of the nodes that answered.  The only
+    ``catalogue``: {node: {name: parameter_info}} of the nodes that answered.  A set
     request is ``{"type": "set", "id": N, "node": NODE, "values": {NAME: VALUE, ...},
     "atomic": BOOL}``: NODE one of :data:`NODES` and answering, every NAME declared by it
     and not read-only, every VALUE of its declared type and finite (ranges and cross-field
-    rules are the node's to judge: its reason is the one to show).
+    rules are the node's to judge: its reason is the one to show).  A lifecycle request is
+    ``{"type": "transition", "id": N, "node": NODE, "transition": T}``, T one of
+    :data:`TRANSITIONS` (:class:`TransitionRequest`; whether the node's state allows it is
+    the node's to judge).
     """
     if isinstance(text, bytes):
         raise RequestError('requests are JSON text')
@@ -259,8 +279,10 @@ def parse_request(text, catalogue):
             or not 0 <= request_id < 2 ** 53:
         raise RequestError('request needs an integer id')
     node = document.get('node')
+    if document.get('type') == 'transition':
+        return _transition_request(document, request_id, node)
     if document.get('type') != 'set':
-        raise RequestError('the only request is "set"', request_id)
+        raise RequestError('a request is "set" or "transition"', request_id)
     unknown = sorted(set(document) - {'type', 'id', 'node', 'values', 'atomic'})
     if unknown:
         raise RequestError(f'unknown field(s) in request: {", ".join(unknown)}', request_id)
@@ -290,6 +312,19 @@ def parse_request(text, catalogue):
         except ValueError as exc:
             raise RequestError(str(exc), request_id, node) from None
     return Request(request_id, node, checked, atomic)
+
+
+def _transition_request(document, request_id, node):
+    unknown = sorted(set(document) - {'type', 'id', 'node', 'transition'})
+    if unknown:
+        raise RequestError(f'unknown field(s) in request: {", ".join(unknown)}', request_id)
+    if node not in NODES:
+        raise RequestError(f'node must be one of {", ".join(NODES)}', request_id)
+    transition = document.get('transition')
+    if transition not in TRANSITIONS:
+        raise RequestError(f'transition must be one of {", ".join(TRANSITIONS)}', request_id,
+                           node)
+    return TransitionRequest(request_id, node, transition)
 
 
 def _number(name, value):

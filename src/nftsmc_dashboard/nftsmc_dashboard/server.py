@@ -127,7 +127,10 @@ async def _answer(backend, client, text):
         client.send(model.dumps(model.result_message(exc.request_id, exc.node, (), False,
                                                      str(exc))))
         return
-    client.send(model.dumps(await backend.set(request)))
+    if isinstance(request, model.TransitionRequest):
+        client.send(model.dumps(await backend.transition(request)))
+    else:
+        client.send(model.dumps(await backend.set(request)))
 
 
 async def _push(app):

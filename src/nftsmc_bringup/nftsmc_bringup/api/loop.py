@@ -15,7 +15,7 @@ from .processes import (EXECUTABLES, cpu_seconds, executable_argv, last_line, st
                         stop_processes)
 
 __all__ = ['LoopProcesses', 'LoopStartError', 'RECORDER_STOP_TIMEOUT', 'LOOP_NODES',
-           'plant_parameters', 'recorder_parameters']
+           'plant_parameters', 'recorder_parameters', 'LIFECYCLE_SEQUENCE']
 
 RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
 
@@ -23,6 +23,11 @@ RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
 # so ``nftsmc run``, the benchmarks and the tests; and the launch file): the recorder
 # first, then these three at once, with these parameters beside the parameter file's.
 LOOP_NODES = ('observer', 'controller', 'plant')
+
+# How a lifecycle manager brings the managed loop nodes up (the launch file does, with
+# autostart false): (node, transition, the state it reaches), one after the other.
+LIFECYCLE_SEQUENCE = tuple((node, transition, goal) for transition, goal in (
+    ('configure', 'inactive'), ('activate', 'active')) for node in LOOP_NODES)
 
 
 def plant_parameters(record):

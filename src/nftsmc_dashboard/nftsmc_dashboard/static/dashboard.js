@@ -1,6 +1,7 @@
 // The dashboard page: live plots (uPlot) and one form per node, over one websocket.
-// The server sends hello, samples, parameters, changed, status, diagnostics and result messages
-// (nftsmc_dashboard/model.py); the page sends only {"type": "set", ...} requests.
+// The server sends hello, samples, parameters, changed, status, diagnostics, lifecycle and
+// result messages (nftsmc_dashboard/model.py); the page sends {"type": "set", ...} and
+// {"type": "transition", ...} requests.
 'use strict';
 
 (function () {
@@ -309,6 +310,7 @@
     } else {
       showAlert(request.node, `${request.node} refused: ${message.reason}`);
       for (const name of request.names) resetField(request.node, name);
+      if (request.transition) document.getElementById('controller-switch').disabled = false;
     }
   }
 
@@ -351,6 +353,35 @@
     badge.title = message.message;
   }
 
+  // each loop node's lifecycle state (a managed node); the controller's can be switched here
+  function onLifecycle(message) {
+    let badge = document.getElementById(`lifecycle-${message.node}`);
+    if (!badge) {
+      badge = document.createElement('span');
+      badge.id = `lifecycle-${message.node}`;
+      badge.className = 'badge';
+      document.getElementById('lifecycle').appendChild(badge);
+    }
+    badge.dataset.lifecycle = message.state;
+    badge.textContent = `${message.node}: ${message.state}`;
+    if (message.node === 'controller') {
+      const button = document.getElementById('controller-switch');
+      button.disabled = !['active', 'inactive'].includes(message.state);
+      button.dataset.transition = message.state === 'active' ? 'deactivate' : 'activate';
+      button.textContent = message.state === 'active' ? 'Deactivate controller'
+        : 'Activate controller';
+    }
+  }
+
+  document.getElementById('controller-switch').addEventListener('click', (event) => {
+    const transition = event.target.dataset.transition;
+    if (!transition || !state.ws || state.ws.readyState !== WebSocket.OPEN) return;
+    const id = state.nextId++;
+    state.pending[id] = {node: 'controller', names: [], transition};
+    event.target.disabled = true;          // until the node says what it is now
+    state.ws.send(JSON.stringify({type: 'transition', id, node: 'controller', transition}));
+  });
+
   // --- the websocket ------------------------------------------------------------------
   function connect() {
     const badge = document.getElementById('connection');
@@ -377,6 +408,7 @@
         case 'changed': onChanged(message); break;
         case 'status': onStatus(message.status); break;
         case 'diagnostics': onDiagnostics(message); break;
+        case 'lifecycle': onLifecycle(message); break;
         case 'result': onResult(message); break;
       }
     });
