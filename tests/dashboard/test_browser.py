@@ -120,7 +120,10 @@ def plots(browser):
             'first_t': float(first) if first else None,
             'last_t': float(last) if last else None,
             'runs': int(section.get_attribute('data-runs')),
-            'first_x': json.loads(section.get_attribute('data-first-x') or 'null')}
+            'first_x': json.loads(section.get_attribute('data-first-x') or 'null'),
+            # the current run's first row as the page got it, kept as the window moves on
+            'run_first_t': json.loads(section.get_attribute('data-run-first-t') or 'null'),
+            'run_first_x': json.loads(section.get_attribute('data-run-first-x') or 'null')}
 
 
 def type_and_enter(browser, node, name, text):
@@ -240,17 +243,18 @@ def test_x0_set_in_the_page_starts_a_run_from_it(setup):
     wait_for(lambda: remote(loop, 'plant', ['x0'])['x0'] == [0.5, -0.5, 0.25], WAIT,
              'x0 at the plant')
     until(browser, lambda: plots(browser)['runs'] > runs, 'the plots to start a new run')
-    until(browser, lambda: plots(browser)['first_x'] == [0.5, -0.5, 0.25],
+    until(browser, lambda: plots(browser)['run_first_x'] == [0.5, -0.5, 0.25],
           'the new run to start at x0')
     # the plots hold the new run from its own first sample on, at its model time 0 (how
-    # far the run got meanwhile is the host's speed, not the page's behaviour)
-    assert plots(browser)['first_t'] == 0.0
+    # far the run got meanwhile is the host's speed, not the page's behaviour: the window
+    # may have moved past that sample already)
+    assert plots(browser)['run_first_t'] == 0.0
     # the same x0 again (the button): another new run, the same transient
     runs = plots(browser)['runs']
     until(browser, lambda: plots(browser)['last_t'] > 0.5, 'the run to go on')
     browser.find_element(By.ID, 'new-run').click()
     until(browser, lambda: plots(browser)['runs'] > runs, 'another new run')
-    until(browser, lambda: plots(browser)['first_x'] == [0.5, -0.5, 0.25], 'it starts at x0')
+    until(browser, lambda: plots(browser)['run_first_x'] == [0.5, -0.5, 0.25], 'it starts at x0')
 
 
 def test_the_controller_is_deactivated_and_activated_again_from_the_page(setup):

@@ -160,3 +160,28 @@ def test_cleanup_releases_every_topic_and_configure_makes_them_again(make_loop):
     assert loop.change_state('controller', 'configure')
     again = {p.topic_name for p in node.publishers} | {s.topic_name for s in node.subscriptions}
     assert again == made
+
+
+def test_shutdown_finalizes_the_node_and_ends_its_run(make_loop):
+    loop = make_loop(nodes=('observer', 'controller'))
+    node = loop.nodes['controller']
+    assert loop.change_state('controller', 'shutdown')      # from active
+    assert node.lifecycle_state == 'finalized' and not node.active
+    assert node.run_done.done() and node.run_done.result() == 0     # the process exits 0
+    loop_topics = {f'/{t}' for t in (interface.STATE, interface.ESTIMATE,
+                                     interface.CONTROLLER_STATE)}
+    assert not loop_topics & ({p.topic_name for p in node.publishers}
+                              | {s.topic_name for s in node.subscriptions})
+    assert lifecycle(loop, 'controller')[-1] == 'finalized'
+    assert not loop.change_state('controller', 'configure')  # nothing leaves finalized
+
+
+@pytest.mark.parametrize('bad', [{'p0': 9}, {'beta': -1.0}])
+def test_with_autostart_a_bad_parameter_ends_the_start_with_the_reason(context, bad):
+    # as before managed nodes: node_main prints this one line and exits 2
+    from rclpy.parameter import Parameter
+
+    from nftsmc_observer.observer_node import ObserverNode
+    (name, value), = bad.items()
+    with pytest.raises(ValueError, match=f'invalid startup parameters: .*{name}'):
+        ObserverNode(context=context, parameter_overrides=[Parameter(name, value=value)])

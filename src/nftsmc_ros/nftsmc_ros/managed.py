@@ -31,6 +31,27 @@ __all__ = ['ManagedNode']
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 
+_SECTIONS = """
+
+Parameters
+----------
+state : rclpy.lifecycle.LifecycleState
+    The state before the transition.
+
+Returns
+-------
+rclpy.lifecycle.TransitionCallbackReturn
+    SUCCESS, or FAILURE with the reason logged.
+"""
+
+
+def _transition_callback(summary):
+    """A transition callback's docstring: ``summary`` and the sections they all share."""
+    def document(method):
+        method.__doc__ = summary + _SECTIONS
+        return method
+    return document
+
 
 class ManagedNode(LifecycleNode):
     """A loop node as a managed node; subclasses implement the ``*_loop`` hooks.
@@ -100,21 +121,10 @@ class ManagedNode(LifecycleNode):
         """Hook of ``deactivate``, after ``active`` is cleared."""
 
     # --- transitions ----------------------------------------------------------------
+    @_transition_callback('Validate the parameters, then :meth:`configure_loop`; a failure '
+                          'destroys what it made and leaves the node unconfigured, with the '
+                          'reason (``refusal``, the log and ``lifecycle``).')
     def on_configure(self, state):
-        """Validate the parameters, then :meth:`configure_loop`; a failure destroys what it
-        made and leaves the node unconfigured, with the reason (``refusal``, the log and
-        ``lifecycle``).
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            SUCCESS, or FAILURE with the reason logged.
-        """
         before = self._entities()
         try:
             self.params.load()
@@ -131,70 +141,26 @@ class ManagedNode(LifecycleNode):
         self._made = self._entities() - before
         return self._reached('inactive', 'configure', super().on_configure(state))
 
+    @_transition_callback('Take part in the loop from now on (:meth:`activate_loop`).')
     def on_activate(self, state):
-        """Take part in the loop from now on (:meth:`activate_loop`).
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            SUCCESS, or FAILURE with the reason logged.
-        """
         self.active = True
         self.activate_loop()
         return self._reached('active', 'activate', super().on_activate(state))
 
+    @_transition_callback('Leave the loop (:meth:`deactivate_loop`).')
     def on_deactivate(self, state):
-        """Leave the loop (:meth:`deactivate_loop`).
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            SUCCESS, or FAILURE with the reason logged.
-        """
         self.active = False
         self.deactivate_loop()
         return self._reached('inactive', 'deactivate', super().on_deactivate(state))
 
+    @_transition_callback('Destroy what ``configure`` made; the parameters stay declared.')
     def on_cleanup(self, state):
-        """Destroy what ``configure`` made; the parameters stay declared.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            SUCCESS, or FAILURE with the reason logged.
-        """
         self._release()
         return self._reached('unconfigured', 'cleanup', super().on_cleanup(state))
 
+    @_transition_callback("Leave the loop, destroy what ``configure`` made, and end the "
+                          "node's run (``run_done``).")
     def on_shutdown(self, state):
-        """Leave the loop, destroy what ``configure`` made, and end the node's run
-        (``run_done``).
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            SUCCESS, or FAILURE with the reason logged.
-        """
         if self.active:
             self.active = False
             self.deactivate_loop()

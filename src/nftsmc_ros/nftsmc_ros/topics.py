@@ -70,9 +70,9 @@ TOPICS = (
           'for `command_timeout` periods (reason `no command`, with `silent_ms`) or a '
           'controller not active (reason `controller inactive`), `safe_command` applied '
           '(with `t`, `u`); paused = the plant deactivated (`t`, `last_stamp`); ended carries '
-          'the counts of commands dropped (`drop_rate`) and refused (`command_max_age`, frame), and the plant\'s timing '
-          'with `timing_stats`', 'latched', 'on each change', (('plant', ''),),
-          (('observer', 'realtime'), ('controller', 'realtime'))),
+          'the counts of commands dropped (`drop_rate`) and refused (`command_max_age`, '
+          'frame), and the plant\'s timing with `timing_stats`', 'latched', 'on each change',
+          (('plant', ''),), (('observer', 'realtime'), ('controller', 'realtime'))),
     Topic(interface.LIFECYCLE, 'std_msgs/msg/String',
           'JSON `{"node": kind, "name": ..., "state": ..., "transition": ..., "stamp": ns}`: '
           'the state a managed node reached (unconfigured, inactive, active, finalized) and '

@@ -2,20 +2,18 @@
 ``~/change_state``, ``~/get_available_transitions``), as ``ros2 lifecycle`` does, so either
 tool can drive a node the other started.
 """
-import rclpy
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
-from rclpy.executors import SingleThreadedExecutor
 
 from nftsmc_ros import interface
-from nftsmc_ros.node_main import limit_discovery
+
+from .parameters import RemoteTool
 
 __all__ = ['LifecycleTool']
 
 
-class LifecycleTool:
-    """A short-lived node that calls one remote node's lifecycle services; ``timeout`` s for
-    discovery and for each answer.
+class LifecycleTool(RemoteTool):
+    """The remote node's lifecycle services; ``timeout`` s for discovery and for each answer.
 
     Raises
     ------
@@ -24,17 +22,7 @@ class LifecycleTool:
     """
 
     def __init__(self, remote, timeout, context=None):
-        self._own_context = context is None
-        if self._own_context:
-            limit_discovery()
-            rclpy.init()
-        self.remote = remote if remote.startswith('/') else '/' + remote
-        name = 'nftsmc_lifecycle_' + ''.join(c if c.isalnum() else '_' for c in self.remote)
-        self.node = rclpy.create_node(name.rstrip('_'), context=context,
-                                      start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.node.context)
-        self.executor.add_node(self.node)
-        self.timeout = timeout
+        super().__init__(remote, timeout, context, prefix='nftsmc_lifecycle')
         self.refusals = {}     # the node's last failed transition's reason (lifecycle topic)
         namespace = self.remote.rsplit('/', 1)[0]
         self.node.create_subscription(interface.String, f'{namespace}/{interface.LIFECYCLE}',
@@ -50,12 +38,6 @@ class LifecycleTool:
                 raise ConnectionError(f'node {self.remote} has no lifecycle services '
                                       f'(answered within {timeout:g} s)')
 
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        if self._own_context:
-            rclpy.try_shutdown()
-
     def _on_lifecycle(self, msg):
         try:
             document = interface.read_lifecycle(msg.data)
@@ -64,20 +46,16 @@ class LifecycleTool:
         if document.get('name') == self.remote:
             self.refusals[document.get('refused_transition')] = document.get('refused')
 
-    def _call(self, service, request):
-        future = self.clients[service].call_async(request)
-        self.executor.spin_until_future_complete(future, timeout_sec=self.timeout)
-        if not future.done() or future.result() is None:
-            raise ConnectionError(f'node {self.remote} did not answer within {self.timeout:g} s')
-        return future.result()
+    def _ask(self, service, request):
+        return self._call(self.clients[service].call_async(request))
 
     def state(self):
         """The node's state label ('unconfigured', 'inactive', 'active', 'finalized')."""
-        return self._call('get_state', GetState.Request()).current_state.label
+        return self._ask('get_state', GetState.Request()).current_state.label
 
     def available(self):
         """The labels of the transitions the node's state allows."""
-        return [t.transition.label for t in self._call(
+        return [t.transition.label for t in self._ask(
             'get_available_transitions', GetAvailableTransitions.Request()).available_transitions]
 
     def change(self, transition):
@@ -88,7 +66,7 @@ class LifecycleTool:
             return False, (f'{self.remote} refused {transition}: it is {before} (from there: '
                            f'{", ".join(allowed) or "none"})')
         request = ChangeState.Request(transition=Transition(label=transition))
-        successful = self._call('change_state', request).success
+        successful = self._ask('change_state', request).success
         after = self.state()
         if successful:
             return True, f'{self.remote}: {transition}: {before} -> {after}'

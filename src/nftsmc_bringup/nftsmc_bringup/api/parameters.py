@@ -11,29 +11,37 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from nftsmc_ros.node_main import limit_discovery
 
-__all__ = ['ParameterTool', 'set_atomically']
+__all__ = ['RemoteTool', 'ParameterTool', 'set_atomically']
 
 
-class ParameterTool:
-    """A short-lived node that calls one remote node's parameter services; ``timeout`` s
-    for discovery and for each answer."""
+class RemoteTool:
+    """A short-lived node of its own that calls one remote node's services; ``timeout`` s
+    for discovery and for each answer (the base of ParameterTool and LifecycleTool).
 
-    def __init__(self, remote, timeout, context=None):
+    Parameters
+    ----------
+    remote : str
+        The node's name (``controller`` or ``/ns/controller``).
+    timeout : float
+        Seconds of discovery and of each answer.
+    context : rclpy.context.Context, optional
+        The context to make the node in; None (the default): one of its own, for the call.
+    prefix : str, optional
+        The start of this node's name.
+    """
+
+    def __init__(self, remote, timeout, context=None, prefix='nftsmc_tool'):
         self._own_context = context is None
         if self._own_context:
             limit_discovery()
             rclpy.init()
         self.remote = remote if remote.startswith('/') else '/' + remote
-        name = 'nftsmc_param_' + ''.join(c if c.isalnum() else '_' for c in self.remote)
+        name = f'{prefix}_' + ''.join(c if c.isalnum() else '_' for c in self.remote)
         self.node = rclpy.create_node(name.rstrip('_'), context=context,
                                       start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.node.context)
         self.executor.add_node(self.node)
         self.timeout = timeout
-        self.client = AsyncParameterClient(self.node, self.remote)
-        if not self.client.wait_for_services(timeout_sec=timeout):
-            self.close()
-            raise ConnectionError(f'node {self.remote} did not answer within {timeout:g} s')
 
     def close(self):
         self.executor.shutdown()
@@ -46,6 +54,17 @@ class ParameterTool:
         if not future.done() or future.result() is None:
             raise ConnectionError(f'node {self.remote} did not answer within {self.timeout:g} s')
         return future.result()
+
+
+class ParameterTool(RemoteTool):
+    """The remote node's parameter services (rclpy.parameter_client)."""
+
+    def __init__(self, remote, timeout, context=None):
+        super().__init__(remote, timeout, context, prefix='nftsmc_param')
+        self.client = AsyncParameterClient(self.node, self.remote)
+        if not self.client.wait_for_services(timeout_sec=timeout):
+            self.close()
+            raise ConnectionError(f'node {self.remote} did not answer within {timeout:g} s')
 
     def names(self):
         return sorted(self._call(self.client.list_parameters()).result.names)

@@ -18,7 +18,7 @@
   const state = {
     ws: null, nextId: 1, windowS: 10,
     columns: SIGNALS.map(() => []),   // rolling window, one array per signal
-    runs: 0, dirty: false,
+    runs: 0, dirty: false, runStart: null,   // runStart: [t, x1, x2, x3] of the run's first row
     nodes: {},                        // node -> {form, params: {name: info}}
     pending: {},                      // request id -> {node, names}
   };
@@ -55,11 +55,14 @@
   function clearPlots() {
     state.columns = SIGNALS.map(() => []);
     state.runs += 1;
+    state.runStart = null;
     state.dirty = true;
   }
 
   function addRows(rows) {
     const columns = state.columns;
+    // the run's first row as this page got it: kept when the window moves past it
+    if (state.runStart === null && rows.length) state.runStart = rows[0].slice(0, 4);
     for (const row of rows) {
       for (let i = 0; i < SIGNALS.length; i++) columns[i].push(row[i]);
     }
@@ -89,6 +92,9 @@
       plotsSection.dataset.runs = String(state.runs);
       plotsSection.dataset.firstX = t.length ? JSON.stringify(
         ['x1', 'x2', 'x3'].map((name) => state.columns[COL[name]][0])) : '';
+      plotsSection.dataset.runFirstT = state.runStart ? String(state.runStart[0]) : '';
+      plotsSection.dataset.runFirstX = state.runStart ? JSON.stringify(state.runStart.slice(1))
+        : '';
     }
     requestAnimationFrame(redraw);
   }
@@ -179,6 +185,14 @@
       entry = state.nodes[node] = {form, params: {}};
     }
     const form = entry.form;
+    // the same node described again (it re-announced its parameters): the same fields, their
+    // values updated in place, so what the user is typing and the elements stay
+    const signature = JSON.stringify(parameters.map((p) => [p.name, p.type, p.read_only]));
+    if (available && form.dataset.available === 'true' && entry.signature === signature) {
+      onChanged({node, values: Object.fromEntries(parameters.map((p) => [p.name, p.value]))});
+      return;
+    }
+    entry.signature = signature;
     form.dataset.available = String(available);
     form.replaceChildren();
     const heading = document.createElement('h2');
@@ -339,15 +353,21 @@
     badge.textContent = `plant: ${status.state}${status.reason ? ' (' + status.reason + ')' : ''}`;
   }
 
-  // each loop node's last /diagnostics report: a badge with its level, the message as its title
-  function onDiagnostics(message) {
-    let badge = document.getElementById(`health-${message.node}`);
+  // the badge `${group}-${node}` in the header span `group`, made the first time
+  function nodeBadge(group, node) {
+    let badge = document.getElementById(`${group}-${node}`);
     if (!badge) {
       badge = document.createElement('span');
-      badge.id = `health-${message.node}`;
+      badge.id = `${group}-${node}`;
       badge.className = 'badge';
-      document.getElementById('health').appendChild(badge);
+      document.getElementById(group).appendChild(badge);
     }
+    return badge;
+  }
+
+  // each loop node's last /diagnostics report: a badge with its level, the message as its title
+  function onDiagnostics(message) {
+    const badge = nodeBadge('health', message.node);
     badge.dataset.level = message.level;
     badge.textContent = `${message.node}: ${message.level}`;
     badge.title = message.message;
@@ -355,13 +375,7 @@
 
   // each loop node's lifecycle state (a managed node); the controller's can be switched here
   function onLifecycle(message) {
-    let badge = document.getElementById(`lifecycle-${message.node}`);
-    if (!badge) {
-      badge = document.createElement('span');
-      badge.id = `lifecycle-${message.node}`;
-      badge.className = 'badge';
-      document.getElementById('lifecycle').appendChild(badge);
-    }
+    const badge = nodeBadge('lifecycle', message.node);
     badge.dataset.lifecycle = message.state;
     badge.textContent = `${message.node}: ${message.state}`;
     if (message.node === 'controller') {
