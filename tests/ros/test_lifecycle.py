@@ -185,3 +185,16 @@ def test_with_autostart_a_bad_parameter_ends_the_start_with_the_reason(context, 
     (name, value), = bad.items()
     with pytest.raises(ValueError, match=f'invalid startup parameters: .*{name}'):
         ObserverNode(context=context, parameter_overrides=[Parameter(name, value=value)])
+
+
+@pytest.mark.parametrize('ended', ['never configured', 'shut down'])
+def test_a_plant_that_is_not_configured_ends_its_process_cleanly(make_loop, ended):
+    # node_main drains the plant's publishers before it goes: there are none to drain
+    loop = make_loop(nodes=('observer', 'controller'))
+    if ended == 'never configured':
+        plant = loop.start('plant', autostart=False)
+    else:
+        plant = loop.start('plant')
+        assert loop.change_state('plant', 'shutdown') and plant.run_done.done()
+    plant.drain(loop.executor)        # returns at once, raising nothing
+    assert not plant.params.loaded

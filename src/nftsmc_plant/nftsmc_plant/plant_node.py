@@ -219,7 +219,10 @@ class PlantNode(ManagedNode):
     def drain(self, executor, limit=1.0):
         """Before the node goes, let every reliable reader acknowledge the last samples: a
         writer that goes first takes them along, and a reader that lags (a recorder on a
-        slow host) would miss the run's last states."""
+        slow host) would miss the run's last states.  Nothing to do for a node that is not
+        configured (never, or cleaned up or shut down): its publishers are gone."""
+        if not self.params.loaded:
+            return
         deadline = self.steady.now().nanoseconds + limit * 1e9   # in all: a stopped node
         for publisher in (self.state_pub, self.disturbance_pub, self.status_pub):  # goes in time
             left = (deadline - self.steady.now().nanoseconds) / 1e9
