@@ -13,6 +13,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>python3-aiohttp</exec_depend>
   <!-- Ubuntu's python3-aiohttp is older than the pinned aiohttp of requirements-jazzy.txt
        (requirements.txt on the pip path), which a sourced Jazzy installs too.  The page's plotting
