@@ -198,3 +198,15 @@ def test_a_plant_that_is_not_configured_ends_its_process_cleanly(make_loop, ende
         assert loop.change_state('plant', 'shutdown') and plant.run_done.done()
     plant.drain(loop.executor)        # returns at once, raising nothing
     assert not plant.params.loaded
+
+
+def test_a_defect_in_configure_fails_it_with_the_exception_named_not_silently(context):
+    # rclpy turns an exception in a transition callback into ERROR and says nothing
+    from nftsmc_observer.observer_node import ObserverNode
+
+    class Broken(ObserverNode):
+        def configure_loop(self):
+            super().configure_loop()
+            raise KeyError('no such thing')
+    with pytest.raises(ValueError, match="KeyError: 'no such thing'"):
+        Broken(context=context)

@@ -17,6 +17,8 @@ recording places each transition at the first sample stamped after it.  rcl's ow
 ``~/transition_event`` is published too, but volatile: a node that starts later would not
 learn the state from it.
 """
+import traceback
+
 from rclpy.client import Client
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.publisher import Publisher
@@ -100,7 +102,8 @@ class ManagedNode(LifecycleNode):
         if self._autostarting:
             if self.trigger_configure() != SUCCESS:
                 raise ValueError(self.refusal)     # the process says it, in one line
-            self.trigger_activate()
+            if self.trigger_activate() != SUCCESS:
+                raise ValueError('activate failed (the log says why)')
             self._autostarting = False
 
     # --- hooks ----------------------------------------------------------------------
@@ -129,12 +132,15 @@ class ManagedNode(LifecycleNode):
         try:
             self.params.load()
             self.configure_loop()
-        except ValueError as exc:
+        except Exception as exc:      # rclpy would turn it into ERROR and say nothing
             self._destroy(self._entities() - before)
             self.params.unload()
-            self.refusal = str(exc)
+            self.refusal = str(exc) if isinstance(exc, ValueError) else \
+                f'{type(exc).__name__}: {exc} (a defect: the log has the traceback)'
+            if not isinstance(exc, ValueError):
+                self.get_logger().error(traceback.format_exc())
             if not self._autostarting:
-                self.get_logger().error(f'configure failed: {exc}')
+                self.get_logger().error(f'configure failed: {self.refusal}')
             self._announce('unconfigured', None, refused=('configure', self.refusal))
             return FAILURE
         self.refusal = None
