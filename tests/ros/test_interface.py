@@ -36,3 +36,20 @@ def test_the_wire_form_of_every_topic_is_the_message_rclpy_would_send():
             ns, interface.FRAME_ID, tuple(values)), topic
     assert deserialize_message(interface.encode_command(-1.25), interface.Float64).data == -1.25
     assert interface.decode_command(serialize_message(interface.command_message(3.5))) == 3.5
+
+
+def test_loop_writers_offer_reliable_so_a_best_effort_node_leaves_a_recorder_every_sample():
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy, qos_check_compatible
+    from rclpy.qos import QoSCompatibility
+    writer = interface.loop_qos('realtime', publisher=True, reliability='best_effort')
+    reader = interface.loop_qos('realtime', reliability='best_effort', depth=1)
+    assert writer.reliability == ReliabilityPolicy.RELIABLE and writer.depth == 1000
+    assert reader.reliability == ReliabilityPolicy.BEST_EFFORT and reader.depth == 1
+    assert writer.durability == reader.durability == DurabilityPolicy.VOLATILE
+    recorder = interface.loop_qos('realtime')                  # a reliable reader
+    for taker in (reader, recorder):      # (a WARNING only for the system-default liveliness)
+        assert qos_check_compatible(writer, taker)[0] != QoSCompatibility.ERROR
+    best_effort_writer = interface.loop_qos('realtime', reliability='best_effort')
+    assert qos_check_compatible(best_effort_writer, recorder)[0] == QoSCompatibility.ERROR
+    assert interface.loop_qos('lockstep', reliability='best_effort').reliability \
+        == ReliabilityPolicy.RELIABLE                          # lockstep waits for every one

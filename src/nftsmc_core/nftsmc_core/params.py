@@ -282,9 +282,10 @@ SCHEMA = (
               'observer', '', '', PLANT, low=0, high=1000, read_only=True),
     ParamSpec('u_limit', 100.0, 'actuator range of the simulated plant: a command beyond '
               '±u_limit is applied clipped', '', '', PLANT, low=0.0, low_open=True),
-    ParamSpec('reliability', 'reliable', 'realtime: QoS reliability of the loop topics (state, '
-              'estimate, command, controller_state): reliable re-sends a lost sample, best_effort '
-              'does not (a late sample is worth nothing to a loop); give every node the same',
+    ParamSpec('reliability', 'reliable', 'realtime: QoS reliability a loop node asks of the loop '
+              'topics it takes (state, estimate, command, controller_state): reliable has a '
+              'lost sample re-sent, best_effort does not (a late sample is worth nothing to a '
+              'loop); the loop nodes publish reliable either way, so a recorder gets every sample',
               '', '', ALL_NODES, choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('qos_depth', 10, 'realtime: keep-last depth of the loop subscriptions (1: only '
               'the freshest sample waits to be taken)', '', '', ALL_NODES, low=1, high=1000,

@@ -68,14 +68,15 @@ def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     Parameters
     ----------
     mode : {'realtime', 'lockstep'}
-        realtime: ``reliability`` (parameter of the same name), volatile, keep-last ``depth``
-        (parameter ``qos_depth``; the nodes act on the freshest sample).
+        realtime: volatile; a subscription ``reliability`` (parameter of the same name) and
+        keep-last ``depth`` (parameter ``qos_depth``; the nodes act on the freshest sample),
+        a publisher reliable whatever ``reliability`` says.
         lockstep: reliable, transient-local, keep-last 100, so a reader that matches a
         little after the plant's first sample (a monitor, a recorder) still gets it.
     publisher : bool, optional
         The profile of a publisher, which keeps the last 1000 in both modes; False by default.
     reliability : {'reliable', 'best_effort'}, optional
-        Realtime only; 'reliable' by default.
+        Realtime subscriptions only; 'reliable' by default.
     depth : int, optional
         Realtime only: the keep-last depth of a subscription; 10 by default.
 
@@ -91,15 +92,19 @@ def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     sample re-sent instead of losing it inside DDS: with only the readers' depths a
     starved reader loses samples under load (docs/recording.md).  Depth is not part of
     QoS matching; a late-joining loop node still gets at most its own depth of history.
-    Reliability is: a reliable reader does not match a best-effort writer (rclpy logs the
-    incompatible QoS).
+    Reliability is, one way: a reliable reader does not match a best-effort writer.  So the
+    loop's writers offer reliable always, and ``reliability`` is what each loop node asks
+    of its inputs: with best_effort a node is sent each sample once (a lagging node is not
+    sent its backlog again, which only costs it more), while a reliable reader beside it (a
+    recorder, a monitor) still gets every sample re-sent.
     """
     if mode == 'lockstep':
         return QoSProfile(depth=1000 if publisher else 100, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    policy = {'reliable': ReliabilityPolicy.RELIABLE,
-              'best_effort': ReliabilityPolicy.BEST_EFFORT}[reliability]
+    policy = ReliabilityPolicy.RELIABLE if publisher else {
+        'reliable': ReliabilityPolicy.RELIABLE,
+        'best_effort': ReliabilityPolicy.BEST_EFFORT}[reliability]
     return QoSProfile(depth=1000 if publisher else depth, history=HistoryPolicy.KEEP_LAST,
                       reliability=policy, durability=DurabilityPolicy.VOLATILE)
 
