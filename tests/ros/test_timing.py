@@ -31,3 +31,17 @@ def test_samples_per_minute_shows_a_drifting_rate():
         t += MS if k < 60_000 else int(1.25 * MS)     # slower from the second minute
     per_minute = timing.summary()['samples_per_minute']
     assert per_minute[0] == 60_000 and per_minute[1] == 48_000
+
+
+def test_the_nanoseconds_reader_reads_the_clock_as_now_does_sim_time_too():
+    from rclpy.clock import Clock, ClockType
+    from rclpy.time import Time
+    from nftsmc_ros.node_main import nanoseconds_reader
+    clock = Clock(clock_type=ClockType.ROS_TIME)
+    read = nanoseconds_reader(clock)
+    before = clock.now().nanoseconds
+    reading = read()
+    assert before <= reading <= clock.now().nanoseconds and isinstance(reading, int)
+    clock._set_ros_time_is_active(True)                  # as a TimeSource does with /clock
+    clock.set_ros_time_override(Time(nanoseconds=1_234_567_891))
+    assert read() == clock.now().nanoseconds == 1_234_567_891

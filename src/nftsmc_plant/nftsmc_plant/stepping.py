@@ -89,7 +89,7 @@ class RealtimeStepping:
             self.commands.watchdog.stop()
 
     def model_time(self):
-        now = self.node.get_clock().now().nanoseconds
+        now = self.node.now_ns()
         if self.start_ns is None:             # the run's first sample, stamped ``now``
             self.start_ns = now
             # a restart that no gap in the stamps shows is told by this (observer, controller)
@@ -229,7 +229,7 @@ class RealtimeCommands:
     def on_controller_state(self, data):
         message = decoded(self.node, data)
         if message is not None:
-            self.stepping.timing.answered_at(message[0], self.node.get_clock().now().nanoseconds)
+            self.stepping.timing.answered_at(message[0], self.node.now_ns())
 
     def on_stamped_command(self, data):
         """u of the controller's controller_state, if it answers one of this plant's recent
@@ -237,7 +237,7 @@ class RealtimeCommands:
         node = self.node
         if node.run_done.done() or node.loss.drop():
             return
-        now = node.get_clock().now().nanoseconds
+        now = node.now_ns()
         try:
             stamp, frame_id, values = interface.decode(data)
         except ValueError:

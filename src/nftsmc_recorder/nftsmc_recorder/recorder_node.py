@@ -31,7 +31,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 
 from nftsmc_ros import interface
-from nftsmc_ros.node_main import run_node
+from nftsmc_ros.node_main import nanoseconds_reader, run_node
 from nftsmc_ros.parameters import SafeParameterService
 
 from .bag import BagError, BagWriter, default_bag_name
@@ -121,14 +121,14 @@ class Recorder(Node):
         type_hash = str(publishers[0].topic_type_hash)
         self.queue.append((topic, msgtype, [rosbags_qos(q) for q in offered],
                            type_hash if type_hash.startswith('RIHS01_') else None))
-        queue, limit, clock = self.queue, self.max_backlog, self.get_clock()
+        queue, limit, now_ns = self.queue, self.max_backlog, nanoseconds_reader(self.get_clock())
 
         def keep(data, _topic=topic):
             self.received += 1
             if len(queue) >= limit:
                 self.dropped += 1
             else:
-                queue.append((_topic, clock.now().nanoseconds, data))
+                queue.append((_topic, now_ns(), data))
         # No message_lost event callback: under a flood, EventsExecutor hung in that event's
         # take_data (measured with rclpy 7.1.6), so middleware losses are not counted here.
         self.subscriptions_by_topic[topic] = self.create_subscription(kind, topic, keep, qos,

@@ -27,6 +27,7 @@ from rclpy.task import Future
 from rclpy.timer import Timer
 
 from . import interface
+from .node_main import nanoseconds_reader
 from .parameters import LiveParameters, SafeParameterService
 
 __all__ = ['ManagedNode']
@@ -89,6 +90,7 @@ class ManagedNode(LifecycleNode):
     def __init__(self, kind, **node_options):
         super().__init__(kind, start_parameter_services=False, **node_options)
         self.kind = kind
+        self.now_ns = nanoseconds_reader(self.get_clock())    # the node's ROS time, in ns
         self.parameter_service = SafeParameterService(self)
         self.run_done = Future()
         self.active = False

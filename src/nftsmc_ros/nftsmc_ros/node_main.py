@@ -13,12 +13,32 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 __all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'Spinner', 'spin_until_done', 'first_done',
-           'limit_discovery', 'raise_priority']
+           'limit_discovery', 'raise_priority', 'nanoseconds_reader']
 
 SLICE = 0.1     # s: the longest a stop request (SIGINT, SIGTERM) waits to be seen
 
 
 EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
+
+
+def nanoseconds_reader(clock):
+    """A function of no argument that reads ``clock`` in ns: ``clock.now().nanoseconds``
+    without building a Time, which is most of that call's cost (about ten times the reading
+    itself); for the per-message paths.
+
+    Parameters
+    ----------
+    clock : rclpy.clock.Clock
+        The clock, a node's ``get_clock()`` for one; its ROS time override (sim time, a
+        driven clock) is read as ``now()`` reads it.
+
+    Returns
+    -------
+    callable
+        ``() -> int``, the clock's time in ns.
+    """
+    get_now = clock.handle.get_now
+    return lambda: get_now().nanoseconds
 
 
 def make_executor(context=None):

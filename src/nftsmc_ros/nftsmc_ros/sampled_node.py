@@ -170,7 +170,7 @@ class SampledNode(ManagedNode):
         # late first: a sample re-sent after a long outage must not start a new run (the
         # controller's max_state_age; the observer's clock has none)
         if self.clock.max_age and not self.clock.lockstep and \
-                self.clock.late(stamp, self.get_clock().now().nanoseconds):
+                self.clock.late(stamp, self.now_ns()):
             self.stats.count('late')
             return
         if kind == RESTART:
