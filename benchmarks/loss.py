@@ -1,10 +1,10 @@
 """The highest message loss at which the loop still converges.
 
     bash scripts/bench.sh loss [--drop-rates 0 0.1 ...] [--repeats N] [--duration 10]
-                               [--hold 5] [--out DIR] [NAME=VALUE ...]
+                               [--hold 5] [--rate 1000] [--out DIR] [NAME=VALUE ...]
 
-Each run is the main job (``nftsmc run``, realtime, Example 1, recorded and analysed)
-with best-effort QoS on the loop topics and ``drop_rate`` set on all three nodes: every
+Each run is the main job (``nftsmc run``, realtime, Example 1, recorded and analysed) at
+``--rate`` (1 kHz), with the loop nodes taking the loop topics best-effort and ``drop_rate`` set on all three nodes: every
 state, estimate and command a node receives is discarded with that probability.  A run
 meets the goal if ‖x‖ < 1e-2 from some time within ``--duration`` (10 s) on and stays
 there for the ``--hold`` seconds (5) the run goes on (the analysis' settle time of a run of
@@ -23,7 +23,7 @@ import numpy as np
 from nftsmc_bringup.api import CliError
 from nftsmc_bringup.api.processes import executable_argv
 
-from .common import parser, run
+from .common import add_rate, parser, run
 
 DEFAULT_RATES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
 
@@ -36,6 +36,7 @@ def main(argv=None):
                      help='seconds within which ‖x‖ < 1e-2 must be reached (default 10)')
     cmd.add_argument('--hold', type=float, default=5.0,
                      help='seconds the run goes on after that, ‖x‖ staying < 1e-2 (default 5)')
+    add_rate(cmd)
     cmd.add_argument('--out', default=None, help='keep each run here (default: discard)')
     cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE',
                      help='more parameters of every run (e.g. phi=0.05)')
@@ -59,7 +60,7 @@ def _bench_loss(args):
                 folder = os.path.join(out, f'drop{rate:g}-{repeat}')
                 result = subprocess.run(
                     nftsmc + ['run', '--duration', repr(args.duration + args.hold), '--out', folder,
-                              'reliability=best_effort', f'drop_rate={rate!r}',
+                              '--rate', repr(args.rate), 'reliability=best_effort', f'drop_rate={rate!r}',
                               *args.overrides], capture_output=True, text=True)
                 if result.returncode != 0:
                     raise CliError(f'the run at drop_rate {rate:g} failed: '

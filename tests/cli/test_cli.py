@@ -173,6 +173,22 @@ def test_later_sources_win_file_then_flags_then_overrides(files):
     assert params['derivative_mode'] == 'delayed'  # from the file
 
 
+def test_the_main_jobs_rate_applies_where_no_source_names_one(files, tmp_path):
+    from nftsmc_bringup.api.loop import REALTIME_RATE_HZ, loop_rate
+    def rate(**sources):
+        return resolve_params(example=1, rate_for_mode=loop_rate, **sources)['rate_hz']
+    assert REALTIME_RATE_HZ != schema.defaults()['rate_hz']     # else this proves nothing
+    assert rate() == REALTIME_RATE_HZ                          # realtime, named nowhere
+    assert rate(overrides=('mode=lockstep',)) == schema.defaults()['rate_hz']
+    assert rate(rate=1000.0) == 1000.0                         # --rate
+    assert rate(overrides=('rate_hz=250',)) == 250.0
+    named = tmp_path / 'rate.yaml'
+    named.write_text('rate_hz: 200.0\n')
+    assert rate(params_file=named) == 200.0                    # the user's file
+    assert rate(params_file=files / 'flat.yaml') == REALTIME_RATE_HZ   # a file without one
+    assert resolve_params(example=1)['rate_hz'] == schema.defaults()['rate_hz']   # simulate
+
+
 # --- a successful run ------------------------------------------------------------------------
 
 def strict_json(text):

@@ -62,10 +62,12 @@ def test_launch_file_and_nftsmc_run_start_the_loop_from_one_description():
     imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
                 and node.module == 'nftsmc_bringup.api.loop' for alias in node.names}
     used = {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
-    for name in ('LOOP_NODES', 'plant_parameters', 'recorder_parameters', 'LIFECYCLE_SEQUENCE'):
+    for name in ('LOOP_NODES', 'plant_parameters', 'recorder_parameters', 'LIFECYCLE_SEQUENCE',
+                 'loop_rate'):
         assert name in imported and name in used, name
     run = (SRC / 'nftsmc_bringup' / 'nftsmc_bringup' / 'verb' / 'run.py').read_text()
     assert 'plant_parameters(record=True)' in run and 'recorder_parameters(values)' in run
+    assert 'rate_for_mode=loop_rate' in run             # the same rate without rate:=/--rate
     from nftsmc_bringup.api.loop import plant_parameters, recorder_parameters
     from nftsmc_core.params import for_example
     assert plant_parameters(True) == {'wait_for_subscribers': 3}
@@ -107,6 +109,10 @@ def test_compose_services_run_installed_executables_and_config():
     assert recorder[:4] == ['ros2', 'run', 'nftsmc_recorder', 'recorder_node']
     assert 'recorder_node' in console_scripts('nftsmc_recorder')
     assert 'wait_for_subscribers:=3' in services['plant']['command']
+    # the loop services run at the main job's realtime rate unless RATE_HZ names another
+    from nftsmc_bringup.api.loop import REALTIME_RATE_HZ
+    for name in ('plant', 'observer', 'controller', 'loop'):
+        assert f'rate_hz:=${{RATE_HZ:-{REALTIME_RATE_HZ!r}}}' in services[name]['command']
 
 
 def test_launch_file_records_by_default_with_the_recorder_executable():

@@ -2,6 +2,7 @@
 
     ros2 launch nftsmc_bringup nftsmc.launch.py                 # Example 1, realtime
     ros2 launch nftsmc_bringup nftsmc.launch.py example:=2 mode:=lockstep
+    ros2 launch nftsmc_bringup nftsmc.launch.py rate:=1000      # the paper's 1 ms
     ros2 launch nftsmc_bringup nftsmc.launch.py record:=false   # no bag
     ros2 launch nftsmc_bringup nftsmc.launch.py bag:=runs/kappa2
     ros2 launch nftsmc_bringup nftsmc.launch.py composed:=true  # one process, one executor
@@ -10,7 +11,9 @@
 The processes, their order and the parameters beside the example's file are the ones
 ``nftsmc run`` starts (nftsmc_bringup.api.loop): the recorder first, then observer,
 controller and plant; the plant waits for the recorder as a third subscriber, and in
-lockstep the recorder runs at the loop's priority.  In lockstep the plant publishes /clock
+lockstep the recorder runs at the loop's priority.  In realtime the loop runs at the main
+job's rate (nftsmc_bringup.api.loop.REALTIME_RATE_HZ) unless ``rate:=`` names one; in
+lockstep at the example file's.  In lockstep the plant publishes /clock
 (the loop nodes time every sample by its stamp, without sim time).  The recorder writes a
 rosbag2 bag (default rosbag2_<date>-<time> in the current directory).  Discovery stays on
 this host unless ROS_AUTOMATIC_DISCOVERY_RANGE is set by the user.  (The pip path has no
@@ -37,8 +40,8 @@ from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
 
-from nftsmc_bringup.api.loop import (LIFECYCLE_SEQUENCE, LOOP_NODES, plant_parameters,
-                                     recorder_parameters)
+from nftsmc_bringup.api.loop import (LIFECYCLE_SEQUENCE, LOOP_NODES, loop_rate,
+                                     plant_parameters, recorder_parameters)
 from nftsmc_core.params import for_example
 
 TRANSITION_IDS = {'configure': Transition.TRANSITION_CONFIGURE,
@@ -54,6 +57,9 @@ def _processes(context):
     params_file = os.path.join(get_package_share_directory('nftsmc_bringup'), 'config',
                                f'example{example}.yaml')
     overrides = {'mode': mode}
+    rate = float(argument('rate')) if argument('rate') else loop_rate(mode)
+    if rate is not None:
+        overrides['rate_hz'] = rate
     plant = plant_parameters(record)
     processes = []
     if record:
@@ -104,6 +110,9 @@ def generate_launch_description():
                               description='paper example whose parameter file is loaded'),
         DeclareLaunchArgument('mode', default_value='realtime',
                               choices=['realtime', 'lockstep'], description='timing mode'),
+        DeclareLaunchArgument('rate', default_value='',
+                              description="sample rate in Hz ('' = the main job's in realtime, "
+                              "the example file's in lockstep)"),
         DeclareLaunchArgument('record', default_value='true', choices=['true', 'false'],
                               description='record the run to a rosbag2 bag'),
         DeclareLaunchArgument('composed', default_value='false', choices=['true', 'false'],

@@ -41,22 +41,23 @@ def positive(kind):
     return number_in(kind, 0, low_open=True)
 
 
-def add_scenario_arguments(cmd):
+def add_scenario_arguments(cmd, rate_help='sample rate in Hz (default 1000)'):
     """Arguments of the verbs that run a scenario (simulate, run)."""
     source = cmd.add_mutually_exclusive_group()
     source.add_argument('--example', type=int, choices=sorted(EXAMPLES), default=None,
                         help='paper example (plant and its gains); default 1')
     source.add_argument('--plant', help="user plant as 'package.module:attribute'")
     cmd.add_argument('--law', choices=LAWS, help='control law (default nftsmc)')
-    cmd.add_argument('--rate', type=positive(float), help='sample rate in Hz (default 1000)')
+    cmd.add_argument('--rate', type=positive(float), help=rate_help)
     cmd.add_argument('--params', metavar='FILE', help='parameter YAML (flat or ROS params file)')
     cmd.add_argument('--out', metavar='DIR', help='output folder')
     cmd.add_argument('overrides', nargs='*', metavar='NAME=VALUE', help='parameter overrides')
 
 
-def scenario_params(args, overrides=()):
+def scenario_params(args, overrides=(), rate_for_mode=None):
     """The validated parameters of the scenario in ``args`` (Example 1 unless a plant or
-    example is given), with ``overrides`` after the user's."""
+    example is given), with ``overrides`` after the user's; ``rate_for_mode``: as in
+    :func:`resolve_params`."""
     example = 1 if args.example is None and args.plant is None else args.example
     return resolve_params(example, args.plant, args.params, args.law, args.rate,
-                          [*args.overrides, *overrides])
+                          [*args.overrides, *overrides], rate_for_mode)

@@ -15,7 +15,8 @@ from .processes import (EXECUTABLES, cpu_seconds, executable_argv, last_line, st
                         stop_processes)
 
 __all__ = ['LoopProcesses', 'LoopStartError', 'RECORDER_STOP_TIMEOUT', 'LOOP_NODES',
-           'plant_parameters', 'recorder_parameters', 'LIFECYCLE_SEQUENCE']
+           'plant_parameters', 'recorder_parameters', 'LIFECYCLE_SEQUENCE',
+           'REALTIME_RATE_HZ', 'loop_rate']
 
 RECORDER_STOP_TIMEOUT = 15.0     # it writes what is queued and closes the bag
 
@@ -28,6 +29,19 @@ LOOP_NODES = ('observer', 'controller', 'plant')
 # autostart false): (node, transition, the state it reaches), one after the other.
 LIFECYCLE_SEQUENCE = tuple((node, transition, goal) for transition, goal in (
     ('configure', 'inactive'), ('activate', 'active')) for node in LOOP_NODES)
+
+
+# The main job's rate in realtime when the user names none: the highest rate at which its
+# four processes held every second on a 2-core machine (docs/benchmarks.md, "The main job's rate"); the
+# offline settle time is the same as at the paper's 1 kHz, which stays `--rate 1000`.
+# Lockstep is not bound by the wall clock: it keeps the schema's rate.
+REALTIME_RATE_HZ = 500.0
+
+
+def loop_rate(mode):
+    """The rate a loop started in ``mode`` runs at when its user names none: a number
+    (Hz) in realtime, None (the schema's rate, the parameter file's) in lockstep."""
+    return REALTIME_RATE_HZ if mode == 'realtime' else None
 
 
 def plant_parameters(record):

@@ -66,11 +66,13 @@ def load_params_file(path):
 
 
 def resolve_params(example=None, plant=None, params_file=None, law=None, rate=None,
-                   overrides=()):
+                   overrides=(), rate_for_mode=None):
     """Build the validated parameter set of a run; later sources win.
 
     Order: schema defaults, the paper's values of ``example``, ``params_file``,
     ``law``/``rate``, then ``NAME=VALUE`` overrides; ``x0``, unless given, is the model's own.
+    ``rate_for_mode(mode)``, if given, is the rate (Hz, or None for the schema's) of a run
+    whose sources name none.
     """
     values = schema.defaults()
     if example is not None:
@@ -92,6 +94,8 @@ def resolve_params(example=None, plant=None, params_file=None, law=None, rate=No
             raise CliError(f'unknown parameter {name!r}') from None
         except ValueError as exc:
             raise CliError(str(exc)) from None
+    if rate_for_mode is not None and 'rate_hz' not in updates:
+        values['rate_hz'] = rate_for_mode(values['mode']) or values['rate_hz']
     try:
         return schema.validate(values)
     except ValueError as exc:

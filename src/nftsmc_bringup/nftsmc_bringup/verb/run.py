@@ -16,7 +16,8 @@ from nftsmc_analysis import RecordingError
 
 from ..api import CliError
 from ..api.arguments import add_scenario_arguments, scenario_params
-from ..api.loop import LoopProcesses, LoopStartError, plant_parameters, recorder_parameters
+from ..api.loop import (REALTIME_RATE_HZ, LoopProcesses, LoopStartError, loop_rate,
+                        plant_parameters, recorder_parameters)
 from ..api.processes import ros_environment
 from ..api.scenario import write_node_params
 
@@ -25,7 +26,9 @@ HELP = 'run the three nodes as processes (the main job)'
 
 
 def add_arguments(cmd):
-    add_scenario_arguments(cmd)
+    add_scenario_arguments(cmd, rate_help="sample rate in Hz; default: the --params file's, "
+                           f'else {REALTIME_RATE_HZ:g} in realtime (what two cores hold) and '
+                           '1000 in lockstep')
     cmd.add_argument('--mode', choices=('realtime', 'lockstep'), default=None,
                      help='timing mode (default realtime)')
     cmd.add_argument('--duration', type=float, default=10.0,
@@ -41,7 +44,7 @@ def main(args):
     overrides = [f'mode={args.mode}'] if args.mode else []
     overrides += [f'duration={args.duration!r}',     # it records: the recorder too
                   *(f'{k}={v}' for k, v in plant_parameters(record=True).items())]
-    values = scenario_params(args, overrides)
+    values = scenario_params(args, overrides, rate_for_mode=loop_rate)
     out = args.out or os.path.join('out', time.strftime('run-%Y%m%d-%H%M%S'))
     os.makedirs(out, exist_ok=True)
     if os.path.exists(os.path.join(out, 'bag')):
