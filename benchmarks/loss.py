@@ -4,10 +4,10 @@
                                [--hold 5] [--rate 1000] [--out DIR] [NAME=VALUE ...]
 
 Each run is the main job (``nftsmc run``, realtime, Example 1, recorded and analysed) at
-``--rate`` (1 kHz), with the loop nodes taking the loop topics best-effort and ``drop_rate`` set on all three nodes: every
-state, estimate and command a node receives is discarded with that probability.  A run
-meets the goal if ‖x‖ < 1e-2 from some time within ``--duration`` (10 s) on and stays
-there for the ``--hold`` seconds (5) the run goes on (the analysis' settle time of a run of
+``--rate`` (1 kHz), with the loop nodes taking the loop topics best-effort and
+``drop_rate`` set on all three nodes: every state, estimate and command a node receives is
+discarded with that probability.  A run meets the goal if ‖x‖ < 1e-2 from some time
+within ``--duration`` (10 s) on and stays there for the ``--hold`` seconds (5) the run goes on (the analysis' settle time of a run of
 duration + hold): a run that just dips below 1e-2 at its last sample does not count.
 Prints one row per drop rate and the highest rate at
 which every run met it.  The bags stay in ``--out`` (default: a temporary folder).
@@ -60,7 +60,8 @@ def _bench_loss(args):
                 folder = os.path.join(out, f'drop{rate:g}-{repeat}')
                 result = subprocess.run(
                     nftsmc + ['run', '--duration', repr(args.duration + args.hold), '--out', folder,
-                              '--rate', repr(args.rate), 'reliability=best_effort', f'drop_rate={rate!r}',
+                              '--rate', repr(args.rate), 'reliability=best_effort',
+                              f'drop_rate={rate!r}',
                               *args.overrides], capture_output=True, text=True)
                 if result.returncode != 0:
                     raise CliError(f'the run at drop_rate {rate:g} failed: '

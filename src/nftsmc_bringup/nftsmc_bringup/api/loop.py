@@ -32,8 +32,8 @@ LIFECYCLE_SEQUENCE = tuple((node, transition, goal) for transition, goal in (
 
 
 # The main job's rate in realtime when the user names none: the highest rate at which its
-# four processes held every second on a 2-core machine (docs/benchmarks.md, "The main job's rate"); the
-# offline settle time is the same as at the paper's 1 kHz, which stays `--rate 1000`.
+# four processes held every second on a 2-core machine (docs/benchmarks.md, "The main
+# job's rate"); the offline settle time is the paper's 1 kHz one, which stays `--rate 1000`.
 # Lockstep is not bound by the wall clock: it keeps the schema's rate.
 REALTIME_RATE_HZ = 500.0
 
