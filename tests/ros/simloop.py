@@ -182,6 +182,11 @@ class SimLoop:
         self.tester = rclpy.create_node('sim_loop_tester', context=self.context)
         self._clock_of(self.tester)
         self.executor.add_node(self.tester)
+        # a reader of the truth, as the recorder: in realtime the plant publishes
+        # ``disturbance`` only while one is matched (the records come from its publish)
+        self.truth_reader = self.tester.create_subscription(
+            interface.Vector3Stamped, interface.DISTURBANCE, lambda msg: None,
+            interface.loop_qos(self.values['mode']), raw=True)
         self._injectors = {}
         self._clients = {}
         for name in nodes:
@@ -253,7 +258,8 @@ class SimLoop:
                     list(self._injectors.values()):
                 topic = _topic(pub.topic_name)
                 if topic in LOOP_TOPICS and pub.get_subscription_count() != \
-                        sum(g.topic == topic for g in self.gates):
+                        sum(g.topic == topic for g in self.gates) + \
+                        (topic == interface.DISTURBANCE):
                     return False
             return all(g.subscription.get_publisher_count() >= self._writers(g.topic)
                        for g in self.gates)

@@ -68,6 +68,26 @@ def test_lockstep_steps_only_on_the_awaited_command_and_resends_a_sample_until_i
     executor.shutdown()
 
 
+def test_in_realtime_the_truth_is_published_only_while_something_reads_it(make_loop):
+    loop = make_loop()
+    plant = loop.nodes['plant']
+    states, truth = loop.records[interface.STATE], loop.records[interface.DISTURBANCE]
+    loop.step(5)
+    assert len(truth) == len(states) > 0
+    qos = loop.truth_reader.qos_profile
+    loop.tester.destroy_subscription(loop.truth_reader)
+    loop.spin_until(lambda: plant.disturbance_readers == 0, 'the reader of the truth to go')
+    sent, published = len(states), len(truth)
+    loop.step(5)
+    assert len(states) == sent + 5 and len(truth) == published       # states go on, d not
+    loop.tester.create_subscription(interface.Vector3Stamped, interface.DISTURBANCE,
+                                    lambda msg: None, qos, raw=True)
+    loop.spin_until(lambda: plant.disturbance_readers == 1, 'a new reader of the truth')
+    loop.step(5)
+    assert [stamp for stamp, _, _ in truth[published:]] == \
+        [stamp for stamp, _, _ in states[-5:]]                         # from the next sample
+
+
 def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):
     loop = make_loop(duration=1.0)
     loop.step(round(RATE_HZ) + 10)
