@@ -4,8 +4,9 @@
 #   docker compose -f docker/compose.yaml run --rm tune param set controller kappa=2
 #
 # EXAMPLE=2 docker compose -f docker/compose.yaml up   loads config/example2.yaml.
-# RATE_HZ=1000 docker compose -f docker/compose.yaml up  the paper's 1 ms (default: the main
-# job's 500 Hz, nftsmc_bringup.api.loop.REALTIME_RATE_HZ).
+# RATE_HZ=1000.0 docker compose -f docker/compose.yaml up  the paper's 1 ms (default: the
+# main job's 500 Hz, nftsmc_bringup.api.loop.REALTIME_RATE_HZ; a double: with no decimal
+# point the nodes refuse it as an integer).
 # Not run here: the development machine has no Docker engine (see docs/docker.md).
 x-node: &node
   image: nftsmc

@@ -9,8 +9,8 @@
     ros2 launch nftsmc_bringup nftsmc.launch.py activate:=false # configured, left inactive
 
 The processes, their order and the parameters beside the example's file are the ones
-``nftsmc run`` starts (nftsmc_bringup.api.loop): the recorder first, then observer,
-controller and plant; the plant waits for the recorder as a third subscriber, and in
+``nftsmc run --example N`` starts (nftsmc_bringup.api.loop): the recorder first, then
+observer, controller and plant; the plant waits for the recorder as a third subscriber, and in
 lockstep the recorder runs at the loop's priority.  In realtime the loop runs at the main
 job's rate (nftsmc_bringup.api.loop.REALTIME_RATE_HZ) unless ``rate:=`` names one; in
 lockstep at the example file's.  In lockstep the plant publishes /clock
