@@ -88,6 +88,16 @@ def test_in_realtime_the_truth_is_published_only_while_something_reads_it(make_l
         [stamp for stamp, _, _ in states[-5:]]                         # from the next sample
 
 
+def test_a_reader_of_the_truth_matched_before_the_run_gets_its_first_sample(make_loop):
+    loop = make_loop()
+    plant = loop.nodes['plant']
+    assert not plant.started
+    plant.disturbance_readers = 0       # as if its matched event were not yet taken
+    loop.step(3)
+    states, truth = loop.records[interface.STATE], loop.records[interface.DISTURBANCE]
+    assert states and [stamp for stamp, _, _ in truth] == [stamp for stamp, _, _ in states]
+
+
 def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):
     loop = make_loop(duration=1.0)
     loop.step(round(RATE_HZ) + 10)
