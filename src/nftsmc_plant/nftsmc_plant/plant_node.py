@@ -1,8 +1,8 @@
 """Plant simulator node: integrates the model (RK4 substeps, ZOH input), publishes the state.
 
 Publishes ``state`` (x at each sample), ``disturbance`` (the true lumped d, for judging
-the estimate; in realtime only while something reads it), ``plant_status`` (latched JSON: running, safe and why, ended) and, in
-lockstep, ``/clock``.
+the estimate; in realtime only while something reads it), ``plant_status`` (latched JSON:
+running, safe and why, ended) and, in lockstep, ``/clock``.
 
 How it steps is :mod:`nftsmc_plant.stepping`'s, chosen once from ``mode``: in realtime
 on its timer, u applied the moment a command arrives and held, with a watchdog that
