@@ -98,6 +98,17 @@ def test_a_reader_of_the_truth_matched_before_the_run_gets_its_first_sample(make
     assert states and [stamp for stamp, _, _ in truth] == [stamp for stamp, _, _ in states]
 
 
+def test_lockstep_clock_keeps_the_history_of_every_loop_topics_writer(context):
+    # a recorder that lags behind a lockstep run flat out is re-sent /clock as it is the state
+    plant = PlantNode(context=context, parameter_overrides=overrides(
+        'plant', lockstep_values(wait_for_subscribers=1)))
+    clock, state = plant.stepping.clock_pub.qos_profile, plant.state_pub.qos_profile
+    assert (clock.depth, clock.reliability, clock.durability) == \
+        (state.depth, state.reliability, state.durability)
+    assert clock.depth > plant.qos.depth               # a writer's, not a reader's
+    plant.destroy_node()
+
+
 def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):
     loop = make_loop(duration=1.0)
     loop.step(round(RATE_HZ) + 10)

@@ -55,7 +55,7 @@ class PlantNode(ManagedNode):
         self.u = 0.0
         self.t = 0.0               # model time of self.x
         self.run_id = uuid.uuid4().hex[:12]
-        publisher_qos = interface.node_qos(p, publisher=True)
+        self.publisher_qos = publisher_qos = interface.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
                                                publisher_qos)
         # realtime (volatile): the truth only while something reads it, as the controller's

@@ -305,7 +305,8 @@ class LockstepStepping:
         self.node = node
         self.k = 0                    # the sample awaiting its command
         self.first_k = 0              # the run's first sample: model time 0
-        self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.qos)
+        # a writer's history, as every loop topic's: a reader that lags gets it all re-sent
+        self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.publisher_qos)
         self.command_topic = interface.CONTROLLER_STATE
         self.command_subscription = node.create_subscription(
             interface.TwistStamped, interface.CONTROLLER_STATE, self.on_command, node.qos,
