@@ -76,13 +76,13 @@ def test_in_realtime_the_truth_is_published_only_while_something_reads_it(make_l
     assert len(truth) == len(states) > 0
     qos = loop.truth_reader.qos_profile
     loop.tester.destroy_subscription(loop.truth_reader)
-    loop.spin_until(lambda: plant.disturbance_readers == 0, 'the reader of the truth to go')
+    loop.spin_until(lambda: plant.disturbance_readers.count == 0, 'the reader of the truth to go')
     sent, published = len(states), len(truth)
     loop.step(5)
     assert len(states) == sent + 5 and len(truth) == published       # states go on, d not
     loop.tester.create_subscription(interface.Vector3Stamped, interface.DISTURBANCE,
                                     lambda msg: None, qos, raw=True)
-    loop.spin_until(lambda: plant.disturbance_readers == 1, 'a new reader of the truth')
+    loop.spin_until(lambda: plant.disturbance_readers.count == 1, 'a new reader of the truth')
     loop.step(5)
     assert [stamp for stamp, _, _ in truth[published:]] == \
         [stamp for stamp, _, _ in states[-5:]]                         # from the next sample
@@ -92,7 +92,7 @@ def test_a_reader_of_the_truth_matched_before_the_run_gets_its_first_sample(make
     loop = make_loop()
     plant = loop.nodes['plant']
     assert not plant.started
-    plant.disturbance_readers = 0       # as if its matched event were not yet taken
+    plant.disturbance_readers.count = 0     # as if its matched event were not yet taken
     loop.step(3)
     states, truth = loop.records[interface.STATE], loop.records[interface.DISTURBANCE]
     assert states and [stamp for stamp, _, _ in truth] == [stamp for stamp, _, _ in states]

@@ -17,7 +17,6 @@ re-sends what it held, and a command for a state that old would act on the past.
 Faults are counted and reported on ``/diagnostics`` once a second; a fallback entered or
 left is logged once.
 """
-from rclpy.event_handler import PublisherEventCallbacks
 
 from nftsmc_core.controller import Controller
 from nftsmc_ros import interface
@@ -49,10 +48,9 @@ class ControllerNode(SampledNode):
         self.controller_state_pub = self.create_publisher(
             interface.TwistStamped, interface.CONTROLLER_STATE, self.publisher_qos)
         # bare ``command``: only while something reads it (the loop takes controller_state)
-        self.command_readers = 0
-        self.command_pub = self.create_publisher(
-            interface.Float64, interface.COMMAND, self.publisher_qos,
-            event_callbacks=PublisherEventCallbacks(matched=self._on_command_matched))
+        self.command_readers = interface.ReaderCount(self, interface.Float64, interface.COMMAND,
+                                                     self.publisher_qos)
+        self.command_pub = self.command_readers.publisher
         self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
                                  self.qos, raw=True)
         self.create_subscription(interface.TwistStamped, interface.ESTIMATE, self.on_estimate,
@@ -81,9 +79,6 @@ class ControllerNode(SampledNode):
 
     def restamp(self, old_ns, new_ns):
         self.pairing.restamp(old_ns, new_ns)
-
-    def _on_command_matched(self, status):
-        self.command_readers = status.current_count
 
     def take_state(self, stamp, x):
         source = self.pairing.state(stamp, x)
@@ -139,7 +134,7 @@ class ControllerNode(SampledNode):
                                      interface.controller_state_values(control, flags))
         self.controller_state_pub.publish(controller_state)
         outputs = ((self.controller_state_pub, controller_state),)
-        if self.command_readers:
+        if self.command_readers.count:
             command = interface.encode_command(control.u)
             self.command_pub.publish(command)
             outputs += ((self.command_pub, command),)

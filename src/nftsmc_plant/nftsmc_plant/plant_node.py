@@ -19,7 +19,6 @@ import uuid
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import PublisherEventCallbacks
 
 from nftsmc_core.plants import load_plant
 from nftsmc_core.sim import rk4_zoh
@@ -61,10 +60,9 @@ class PlantNode(ManagedNode):
         # realtime (volatile): the truth only while something reads it, as the controller's
         # bare command; lockstep keeps it for readers that come later (transient-local)
         self.disturbance_always = p['mode'] == 'lockstep'
-        self.disturbance_readers = 0
-        self.disturbance_pub = self.create_publisher(
-            interface.Vector3Stamped, interface.DISTURBANCE, publisher_qos,
-            event_callbacks=PublisherEventCallbacks(matched=self._on_disturbance_matched))
+        self.disturbance_readers = interface.ReaderCount(
+            self, interface.Vector3Stamped, interface.DISTURBANCE, publisher_qos)
+        self.disturbance_pub = self.disturbance_readers.publisher
         # serialized both ways (interface.encode, interface.decode): no message objects per sample
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.started = False
@@ -139,8 +137,7 @@ class PlantNode(ManagedNode):
         self.started = not missing
         now = self.steady.now().nanoseconds
         if self.started:
-            # the readers matched so far, if their matched events are not yet taken
-            self.disturbance_readers = self.disturbance_pub.get_subscription_count()
+            self.disturbance_readers.sync()     # its matched events may not be taken yet
             self.get_logger().info(f'{self.state_pub.get_subscription_count()} state '
                                    'subscribers, loop closed: run starts')
         elif self.waiting_since is None:
@@ -206,14 +203,11 @@ class PlantNode(ManagedNode):
         limit = self.params.values['u_limit']
         return min(max(u, -limit), limit)
 
-    def _on_disturbance_matched(self, status):
-        self.disturbance_readers = status.current_count
-
     def publish_sample(self, stamp_ns):
         """x as the state stamped ``stamp_ns``, with the true d and the u held at it (d in
         realtime only while ``disturbance`` has a reader)."""
         self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, self.x))
-        if self.disturbance_readers or self.disturbance_always:
+        if self.disturbance_readers.count or self.disturbance_always:
             d = self.model_d(self.t, self.x, self.u)
             self.disturbance_pub.publish(
                 interface.encode(interface.DISTURBANCE, stamp_ns, (d, self.u, self.t)))

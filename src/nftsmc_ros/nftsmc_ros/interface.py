@@ -28,6 +28,7 @@ import json
 import math
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 
@@ -39,7 +40,7 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'C
            'lifecycle_message', 'read_lifecycle',
            'PLANT_STATUS', 'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD',
            'FLAG_NO_ESTIMATE',
-           'FLAG_HELD_ESTIMATE', 'stamp_ns',
+           'FLAG_HELD_ESTIMATE', 'stamp_ns', 'ReaderCount',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'estimate_message', 'read_estimate', 'read_command', 'controller_state_message',
            'read_controller_state',
@@ -125,6 +126,44 @@ def node_qos(params, publisher=False):
         The profile.
     """
     return loop_qos(params['mode'], publisher, params['reliability'], params['qos_depth'])
+
+
+class ReaderCount:
+    """How many readers a publisher has matched, kept by its matched events: a topic that
+    only some runs read (the bare ``command``, the truth ``disturbance``) is published
+    while ``count`` is not 0, at no per-sample cost of asking DDS.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node that makes the publisher.
+    msg_type : type
+        The message class, as for ``node.create_publisher``.
+    topic : str
+        The topic.
+    qos : rclpy.qos.QoSProfile
+        The publisher's profile.
+
+    Attributes
+    ----------
+    publisher : rclpy.publisher.Publisher
+        The publisher.
+    count : int
+        Its readers, as of the last matched event taken (or :meth:`sync`).
+    """
+
+    def __init__(self, node, msg_type, topic, qos):
+        self.count = 0
+        self.publisher = node.create_publisher(
+            msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(matched=self._matched))
+
+    def _matched(self, status):
+        self.count = status.current_count
+
+    def sync(self):
+        """The count DDS has now, for a moment when a matched event may still wait to be
+        taken (a run's first sample)."""
+        self.count = self.publisher.get_subscription_count()
 
 
 # latched: a late reader gets each node's last config
