@@ -9,6 +9,7 @@ import scipy
 
 from nftsmc_bringup.api import CliError
 from nftsmc_bringup.api.arguments import Parser, positive
+from nftsmc_ros.discovery import discovery_settings
 
 __all__ = ['parser', 'run', 'positive_int', 'machine', 'bench_environment']
 
@@ -72,7 +73,9 @@ def _cpu_model():
 
 
 def bench_environment():
-    """The nodes' environment: this host only, a ROS domain of this benchmark's own."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    """The nodes' environment, as the product sets it (nftsmc_ros.discovery), in a ROS domain
+    of this benchmark's own."""
+    env = dict(os.environ)
+    env.update(discovery_settings(env))
     env['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 60)
     return env

@@ -22,9 +22,9 @@ WORKDIR /ws
 COPY src/ src/
 RUN . /opt/ros/jazzy/setup.sh && colcon build --event-handlers console_cohesion-
 
-# Discovery stays inside the container unless the user opts out (compose does, on its
-# own internal network).
-ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# Discovery stays inside the container, over loopback UDP, unless the user chose a range or
+# transport (compose does, on its own internal network): the entrypoint exports what
+# nftsmc_ros.discovery prints, so the ros2 tools in the container match the nodes.
 COPY docker/entrypoint.sh /entrypoint.sh
 ENTRYPOINT ["/entrypoint.sh"]
 CMD ["ros2", "launch", "nftsmc_bringup", "nftsmc.launch.py"]

@@ -1,6 +1,7 @@
 """Real processes for the integration tests: isolated domains, a monitor, clean teardown.
 
-Every test gets its own ROS_DOMAIN_ID and discovery limited to localhost, so
+Every test gets its own ROS_DOMAIN_ID and DDS on this host as the product sets it
+(nftsmc_ros.discovery: loopback UDP), so
 parallel runs never see each other; the processes start as the product starts them
 (nftsmc_bringup.api.loop.LoopProcesses), and every one a test starts is killed at its
 end (and dies with the test process through PR_SET_PDEATHSIG).
@@ -17,11 +18,16 @@ import rclpy
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_bringup.api.monitor import Monitor
 from nftsmc_ros import interface
+from nftsmc_ros.discovery import discovery_settings
 from nftsmc_ros.node_main import Spinner
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'
 _domains = itertools.count()
+# the product's own discovery and transport, for the nodes and this process's participants
+LOOP_DISCOVERY = discovery_settings({})
+# ... set at import: Fast DDS reads its profile once, at a process's first participant
+os.environ.update(LOOP_DISCOVERY)
 
 
 # The realtime tests run at 250 Hz: they check that real processes close the loop, not the
@@ -71,7 +77,7 @@ def sourced_environment():
 def job_environment():
     """Environment for a main-job process: the overlay, a fresh domain, localhost only."""
     return {**sourced_environment(), 'ROS_DOMAIN_ID': str(new_domain()),
-            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
+            **LOOP_DISCOVERY, 'PYTHONUNBUFFERED': '1'}
 
 
 def main_job(*args):
@@ -106,12 +112,10 @@ class Loop:
     def __init__(self, tmp_path, mode='realtime'):
         self.domain = new_domain()
         self.env = {**sourced_environment(), 'ROS_DOMAIN_ID': str(self.domain),
-                    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
+                    **LOOP_DISCOVERY, 'PYTHONUNBUFFERED': '1'}
         self.tmp = tmp_path
         self.mode = mode
         self.nodes = LoopProcesses(self.env, tmp_path)
-        # this process's participant must use the same discovery range as the nodes
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain)
         self.monitor = Monitor(mode, context=self.context, clock=mode == 'lockstep')
@@ -158,7 +162,6 @@ class ModelTime:
     a test waits on the run's own clock, not on the wall's."""
 
     def __init__(self, domain):
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node('model_time', context=self.context)

@@ -15,8 +15,9 @@ lockstep the recorder runs at the loop's priority.  In realtime the loop runs at
 job's rate (nftsmc_bringup.api.loop.REALTIME_RATE_HZ) unless ``rate:=`` names one; in
 lockstep at the example file's.  In lockstep the plant publishes /clock
 (the loop nodes time every sample by its stamp, without sim time).  The recorder writes a
-rosbag2 bag (default rosbag2_<date>-<time> in the current directory).  Discovery stays on
-this host unless ROS_AUTOMATIC_DISCOVERY_RANGE is set by the user.  (The pip path has no
+rosbag2 bag (default rosbag2_<date>-<time> in the current directory).  Each node keeps DDS on
+this host over loopback UDP unless the user chose a range or transport
+(nftsmc_ros.discovery).  (The pip path has no
 ros2launch; its equivalent is ``nftsmc run``.)
 
 The three loop nodes are managed nodes (docs/nodes.md) started with ``autostart: false``
@@ -31,10 +32,9 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, OpaqueFunction,
-                            RegisterEventHandler, SetEnvironmentVariable)
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.events import matches_action
-from launch.substitutions import EnvironmentVariable, LaunchConfiguration
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
@@ -122,7 +122,5 @@ def generate_launch_description():
                               'they wait inactive)'),
         DeclareLaunchArgument('bag', default_value='',
                               description="bag folder ('' = rosbag2_<date>-<time> here)"),
-        SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', EnvironmentVariable(
-            'ROS_AUTOMATIC_DISCOVERY_RANGE', default_value='LOCALHOST')),
         OpaqueFunction(function=_processes),
     ])

@@ -12,6 +12,8 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from .discovery import discovery_settings
+
 __all__ = ['run_node', 'run_nodes', 'make_executor', 'spin', 'Spinner', 'spin_until_done', 'first_done',
            'limit_discovery', 'raise_priority', 'nanoseconds_reader']
 
@@ -169,8 +171,9 @@ def first_done(futures):
 
 
 def limit_discovery():
-    """Keep DDS discovery on this host unless the user chose a range (before rclpy.init)."""
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    """Keep DDS on this host, over loopback UDP, unless the user chose (before rclpy.init):
+    :func:`nftsmc_ros.discovery.discovery_settings`."""
+    os.environ.update(discovery_settings(os.environ))
 
 
 def raise_priority(node, niceness, thread_priority=0):
