@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # A benchmark of benchmarks/: bootstrap (idempotent), then `python -m benchmarks.NAME ARGS`
 # with the workspace overlay sourced.  NAME: sim, record, loop, soak, loss, alloc, tune,
-# dashboard or profile; --help after NAME lists its options.  Benchmarks print figures, not tests.
+# dashboard, profile or starts; --help after NAME lists its options.  Benchmarks print figures, not tests.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-names="sim record loop soak loss alloc tune dashboard profile"
+names="sim record loop soak loss alloc tune dashboard profile starts"
 name=${1:-}
 if [ -z "$name" ] || [[ " $names " != *" $name "* ]]; then
   echo "bench.sh: error: give a benchmark name, one of: $names" >&2

@@ -82,4 +82,21 @@ def test_each_change_is_counted_and_told_at_most_once_a_second_of_stamps():
     assert 'holding its last estimate (estimate_hold = 10 periods)' in told[0][1]
     pairing.fallback = None
     notice.update(pairing, 2100 * MS, 10.0)      # a second after the last line
-    assert told[-1] == ('info', 'estimates are back: the law uses the observer again')
+    assert told[-1] == ('info', 'estimates are back: the law uses the observer again, since '
+                        '0 periods (1090 samples answered in the fallback)')
+
+
+def test_a_return_told_late_says_since_when_and_how_many_samples_went_without():
+    # back 3 samples after a fallback that was told: the line waits for the second, and
+    # says the return was 997 periods before it, after 3 samples without the estimate
+    told = []
+    notice = FallbackNotice(SampleClock('realtime', 1000.0), lambda name: None,
+                            lambda level, text: told.append((level, text)))
+    pairing = Pairing()
+    pairing.newest = (0, object())
+    for k in range(0, 1101):
+        pairing.fallback = WITHOUT if 100 <= k < 103 else None
+        notice.update(pairing, k * MS, 10.0)
+    assert [level for level, _ in told] == ['warning', 'info']
+    assert told[1][1] == ('estimates are back: the law uses the observer again, since 997 '
+                          'periods (3 samples answered in the fallback)')

@@ -10,7 +10,8 @@ from rclpy.serialization import deserialize_message
 from nftsmc_core.sim import SIGNALS, Trace
 from nftsmc_ros.interface import FIELDS, stamp_ns, unpack
 
-__all__ = ['decode_records', 'trace_from_records', 'timing_series', 'loop_timing']
+__all__ = ['decode_records', 'trace_from_records', 'timing_series', 'loop_timing',
+           'longest_gaps', 'GAP_TOPICS']
 
 
 
@@ -97,6 +98,21 @@ def timing_series(records):
     return stamps, period, latency, late
 
 
+GAP_TOPICS = ('state', 'estimate', 'controller_state')
+
+
+def longest_gaps(records, rate_hz, topics=GAP_TOPICS):
+    """{topic: the longest step between consecutive stamps, in nominal periods} of each loop
+    stream with two samples or more: 1 when no sample is missing (a paused run counts its
+    pause).  The worst case of a real-time loop, as cyclictest's max is."""
+    gaps = {}
+    for topic in topics:
+        stamps = state_stamps(records, topic)
+        if stamps.size > 1:
+            gaps[topic] = float(np.diff(stamps).max() * rate_hz / 1e9)
+    return gaps
+
+
 def loop_timing(records, rate_hz):
     """Loop statistics from receive times: period jitter, state-to-command latency, misses
     (see :func:`timing_series`).  All times in milliseconds."""
@@ -109,6 +125,7 @@ def loop_timing(records, rate_hz):
     result.update(period_mean_ms=float(periods.mean()), period_std_ms=float(periods.std()),
                   period_max_ms=float(periods.max()),
                   long_periods=int(np.sum(periods > 1.5 * result['nominal_period_ms'])))
+    result['longest_gap_periods'] = longest_gaps(records, rate_hz)
     answered = latency[np.isfinite(latency)]
     result['commands'] = int(answered.size)
     result['missing_commands'] = int(stamps.size - answered.size)

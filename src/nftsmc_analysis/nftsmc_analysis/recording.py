@@ -495,6 +495,9 @@ def summary_lines(metrics, timing, values):
                      f'{timing["latency_p50_ms"]:.3f} / p99 '
                      f'{timing["latency_p99_ms"]:.3f} / max {timing["latency_max_ms"]:.3f} ms'
                      f'   late {timing["late_commands"]}, missing {timing["missing_commands"]}')
+    if timing.get('longest_gap_periods'):
+        lines.append('  longest gap, in periods: ' + ', '.join(
+            f'{topic} {gap:.1f}' for topic, gap in timing['longest_gap_periods'].items()))
     if 'steps_per_second' in timing:
         lines.append(f'  lockstep: {timing["steps_per_second"]:.0f} steps/s '
                      f'({timing["real_time_factor"]:.2f}x real time)')

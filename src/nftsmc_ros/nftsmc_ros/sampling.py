@@ -581,7 +581,8 @@ class FallbackNotice:
     The fallback is None, HELD or WITHOUT.  Each change is counted
     (``count('fallbacks')``, for /diagnostics), and the mode it is in told in one line
     (``log(level, text)``) at most once a second of stamps: an observer that lags around
-    ``estimate_timeout`` flaps in and out.
+    ``estimate_timeout`` flaps in and out.  So the line of a return may come up to a second
+    after it: it says since when the estimates are back and how many samples went without.
 
     Parameters
     ----------
@@ -598,6 +599,8 @@ class FallbackNotice:
         self.seen = None             # the mode as last counted
         self.told = None             # ... and as last logged
         self.told_at = None          # stamp of the last line
+        self.back_ns = None          # stamp of the first sample after the last fallback
+        self.fallen = 0              # samples answered in a fallback since the last return
 
     def update(self, pairing, stamp_ns, estimate_hold):
         """After the sample stamped ``stamp_ns`` was answered: count and tell a change.
@@ -612,11 +615,15 @@ class FallbackNotice:
             The controller's parameter, for the line.
         """
         mode = pairing.fallback
+        if mode is not None:
+            self.fallen += 1
         if mode == self.seen and mode == self.told:
             return                   # the common case: every sample, nothing to say
         if mode != self.seen:
             self.seen = mode
             self.count('fallbacks')
+            if mode is None:
+                self.back_ns = stamp_ns
         if mode == self.told or (self.told_at is not None
                                  and stamp_ns - self.told_at < 1_000_000_000):
             return                   # told already, or within the second: told within it
@@ -624,7 +631,10 @@ class FallbackNotice:
         newest = pairing.newest
         age = (stamp_ns - newest[0]) * 1e-9 / self.clock.period if newest else float('nan')
         if mode is None:
-            self.log('info', 'estimates are back: the law uses the observer again')
+            fallen, self.fallen = self.fallen, 0
+            since = (stamp_ns - self.back_ns) * 1e-9 / self.clock.period
+            self.log('info', 'estimates are back: the law uses the observer again, since '
+                     f'{since:.0f} periods ({fallen} samples answered in the fallback)')
         elif mode == HELD:
             self.log('warning', f'no estimate for {age:.0f} periods: the observer is silent; '
                      f'holding its last estimate (estimate_hold = {estimate_hold:g} periods)')
