@@ -1,6 +1,6 @@
 """The main job's worst case over many starts, as cyclictest judges a loop: by its max.
 
-    bash scripts/bench.sh starts [--runs N] [--rate HZ] [--duration S]
+    bash scripts/bench.sh starts [--runs N] [--rate HZ] [--duration S] [--out DIR]
 
 Starts ``nftsmc run`` (recorder + plant, observer, controller as processes, Example 1) N times
 in a row and prints, per start and over all: the longest gap of the ``state``, ``estimate``
@@ -30,6 +30,9 @@ def main(argv=None):
     cmd.add_argument('--runs', type=positive_int, default=20, help='starts (default 20)')
     add_rate(cmd, default=REALTIME_RATE_HZ)
     add_duration(cmd, 10.0, 'seconds of each run')
+    cmd.add_argument('--out', default=None,
+                     help="keep each start's output folder (nftsmc run --out) under this one; "
+                          'default: a temporary folder, removed')
     run(cmd, _bench_starts, argv)
 
 
@@ -75,7 +78,8 @@ def _bench_starts(args):
           f'(Example 1, realtime). {machine()}.\n')
     print(header)
     print('|' + '---:|' * (len(GAP_TOPICS) + 6))
-    with tempfile.TemporaryDirectory() as work:
+    with tempfile.TemporaryDirectory() as scratch:
+        work = args.out or scratch
         for i in range(1, args.runs + 1):
             out = os.path.join(work, f'run-{i}')
             result = subprocess.run([*nftsmc, 'run', '--out', out, '--rate', f'{args.rate:g}',

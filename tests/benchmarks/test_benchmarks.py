@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from benchmarks import alloc, dashboard, loop, loss, record, sim, soak
+from benchmarks import alloc, dashboard, loop, loss, record, sim, soak, starts
 
 
 @pytest.mark.parametrize('main, argv', [
@@ -22,6 +22,8 @@ from benchmarks import alloc, dashboard, loop, loss, record, sim, soak
     (loop.main, ['--duration', '0']),
     (dashboard.main, ['--repeats', '0']),
     (dashboard.main, ['--rate', 'fast']),
+    (starts.main, ['--runs', '0']),
+    (starts.main, ['--rate', '-500']),
 ])
 def test_a_bad_option_is_one_error_line_and_exit_status_2(main, argv, capsys):
     with pytest.raises(SystemExit) as exit_:
@@ -60,4 +62,31 @@ def test_bench_sh_without_a_known_name_is_an_error():
     result = subprocess.run(['bash', 'scripts/bench.sh', 'fast'], capture_output=True,
                             text=True)
     assert result.returncode == 2
-    assert 'one of: sim record loop soak loss alloc' in result.stderr
+    assert 'one of: sim record loop soak loss alloc tune dashboard profile starts' in result.stderr
+
+
+def start_document(gap=1.5, unanswered=2, fallbacks=0, settle=4.58, offline=4.58):
+    """A metrics.json of one start, as nftsmc run writes it (the keys starts reads)."""
+    return {'metrics': {'settle_time': settle},
+            'reference': {'metrics': {'settle_time': offline}},
+            'loop': {'longest_gap_periods': {'state': gap, 'estimate': 1.2,
+                                             'controller_state': 1.3}},
+            'diagnostics': {'plant': {'last': {'samples_total': 1000,
+                                               'unanswered_total': unanswered},
+                                      'worst_late_share': 0.004},
+                            'controller': {'last': {'fallbacks_total': fallbacks}}}}
+
+
+def test_a_start_is_judged_by_its_worst_gap_unanswered_share_fallbacks_and_settle():
+    figures = starts.start_figures(start_document())
+    assert figures['gaps']['state'] == 1.5 and figures['unanswered'] == 0.002
+    assert figures['worst_second'] == 0.004
+    assert starts.meets_goals(figures) == ''
+    assert starts.meets_goals(starts.start_figures(start_document(gap=167.4))) == \
+        'state gap 167.4'
+    assert starts.meets_goals(starts.start_figures(start_document(unanswered=10))) == \
+        'unanswered 1.00%'
+    assert starts.meets_goals(starts.start_figures(start_document(fallbacks=2))) == \
+        '2 fallback changes'
+    assert starts.meets_goals(starts.start_figures(start_document(settle=5.11))) == 'settle'
+    assert starts.meets_goals(starts.start_figures(start_document(settle=None))) == 'settle'

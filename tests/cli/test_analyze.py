@@ -47,7 +47,7 @@ def serialize(message):
 
 
 def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
-              stamped=True, next_runs=(), stop=None):
+              stamped=True, next_runs=(), stop=None, published=None):
     """The loop's messages of an offline ``trace`` (a lockstep run: stamps = sim time);
     ``change = (k, {name: value})``: a controller change set between samples k-1 and k, its
     config stamped with sample k (``stamped``) or, as in older recordings, not; ``(k,
@@ -57,6 +57,7 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
     before k1 (its lifecycle, the plant's safe status at k0, commands back at k1: the trace
     has no controller between);
     ``names``: {topic: the name it is written under} (an older recording);
+    ``published``: the states the last run's ``ended`` status says the plant published;
     ``next_runs``: [(trace, x0)] of later runs of the plant, each started by a set of x0,
     its stamps two samples after the run before's last, as the lockstep plant does."""
     bag = BagWriter(path)
@@ -93,8 +94,9 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
         statuses = {0: interface.status_message('running', reason='run starts', run=f'run{number}',
                                          first_stamp=first)}
         if number == len(runs) - 1:
+            counted = {} if published is None else {'samples': published}
             statuses[run.t.size - 1] = interface.status_message('ended', t=float(run.t[-1]),
-                                                         run=f'run{number}')
+                                                         run=f'run{number}', **counted)
         if stop and number == 0:
             statuses[stop[0]] = interface.status_message(
                 'safe', reason='controller inactive', run='run0', t=float(run.t[stop[0]]))
@@ -194,6 +196,19 @@ def test_the_plants_safe_periods_are_read_from_the_bag_and_noted(tmp_path, locks
     assert run.notes == ['the plant applied its safe command 1 time(s), at t = 0.300 s']
     document = write_analysis(run, tmp_path / 'analysis')[2]
     assert document['plant_status'] == run.statuses
+
+
+def test_what_the_recording_lost_of_the_states_the_plant_published_is_noted(
+        tmp_path, lockstep):
+    values, trace = lockstep
+    n = trace.t.size
+    complete = load_run(write_bag(tmp_path / 'complete', trace, values, published=n))
+    assert complete.notes == []
+    lagged = load_run(write_bag(tmp_path / 'lagged', trace, values, published=n + 7))
+    assert lagged.notes == [f'the bag holds {n} of the {n + 7} states the plant published in '
+                            'this run: 7 lost by the recording (a reader that lagged or joined '
+                            'late loses what DDS cannot keep for it; the loop does not wait for '
+                            'it)']
 
 
 def test_a_controller_stop_is_marked_at_its_samples_and_replayed_by_the_reference(tmp_path):

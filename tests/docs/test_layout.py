@@ -118,4 +118,4 @@ def test_benchmarks_live_outside_the_packages():
     assert not [path for path in SRC.rglob('*.py') if 'bench' in path.stem]
     assert sorted(p.stem for p in (ROOT / 'benchmarks').glob('*.py')) == [
         '__init__', 'alloc', 'common', 'dashboard', 'loop', 'loss', 'pingpong', 'profile',
-        'record', 'sim', 'soak', 'tune']
+        'record', 'sim', 'soak', 'starts', 'tune']

@@ -58,6 +58,8 @@ class TwoHosts:
         """``env`` for a node of either host: discovery over the subnet, UDP only."""
         env = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
         env.pop('ROS_LOCALHOST_ONLY', None)
+        env.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)     # the loopback profile: not across
+        #                                                   the link
         return env
 
     def command(self, host, argv):

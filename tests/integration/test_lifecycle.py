@@ -75,7 +75,9 @@ def test_nftsmc_lifecycle_deactivates_and_activates_the_controller_of_a_running_
     assert safe['reason'] == 'controller inactive' and safe['u'] == 0.0
     t = run.trace.t
     assert t[deactivated] <= safe['t'] < t[activated]
-    commands_back = next(s for s in statuses if s.get('reason') == 'commands back')
+    # the return that follows this stop (an outage earlier in the run has its own)
+    commands_back = next(s for s in statuses if s.get('reason') == 'commands back'
+                         and s['t'] >= safe['t'])
     assert commands_back['t'] >= t[max(activated - 50, deactivated)]   # (in flight: above)
     held = [values[1] for _, _, values in run.records[interface.DISTURBANCE]     # u, at t
             if safe['t'] <= values[2] < commands_back['t']]

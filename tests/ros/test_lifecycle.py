@@ -126,6 +126,16 @@ def test_a_plant_activated_after_x0_was_set_starts_a_new_run_from_it(make_loop):
     assert_same_run(fresh, reference)
 
 
+def test_without_autostart_a_node_says_in_one_line_that_it_waits_for_configure(make_loop, capfd):
+    loop = make_loop(nodes=())
+    loop.start('controller', autostart=False)
+    lines = [line for line in capfd.readouterr().err.splitlines() if '[controller]' in line]
+    assert [line.split(']: ', 1)[1] for line in lines] == [
+        'autostart is false: unconfigured, waiting for configure (nftsmc lifecycle controller '
+        'configure, or ros2 lifecycle set /controller configure)']
+    assert loop.get_state('controller') == 'unconfigured'
+
+
 @pytest.mark.parametrize('bad, fix', [({'p0': 9}, {'p0': 3}), ({'beta': -1.0}, {'beta': 1.0})],
                          ids=['a cross-field rule (p0 < q0)', "beyond the descriptor's range"])
 def test_a_bad_parameter_fails_configure_with_the_reason_and_the_node_stays_unconfigured(

@@ -177,6 +177,12 @@ def load_runs(path, example=None):
         run.statuses = [s for s in statuses if run_id is None or s.get('run') in (run_id, None)]
         run.transitions = _transitions(lifecycles, part, run.trace, first, high)
         run.diagnostics = diagnostics
+        lost = _lost_states(run.statuses, part)
+        if lost:
+            run_notes.append(f'the bag holds {lost[1] - lost[0]} of the {lost[1]} states the '
+                             f'plant published in this run: {lost[0]} lost by the recording '
+                             '(a reader that lagged or joined late loses what DDS cannot keep '
+                             'for it; the loop does not wait for it)')
         safe = [s for s in run.statuses if s['state'] == 'safe']
         if safe:
             run_notes.append(f'the plant applied its safe command {len(safe)} time(s), at t = '
@@ -186,6 +192,17 @@ def load_runs(path, example=None):
     if not runs:
         raise RecordingError(f'{path} holds no /state message of any run it announces')
     return runs
+
+
+def _lost_states(statuses, records):
+    """(lost, published) states of a run whose ``ended`` status counts what the plant
+    published, if the bag holds fewer; else None."""
+    counts = [s['samples'] for s in statuses if s['state'] == 'ended'
+              and isinstance(s.get('samples'), int) and not isinstance(s['samples'], bool)]
+    if not counts:
+        return None
+    recorded = state_stamps(records).size
+    return (counts[-1] - recorded, counts[-1]) if recorded < counts[-1] else None
 
 
 def _run_starts(statuses):

@@ -25,7 +25,8 @@ and brought up here as a lifecycle manager does, with launch_ros's LifecycleNode
 events: configure, then activate, in the order observer, controller, plant
 (nftsmc_bringup.api.loop.LIFECYCLE_SEQUENCE), each transition once the one before reached its
 state.  ``activate:=false`` stops after the configures (``nftsmc lifecycle NODE activate``
-or ``ros2 lifecycle set`` then).  The composed process holds three nodes, which launch_ros
+or ``ros2 lifecycle set`` then).  A failed configure or activate ends the launch with exit
+code 1, naming the node (its log line gives the reason).  The composed process holds three nodes, which launch_ros
 cannot drive as one LifecycleNode: they start themselves (``autostart``).
 """
 import os
@@ -96,12 +97,27 @@ def _bring_up(managed, activate):
         return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(managed[name]),
                                            transition_id=TRANSITION_IDS[transition]))
     actions = [change(*sequence[0][:2])]
+    # a failed configure or activate (the node logs its reason) ends the launch, non-zero:
+    # left waiting, it would hold a loop that never starts
+    for name, node in managed.items():
+        for transition, start, back in (('configure', 'configuring', 'unconfigured'),
+                                        ('activate', 'activating', 'inactive')):
+            actions.append(RegisterEventHandler(OnStateTransition(
+                target_lifecycle_node=node, start_state=start, goal_state=back,
+                entities=[OpaqueFunction(function=_failed, args=[name, transition])],
+                handle_once=True)))
     for (before, _, goal), (name, transition, _) in zip(sequence, sequence[1:]):
         actions.append(RegisterEventHandler(OnStateTransition(
             target_lifecycle_node=managed[before], goal_state=goal,
             entities=[change(name, transition)],
             handle_once=True)))       # bring-up only: later transitions are the user's
     return actions
+
+
+def _failed(context, name, transition):
+    # an exception in an action ends ros2 launch with exit code 1, its text on the last line
+    raise RuntimeError(f'{name}: {transition} failed (its reason is in its log line above): '
+                       'the loop cannot start')
 
 
 def generate_launch_description():

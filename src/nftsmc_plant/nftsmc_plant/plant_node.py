@@ -54,6 +54,7 @@ class PlantNode(ManagedNode):
         self.u = 0.0
         self.t = 0.0               # model time of self.x
         self.run_id = uuid.uuid4().hex[:12]
+        self.published = 0         # states of this run: its `ended` status says how many
         self.publisher_qos = publisher_qos = interface.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
                                                publisher_qos)
@@ -117,6 +118,7 @@ class PlantNode(ManagedNode):
         self.u = 0.0
         self.t = 0.0
         self.run_id = uuid.uuid4().hex[:12]
+        self.published = 0
         self.get_logger().info(f'x0 = {list(self.x)}: new run {self.run_id}')
         self.stats.restart()
         self.stepping.restart()
@@ -207,6 +209,7 @@ class PlantNode(ManagedNode):
         """x as the state stamped ``stamp_ns``, with the true d and the u held at it (d in
         realtime only while ``disturbance`` has a reader)."""
         self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, self.x))
+        self.published += 1
         if self.disturbance_readers.count or self.disturbance_always:
             d = self.model_d(self.t, self.x, self.u)
             self.disturbance_pub.publish(
@@ -219,8 +222,9 @@ class PlantNode(ManagedNode):
         self.status_pub.publish(interface.status_message(state, run=self.run_id, **fields))
 
     def end_run(self, **fields):
-        """The run of ``duration`` is done: say so on plant_status (with ``fields``), exit 0."""
-        self.publish_status('ended', **fields)
+        """The run of ``duration`` is done: say so on plant_status (with ``fields`` and the
+        states it published, by which a bag tells what its recorder lost), exit 0."""
+        self.publish_status('ended', samples=self.published, **fields)
         self.run_done.set_result(0)
 
     def drain(self, executor, limit=1.0):

@@ -15,6 +15,7 @@ RMW, keeps that choice; only a missing range is then set to ``LOCALHOST``, as be
 This module imports no ROS package.
 """
 import os
+import shlex
 
 __all__ = ['PROFILE', 'USER_CHOICES', 'discovery_settings']
 
@@ -51,7 +52,6 @@ def discovery_settings(environ):
 def main(environ=None):
     """``python3 -m nftsmc_ros.discovery``: the settings as ``export`` lines, for a shell
     (``eval "$(python3 -m nftsmc_ros.discovery)"``) whose ros2 tools should match the nodes."""
-    import shlex
     for name, value in discovery_settings(os.environ if environ is None else environ).items():
         print(f'export {name}={shlex.quote(value)}')
 

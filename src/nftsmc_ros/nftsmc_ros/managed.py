@@ -107,6 +107,12 @@ class ManagedNode(LifecycleNode):
             if self.trigger_activate() != SUCCESS:
                 raise ValueError('activate failed (the log says why)')
             self._autostarting = False
+        else:       # a manager's (launch's) node, or a params file dumped from one
+            name = self.get_name()
+            self.get_logger().info(
+                f'autostart is false: unconfigured, waiting for configure (nftsmc lifecycle '
+                f'{name} configure, or ros2 lifecycle set {self.get_fully_qualified_name()} '
+                'configure)')
 
     # --- hooks ----------------------------------------------------------------------
     def configure_loop(self):

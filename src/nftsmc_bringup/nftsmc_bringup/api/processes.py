@@ -8,8 +8,6 @@ import time
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
-from nftsmc_ros.discovery import discovery_settings
-
 from . import CliError
 
 __all__ = ['EXECUTABLES', 'executable_argv', 'ros_environment', 'prepare_node_process',
@@ -40,6 +38,7 @@ def executable_argv(package, executable):
 def ros_environment(environ=None):
     """The environment of the nodes: DDS on this host over loopback UDP unless the user chose
     (:func:`nftsmc_ros.discovery.discovery_settings`)."""
+    from nftsmc_ros.discovery import discovery_settings   # `nftsmc simulate` runs without ROS
     env = dict(os.environ if environ is None else environ)
     env.update(discovery_settings(env))
     return env
