@@ -11,6 +11,7 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.task import Future
+from std_msgs.msg import Empty
 
 from nftsmc_recorder import bag, recorder_node
 from nftsmc_ros import node_main
@@ -113,6 +114,37 @@ def test_sigint_and_sigterm_end_a_run_with_status_0(monkeypatch, executor, numbe
             threading.Timer(0.3, os.kill, (os.getpid(), number)).start()
     assert run_node(Signalled) == 0
     assert Loop.made[-1].ticks > 1 and not Loop.made[-1].run_done.done()
+
+
+@pytest.mark.parametrize('executor', EXECUTORS)
+def test_a_signal_ends_a_run_whose_executor_is_never_idle(monkeypatch, executor):
+    # as lockstep's three nodes in one process: each callback makes the next event, so a
+    # spin slice never times out; the signal must end the run anyway
+    monkeypatch.setenv('NFTSMC_EXECUTOR', executor)
+    monkeypatch.setattr(node_main, 'SLICE', 60.0)     # no slice ends before the test's bound
+
+    class NeverIdle(Loop):
+        def __init__(self):
+            super().__init__()
+            self.pong = self.create_publisher(Empty, 'never_idle', 10)
+            self.create_subscription(Empty, 'never_idle', self.again, 10)
+            self.spins = 0
+
+        def again(self, msg):
+            self.spins += 1
+            self.pong.publish(msg)
+
+        def running(self):
+            for _ in range(5):
+                self.pong.publish(Empty())
+            threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+            # a guard against a hang: a run that ignored the signal ends here, with 9
+            threading.Timer(20.0, lambda: self.run_done.done() or self.run_done.set_result(9)
+                            ).start()
+    start = time.monotonic()
+    assert run_node(NeverIdle) == 0
+    assert time.monotonic() - start < 20.0
+    assert Loop.made[-1].spins > 100
 
 
 def test_composed_nodes_end_with_the_first_to_complete_run_done():

@@ -282,9 +282,15 @@ def run_nodes(node_classes, args=None):
     """
     limit_discovery()
     stop = threading.Event()
+    stopping = Future()      # done on a signal: a spin that never idles (lockstep) ends on it
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+    def on_signal(signum, frame):
+        stop.set()
+        if not stopping.done():
+            stopping.set_result(None)
     for number in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(number, lambda signum, frame: stop.set())
+        signal.signal(number, on_signal)
     nodes, executor = [], None
     status = 0
     failing = node_classes[0]
@@ -311,7 +317,7 @@ def run_nodes(node_classes, args=None):
         gc.freeze()
 
         run_done = first_done([node.run_done for node in nodes])
-        spin_until_done(executor, run_done, lambda: not stop.is_set())
+        spin_until_done(executor, first_done([run_done, stopping]), lambda: not stop.is_set())
         status = (run_done.result() if run_done.done() else None) or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
