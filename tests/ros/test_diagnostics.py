@@ -1,8 +1,9 @@
 """/diagnostics: each loop node reports once a second of its clock, counting faults instead of
 logging each one; on the driven clock (tests/ros/simloop.py), counted in samples."""
 import pytest
+from rclpy.clock import Clock, ClockType
 
-from nftsmc_ros import interface
+from nftsmc_ros import diagnostics, interface
 from nftsmc_ros.diagnostics import LoopStats
 
 from .conftest import RATE_HZ
@@ -113,3 +114,50 @@ def test_commands_held_back_count_each_sample_they_left_unanswered_and_each_late
     # commands came late; the third's came (at the restore) before the next sample
     assert after['late_total'] - before['late_total'] == 2
     assert after['unanswered_total'] - before['unanswered_total'] == 2
+
+
+class Logger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, text, **_):
+        self.lines.append(text)
+
+
+class Publishing:
+    """What Diagnostics needs of a node: a name, a publisher, a timer, a logger, a clock."""
+
+    def __init__(self):
+        self.logger, self.published = Logger(), []
+
+    def get_name(self):
+        return 'node'
+
+    def create_publisher(self, kind, topic, depth):
+        return type('Publisher', (), {'publish': lambda _, msg: self.published.append(msg)})()
+
+    def create_timer(self, period, callback):
+        return None
+
+    def get_logger(self):
+        return self.logger
+
+    def get_clock(self):
+        return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+@pytest.mark.parametrize('level', [diagnostics.OK, diagnostics.WARN])
+def test_a_slip_in_a_second_the_node_calls_ok_is_reported_not_logged_a_fault_always(level):
+    node = Publishing()
+    stats = diagnostics.LoopStats(500.0, ('garbled', 'mismatched'))
+    report = diagnostics.Diagnostics(node, stats, lambda figures: (level, 'told'),
+                                     faults=('garbled',), slips=('mismatched',))
+    stats.count('mismatched')
+    report.report()
+    assert report.last['mismatched'] == 1 and len(node.published) == 1
+    name = diagnostics.LEVELS[level]
+    assert node.logger.lines == ([] if level == diagnostics.OK else
+                                 [f'in the last 1 s: 1 mismatched ({name}: told)'])
+    stats.count('garbled')
+    report.report()
+    assert node.logger.lines[-1] == f'in the last 1 s: 1 garbled ({name}: told)'

@@ -33,9 +33,7 @@ FLAGS = {HELD: interface.FLAG_HELD_ESTIMATE, WITHOUT: interface.FLAG_NO_ESTIMATE
 class ControllerNode(SampledNode):
     COUNTS = ('dropped', 'late', 'mismatched', 'completed', 'held_estimate', 'no_estimate',
               'fallbacks')
-    # not 'mismatched': a completion that differs from the observer's own after a late
-    # command is normal in realtime; /diagnostics carries its count, the log does not
-    FAULTS = ('dropped', 'late')
+    SLIPS = ('dropped', 'late', 'mismatched')      # normal in realtime while it answers
 
     def __init__(self, **node_options):
         super().__init__('controller', Controller, **node_options)

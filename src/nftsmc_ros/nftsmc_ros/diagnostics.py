@@ -153,11 +153,14 @@ class Diagnostics:
         state); nothing by default.
     period : float, optional
         Seconds between reports, 1.0 by default.
+    slips : tuple of str, optional
+        Counts logged with the faults only in a window that ``assess`` does not call OK; ()
+        by default.
     """
 
-    def __init__(self, node, stats, assess, faults=(), extra=dict, period=1.0):
+    def __init__(self, node, stats, assess, faults=(), extra=dict, period=1.0, slips=()):
         self.node, self.stats, self.assess, self.extra = node, stats, assess, extra
-        self.faults = tuple(faults)
+        self.faults, self.slips = tuple(faults), tuple(slips)
         self.period = period
         self.name = f'{node.get_name()}: loop'
         self.last = None             # the last status published, as {name: value}
@@ -176,7 +179,10 @@ class Diagnostics:
         array.header.stamp = self.node.get_clock().now().to_msg()
         self._publisher.publish(array)
         self.last = {'level': LEVELS[level], 'message': message, **figures}
-        seen = [f'{figures[name]} {name.replace("_", " ")}' for name in self.faults
+        # slips (late, dropped, ...) in a window the node calls OK are normal: /diagnostics
+        # carries them, the log does not
+        logged = self.faults + (self.slips if level != OK else ())
+        seen = [f'{figures[name]} {name.replace("_", " ")}' for name in logged
                 if figures.get(name)]
         if seen:
             self.node.get_logger().warning(f'in the last {self.period:g} s: ' + ', '.join(seen)

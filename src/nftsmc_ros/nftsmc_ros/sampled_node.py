@@ -62,7 +62,8 @@ class SampledNode(ManagedNode):
     """
 
     COUNTS = ()
-    FAULTS = ()
+    FAULTS = ()        # logged whenever counted
+    SLIPS = ()         # logged only in a second the node does not call OK
 
     def __init__(self, kind, core_class, **node_options):
         self.core_class = core_class
@@ -81,7 +82,7 @@ class SampledNode(ManagedNode):
         inputs = ('garbled', 'refused', 'stale')     # what admit_state and receive count
         self.stats = LoopStats(p['rate_hz'], (*inputs, *self.COUNTS))
         self.diagnostics = Diagnostics(self, self.stats, self.assess, (*inputs, *self.FAULTS),
-                                       self.diagnostic_extra)
+                                       self.diagnostic_extra, slips=self.SLIPS)
         self.plant_run = None      # id of the plant run last announced on plant_status
         if not self.clock.lockstep:     # lockstep: a new run is sample 0 again
             self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
