@@ -1,7 +1,8 @@
 """A reader that is not the loop stops for 2 s: the loop keeps its rate, the reader loses what
 it must and the bag says so.  The recorder of the main job is stopped with SIGSTOP mid-run and
-continued; the loop is judged by the plant's own counts (its /diagnostics), which a lagging
-recorder cannot spoil, the loss by the plant's ``ended`` status against the bag."""
+continued; the loop is judged by the plant's own counts at its end (its latched ``ended``
+status, which a lagging recorder still gets, where it may miss /diagnostics), the loss by that
+status against the bag."""
 import json
 import os
 import signal
@@ -61,13 +62,14 @@ def test_a_recorder_stopped_for_two_seconds_costs_the_loop_nothing(tmp_path):
             os.killpg(job.pid, signal.SIGKILL)
     assert job.returncode == 0, stderr
     document = json.loads((out / 'metrics.json').read_text())
-    plant = document['diagnostics']['plant']['last']
-    assert plant['samples_total'] > 0.9 * DURATION * RATE_HZ
-    assert plant['unanswered_total'] < MAX_UNANSWERED * plant['samples_total'], plant
+    # the plant's own count at its end (its last /diagnostics may be among what was lost)
+    (ended,) = [s for s in document['plant_status'] if s['state'] == 'ended']
+    assert ended['samples'] > 0.9 * DURATION * RATE_HZ
+    assert ended['unanswered'] < MAX_UNANSWERED * ended['samples'], ended
     assert not [s for s in document['plant_status'] if s['state'] == 'safe']
     # what the bag lacks of what the plant published is said, in the analysis's notes
-    (ended,) = [s for s in document['plant_status'] if s['state'] == 'ended']
     recorded = document['bag']['messages']['state']
+    assert recorded <= ended['samples']
     if recorded < ended['samples']:
         assert any(f'the bag holds {recorded} of the {ended["samples"]} states' in note
                    for note in document['bag']['notes']), document['bag']['notes']

@@ -118,7 +118,20 @@ def test_a_realtime_run_ends_after_the_sample_at_its_duration(make_loop):
     status = loop.statuses()[-1]
     assert status['state'] == 'ended' and status['t'] == 1.0
     assert status['refused_commands'] == 0 and status['dropped_commands'] == 0
+    # what it published and left unanswered, for a bag whose recorder lagged
+    assert status['samples'] == samples and status['unanswered'] == 0
     assert_same_run(loop.trace(), offline(loop, samples))
+
+
+def test_the_end_of_a_run_counts_the_samples_left_unanswered(make_loop):
+    loop = make_loop(duration=1.0)
+    loop.step(100)
+    loop.cut('plant', [interface.CONTROLLER_STATE])     # its commands lost from now on
+    loop.step(round(RATE_HZ))
+    status = loop.statuses()[-1]
+    assert status['state'] == 'ended' and status['samples'] == round(RATE_HZ) + 1
+    # samples 100..250 went unanswered; each counts when the next goes out: the last has none
+    assert status['unanswered'] == round(RATE_HZ) - 100
 
 
 @pytest.mark.parametrize('source', ['stamped', 'bare'])

@@ -222,9 +222,12 @@ class PlantNode(ManagedNode):
         self.status_pub.publish(interface.status_message(state, run=self.run_id, **fields))
 
     def end_run(self, **fields):
-        """The run of ``duration`` is done: say so on plant_status (with ``fields`` and the
-        states it published, by which a bag tells what its recorder lost), exit 0."""
-        self.publish_status('ended', samples=self.published, **fields)
+        """The run of ``duration`` is done: say so on plant_status (with ``fields``, the
+        states it published, by which a bag tells what its recorder lost, and those not
+        answered before the next, whichever /diagnostics a lagging recorder missed), exit 0."""
+        stats = self.stats
+        unanswered = stats.totals.get('unanswered', 0) + stats.counts.get('unanswered', 0)
+        self.publish_status('ended', samples=self.published, unanswered=unanswered, **fields)
         self.run_done.set_result(0)
 
     def drain(self, executor, limit=1.0):
