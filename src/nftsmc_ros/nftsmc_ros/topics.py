@@ -72,7 +72,9 @@ TOPICS = (
           'controller not active (reason `controller inactive`), `safe_command` applied '
           '(with `t`, `u`); paused = the plant deactivated (`t`, `last_stamp`); ended carries '
           'the counts of commands dropped (`drop_rate`) and refused (`command_max_age`, '
-          'frame), and the plant\'s timing with `timing_stats`', 'latched', 'on each change',
+          'frame), of the states the run published (`samples`) and of those not answered '
+          'before the next (`unanswered`), and the plant\'s timing with `timing_stats`',
+          'latched', 'on each change',
           (('plant', ''),), (('observer', 'realtime'), ('controller', 'realtime'))),
     Topic(interface.LIFECYCLE, 'std_msgs/msg/String',
           'JSON `{"node": kind, "name": ..., "state": ..., "transition": ..., "stamp": ns}`: '
