@@ -97,6 +97,41 @@ def run_main_job(tmp_path, *args, timeout=300):
     return out, result.stdout
 
 
+def background_job(out, *args):
+    """``nftsmc run --out out ARGS`` at RATE_HZ, started in the background in a domain of
+    its own, with a ModelTime on its clock: (process, environment, model time).  The caller
+    ends it (SIGINT, or its duration) and closes the ModelTime."""
+    env = job_environment()
+    model = ModelTime(int(env['ROS_DOMAIN_ID']))
+    job = subprocess.Popen(main_job('run', '--rate', f'{RATE_HZ:g}', '--out', str(out), *args),
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           start_new_session=True)
+    return job, env, model
+
+
+def children_of(pid):
+    """Pids whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/stat') as stream:
+                    fields = stream.read().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry))
+    return found
+
+
+def cmdline(pid):
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as stream:
+            return stream.read().decode(errors='replace')
+    except OSError:
+        return ''
+
+
 def new_domain():
     """A domain id no other test of this session (or a parallel session, by pid) uses."""
     return 1 + (os.getpid() * 17 + next(_domains)) % 200

@@ -12,7 +12,7 @@ import pytest
 from nftsmc_analysis.recording import load_run
 from nftsmc_ros import interface
 
-from .harness import RATE_HZ, ModelTime, job_environment, main_job, wait_for
+from .harness import RATE_HZ, background_job, main_job, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -28,12 +28,7 @@ def lifecycle(env, *args):
 def test_nftsmc_lifecycle_deactivates_and_activates_the_controller_of_a_running_main_job(
         tmp_path):
     out = tmp_path / 'out'
-    env = job_environment()
-    model = ModelTime(int(env['ROS_DOMAIN_ID']))
-    job = subprocess.Popen(main_job('run', '--duration', '600', '--rate',
-                                    f'{RATE_HZ:g}', '--out', str(out)),
-                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           start_new_session=True)
+    job, env, model = background_job(out, '--duration', '600')
     try:
         wait_for(lambda: model.seconds() >= STOP_AT, 120, f'{STOP_AT:g} s of the run')
         got = lifecycle(env, 'get')

@@ -6,7 +6,6 @@ kills what it starts."""
 import json
 import os
 import signal
-import subprocess
 
 import numpy as np
 import pytest
@@ -16,8 +15,8 @@ from nftsmc_core.params import for_example
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 
-from .harness import (RATE_HZ, ModelTime, job_environment, main_job, not_converged,
-                      run_main_job, wait_for)
+from .harness import (background_job, children_of, cmdline, not_converged, run_main_job,
+                      wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -34,12 +33,7 @@ def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_
     # the README's main job (Example 1, four processes, recorded and analysed) at RATE_HZ,
     # stopped by Ctrl-C once the plant's own clock is past the deadline
     out = tmp_path / 'out'
-    env = job_environment()
-    model = ModelTime(int(env['ROS_DOMAIN_ID']))
-    job = subprocess.Popen(main_job('run', '--duration', '60', '--rate', f'{RATE_HZ:g}',
-                                    '--out', str(out)),
-                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           start_new_session=True)
+    job, env, model = background_job(out, '--duration', '60')
     try:
         wait_for(lambda: model.seconds() >= DEADLINE + 1.0, 120, 'the run to pass the deadline')
         children = children_of(job.pid)
@@ -77,29 +71,6 @@ def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path):
         np.testing.assert_allclose(data[:, j], expected, rtol=0, atol=1e-9, err_msg=name)
     # the trace came from the bag the main job recorded, and is next to it
     assert (out / 'bag' / 'metadata.yaml').is_file() and 'bag/ (rosbag2, MCAP)' in stdout
-
-
-def children_of(pid):
-    """Pids whose parent is ``pid`` (from /proc)."""
-    found = []
-    for entry in os.listdir('/proc'):
-        if entry.isdigit():
-            try:
-                with open(f'/proc/{entry}/stat') as stream:
-                    fields = stream.read().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                found.append(int(entry))
-    return found
-
-
-def cmdline(pid):
-    try:
-        with open(f'/proc/{pid}/cmdline', 'rb') as stream:
-            return stream.read().decode(errors='replace')
-    except OSError:
-        return ''
 
 
 def alive(pid):

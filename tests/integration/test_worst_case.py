@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from .harness import RATE_HZ, ModelTime, job_environment, main_job, wait_for
+from .harness import background_job, main_job, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -65,12 +65,7 @@ def joins(env):
 
 def test_participants_joining_mid_run_leave_every_loop_stream_without_a_hole(tmp_path):
     out = tmp_path / 'out'
-    env = job_environment()
-    model = ModelTime(int(env['ROS_DOMAIN_ID']))
-    job = subprocess.Popen(main_job('run', '--duration', '600', '--rate', f'{RATE_HZ:g}',
-                                    '--out', str(out)),
-                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           start_new_session=True)
+    job, env, model = background_job(out, '--duration', '600')
     daemon = None
     try:
         wait_for(lambda: model.seconds() >= START_AT, 120, f'{START_AT:g} s of the run')
