@@ -6,6 +6,7 @@ from rclpy.parameter import Parameter
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
+from nftsmc_ros import interface
 
 from .conftest import RATE_HZ, assert_same_run, offline
 from .lockstep import ended, lockstep_values, spin_until, start_lockstep
@@ -101,3 +102,17 @@ def test_setting_x0_in_lockstep_starts_a_run_that_continues_the_clock_and_is_the
     for node in nodes.values():
         node.destroy_node()
     executor.shutdown()
+
+
+def test_a_new_run_counts_its_own_samples_and_unanswered_ones_at_its_end(make_loop):
+    loop = make_loop(duration=1.0)
+    loop.step(100)
+    loop.cut('plant', [interface.CONTROLLER_STATE])     # 20 samples unanswered in run one
+    loop.step(20)
+    loop.restore('plant', [interface.CONTROLLER_STATE])
+    loop.step(10)
+    result, = loop.set_parameters('plant', x0=X0)
+    assert result.successful, result.reason
+    loop.step(round(RATE_HZ) + 10)
+    (ended,) = [s for s in loop.statuses() if s['state'] == 'ended']
+    assert ended['samples'] == round(RATE_HZ) + 1 and ended['unanswered'] == 0

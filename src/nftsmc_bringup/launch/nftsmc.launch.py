@@ -26,8 +26,9 @@ events: configure, then activate, in the order observer, controller, plant
 (nftsmc_bringup.api.loop.LIFECYCLE_SEQUENCE), each transition once the one before reached its
 state.  ``activate:=false`` stops after the configures (``nftsmc lifecycle NODE activate``
 or ``ros2 lifecycle set`` then).  A failed configure or activate ends the launch with exit
-code 1, naming the node (its log line gives the reason).  The composed process holds three nodes, which launch_ros
-cannot drive as one LifecycleNode: they start themselves (``autostart``).
+code 1, naming the node (its log line gives the reason).  The composed process holds three
+nodes, which launch_ros cannot drive as one LifecycleNode: they start themselves
+(``autostart``).
 """
 import os
 

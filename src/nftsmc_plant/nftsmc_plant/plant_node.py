@@ -54,7 +54,9 @@ class PlantNode(ManagedNode):
         self.u = 0.0
         self.t = 0.0               # model time of self.x
         self.run_id = uuid.uuid4().hex[:12]
-        self.published = 0         # states of this run: its `ended` status says how many
+        self.published = 0         # distinct states of this run (a lockstep re-send is not
+        self.last_published = None  # one): its `ended` status says how many
+        self.unanswered_before = 0  # the node's unanswered count when this run started
         self.publisher_qos = publisher_qos = interface.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
                                                publisher_qos)
@@ -119,6 +121,7 @@ class PlantNode(ManagedNode):
         self.t = 0.0
         self.run_id = uuid.uuid4().hex[:12]
         self.published = 0
+        self.unanswered_before = self._unanswered()
         self.get_logger().info(f'x0 = {list(self.x)}: new run {self.run_id}')
         self.stats.restart()
         self.stepping.restart()
@@ -209,7 +212,9 @@ class PlantNode(ManagedNode):
         """x as the state stamped ``stamp_ns``, with the true d and the u held at it (d in
         realtime only while ``disturbance`` has a reader)."""
         self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, self.x))
-        self.published += 1
+        if stamp_ns != self.last_published:
+            self.published += 1
+            self.last_published = stamp_ns
         if self.disturbance_readers.count or self.disturbance_always:
             d = self.model_d(self.t, self.x, self.u)
             self.disturbance_pub.publish(
@@ -225,10 +230,13 @@ class PlantNode(ManagedNode):
         """The run of ``duration`` is done: say so on plant_status (with ``fields``, the
         states it published, by which a bag tells what its recorder lost, and those not
         answered before the next, whichever /diagnostics a lagging recorder missed), exit 0."""
-        stats = self.stats
-        unanswered = stats.totals.get('unanswered', 0) + stats.counts.get('unanswered', 0)
-        self.publish_status('ended', samples=self.published, unanswered=unanswered, **fields)
+        self.publish_status('ended', samples=self.published,
+                            unanswered=self._unanswered() - self.unanswered_before, **fields)
         self.run_done.set_result(0)
+
+    def _unanswered(self):
+        stats = self.stats
+        return stats.totals.get('unanswered', 0) + stats.counts.get('unanswered', 0)
 
     def drain(self, executor, limit=1.0):
         """Before the node goes, let every reliable reader acknowledge the last samples: a
