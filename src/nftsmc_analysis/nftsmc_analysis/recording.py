@@ -177,7 +177,7 @@ def load_runs(path, example=None):
         run.statuses = [s for s in statuses if run_id is None or s.get('run') in (run_id, None)]
         run.transitions = _transitions(lifecycles, part, run.trace, first, high)
         run.diagnostics = diagnostics
-        lost = _lost_states(run.statuses, part)
+        lost = _lost_states(run.statuses, run.trace.t.size)
         if lost:
             run_notes.append(f'the bag holds {lost[1] - lost[0]} of the {lost[1]} states the '
                              f'plant published in this run: {lost[0]} lost by the recording '
@@ -194,14 +194,13 @@ def load_runs(path, example=None):
     return runs
 
 
-def _lost_states(statuses, records):
+def _lost_states(statuses, recorded):
     """(lost, published) states of a run whose ``ended`` status counts what the plant
-    published, if the bag holds fewer; else None."""
+    published, if the bag holds fewer than ``recorded`` (its trace's rows); else None."""
     counts = [s['samples'] for s in statuses if s['state'] == 'ended'
               and isinstance(s.get('samples'), int) and not isinstance(s['samples'], bool)]
     if not counts:
         return None
-    recorded = state_stamps(records).size
     return (counts[-1] - recorded, counts[-1]) if recorded < counts[-1] else None
 
 
