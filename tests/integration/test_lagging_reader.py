@@ -15,8 +15,8 @@ pytestmark = pytest.mark.integration
 
 STOP_AT, STOPPED_FOR, DURATION = 2.0, 2.0, 6.0    # s of the plant's model time
 # a loop that waited for the stopped reader would lose the stop's samples, a third of the
-# run; the writers' repair burst when it resumes costs the loop about 1 % (reliability.md,
-# "Known gaps"): the bound lies between
+# run; the recorder, best-effort on the streams, costs the loop nothing when it resumes (the
+# figure is bench.sh starts --stop-recorder's): the bound lies far from both, for slow hosts
 MAX_UNANSWERED = 0.05
 
 

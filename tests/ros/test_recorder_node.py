@@ -6,7 +6,7 @@ import types
 import pytest
 import rclpy
 from rclpy.duration import Duration
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 import yaml
 
@@ -95,3 +95,39 @@ def test_an_existing_output_is_refused_with_a_reason(ros, tmp_path):
     ros('-p', f'output:={tmp_path / "bag"}')
     with pytest.raises(ValueError, match='exists already'):
         Recorder()
+
+
+@pytest.mark.parametrize('reliability, volatile', [
+    ([], ReliabilityPolicy.BEST_EFFORT),
+    (['-p', 'reliability:=reliable'], ReliabilityPolicy.RELIABLE)])
+def test_the_loop_streams_are_taken_best_effort_unless_asked_and_other_topics_as_offered(
+        ros, tmp_path, reliability, volatile):
+    ros('-p', f'output:={tmp_path / "bag"}', *reliability)
+    recorder = Recorder()
+    recorder._subscribe('/state', [publisher_info()])
+    recorder._subscribe('/diagnostics', [publisher_info()])
+    latched = publisher_info()
+    latched.qos_profile.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    recorder._subscribe('/config', [latched])
+    recorder._subscribe('/estimate', [latched])          # lockstep's streams are latched
+    state, diagnostics, config, lockstep = (recorder.subscriptions_by_topic[t].qos_profile
+                                            for t in ('/state', '/diagnostics', '/config',
+                                                      '/estimate'))
+    assert state.reliability == volatile and state.durability == DurabilityPolicy.VOLATILE
+    assert diagnostics.reliability == ReliabilityPolicy.RELIABLE
+    assert config.reliability == ReliabilityPolicy.RELIABLE
+    assert config.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert lockstep.reliability == ReliabilityPolicy.RELIABLE
+    recorder.close_bag()
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']
+    assert info['custom_data']['nftsmc.recorder.reliability'] == recorder.reliability
+    recorder.destroy_node()
+
+
+def test_an_unknown_reliability_is_refused_with_a_reason(ros, tmp_path):
+    ros('-p', f'output:={tmp_path / "bag"}', '-p', 'reliability:=sometimes')
+    with pytest.raises(ValueError, match="reliability must be one of best_effort, reliable, "
+                                         "not 'sometimes'"):
+        Recorder()
+    assert not (tmp_path / 'bag').exists()

@@ -5,7 +5,12 @@
 Subscribes to each recorded topic once a publisher of it shows in the graph, with
 the QoS its publishers offer (reliable / transient-local only if all of them are,
 as rosbag2 adapts), raw: messages are kept as the serialized CDR that arrived,
-never decoded.  The subscription callback only appends to a queue; a writer
+never decoded.  The realtime loop's streams (state, disturbance, estimate, controller_state,
+command: one message a sample, volatile) are taken best-effort unless ``reliability`` says
+reliable: a recorder that lags or stops then loses what it
+missed instead of having the loop's writers resend it, a burst that costs the loop its
+rate when the recorder catches up (docs/reliability.md); the analysis of a run says what
+the bag lacks.  The subscription callback only appends to a queue; a writer
 thread empties it into the bag and makes the bag durable every ``flush_period``
 seconds (:mod:`nftsmc_recorder.bag`).  A slow disk therefore shows as a backlog
 (counted, logged, and in the bag's custom_data), never in the loop's timing; past
@@ -49,6 +54,10 @@ RECORDED_TOPICS = tuple('/' + t for t in (
     f'/{node}/transition_event' for node in ('observer', 'controller', 'plant')) + (
     '/clock', '/parameter_events', '/diagnostics')
 SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
+RELIABILITY = ('best_effort', 'reliable')
+# one message a sample: what a lagging recorder would have the loop resend
+STREAMS = (interface.STATE, interface.DISTURBANCE, interface.ESTIMATE,
+           interface.CONTROLLER_STATE, interface.COMMAND)
 
 
 class Recorder(Node):
@@ -69,10 +78,19 @@ class Recorder(Node):
         self.niceness = self.declare_parameter('niceness', 10, ParameterDescriptor(
             description='process priority: above 0 yields the CPU to the loop nodes (its '
                         'queue absorbs the delay)', read_only=True)).value
+        self.reliability = self.declare_parameter('reliability', 'best_effort', ParameterDescriptor(
+            description="how the loop's streams are taken: 'best_effort' (a lagging recorder "
+                        "loses samples, never costs the loop a resend) or 'reliable' (the "
+                        "loop's writers resend what it missed); other topics, and lockstep's "
+                        "latched streams, as offered",
+            read_only=True)).value
         topics = self.declare_parameter('topics', list(RECORDED_TOPICS), ParameterDescriptor(
             description='topics to record', read_only=True)).value
         if not self.flush_period > 0 or self.max_backlog < 1:
             raise ValueError('flush_period must be > 0 and max_backlog >= 1')
+        if self.reliability not in RELIABILITY:
+            raise ValueError(f"reliability must be one of {', '.join(RELIABILITY)}, "
+                             f'not {self.reliability!r}')
         path = output or default_bag_name(datetime.datetime.now())
         try:
             self.bag = BagWriter(path)
@@ -110,14 +128,13 @@ class Recorder(Node):
             self.subscriptions_by_topic[topic] = None
             return
         offered = [info.qos_profile for info in publishers]
+        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered) and (
+            self.reliability == 'reliable' or latched or topic.rsplit('/', 1)[-1] not in STREAMS)
         qos = QoSProfile(
             depth=SUBSCRIPTION_DEPTH, history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE if all(
-                q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
-            else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if all(
-                q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-            else DurabilityPolicy.VOLATILE)
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         type_hash = str(publishers[0].topic_type_hash)
         self.queue.append((topic, msgtype, [rosbags_qos(q) for q in offered],
                            type_hash if type_hash.startswith('RIHS01_') else None))
@@ -205,7 +222,8 @@ class Recorder(Node):
         stats = {'nftsmc.recorder.received': self.received, 'nftsmc.recorder.written':
                  self.written, 'nftsmc.recorder.dropped': self.dropped,
                  'nftsmc.recorder.peak_backlog': self.peak_backlog,
-                 'nftsmc.recorder.peak_backlog_age_s': f'{self.peak_backlog_age:.3f}'}
+                 'nftsmc.recorder.peak_backlog_age_s': f'{self.peak_backlog_age:.3f}',
+                 'nftsmc.recorder.reliability': self.reliability}
         self.bag.close(stats)
         self.get_logger().info(f'bag closed: {self.bag.path} ({self.written} messages, '
                                f'{self.dropped} dropped, peak backlog {self.peak_backlog})')
