@@ -220,3 +220,23 @@ def test_a_defect_in_configure_fails_it_with_the_exception_named_not_silently(co
             raise KeyError('no such thing')
     with pytest.raises(ValueError, match="KeyError: 'no such thing'"):
         Broken(context=context)
+
+
+def test_observer_and_controller_announce_the_readers_their_writers_matched(make_loop):
+    # the plant starts a run on these (PlantNode.missing_links): the graph shows a reader
+    # before another participant's writer has matched it
+    loop = make_loop()
+    loop.step(5)
+    documents = [interface.read_lifecycle(data) for _, _, data in
+                 loop.records[interface.LIFECYCLE]]
+
+    def last(kind):
+        return [d for d in documents if d['node'] == kind][-1]
+    observer, controller = loop.nodes['observer'], loop.nodes['controller']
+    assert last('observer')['links'] == {
+        interface.ESTIMATE: observer.count_subscribers(interface.ESTIMATE)} and \
+        observer.count_subscribers(interface.ESTIMATE) >= 1
+    assert last('controller')['links'] == {
+        interface.CONTROLLER_STATE: controller.count_subscribers(interface.CONTROLLER_STATE),
+        interface.COMMAND: controller.count_subscribers(interface.COMMAND)}
+    assert 'links' not in last('plant')

@@ -170,21 +170,21 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
         ('estimate: no writer', lambda: node.create_publisher(interface.TwistStamped,
                                                               interface.ESTIMATE,
                                                               qos)),
-        ('estimate: 1 of 2 readers', lambda: node.create_subscription(
-            interface.TwistStamped, interface.ESTIMATE, lambda _: None, reader)),
-        ('controller_state: 2 of 3 readers', lambda: node.create_subscription(
-            interface.TwistStamped, interface.CONTROLLER_STATE, lambda _: None, reader)),
+        # the readers the observer's and controller's writers matched: their lifecycle's links
+        ('lifecycle: the observer is not seen', lambda: announce('observer', estimate=1)),
+        ('estimate: 1 of 2 readers', lambda: announce('observer', estimate=2)),
+        ('lifecycle: the controller is not seen', lambda: announce('controller',
+                                                                   controller_state=2)),
+        ('controller_state: 2 of 3 readers', lambda: announce('controller', controller_state=3)),
         # the recorder's sim time: matched late, it would miss the run's first samples
         ('/clock: 0 of 1 readers', listener.listen_to_clock),
-        # managed nodes: observer and controller active
-        ('lifecycle: the observer is not seen', lambda: announce('observer')),
-        ('lifecycle: the controller is not seen', lambda: announce('controller')),
     ]
     lifecycle = node.create_publisher(interface.String, interface.LIFECYCLE,
                                       interface.CONFIG_QOS)
 
-    def announce(kind):
-        lifecycle.publish(interface.lifecycle_message(kind, 'active', 'activate', 0))
+    def announce(kind, **links):
+        lifecycle.publish(interface.lifecycle_message(kind, 'active', 'activate', 0,
+                                                      links=links))
     for lacking, add in links:
         spin_until(executor, lambda: any(lacking in m for m in plant.missing_links()),
                    f'the plant to lack {lacking!r}')

@@ -45,11 +45,11 @@ class ControllerNode(SampledNode):
         self.params.on_change(self.pairing.configure)
         self.twin = ObserverTwin(self.core.plant, self.params.values['model'])
         self.notice = FallbackNotice(self.clock, self.stats.count, self._log)
-        self.controller_state_pub = self.create_publisher(
-            interface.TwistStamped, interface.CONTROLLER_STATE, self.publisher_qos)
+        self.controller_state_pub = self.counted_publisher(
+            interface.TwistStamped, interface.CONTROLLER_STATE, self.publisher_qos).publisher
         # bare ``command``: only while something reads it (the loop takes controller_state)
-        self.command_readers = interface.ReaderCount(self, interface.Float64, interface.COMMAND,
-                                                     self.publisher_qos)
+        self.command_readers = self.counted_publisher(interface.Float64, interface.COMMAND,
+                                                      self.publisher_qos)
         self.command_pub = self.command_readers.publisher
         self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
                                  self.qos, raw=True)

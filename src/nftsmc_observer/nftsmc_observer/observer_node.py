@@ -39,8 +39,8 @@ class ObserverNode(SampledNode):
         self.waiting = []           # lockstep: (stamp, x) in order, until the previous
         #                             sample's command is known
         # serialized both ways (interface.encode, interface.decode): no message objects per sample
-        self.pub = self.create_publisher(interface.TwistStamped, interface.ESTIMATE,
-                                         self.publisher_qos)
+        self.pub = self.counted_publisher(interface.TwistStamped, interface.ESTIMATE,
+                                          self.publisher_qos).publisher
         self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
                                  self.qos, raw=True)
         if self.clock.lockstep or self.params.values['command_source'] == 'stamped':

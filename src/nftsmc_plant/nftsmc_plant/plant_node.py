@@ -71,6 +71,7 @@ class PlantNode(ManagedNode):
         self.started = False
         self.waiting_since = self.waiting_logged = None   # steady ns, while the loop is open
         self.peers = {}            # 'observer', 'controller' -> its lifecycle state
+        self.peer_links = {}       # ... -> {its output topic: readers its writer matched}
         self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
                                  interface.CONFIG_READER_QOS)
         stepping = LockstepStepping if p['mode'] == 'lockstep' else RealtimeStepping
@@ -101,6 +102,7 @@ class PlantNode(ManagedNode):
         if kind not in ('observer', 'controller'):
             return
         before, self.peers[kind] = self.peers.get(kind), state
+        self.peer_links[kind] = document.get('links') or {}
         if kind == 'controller' and before == 'active' and state != 'active':
             self.stepping.controller_stopped()
 
@@ -162,7 +164,10 @@ class PlantNode(ManagedNode):
         controller's command by the plant (its own reader matched) and the observer; and
         each reader beyond those two (a recorder, a monitor) must read every loop topic,
         ``/clock`` too in lockstep, so it gets the run's first sample of each (a reader
-        matched late gets at most the publisher's depth of history).
+        matched late gets at most the publisher's depth of history).  The readers of the
+        observer's and the controller's outputs are those their writers matched, as their
+        ``lifecycle`` documents say (``links``): the graph shows a reader some time before
+        another participant's writer has matched it and sends to it.
         """
         wanted = self.params.values['wait_for_subscribers']
         missing = []
@@ -184,14 +189,15 @@ class PlantNode(ManagedNode):
             missing.append(f'{command}: the plant has no matched writer (the controller)')
         if not self.count_publishers(interface.ESTIMATE):
             missing.append(f'{interface.ESTIMATE}: no writer (the observer)')
-        need(interface.ESTIMATE, self.count_subscribers(interface.ESTIMATE), 1 + extra,
+        observer, controller = (self.peer_links.get(k, {}) for k in ('observer', 'controller'))
+        need(interface.ESTIMATE, observer.get(interface.ESTIMATE, 0), 1 + extra,
              'the controller')
         need(interface.DISTURBANCE, self.disturbance_pub.get_subscription_count(), extra,
              'beyond observer and controller')
-        need(command, self.count_subscribers(command), 2 + extra * (command != interface.COMMAND),
+        need(command, controller.get(command, 0), 2 + extra * (command != interface.COMMAND),
              'the plant, the observer')
         if command == interface.COMMAND:     # bare: the other readers take controller_state
-            need(interface.CONTROLLER_STATE, self.count_subscribers(interface.CONTROLLER_STATE),
+            need(interface.CONTROLLER_STATE, controller.get(interface.CONTROLLER_STATE, 0),
                  extra, 'beyond observer and controller')
         if self.stepping.clock_pub is not None:         # lockstep
             need('/clock', self.stepping.clock_pub.get_subscription_count(), extra,

@@ -143,6 +143,8 @@ class ReaderCount:
         The topic.
     qos : rclpy.qos.QoSProfile
         The publisher's profile.
+    on_change : callable, optional
+        ``on_change(count)`` after a matched event changed the count.
 
     Attributes
     ----------
@@ -152,13 +154,17 @@ class ReaderCount:
         Its readers, as of the last matched event taken (or :meth:`sync`).
     """
 
-    def __init__(self, node, msg_type, topic, qos):
+    def __init__(self, node, msg_type, topic, qos, on_change=lambda count: None):
         self.count = 0
+        self.on_change = on_change
         self.publisher = node.create_publisher(
             msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(matched=self._matched))
 
     def _matched(self, status):
+        changed = status.current_count != self.count
         self.count = status.current_count
+        if changed:
+            self.on_change(self.count)
 
     def sync(self):
         """The count DDS has now, for a moment when a matched event may still wait to be
@@ -236,7 +242,7 @@ def read_config(text):
 LIFECYCLE_STATES = ('unconfigured', 'inactive', 'active', 'finalized')
 
 
-def lifecycle_message(node, state, transition, stamp_ns, name=None, refused=None):
+def lifecycle_message(node, state, transition, stamp_ns, name=None, refused=None, links=None):
     """The ``lifecycle`` message of a loop node that has just reached ``state``.
 
     Parameters
@@ -255,15 +261,22 @@ def lifecycle_message(node, state, transition, stamp_ns, name=None, refused=None
     refused : tuple or None, optional
         (transition, reason) of a transition that failed just now, the node staying in
         ``state``; None by default.
+    links : dict or None, optional
+        {topic: readers its writer matched} of the node's loop outputs: DDS sends a sample
+        only to the readers a writer matched, which the graph (``count_subscribers``) does
+        not tell; None by default.
 
     Returns
     -------
     std_msgs.msg.String
         JSON ``{"node": ..., "name": ..., "state": ..., "transition": ..., "stamp": ...}``,
-        with ``refused_transition`` and ``refused`` after a failed transition.
+        with ``refused_transition`` and ``refused`` after a failed transition and ``links``
+        where given (republished with ``transition`` null when they change).
     """
     document = {'node': node, 'name': name, 'state': state, 'transition': transition,
                 'stamp': stamp_ns}
+    if links is not None:
+        document['links'] = links
     if refused is not None:
         document['refused_transition'], document['refused'] = refused
     return String(data=json.dumps(document))

@@ -96,6 +96,7 @@ class ManagedNode(LifecycleNode):
         self.active = False
         self.refusal = None
         self._made = ()           # what configure made, destroyed by cleanup and shutdown
+        self._links = {}          # topic -> ReaderCount of the outputs in ``links``
         self.params = LiveParameters(self, kind)
         self._lifecycle = self.create_publisher(interface.String, interface.LIFECYCLE,
                                                 interface.CONFIG_QOS)
@@ -142,6 +143,7 @@ class ManagedNode(LifecycleNode):
             self.configure_loop()
         except Exception as exc:      # rclpy would turn it into ERROR and say nothing
             self._destroy(self._entities() - before)
+            self._links = {}
             self.params.unload()
             self.refusal = str(exc) if isinstance(exc, ValueError) else \
                 f'{type(exc).__name__}: {exc} (a defect: the log has the traceback)'
@@ -195,7 +197,44 @@ class ManagedNode(LifecycleNode):
         self.lifecycle_state = state
         self._lifecycle.publish(interface.lifecycle_message(
             self.kind, state, transition, self.get_clock().now().nanoseconds,
-            name=self.get_fully_qualified_name(), refused=refused))
+            name=self.get_fully_qualified_name(), refused=refused, links=self.links()))
+
+    def counted_publisher(self, msg_type, topic, qos):
+        """A loop output whose writer's matched readers the ``lifecycle`` document carries
+        (``links``), announced again as they change: the plant starts a run once they are
+        all matched.
+
+        Parameters
+        ----------
+        msg_type : type
+            The message class.
+        topic : str
+            The topic.
+        qos : rclpy.qos.QoSProfile
+            The publisher's profile.
+
+        Returns
+        -------
+        nftsmc_ros.interface.ReaderCount
+            The publisher and its count.
+        """
+        readers = interface.ReaderCount(self, msg_type, topic, qos,
+                                        on_change=self._announce_links)
+        self._links[topic] = readers
+        return readers
+
+    def links(self):
+        """The ``links`` of the ``lifecycle`` document.
+
+        Returns
+        -------
+        dict or None
+            {topic: readers matched} of the counted publishers; None without any.
+        """
+        return {topic: r.count for topic, r in self._links.items()} or None
+
+    def _announce_links(self, _count):
+        self._announce(self.lifecycle_state, None)
 
     def _entities(self):
         return {*self.publishers, *self.subscriptions, *self.timers, *self.clients}
@@ -203,6 +242,7 @@ class ManagedNode(LifecycleNode):
     def _release(self):
         self._destroy(self._made)
         self._made = ()
+        self._links = {}
         self.params.unload()
 
     def _destroy(self, entities):

@@ -80,10 +80,13 @@ TOPICS = (
           'JSON `{"node": kind, "name": ..., "state": ..., "transition": ..., "stamp": ns}`: '
           'the state a managed node reached (unconfigured, inactive, active, finalized) and '
           'its ROS time then; after a failed configure `refused_transition` and `refused` '
-          '(the reason)', 'latched', 'at start and at each transition',
+          '(the reason); observer and controller add `links`, `{topic: readers its writer '
+          'matched}` of their loop outputs', 'latched',
+          'at start, at each transition and (`transition` null) when `links` change',
           tuple((node, '') for node in LOOP_NODES),
-          (('plant', 'starts once observer and controller are active; safe command when the '
-            'controller is not'), ('controller', "the observer's"))),
+          (('plant', 'starts once observer and controller are active and their `links` '
+            'reach every reader; safe command when the controller is not'),
+           ('controller', "the observer's"))),
     Topic('<node>/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
           "rcl's own event of each transition (volatile: the state is `lifecycle`'s)",
           'diagnostics', 'at each transition', tuple((node, '') for node in LOOP_NODES), ()),
