@@ -6,7 +6,8 @@ from nftsmc_controller.twin import ObserverTwin
 from nftsmc_core import params as schema
 from nftsmc_core.observer import TSMObserver
 from nftsmc_core.plants import example1
-from nftsmc_ros.sampling import HELD, WITHOUT, FallbackNotice, SampleClock
+from nftsmc_controller.pairing import HELD, WITHOUT, FallbackNotice
+from nftsmc_ros.sampling import SampleClock
 
 Previous = namedtuple('Previous', 'z d_hat_f d_hat')     # what an Estimate message carries
 

@@ -119,3 +119,34 @@ def test_benchmarks_live_outside_the_packages():
     assert sorted(p.stem for p in (ROOT / 'benchmarks').glob('*.py')) == [
         '__init__', 'alloc', 'common', 'dashboard', 'loop', 'loss', 'pingpong', 'profile',
         'record', 'sim', 'soak', 'starts', 'tune']
+
+
+ROS = ('rclpy', 'std_msgs', 'geometry_msgs', 'rosgraph_msgs', 'diagnostic_msgs',
+       'lifecycle_msgs', 'rcl_interfaces', 'builtin_interfaces')
+
+
+def ros_importers():
+    """The modules that import ROS at module level, directly or through another module."""
+    known = modules()
+    direct = {name for name, path in known.items()
+              if any(top and target.split('.')[0] in ROS
+                     for target, _, top, _ in imports(name, path))}
+    edges = {name: {target for target, _, top, _ in imports(name, path)
+                    if top and target in known and target != name}
+             for name, path in known.items()}
+    found, grew = set(direct), True
+    while grew:
+        more = {name for name, targets in edges.items() if targets & found} - found
+        found |= more
+        grew = bool(more)
+    return found
+
+
+def test_a_module_that_says_it_is_ros_free_imports_no_ros():
+    # the rules (pairings, clocks, acceptance, the twin) are tested without rclpy
+    claimed = {name for name, path in modules().items()
+               if 'ROS-free' in (ast.get_docstring(ast.parse(path.read_text())) or '')}
+    assert {'nftsmc_controller.pairing', 'nftsmc_controller.twin', 'nftsmc_observer.pairing',
+            'nftsmc_ros.sampling',
+            'nftsmc_plant.commands', 'nftsmc_plant.motion'} <= claimed
+    assert sorted(claimed & ros_importers()) == []

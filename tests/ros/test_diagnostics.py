@@ -3,6 +3,7 @@ logging each one; on the driven clock (tests/ros/simloop.py), counted in samples
 import pytest
 from rclpy.clock import Clock, ClockType
 
+from nftsmc_controller.pairing import WITHOUT
 from nftsmc_ros import diagnostics, interface
 from nftsmc_ros.diagnostics import LoopStats
 
@@ -96,7 +97,7 @@ def test_a_silent_observer_is_a_warning_of_the_controller_with_its_fallback(make
     loop.destroy('observer')
     loop.step(SECOND)
     controller = reports(loop, 'controller')[-1]
-    assert controller['level'] == 'WARN' and controller['fallback'] == 'none'
+    assert controller['level'] == 'WARN' and controller['fallback'] == WITHOUT
     assert controller['no_estimate'] > 0 and 'observer silent' in controller['message']
 
 

@@ -7,8 +7,8 @@ observer's parameters as the observer last published them on ``config`` (Eqs. 13
 same code: docs/theory.md §6).  The estimate travels beside the state, so a sample costs two
 messages in sequence, not three.  Which estimate a state is answered with, when it waits,
 and the realtime fallback when the observer falls silent (its last estimate held, then
-none) are :class:`nftsmc_ros.sampling.EstimatePairing`'s rules; this node wires it to the
-topics.  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and, while
+none) are :class:`~nftsmc_controller.pairing.EstimatePairing`'s rules; this node wires it to
+the topics.  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and, while
 something reads it, ``command`` (std_msgs/Float64 u).
 
 Realtime: a state that arrives more than ``max_state_age`` periods later than the
@@ -23,11 +23,12 @@ from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
-from nftsmc_ros.sampling import COMPLETED, HELD, WITHOUT, EstimatePairing, FallbackNotice
 
+from .pairing import COMPLETED, HELD, WITHOUT, EstimatePairing, FallbackNotice
 from .twin import ObserverTwin
 
 FLAGS = {HELD: interface.FLAG_HELD_ESTIMATE, WITHOUT: interface.FLAG_NO_ESTIMATE}
+FALLBACKS = {HELD: 'holding its last estimate', WITHOUT: 'running without the estimate'}
 
 
 class ControllerNode(SampledNode):
@@ -75,24 +76,23 @@ class ControllerNode(SampledNode):
         except ValueError:
             return
         if document['node'] == 'observer':
-            self.pairing.observer_active = document['state'] == 'active'
+            self.pairing.observer_lifecycle(document['state'] == 'active')
 
     def restamp(self, old_ns, new_ns):
         self.pairing.restamp(old_ns, new_ns)
 
     def take_state(self, stamp, x):
-        source = self.pairing.state(stamp, x)
-        if source is not None:
-            self.answer(source)
+        answer = self.pairing.state(stamp, x)
+        if answer is not None:
+            self.answer(answer)
 
     def on_estimate(self, data):
         message = self.receive(data, interface.read_estimate)
         if message is None:
             return
-        stamp, estimate = message
-        source = self.pairing.estimate(stamp, estimate)
-        if source is not None:
-            self.answer(source)
+        answer = self.pairing.estimate(*message)
+        if answer is not None:
+            self.answer(answer)
 
     def start_new_run(self, floor_ns=None, keep=None):
         """Clear the law's integrator and the old run's samples; the new run's estimate
@@ -112,16 +112,16 @@ class ControllerNode(SampledNode):
             line = self.twin.configure(values)
         if line is not None:
             self.get_logger().warning(line)
-        self.pairing.completable = self.twin.ready
+        self.pairing.observer_configured(self.twin.ready)
 
-    def answer(self, source):
-        """Run the law on the waiting state with the estimate ``source`` says; publish."""
-        stamp, x, estimate = self.pairing.take(source)
+    def answer(self, answer):
+        """Run the law on the pairing's :class:`~nftsmc_controller.pairing.Answer`; publish."""
+        stamp, x, estimate, source = answer
         t, dt = self.clock.advance(stamp)
         if source == COMPLETED:      # (the law stepped on the last sample: its f, b are known)
             d_hat_f, d_hat_f_dot = self.twin.complete(estimate, *self.core.sample_model,
                                                       self.core.u, t, x, dt)
-            self.pairing.completed = (stamp, (d_hat_f, d_hat_f_dot))
+            self.pairing.completed_here(stamp, d_hat_f, d_hat_f_dot)
             self.stats.count('completed')
         elif estimate is not None:
             d_hat_f, d_hat_f_dot = estimate.d_hat_f, estimate.d_hat_f_dot
@@ -155,7 +155,7 @@ class ControllerNode(SampledNode):
 
     def assess(self, figures):
         if self.pairing.fallback is not None:
-            return WARN, f'observer silent: {self.pairing.fallback} estimate'
+            return WARN, f'observer silent: {FALLBACKS[self.pairing.fallback]}'
         skipped = figures['dropped'] + figures['late']
         if skipped > LATE_LIMIT * max(figures['samples'] + skipped, 1):
             return WARN, f'{skipped} states skipped or overtaken in the last second'

@@ -16,14 +16,9 @@ from nftsmc_core.observer import TSMObserver
 from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
-from nftsmc_ros.sampled_node import SampledNode
-from nftsmc_ros.sampling import decoded
+from nftsmc_ros.sampled_node import SampledNode, decoded
 
-_KEEP = 1000   # commands kept by stamp until their state is processed (1 s at 1 kHz)
-# periods a command may come before its state; one stamped further ahead is for no state
-# this run will have soon (a foreign writer): by then the controller has stopped waiting
-# for this observer (estimate_timeout + estimate_hold periods, 60 by default)
-AHEAD = 100
+from .pairing import CommandPairing
 
 
 class ObserverNode(SampledNode):
@@ -34,10 +29,7 @@ class ObserverNode(SampledNode):
 
     def configure_loop(self):
         super().configure_loop()
-        self.commands = {}          # stamp -> u_k from controller_state
-        self.latest_u = 0.0
-        self.waiting = []           # lockstep: (stamp, x) in order, until the previous
-        #                             sample's command is known
+        self.pairing = CommandPairing(self.clock)
         # serialized both ways (interface.encode, interface.decode): no message objects per sample
         self.pub = self.counted_publisher(interface.TwistStamped, interface.ESTIMATE,
                                           self.publisher_qos).publisher
@@ -53,20 +45,12 @@ class ObserverNode(SampledNode):
         # ... unless the plant says it applies its safe command instead: on_plant_status
 
     def take_state(self, stamp_ns, x):
-        if self.clock.lockstep:
-            if self.waiting and stamp_ns <= self.waiting[-1][0]:
-                return                   # re-sent while it waits already
-            self.waiting.append((stamp_ns, x))
-            self.process_waiting()
-        else:
-            self.process(stamp_ns, x)
+        self.pairing.state(stamp_ns, x)
+        self.estimate_ready()
 
-    def process_waiting(self):
-        """Lockstep: process the waiting samples, in order, while the command of the sample
-        before each is known."""
-        while self.waiting and (self.clock.last_ns is None or
-                                self.clock.last_ns in self.commands):
-            self.process(*self.waiting.pop(0))
+    def estimate_ready(self):
+        while (sample := self.pairing.next_ready()) is not None:
+            self.process(*sample)
 
     def on_command(self, data):
         if self.loss.drop():
@@ -75,7 +59,7 @@ class ObserverNode(SampledNode):
         if u is None:
             return
         if interface.read_command(u, self.params.values['input_limit']) is not None:
-            self.latest_u = u
+            self.pairing.latest(u)
         else:
             self.stats.count('refused')     # non-finite or beyond ±input_limit
 
@@ -84,7 +68,7 @@ class ObserverNode(SampledNode):
         controller's last command (d̂ would be off by b·u_last when a controller returns)."""
         u = status.get('u')
         if status['state'] == 'safe' and isinstance(u, (int, float)) and math.isfinite(u):
-            self.latest_u = float(u)
+            self.pairing.latest(float(u))
             self.get_logger().info(f'the plant applies its safe command: integrating u = {u:g}')
 
     def on_controller_state(self, data):
@@ -92,29 +76,15 @@ class ObserverNode(SampledNode):
         if message is None:
             return
         stamp_ns, answer = message
-        newest = self.clock.last_ns
-        if newest is not None and (stamp_ns < newest or
-                                   stamp_ns > newest + AHEAD * self.clock.period * 1e9):
-            return      # for a sample integrated already, or for none this run will have
-        # the first answer to a sample counts: the controller re-sends the same one.  It may
-        # come before its state does (this node lags): it waits here until that is processed
-        self.commands.setdefault(stamp_ns, answer.u)
-        if len(self.commands) > _KEEP:
-            self.commands.pop(next(iter(self.commands)))
-        if self.waiting and stamp_ns == self.clock.last_ns:
-            self.process_waiting()
+        if self.pairing.command(stamp_ns, answer.u):
+            self.estimate_ready()
 
     def process(self, stamp_ns, x):
-        previous = self.clock.last_ns
-        if previous is not None:
-            # the command of the sample before; if it was lost, the plant held the one
-            # before it (ZOH), and so does Eq. 14 here
-            u = self.commands.pop(previous, None)
-            if u is None:
+        if self.clock.last_ns is not None:
+            u, missing = self.pairing.integrated_u()
+            if missing:
                 self.stats.count('command_missing')
-            else:
-                self.latest_u = u
-            self.core.update(self.latest_u)
+            self.core.update(u)
         t, dt = self.clock.advance(stamp_ns)
         estimate = self.core.estimate(t, x, dt)
         data = interface.encode(interface.ESTIMATE, stamp_ns,
@@ -126,17 +96,12 @@ class ObserverNode(SampledNode):
             self.params.applied(stamp_ns)
 
     def restamp(self, old_ns, new_ns):
-        if old_ns in self.commands:
-            self.commands[new_ns] = self.commands.pop(old_ns)
+        self.pairing.restamp(old_ns, new_ns)
 
     def start_new_run(self, floor_ns=None, keep=None):
         super().start_new_run(floor_ns)
         self.core.reset()           # z(0) = x3(0) of the new run's first sample
-        # commands of the new run that came before its states stay
-        self.commands = {s: u for s, u in self.commands.items()
-                         if floor_ns is not None and s >= floor_ns}
-        self.latest_u = 0.0
-        self.waiting = []
+        self.pairing.reset(floor_ns)
 
     def assess(self, figures):
         missing = figures['command_missing']

@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock as ClockMessage
 from nftsmc_core.watchdog import CommandWatchdog
 from nftsmc_ros import cdr, interface
 from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
-from nftsmc_ros.sampling import decoded
+from nftsmc_ros.sampled_node import decoded
 from nftsmc_ros.timing import PlantTiming
 
 from .commands import LATE, REFUSED, CommandAcceptance

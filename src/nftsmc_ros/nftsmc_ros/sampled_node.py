@@ -6,9 +6,72 @@ from . import interface
 from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
 from .managed import ManagedNode
-from .sampling import REPEAT, RESTART, SampleClock, admit_state, decoded
+from .sampling import REPEAT, RESTART, STALE, SampleClock
 
-__all__ = ['SampledNode']
+__all__ = ['SampledNode', 'admit_state', 'decoded']
+
+
+def decoded(node, data, decode=interface.decode):
+    """``decode(data)`` of a raw message, or None if it is garbled.
+
+    A garbled message is counted ``garbled`` in the node's stats (what it is is not logged
+    here: this runs per message).
+
+    Parameters
+    ----------
+    node : SampledNode
+        The node (its ``stats``).
+    data : bytes
+        The raw message.
+    decode : callable, optional
+        ``decode(data)``, raising ValueError for a garbled message;
+        :func:`~nftsmc_ros.interface.decode` by default.
+
+    Returns
+    -------
+    object or None
+        What ``decode`` returned, or None.
+    """
+    try:
+        return decode(data)
+    except ValueError:
+        node.stats.count('garbled')
+        return None
+
+
+def admit_state(node, clock, data):
+    """The gate of a state sample into the observer or the controller.
+
+    Parameters
+    ----------
+    node : SampledNode
+        The node: its ``input_limit`` parameter and its ``stats``.
+    clock : SampleClock
+        The node's clock, which classifies the stamp.
+    data : bytes
+        The serialized state, a raw subscription's bytes.
+
+    Returns
+    -------
+    tuple or None
+        (stamp, x, kind) with kind NEW, REPEAT or RESTART, or None for a message that
+        is not a state (counted ``garbled``), has non-finite values or values beyond
+        ±``input_limit`` or a foreign frame (``refused``), or a stale stamp (``stale``).
+    """
+    message = decoded(node, data)
+    if message is None:
+        return None
+    stamp_ns, frame_id, values = message
+    x = interface.read_state(values, node.params.values['input_limit'])
+    if x is None or frame_id != interface.FRAME_ID:
+        node.stats.count('refused')
+        return None
+    kind = clock.classify(stamp_ns)
+    if kind == STALE:
+        node.stats.count('stale')
+        return None
+    return stamp_ns, x, kind
+
 
 
 class SampledNode(ManagedNode):
@@ -25,7 +88,7 @@ class SampledNode(ManagedNode):
     (nftsmc_ros.diagnostics).
 
     :meth:`on_state` is the state topic's callback: a sample is admitted
-    (:func:`~nftsmc_ros.sampling.admit_state`), a re-sent one answered again with what the
+    (:func:`admit_state`), a re-sent one answered again with what the
     node published for it (``last_output``: the stamp and (publisher, message) pairs), one
     that starts a new plant run starts one here, and the rest is the subclass's
     :meth:`take_state`.
