@@ -15,27 +15,26 @@ and the loop is closed; deactivated, the plant pauses its run (no states) and ac
 resumes it; a controller that is deactivated gets the safe command from the next sample
 (realtime; docs/nodes.md).
 """
-import uuid
-
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 
 from nftsmc_core.plants import load_plant
-from nftsmc_core.sim import rk4_zoh
 from nftsmc_ros import interface
 from nftsmc_ros.diagnostics import Diagnostics, LoopStats
 from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.managed import ManagedNode
 from nftsmc_ros.node_main import run_node
 
+from .run import PlantRun
 from .stepping import LockstepStepping, RealtimeStepping
 
 WAIT_LOG = 5.0      # s between the lines that name what the loop still lacks at start
 
 
 class PlantNode(ManagedNode):
-    """The model, its state (x at model time t, u held), the outputs and the run's end;
-    ``self.stepping`` moves them, realtime or lockstep."""
+    """The model's outputs and the run's end; the run (x at model time t, u held, its
+    phase) is ``self.run``'s (:class:`~nftsmc_plant.run.PlantRun`), moved by
+    ``self.stepping``, realtime or lockstep."""
 
     def __init__(self, **node_options):
         super().__init__('plant', **node_options)
@@ -50,12 +49,7 @@ class PlantNode(ManagedNode):
         self.model_d = (self.model.scalar or self.model).d     # floats: the scalar twin
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz
-        self.x = tuple(p['x0'])
-        self.u = 0.0
-        self.t = 0.0               # model time of self.x
-        self.run_id = uuid.uuid4().hex[:12]
-        self.published = 0         # distinct states of this run (a lockstep re-send is not
-        self.last_published = None  # one): its `ended` status says how many
+        self.run = PlantRun(self.model, p['x0'], round(1e9 / self.rate_hz))
         self.unanswered_before = 0  # the node's unanswered count when this run started
         self.publisher_qos = publisher_qos = interface.node_qos(p, publisher=True)
         self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
@@ -118,13 +112,9 @@ class PlantNode(ManagedNode):
         state, model time and held u start again under a new run id; the stepping says
         so, as at a run's start, so observer and controller re-initialise.  A user retries
         a gain on the same transient this way."""
-        self.x = tuple(float(v) for v in x0)
-        self.u = 0.0
-        self.t = 0.0
-        self.run_id = uuid.uuid4().hex[:12]
-        self.published = 0
+        self.run.restart(x0)
         self.unanswered_before = self._unanswered()
-        self.get_logger().info(f'x0 = {list(self.x)}: new run {self.run_id}')
+        self.get_logger().info(f'x0 = {list(self.run.x)}: new run {self.run.id}')
         self.stats.restart()
         self.stepping.restart()
 
@@ -204,11 +194,6 @@ class PlantNode(ManagedNode):
                  'beyond observer and controller')
         return missing
 
-    def integrate(self, span, substeps, t):
-        """Move x over ``span`` s with u held (RK4, ``substeps``) to model time ``t``."""
-        self.x = rk4_zoh(self.model, self.t, self.x, self.u, span, substeps)
-        self.t = t
-
     def actuator(self, u):
         """The actuator's range: a command beyond ±u_limit is applied clipped."""
         limit = self.params.values['u_limit']
@@ -217,27 +202,31 @@ class PlantNode(ManagedNode):
     def publish_sample(self, stamp_ns):
         """x as the state stamped ``stamp_ns``, with the true d and the u held at it (d in
         realtime only while ``disturbance`` has a reader)."""
-        self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, self.x))
-        if stamp_ns != self.last_published:
-            self.published += 1
-            self.last_published = stamp_ns
+        run = self.run
+        self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, run.x))
+        run.published_sample(stamp_ns)
         if self.disturbance_readers.count or self.disturbance_always:
-            d = self.model_d(self.t, self.x, self.u)
+            d = self.model_d(run.t, run.x, run.u)
             self.disturbance_pub.publish(
-                interface.encode(interface.DISTURBANCE, stamp_ns, (d, self.u, self.t)))
+                interface.encode(interface.DISTURBANCE, stamp_ns, (d, run.u, run.t)))
         self.stats.sample(stamp_ns)
 
     def publish_status(self, state, **fields):
         """plant_status, with the run id in every one: a node that joins late learns the
         run it follows from the latched last one."""
-        self.status_pub.publish(interface.status_message(state, run=self.run_id, **fields))
+        self.status_pub.publish(interface.status_message(state, run=self.run.id, **fields))
+
+    def publish_event(self, event):
+        """Publish a :class:`~nftsmc_plant.run.PlantRun` event, (state, fields), if any."""
+        if event is not None:
+            self.publish_status(event[0], **event[1])
 
     def end_run(self, **fields):
         """The run of ``duration`` is done: say so on plant_status (with ``fields``, the
         states it published, by which a bag tells what its recorder lost, and those not
         answered before the next, whichever /diagnostics a lagging recorder missed), exit 0."""
-        self.publish_status('ended', samples=self.published,
-                            unanswered=self._unanswered() - self.unanswered_before, **fields)
+        self.publish_event(self.run.end(
+            unanswered=self._unanswered() - self.unanswered_before, **fields))
         self.run_done.set_result(0)
 
     def _unanswered(self):

@@ -1,8 +1,10 @@
 """How the plant node steps its model: on its timer (realtime) or on each command (lockstep).
 
-:class:`~nftsmc_plant.plant_node.PlantNode` makes one of these in its constructor, from
-``mode``; each creates the subscriptions and the timer it needs, sets the u the node
-holds and moves its x and t with :meth:`PlantNode.integrate` (docs/theory.md §5).
+:class:`~nftsmc_plant.plant_node.PlantNode` makes one of these when configured, from
+``mode``; each creates the subscriptions and the timer it needs and drives the node's
+:class:`~nftsmc_plant.run.PlantRun`: the u it holds, its x and t (realtime through
+:class:`~nftsmc_plant.motion.AheadMotion`, lockstep with :meth:`PlantRun.integrate`;
+docs/theory.md §5), publishing the events it returns.
 """
 import json
 import math
@@ -17,6 +19,7 @@ from nftsmc_ros.timing import PlantTiming
 
 from .commands import LATE, REFUSED, CommandAcceptance
 from .motion import AheadMotion
+from .run import PAUSED
 
 __all__ = ['RealtimeStepping', 'LockstepStepping', 'RESEND_AFTER']
 
@@ -38,11 +41,8 @@ class RealtimeStepping:
     clock_pub = None     # sim time is lockstep's
 
     def __init__(self, node):
-        self.node = node
+        self.node, self.run = node, node.run
         p = node.params.values
-        self.start_ns = None          # the ROS time of t = 0
-        self.last_stamp = None        # of the last sample published
-        self.paused = False           # the node was deactivated mid-run: resume on activate
         self.period_ns = round(1e9 / node.rate_hz)
         self.next_tick_ns = None      # predicted ROS time of the next tick
         self.motion = AheadMotion(node.model, node.rate_hz, p['substeps'])
@@ -62,12 +62,11 @@ class RealtimeStepping:
         return self.commands.refused
 
     def restart(self):
-        """A new run (the node reset x, t and u): its first tick is t = 0 and announces it
-        (plant_status ``run starts``, a new id and first stamp); a command for a state of
+        """A new run (the node restarted its PlantRun): its first tick is t = 0 and announces
+        it (plant_status ``run starts``, a new id and first stamp); a command for a state of
         the old run is refused as from before this run, and the watchdog waits for the
         first command again."""
-        self.start_ns = self.next_tick_ns = self.last_stamp = None
-        self.paused = False
+        self.next_tick_ns = None
         self.commands.reset()
         self.motion.drop()
 
@@ -77,42 +76,33 @@ class RealtimeStepping:
     def pause(self):
         """Deactivated: no sample goes out until activated again; the model stops at the last
         one, and the run resumes one period after it (plant_status ``paused``)."""
-        if self.last_stamp is not None and not self.node.run_done.done():
-            self.paused = True
-            node = self.node
-            node.publish_status('paused', t=(self.last_stamp - self.start_ns) / 1e9,
-                                last_stamp=self.last_stamp)
+        self.node.publish_event(self.run.pause())
 
     def controller_stopped(self):
         """The controller left ``active``: the safe command from the next sample."""
-        if self.start_ns is not None:
+        if self.run.start_ns is not None:
             self.commands.watchdog.stop()
 
     def model_time(self):
+        """(now, t) on the plant's clock; a run's first sample (or the first after a pause)
+        publishes the status that starts (resumes) it: a restart that no gap in the stamps
+        shows is told by this (observer, controller)."""
         now = self.node.now_ns()
-        if self.start_ns is None:             # the run's first sample, stamped ``now``
-            self.start_ns = now
-            # a restart that no gap in the stamps shows is told by this (observer, controller)
-            self.node.publish_status('running', reason='run starts', first_stamp=now)
-        elif self.paused:        # resumed: one period after the last sample, in model time
-            self.paused = False
-            self.start_ns = now - (self.last_stamp - self.start_ns) - self.period_ns
+        t, event = self.run.model_time(now)
+        if event is not None:
             self.next_tick_ns = None
-            # observer and controller move their clocks by as much (SampleClock.resume)
-            self.node.publish_status('running', reason='resumed', first_stamp=now,
-                                     t=(now - self.start_ns) / 1e9)
-        return now, (now - self.start_ns) / 1e9
+            self.node.publish_event(event)
+        return now, t
 
     def advance_to(self, t):
-        node = self.node
-        node.t, node.x = self.motion.advance(node.t, node.x, node.u, t)
+        run = self.run
+        run.move(*self.motion.advance(run.t, run.x, run.u, t))
 
     def integrate_ahead(self):
         """After a command: the state at the next tick, with the u just applied."""
         if self.next_tick_ns is not None:
-            node = self.node
-            self.motion.integrate_ahead(node.t, node.x, node.u,
-                                        (self.next_tick_ns - self.start_ns) / 1e9)
+            run = self.run
+            self.motion.integrate_ahead(run.t, run.x, run.u, run.time_of(self.next_tick_ns))
 
     def on_tick(self):
         node = self.node
@@ -123,7 +113,6 @@ class RealtimeStepping:
         self.next_tick_ns = now + self.period_ns
         safe = self.commands.sending(now, t)
         node.publish_sample(now)
-        self.last_stamp = now
         if self.timing is not None:
             self.timing.published(now)
         if node.params.pending:          # a change acts from this sample on
@@ -147,7 +136,7 @@ class RealtimeStepping:
         if watchdog.safe:
             return (WARN, 'controller inactive') if watchdog.stopped else (ERROR, (
                 f'safe command {self.node.params.values["safe_command"]} applied: no command'))
-        if self.paused:
+        if self.run.phase == PAUSED:
             return OK, 'paused (inactive)'
         behind = figures['unanswered']        # late or lost: no command before the next
         if behind > LATE_LIMIT * max(figures['samples'], 1):
@@ -157,7 +146,7 @@ class RealtimeStepping:
         return OK, f'{self.node.rate_hz:g} Hz held'
 
     def diagnostic_extra(self):
-        return {'safe': self.commands.watchdog.safe, 'u': self.node.u}
+        return {'safe': self.commands.watchdog.safe, 'u': self.run.u}
 
 
 class RealtimeCommands:
@@ -204,12 +193,13 @@ class RealtimeCommands:
         safe = None
         if self.watchdog.send():
             p = node.params.values
+            run = self.stepping.run
             if p['safe_command'] == 'zero':
-                node.u = 0.0
+                run.hold(0.0)
             if self.watchdog.stopped:
                 node.get_logger().info(
                     f'the controller is inactive at t = {t:.3f} s: applying the safe command '
-                    f'{p["safe_command"]} (u = {node.u:g})')
+                    f'{p["safe_command"]} (u = {run.u:g})')
                 safe = dict(reason='controller inactive', t=t)
             else:
                 node.stats.count('timeouts')
@@ -217,9 +207,9 @@ class RealtimeCommands:
                 node.get_logger().warning(
                     f'no command for {silent_ms:.1f} ms (command_timeout = '
                     f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
-                    f'command {p["safe_command"]} (u = {node.u:g})')
+                    f'command {p["safe_command"]} (u = {run.u:g})')
                 safe = dict(reason='no command', silent_ms=silent_ms, t=t)
-            safe.update(safe_command=p['safe_command'], u=node.u,
+            safe.update(safe_command=p['safe_command'], u=run.u,
                         timeouts=self.watchdog.timeouts)
         # the sample before got no command; not a fault while the controller is inactive
         if self.acceptance.sent(now) and not self.watchdog.stopped:
@@ -271,7 +261,7 @@ class RealtimeCommands:
         if not math.isfinite(u):
             node.stats.count('refused')
             return False
-        if stepping.start_ns is not None and not stepping.paused:
+        if stepping.run.running:
             now, t = stepping.model_time()
             stepping.advance_to(t)                  # the old u acted until now
             self.last_command_ns = now
@@ -280,7 +270,7 @@ class RealtimeCommands:
                                        'lifted')
                 node.publish_status('running', reason='commands back', t=t,
                                     timeouts=self.watchdog.timeouts)
-        node.u = node.actuator(u)
+        stepping.run.hold(node.actuator(u))
         stepping.integrate_ahead()
         return True
 
@@ -302,7 +292,7 @@ class LockstepStepping:
     FAULTS = ('garbled', 'refused')
 
     def __init__(self, node):
-        self.node = node
+        self.node, self.run = node, node.run
         self.k = 0                    # the sample awaiting its command
         self.first_k = 0              # the run's first sample: model time 0
         # a writer's history, as every loop topic's: a reader that lags gets it all re-sent
@@ -315,7 +305,7 @@ class LockstepStepping:
         node.create_timer(0.01, self.resend, clock=node.steady)
 
     def restart(self):
-        """A new run (the node reset x, t and u): if the old one had begun, it starts two
+        """A new run (the node restarted its PlantRun): if the old one had begun, it starts two
         samples on, sent now; the command still awaited for the old sample is then ignored
         as not the awaited one."""
         if self.last_sent is None or self.node.run_done.done():
@@ -386,14 +376,15 @@ class LockstepStepping:
             return
         if node.params.pending:                 # a change acts from this sample's interval
             node.params.applied(stamp)
-        node.u = node.actuator(controller_state.u)
+        run = self.run
+        run.hold(node.actuator(controller_state.u))
         steps = self.k - self.first_k           # of this run
         duration = node.params.values['duration']
         if duration and steps * node.period >= duration - 0.5 * node.period:
             node.get_logger().info(f'lockstep run of {duration:g} s done ({steps} steps)')
-            node.end_run(t=node.t)
+            node.end_run(t=run.t)
             return
-        node.integrate(node.period, node.params.values['substeps'], (steps + 1) * node.period)
+        run.integrate(node.period, node.params.values['substeps'], (steps + 1) * node.period)
         self.k += 1
         self.last_sent = node.steady.now().nanoseconds
         self.publish()
