@@ -146,7 +146,7 @@ def test_the_api_is_found():
     names = {name for name, _ in API}
     assert {'nftsmc_core.controller.nftsmc_udot', 'nftsmc_core.watchdog.CommandWatchdog.send',
             'nftsmc_ros.loss.InjectedLoss.following', 'nftsmc_ros.cdr.StampedCodec'} <= names
-    assert 'nftsmc_ros.interface.Config' not in names           # a namedtuple
+    assert 'nftsmc_ros.documents.Config' not in names           # a namedtuple
     assert 'nftsmc_core.sim.SIGNALS' not in names               # a constant
 
 

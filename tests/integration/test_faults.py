@@ -12,7 +12,7 @@ from std_msgs.msg import String
 
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.params import for_example
-from nftsmc_ros import interface
+from nftsmc_ros import documents, interface
 from nftsmc_ros.node_main import Spinner
 
 from .harness import LOOSE, ModelTime, not_converged, wait_for
@@ -30,7 +30,7 @@ class StatusWatch:
         self.node = rclpy.create_node('status_watch', context=loop.context)
         self.seen = []
         self.node.create_subscription(String, interface.PLANT_STATUS,
-                                      lambda m: self.seen.append(interface.read_status(m.data)),
+                                      lambda m: self.seen.append(documents.read_plant_status(m.data)),
                                       interface.CONFIG_QOS)
         self.spinner = Spinner(self.node)
 

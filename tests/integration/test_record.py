@@ -19,7 +19,7 @@ from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import simulate
 from nftsmc_recorder.bag import TYPESTORE, reindex
-from nftsmc_ros import interface
+from nftsmc_ros import documents, interface
 
 from .harness import ModelTime, wait_for
 
@@ -119,7 +119,7 @@ def test_lockstep_bag_holds_every_message_two_readers_agree_and_a_change_is_mark
                 assert qos['durability'] == 'transient_local'
     by_rosbags, by_mcap = messages_rosbags(bag), messages_mcap(bag)
     for found in (by_rosbags, by_mcap):      # each node's whole parameter set, latched
-        configs = [interface.read_config(message.data)[:2] for _, message in found['config']]
+        configs = [documents.read_config(message.data)[:2] for _, message in found['config']]
         first = dict(reversed(configs))
         assert sorted(first) == ['controller', 'observer', 'plant']
         assert first['controller']['kappa'] == for_example(1)['kappa']

@@ -4,8 +4,8 @@ import pytest
 
 from nftsmc_core.plants import example1
 from nftsmc_core.sim import rk4_zoh
-from nftsmc_plant.run import (ENDED, PAUSED, RESUMED, RUN_STARTS, RUNNING, WAITING,
-                              PlantRun)
+from nftsmc_plant.run import ENDED, PAUSED, RUNNING, WAITING, PlantRun
+from nftsmc_ros.documents import RESUMED, RUN_STARTS
 
 MS = 1_000_000
 X0 = (-1.0, 1.5, 1.0)

@@ -42,7 +42,7 @@ from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import diagnostics, interface
+from nftsmc_ros import diagnostics, documents, interface
 
 from integration.harness import new_domain
 
@@ -344,7 +344,7 @@ class SimLoop:
         def recorded(msg):
             for status in msg.status:
                 self.diagnostics.setdefault(writer, []).append(
-                    {'at': self.now_ns, **diagnostics.read_status(status)})
+                    {'at': self.now_ns, **diagnostics.read_diagnostic(status)})
             publish(msg)
         pub.publish = recorded
 
@@ -466,11 +466,11 @@ class SimLoop:
 
     def statuses(self):
         """Every plant_status document published, in order."""
-        return [interface.read_status(data) for _, _, data in self.records[interface.PLANT_STATUS]]
+        return [documents.read_plant_status(data) for _, _, data in self.records[interface.PLANT_STATUS]]
 
     def configs(self, node):
-        """Every config ``node`` published (interface.Config), in order."""
-        return [c for c in (interface.read_config(data) for _, _,
+        """Every config ``node`` published (documents.Config), in order."""
+        return [c for c in (documents.read_config(data) for _, _,
                             data in self.records[interface.CONFIG])
                 if c.node == node]
 

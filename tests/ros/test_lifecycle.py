@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nftsmc_core.sim import ControllerOutage
-from nftsmc_ros import interface
+from nftsmc_ros import documents, interface
 
 from .conftest import assert_same_run, offline
 from .test_sim_faults import HOLD_FOR, TIMEOUT, answers, applied, flags, stamp, statuses
@@ -15,9 +15,9 @@ from .test_sim_faults import HOLD_FOR, TIMEOUT, answers, applied, flags, stamp, 
 
 def lifecycle(loop, node):
     """The states ``node`` announced on ``lifecycle``, in order."""
-    documents = [interface.read_lifecycle(data) for _, _, data in
+    announced = [documents.read_lifecycle(data) for _, _, data in
                  loop.records[interface.LIFECYCLE]]
-    return [d['state'] for d in documents if d['node'] == node]
+    return [d['state'] for d in announced if d['node'] == node]
 
 
 @pytest.mark.parametrize('safe_command', ['zero', 'hold'])
@@ -227,11 +227,11 @@ def test_observer_and_controller_announce_the_readers_their_writers_matched(make
     # before another participant's writer has matched it
     loop = make_loop()
     loop.step(5)
-    documents = [interface.read_lifecycle(data) for _, _, data in
+    announced = [documents.read_lifecycle(data) for _, _, data in
                  loop.records[interface.LIFECYCLE]]
 
     def last(kind):
-        return [d for d in documents if d['node'] == kind][-1]
+        return [d for d in announced if d['node'] == kind][-1]
     observer, controller = loop.nodes['observer'], loop.nodes['controller']
     assert last('observer')['links'] == {
         interface.ESTIMATE: observer.count_subscribers(interface.ESTIMATE)} and \

@@ -25,8 +25,8 @@ from nftsmc_core.metrics import compute_metrics
 from nftsmc_core.plants import EXAMPLES, load_plant
 from nftsmc_core.sim import ControllerOutage, simulate
 from nftsmc_recorder.bag import REINDEX_HINT, BagError, open_bag
-from nftsmc_ros import interface
-from nftsmc_ros.diagnostics import LATE_LIMIT, read_status as read_diagnostic
+from nftsmc_ros import documents, interface
+from nftsmc_ros.diagnostics import LATE_LIMIT, read_diagnostic
 
 from . import RecordingError
 from .alignment import (decode_records, loop_timing, state_stamps, timing_series,
@@ -210,7 +210,7 @@ def _run_starts(statuses):
     starts = {}
     for status in statuses:
         first = status.get('first_stamp')
-        if status.get('reason') == 'run starts' and isinstance(first, int) \
+        if status.get('reason') == documents.RUN_STARTS and isinstance(first, int) \
                 and not isinstance(first, bool):
             starts.setdefault(first, status.get('run'))
     return sorted(((run, first) for first, run in starts.items()), key=lambda s: s[1]) \
@@ -219,17 +219,17 @@ def _run_starts(statuses):
 
 def _lifecycle(text):
     try:
-        return interface.read_lifecycle(text)
+        return documents.read_lifecycle(text)
     except ValueError:
         return None
 
 
-def _transitions(documents, records, trace, first, high):
+def _transitions(announced, records, trace, first, high):
     """The transitions of the loop nodes within a run, each at the first state sample
     stamped after it: the first it acted on (the node's ROS time, as the stamps)."""
     stamps = state_stamps(records)          # one per row of the trace
     found = []
-    for document in documents:
+    for document in announced:
         if document is None or document['transition'] is None or document.get('refused'):
             continue
         stamp = document['stamp']
@@ -244,7 +244,7 @@ def _transitions(documents, records, trace, first, high):
 
 def _status(text):
     try:
-        return interface.read_status(text)
+        return documents.read_plant_status(text)
     except ValueError:
         return None           # not ours: a foreign publisher on the topic
 
@@ -257,11 +257,11 @@ def _decode(data, kind, topic):
 
 
 def _read_configs(texts, notes):
-    """The loop nodes' configs (interface.Config), in the order recorded."""
+    """The loop nodes' configs (documents.Config), in the order recorded."""
     configs = []
     for text in texts:
         try:
-            config = interface.read_config(text)
+            config = documents.read_config(text)
         except ValueError:
             notes.append('a /config message could not be read; ignored')
             continue
@@ -380,9 +380,9 @@ def _stops(statuses, rate_hz):
         t = status.get('t')
         if not isinstance(t, (int, float)):
             continue
-        if status['state'] == 'safe' and status.get('reason') == 'controller inactive':
+        if status['state'] == 'safe' and status.get('reason') == documents.CONTROLLER_INACTIVE:
             start = round(t * rate_hz)
-        elif start is not None and status.get('reason') == 'commands back':
+        elif start is not None and status.get('reason') == documents.COMMANDS_BACK:
             stops.append(ControllerOutage(start, round(t * rate_hz), stopped=True))
             start = None
     if start is not None:

@@ -19,7 +19,7 @@ left is logged once.
 """
 
 from nftsmc_core.controller import Controller
-from nftsmc_ros import interface
+from nftsmc_ros import documents, interface
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
@@ -72,7 +72,7 @@ class ControllerNode(SampledNode):
     def on_lifecycle(self, msg):
         """An observer that is not active estimates nothing: the fallback starts at once."""
         try:
-            document = interface.read_lifecycle(msg.data)
+            document = documents.read_lifecycle(msg.data)
         except ValueError:
             return
         if document['node'] == 'observer':
@@ -103,7 +103,7 @@ class ControllerNode(SampledNode):
 
     def on_config(self, msg):
         try:
-            node, values, _ = interface.read_config(msg.data)
+            node, values, _ = documents.read_config(msg.data)
         except ValueError as exc:
             line = self.twin.forget(exc)
         else:

@@ -28,7 +28,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import (HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy,
                        qos_profile_parameter_events)
 
-from nftsmc_ros import diagnostics, interface
+from nftsmc_ros import diagnostics, documents, interface
 
 from . import model
 
@@ -95,7 +95,7 @@ class DashboardNode(Node):
     # --- ROS thread -----------------------------------------------------------------------
     def _on_status(self, msg):
         try:
-            status = interface.read_status(msg.data)
+            status = documents.read_plant_status(msg.data)
         except ValueError:
             return
         self._events.append({'type': 'status', 'status': status})
@@ -106,11 +106,11 @@ class DashboardNode(Node):
             node = node.rsplit('/', 1)[-1]
             if task == 'loop' and node in model.NODES:
                 self._events.append(model.diagnostics_message(
-                    node, diagnostics.read_status(status)))
+                    node, diagnostics.read_diagnostic(status)))
 
     def _on_lifecycle(self, msg):
         try:
-            document = interface.read_lifecycle(msg.data)
+            document = documents.read_lifecycle(msg.data)
         except ValueError:
             return
         if document['node'] in model.NODES:

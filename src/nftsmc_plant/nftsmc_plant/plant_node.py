@@ -19,7 +19,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 
 from nftsmc_core.plants import load_plant
-from nftsmc_ros import interface
+from nftsmc_ros import documents, interface
 from nftsmc_ros.diagnostics import Diagnostics, LoopStats
 from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.managed import ManagedNode
@@ -75,7 +75,7 @@ class PlantNode(ManagedNode):
                                        self.stepping.FAULTS, self.stepping.diagnostic_extra)
         self.status_pub = self.create_publisher(interface.String, interface.PLANT_STATUS,
                                                 interface.CONFIG_QOS)
-        self.publish_status('running', reason='started')
+        self.publish_status('running', reason=documents.STARTED)
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')
 
@@ -89,7 +89,7 @@ class PlantNode(ManagedNode):
         """The lifecycle of observer and controller: the run starts when both are active; a
         controller that leaves ``active`` stopped on purpose (RealtimeStepping.stopped)."""
         try:
-            document = interface.read_lifecycle(msg.data)
+            document = documents.read_lifecycle(msg.data)
         except ValueError:
             return
         kind, state = document['node'], document['state']

@@ -5,12 +5,11 @@ ROS-free: the steppings drive it and the node publishes the events it returns
 import uuid
 
 from nftsmc_core.sim import rk4_zoh
+from nftsmc_ros.documents import RESUMED, RUN_STARTS
 
-__all__ = ['PlantRun', 'WAITING', 'RUNNING', 'PAUSED', 'ENDED', 'RUN_STARTS', 'RESUMED']
+__all__ = ['PlantRun', 'WAITING', 'RUNNING', 'PAUSED', 'ENDED']
 
 WAITING, RUNNING, PAUSED, ENDED = 'waiting', 'running', 'paused', 'ended'
-# plant_status reasons of a run's (re)start, read by observer, controller and the analysis
-RUN_STARTS, RESUMED = 'run starts', 'resumed'
 
 
 class PlantRun:

@@ -12,7 +12,7 @@ import math
 from rosgraph_msgs.msg import Clock as ClockMessage
 
 from nftsmc_core.watchdog import CommandWatchdog
-from nftsmc_ros import cdr, interface
+from nftsmc_ros import cdr, documents, interface
 from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampled_node import decoded
 from nftsmc_ros.timing import PlantTiming
@@ -200,7 +200,7 @@ class RealtimeCommands:
                 node.get_logger().info(
                     f'the controller is inactive at t = {t:.3f} s: applying the safe command '
                     f'{p["safe_command"]} (u = {run.u:g})')
-                safe = dict(reason='controller inactive', t=t)
+                safe = dict(reason=documents.CONTROLLER_INACTIVE, t=t)
             else:
                 node.stats.count('timeouts')
                 silent_ms = (now - self.last_command_ns) / 1e6
@@ -208,7 +208,7 @@ class RealtimeCommands:
                     f'no command for {silent_ms:.1f} ms (command_timeout = '
                     f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
                     f'command {p["safe_command"]} (u = {run.u:g})')
-                safe = dict(reason='no command', silent_ms=silent_ms, t=t)
+                safe = dict(reason=documents.NO_COMMAND, silent_ms=silent_ms, t=t)
             safe.update(safe_command=p['safe_command'], u=run.u,
                         timeouts=self.watchdog.timeouts)
         # the sample before got no command; not a fault while the controller is inactive
@@ -268,7 +268,7 @@ class RealtimeCommands:
             if self.watchdog.command():
                 node.get_logger().info(f'commands are back at t = {t:.3f} s: safe command '
                                        'lifted')
-                node.publish_status('running', reason='commands back', t=t,
+                node.publish_status('running', reason=documents.COMMANDS_BACK, t=t,
                                     timeouts=self.watchdog.timeouts)
         stepping.run.hold(node.actuator(u))
         stepping.integrate_ahead()
@@ -337,7 +337,7 @@ class LockstepStepping:
         return round(k * 1e9 / self.node.rate_hz)
 
     def announce(self):
-        self.node.publish_status('running', reason='run starts',
+        self.node.publish_status('running', reason=documents.RUN_STARTS,
                                  first_stamp=self.sample_ns(self.first_k))
 
     def resend(self):

@@ -19,7 +19,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-__all__ = ['LoopStats', 'Diagnostics', 'read_status', 'TOPIC', 'OK', 'WARN', 'ERROR',
+__all__ = ['LoopStats', 'Diagnostics', 'read_diagnostic', 'TOPIC', 'OK', 'WARN', 'ERROR',
            'LATE_LIMIT']
 
 TOPIC = '/diagnostics'
@@ -195,7 +195,7 @@ def _text(value):
     return '' if value is None else str(value)
 
 
-def read_status(status):
+def read_diagnostic(status):
     """{name: value} of a DiagnosticStatus message's values (numbers parsed).
 
     With its ``level`` (OK/WARN/ERROR) and ``message``: what `nftsmc run` and the dashboard

@@ -24,7 +24,6 @@ recording that starts late (``ros2 bag record`` too) still knows the scenario of
 and an analysis places each change at the sample it took effect.
 """
 from collections import namedtuple
-import json
 import math
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
@@ -32,18 +31,16 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 
-from . import cdr
+from . import cdr, documents
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
            'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
-           'Config', 'config_message', 'read_config', 'LIFECYCLE', 'LIFECYCLE_STATES',
-           'lifecycle_message', 'read_lifecycle',
-           'PLANT_STATUS', 'status_message', 'read_status', 'FLAG_SATURATED', 'FLAG_HELD',
+           'config_message', 'LIFECYCLE', 'lifecycle_message',
+           'PLANT_STATUS', 'status_message', 'FLAG_SATURATED', 'FLAG_HELD',
            'FLAG_NO_ESTIMATE',
            'FLAG_HELD_ESTIMATE', 'stamp_ns', 'ReaderCount',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
-           'estimate_message', 'read_estimate', 'read_command', 'controller_state_message',
-           'read_controller_state',
+           'read_estimate', 'read_command', 'read_controller_state',
            'command_message', 'Estimate', 'ControllerState', 'CODECS', 'encode', 'decode',
            'encode_command', 'decode_command', 'estimate_values', 'controller_state_values',
            'finite']
@@ -184,137 +181,57 @@ CONFIG_READER_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-Config = namedtuple('Config', 'node parameters applies_from')
-
-
 def config_message(node, values, applies_from=None):
-    """The ``config`` message of ``node`` with its parameter ``values``.
+    """:func:`~nftsmc_ros.documents.config_document` as a std_msgs/String.
 
     Parameters
     ----------
     node : str
-        The node's kind ('plant', 'observer' or 'controller').
+        The node's kind.
     values : mapping
-        {name: value}; tuples are sent as lists.
+        {name: value}.
     applies_from : int or None, optional
-        After a change, the stamp (ns) of the first sample computed with them; None by
-        default.
+        The stamp of the first sample computed with them; None by default.
 
     Returns
     -------
     std_msgs.msg.String
-        JSON ``{"node": ..., "parameters": {...}, "applies_from": ...}``.
+        The message.
     """
-    parameters = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
-    return String(data=json.dumps({'node': node, 'parameters': parameters,
-                                   'applies_from': applies_from}))
+    return String(data=documents.config_document(node, values, applies_from))
 
 
-def read_config(text):
-    """:class:`Config` of a ``config`` message's data.
-
-    Parameters
-    ----------
-    text : str
-        The message's data.
-
-    Returns
-    -------
-    Config
-        (node, {name: value}, applies_from: stamp ns or None).
-
-    Raises
-    ------
-    ValueError
-        If ``text`` is malformed: not JSON, without node or parameters, or with an
-        applies_from that is not an integer stamp.
-    """
-    document = json.loads(text)
-    if not (isinstance(document, dict) and isinstance(document.get('node'), str)
-            and isinstance(document.get('parameters'), dict)):
-        raise ValueError('config message is not {"node": ..., "parameters": {...}}')
-    stamp = document.get('applies_from')
-    if stamp is not None and (not isinstance(stamp, int) or isinstance(stamp, bool)):
-        raise ValueError(f'config applies_from is not a stamp in ns: {stamp!r}')
-    return Config(document['node'], document['parameters'], stamp)
-
-
-LIFECYCLE_STATES = ('unconfigured', 'inactive', 'active', 'finalized')
-
-
-def lifecycle_message(node, state, transition, stamp_ns, name=None, refused=None, links=None):
-    """The ``lifecycle`` message of a loop node that has just reached ``state``.
+def lifecycle_message(node, state, transition, stamp_ns, **fields):
+    """:func:`~nftsmc_ros.documents.lifecycle_document` as a std_msgs/String.
 
     Parameters
     ----------
     node : str
-        The node's kind ('plant', 'observer' or 'controller').
+        The node's kind.
     state : str
-        One of :data:`LIFECYCLE_STATES`.
+        The state reached.
     transition : str or None
-        The transition that reached it ('configure', 'activate', ...), None at start.
+        The transition that reached it.
     stamp_ns : int
-        The node's ROS time of the transition: the first sample stamped after it is the
-        first the transition acts on.
-    name : str or None, optional
-        The node's fully qualified name; None by default.
-    refused : tuple or None, optional
-        (transition, reason) of a transition that failed just now, the node staying in
-        ``state``; None by default.
-    links : dict or None, optional
-        {topic: readers its writer matched} of the node's loop outputs: DDS sends a sample
-        only to the readers a writer matched, which the graph (``count_subscribers``) does
-        not tell; None by default.
+        The node's ROS time of the transition.
+    **fields : dict
+        ``name``, ``refused``, ``links``.
 
     Returns
     -------
     std_msgs.msg.String
-        JSON ``{"node": ..., "name": ..., "state": ..., "transition": ..., "stamp": ...}``,
-        with ``refused_transition`` and ``refused`` after a failed transition and ``links``
-        where given (republished with ``transition`` null when they change).
+        The message.
     """
-    document = {'node': node, 'name': name, 'state': state, 'transition': transition,
-                'stamp': stamp_ns}
-    if links is not None:
-        document['links'] = links
-    if refused is not None:
-        document['refused_transition'], document['refused'] = refused
-    return String(data=json.dumps(document))
-
-
-def read_lifecycle(text):
-    """The document of a ``lifecycle`` message's data.
-
-    Parameters
-    ----------
-    text : str
-        The message's data.
-
-    Returns
-    -------
-    dict
-        node, state, transition and stamp (:func:`lifecycle_message`).
-
-    Raises
-    ------
-    ValueError
-        If ``text`` is not such a document.
-    """
-    document = json.loads(text)
-    stamp = document.get('stamp') if isinstance(document, dict) else None
-    if not (isinstance(document, dict) and isinstance(document.get('node'), str)
-            and document.get('state') in LIFECYCLE_STATES
-            and isinstance(stamp, int) and not isinstance(stamp, bool)):
-        raise ValueError('not a lifecycle document')
-    return document
+    return String(data=documents.lifecycle_document(node, state, transition, stamp_ns,
+                                                    **fields))
 
 
 def status_message(state, **fields):
-    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "paused" | "ended", ...}.
+    """:func:`~nftsmc_ros.documents.status_document` as a std_msgs/String.
 
     Parameters
     ----------
-    state : {'running', 'safe', 'paused', 'ended'}
+    state : str
         The plant's state.
     **fields : dict
         Further entries of the document.
@@ -324,32 +241,7 @@ def status_message(state, **fields):
     std_msgs.msg.String
         The message.
     """
-    return String(data=json.dumps({'state': state, **fields}))
-
-
-def read_status(text):
-    """The document of a ``plant_status`` message's data.
-
-    Parameters
-    ----------
-    text : str
-        The message's data.
-
-    Returns
-    -------
-    dict
-        The JSON document, its ``state`` one of running, safe, paused and ended.
-
-    Raises
-    ------
-    ValueError
-        If ``text`` is not JSON or not a plant status.
-    """
-    document = json.loads(text)
-    if not isinstance(document, dict) or document.get('state') not in ('running', 'safe',
-                                                                        'paused', 'ended'):
-        raise ValueError('not a plant status')
-    return document
+    return String(data=documents.status_document(state, **fields))
 
 
 def stamp_ns(msg):
@@ -666,28 +558,6 @@ def estimate_values(estimate, z):
     return (estimate.d_hat_f, estimate.d_hat_f_dot, estimate.d_hat, estimate.s_o, z)
 
 
-def estimate_message(stamp_ns, estimate, z, into=None):
-    """The ``estimate`` message of an ObserverEstimate and z stamped ``stamp_ns`` (:func:`pack`).
-
-    Parameters
-    ----------
-    stamp_ns : int
-        The stamp, in nanoseconds.
-    estimate : ObserverEstimate
-        The observer's estimate of the sample.
-    z : float
-        The observer's z.
-    into : geometry_msgs.msg.TwistStamped, optional
-        A message to fill and return instead of a new one (:func:`pack`); None by default.
-
-    Returns
-    -------
-    geometry_msgs.msg.TwistStamped
-        The message.
-    """
-    return pack(ESTIMATE, stamp_ns, estimate_values(estimate, z), into)
-
-
 def read_estimate(values, limit=math.inf):
     """:class:`Estimate` of an estimate's six values, or None.
 
@@ -744,28 +614,6 @@ def controller_state_values(control, flags):
         (u, u̇, s, σ, w, flags).
     """
     return (control.u, control.u_dot, control.s, control.sigma, control.w, flags)
-
-
-def controller_state_message(stamp_ns, control, flags, into=None):
-    """The ``controller_state`` message of a ControlOutput stamped ``stamp_ns`` (:func:`pack`).
-
-    Parameters
-    ----------
-    stamp_ns : int
-        The stamp, in nanoseconds.
-    control : ControlOutput
-        The controller's output of the sample.
-    flags : int
-        The sum of the FLAG_* of the sample.
-    into : geometry_msgs.msg.TwistStamped, optional
-        A message to fill and return instead of a new one (:func:`pack`); None by default.
-
-    Returns
-    -------
-    geometry_msgs.msg.TwistStamped
-        The message.
-    """
-    return pack(CONTROLLER_STATE, stamp_ns, controller_state_values(control, flags), into)
 
 
 def read_controller_state(values, limit=math.inf):

@@ -11,7 +11,7 @@ default) the node configures and activates itself at the end of its constructor,
 process with its reason, as a bad parameter did before.
 
 Each state reached is published, latched, on ``lifecycle`` (std_msgs/String JSON:
-:func:`~nftsmc_ros.interface.lifecycle_message`) with the node's ROS time: the plant waits
+:func:`~nftsmc_ros.documents.lifecycle_document`) with the node's ROS time: the plant waits
 for an active observer and controller there, the controller follows its observer's, a
 recording places each transition at the first sample stamped after it.  rcl's own
 ``~/transition_event`` is published too, but volatile: a node that starts later would not

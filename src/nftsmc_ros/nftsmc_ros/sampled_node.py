@@ -2,7 +2,7 @@
 from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
-from . import interface
+from . import documents, interface
 from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
 from .managed import ManagedNode
@@ -156,12 +156,12 @@ class SampledNode(ManagedNode):
 
     def _on_status(self, msg):
         try:
-            status = interface.read_status(msg.data)
+            status = documents.read_plant_status(msg.data)
         except ValueError:
             return                 # not the plant's
-        if status.get('reason') == 'run starts':
+        if status.get('reason') == documents.RUN_STARTS:
             self._run_starts(status.get('run'), status.get('first_stamp'))
-        elif status.get('reason') == 'resumed' and status.get('run') == self.plant_run:
+        elif status.get('reason') == documents.RESUMED and status.get('run') == self.plant_run:
             self.resume(status.get('first_stamp'))
         elif self.plant_run is None:       # joined late: the latched status names the run
             self.plant_run = status.get('run')
@@ -298,7 +298,7 @@ class SampledNode(ManagedNode):
         Parameters
         ----------
         status : dict
-            The document (:func:`~nftsmc_ros.interface.read_status`).
+            The document (:func:`~nftsmc_ros.documents.read_plant_status`).
         """
 
     def assess(self, figures):

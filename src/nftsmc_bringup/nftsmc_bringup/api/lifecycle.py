@@ -5,7 +5,7 @@ tool can drive a node the other started.
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 
-from nftsmc_ros import interface
+from nftsmc_ros import documents, interface
 
 from .parameters import RemoteTool
 
@@ -40,7 +40,7 @@ class LifecycleTool(RemoteTool):
 
     def _on_lifecycle(self, msg):
         try:
-            document = interface.read_lifecycle(msg.data)
+            document = documents.read_lifecycle(msg.data)
         except ValueError:
             return
         if document.get('name') == self.remote:
