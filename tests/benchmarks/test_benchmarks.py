@@ -54,8 +54,18 @@ def test_the_simulator_benchmark_prints_its_tables(capsys, monkeypatch):
     for example in (1, 2):
         for part in ('controller', 'observer', 'plant'):
             assert f'| {example} | {part} | ' in out, (example, part)
-    assert 'Goals met.' in out or 'Goals NOT met.' in out
+    # one verdict, whichever this host earns (test_the_per_sample_verdict_follows_its_goals)
+    assert out.count('Goals met.') + out.count('Goals NOT met.') == 1
     assert 'Machine: Python' in out
+
+
+def test_the_per_sample_verdict_follows_its_goals(monkeypatch):
+    figures = {'controller': sim.SAMPLE_GOALS_US['controller'], 'observer': 1e6,
+               'plant': sim.SAMPLE_GOALS_US['plant'] - 1.0}       # observer: no goal
+    monkeypatch.setattr(sim, '_per_sample_us', lambda example, as_arrays: dict(figures))
+    assert sim._per_sample_report().endswith('Goals met.')
+    figures['plant'] = sim.SAMPLE_GOALS_US['plant'] + 1.0
+    assert sim._per_sample_report().endswith('Goals NOT met.')
 
 
 def test_bench_sh_without_a_known_name_is_an_error():

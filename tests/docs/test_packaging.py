@@ -81,10 +81,12 @@ def test_launch_file_brings_the_managed_nodes_up_in_order_with_jazzys_launch_ros
     # configure, then activate, observer, controller, plant; each once the one before is in
     # its state (launch_ros's LifecycleNode, ChangeState and OnStateTransition, as on jazzy)
     from nftsmc_bringup.api.loop import LIFECYCLE_SEQUENCE
-    assert LIFECYCLE_SEQUENCE == (
-        ('observer', 'configure', 'inactive'), ('controller', 'configure', 'inactive'),
-        ('plant', 'configure', 'inactive'), ('observer', 'activate', 'active'),
-        ('controller', 'activate', 'active'), ('plant', 'activate', 'active'))
+    transitions = [transition for _, transition, _ in LIFECYCLE_SEQUENCE]
+    assert transitions == ['configure'] * 3 + ['activate'] * 3   # all configured first
+    for transition, goal in (('configure', 'inactive'), ('activate', 'active')):
+        # the plant last: its run starts once observer and controller are active
+        assert [(node, g) for node, t, g in LIFECYCLE_SEQUENCE if t == transition] == [
+            ('observer', goal), ('controller', goal), ('plant', goal)]
     text = (SRC / 'nftsmc_bringup' / 'launch' / 'nftsmc.launch.py').read_text()
     assert "{'autostart': False}" in text and "namespace=''" in text
     for api in ('from launch_ros.actions import LifecycleNode',

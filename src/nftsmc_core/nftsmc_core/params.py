@@ -168,26 +168,25 @@ PLANT, OBSERVER, CONTROLLER = ('plant',), ('observer',), ('controller',)
 ALL_NODES = PLANT + OBSERVER + CONTROLLER
 
 
-def _gain(name, default, symbol, equation, description, nodes=('controller',), **kw):
-    """A strictly positive real gain."""
+def _gain(name, default, description, symbol, equation, nodes=('controller',), **kw):
+    """A strictly positive real gain (arguments as :class:`ParamSpec`'s)."""
     return ParamSpec(name, float(default), description, symbol, equation, nodes,
                      low=0.0, low_open=True, **kw)
 
 
 SCHEMA = (
     # --- TSM disturbance observer, Eqs. 13-15 -------------------------------
-    _gain('k', 2, 'k', 'Eq. 14', 'observer linear gain', OBSERVER, component='observer'),
-    _gain('beta', 1, 'β', 'Eq. 14', 'observer switching gain, should bound |d|', OBSERVER,
+    _gain('k', 2, 'observer linear gain', 'k', 'Eq. 14', OBSERVER, component='observer'),
+    _gain('beta', 1, 'observer switching gain, should bound |d|', 'β', 'Eq. 14', OBSERVER,
           component='observer'),
-    _gain('epsilon', 1, 'ε', 'Eq. 14', 'observer terminal gain', OBSERVER,
-          component='observer'),
+    _gain('epsilon', 1, 'observer terminal gain', 'ε', 'Eq. 14', OBSERVER, component='observer'),
     ParamSpec('p0', 3, 'observer terminal exponent numerator (any positive integer: sig() '
               'needs no odd p0, q0)', 'p0', 'Eq. 14', OBSERVER,
               low=1, component='observer'),
     ParamSpec('q0', 5, 'observer terminal exponent denominator (p0 < q0)', 'q0', 'Eq. 14',
               OBSERVER, low=1, component='observer'),
-    _gain('tau_d', 0.01, 'τ_d', 'theory §2', 'time constant of the low-pass filtered estimate '
-          '(at least one sample period: the filter is explicit Euler)', OBSERVER,
+    _gain('tau_d', 0.01, 'time constant of the low-pass filtered estimate (at least one sample '
+          'period: the filter is explicit Euler)', 'τ_d', 'theory §2', OBSERVER,
           component='observer'),
     ParamSpec('phi_o', 0.0, 'observer boundary layer: 0 = sgn, > 0 = sat(s_o/Φ_o)', 'Φ_o',
               'Eq. 32', OBSERVER, low=0.0, component='observer'),
@@ -196,28 +195,28 @@ SCHEMA = (
               component='controller'),
     ParamSpec('use_observer', True, 'feed the observer estimate d̂_f to the law (false: d̂ ≡ 0)',
               'd̂_f', 'Eq. 15', component='controller'),
-    _gain('c1', 4, 'c1', 'theory §4', 'state surface s = x3 + c1 x2 + c0 x1',
+    _gain('c1', 4, 'state surface s = x3 + c1 x2 + c0 x1', 'c1', 'theory §4',
           component='controller'),
-    _gain('c0', 4, 'c0', 'theory §4', 'state surface s = x3 + c1 x2 + c0 x1',
+    _gain('c0', 4, 'state surface s = x3 + c1 x2 + c0 x1', 'c0', 'theory §4',
           component='controller'),
-    _gain('lambda', 10, 'λ', 'Eqs. 20, 26', 'linear surface gain in w = ṡ + λ s',
+    _gain('lambda', 10, 'linear surface gain in w = ṡ + λ s', 'λ', 'Eqs. 20, 26',
           component='controller'),
-    _gain('mu', 2, 'μ', 'Eqs. 20, 26', 'terminal surface gain', component='controller'),
+    _gain('mu', 2, 'terminal surface gain', 'μ', 'Eqs. 20, 26', component='controller'),
     ParamSpec('eta', 0.6, 'terminal exponent, 1/2 < η < 1', 'η', 'Eqs. 20, 26, 27',
               low=0.5, high=1.0, low_open=True, high_open=True, component='controller'),
-    _gain('kappa', 1, 'κ', 'Eqs. 21, 27', 'reaching-law power gain', component='controller'),
-    _gain('gamma', 3, 'γ', 'Eqs. 21, 27', 'reaching-law linear gain', component='controller'),
-    _gain('w_min', 1e-3, 'w_min', 'theory §4',
-          'floor of |w| in the singular factor |w|^(1-1/η) (0 < w_min)', component='controller'),
+    _gain('kappa', 1, 'reaching-law power gain', 'κ', 'Eqs. 21, 27', component='controller'),
+    _gain('gamma', 3, 'reaching-law linear gain', 'γ', 'Eqs. 21, 27', component='controller'),
+    _gain('w_min', 1e-3, 'floor of |w| in the singular factor |w|^(1-1/η) (0 < w_min)', 'w_min',
+          'theory §4', component='controller'),
     ParamSpec('phi', 0.0, 'controller boundary layer: 0 = sgn(σ), > 0 = sat(σ/Φ)', 'Φ',
               'Eq. 32', low=0.0, component='controller'),
-    _gain('u_max', 100, 'u_max', 'theory §4', 'actuator limit |u| <= u_max, integrator held',
+    _gain('u_max', 100, 'actuator limit |u| <= u_max, integrator held', 'u_max', 'theory §4',
           component='controller'),
     ParamSpec('derivative_mode', 'analytic', 'ḟ, ḃ analytic or delayed Euler difference',
               'ḟ', 'Remark 3', choices=DERIVATIVE_MODES, component='controller'),
     ParamSpec('pp_poles', (-2.0, -2.0, -2.0), 'closed-loop poles of the pole-placement law',
               'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3, component='controller'),
-    _gain('smc_gain', 1.5, 'K', 'classic SMC', 'switching gain of the classic sgn-SMC',
+    _gain('smc_gain', 1.5, 'switching gain of the classic sgn-SMC', 'K', 'classic SMC',
           component='controller'),
     # --- plant simulator ---------------------------------------------------
     ParamSpec('model', 'example1', "plant model (nominal f, b for observer and controller): "

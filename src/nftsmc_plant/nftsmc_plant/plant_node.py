@@ -38,11 +38,10 @@ class PlantNode(ManagedNode):
 
     def __init__(self, **node_options):
         super().__init__('plant', **node_options)
-        # after LiveParameters accepted it (validated); runs before its own post-set callback
-        self.add_post_set_parameters_callback(self._on_set)
 
     def configure_loop(self):
         p = self.params.values
+        self.params.on_set(self._on_set)      # x0 set: a new run
         self.qos = interface.node_qos(p)
         self.loss = InjectedLoss.following(self.params)
         self.model = load_plant(p['model'])
@@ -101,8 +100,6 @@ class PlantNode(ManagedNode):
             self.stepping.controller_stopped()
 
     def _on_set(self, parameters):
-        if not self.params.loaded:
-            return                 # configure reads x0
         for parameter in parameters:
             if parameter.name == 'x0':
                 self.new_run(parameter.value)

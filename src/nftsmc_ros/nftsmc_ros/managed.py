@@ -1,7 +1,8 @@
 """The loop nodes' lifecycle: managed nodes (rclpy.lifecycle), autostarted by default.
 
-A loop node declares its schema parameters when it is created and nothing more.  Its
-``configure`` validates them as a whole and makes its publishers, subscriptions and timers
+A loop node declares its schema parameters when it is created, with its parameter
+services and its ``lifecycle`` publisher; nothing of the loop yet.  Its ``configure``
+validates them as a whole and makes its publishers, subscriptions and timers
 (:meth:`ManagedNode.configure_loop`); a bad set fails the transition with the reason, and the
 node stays unconfigured, answering ``~/get_state``.  ``activate`` lets it take part in the
 loop, ``deactivate`` takes it out (what each node then does: docs/nodes.md), ``cleanup``

@@ -100,6 +100,7 @@ class LiveParameters:
         self._node = node
         self._kind = node_kind
         self._callbacks = []
+        self._set_callbacks = []
         self._specs = schema.specs_for(node_kind)
         defaults = dict(overrides or {})
         self._refused = {}           # name -> why its start value was refused, until set
@@ -149,6 +150,7 @@ class LiveParameters:
         """Forget the change callbacks (a node's cleanup): the next configure loads again."""
         self.loaded = False
         self._callbacks = []
+        self._set_callbacks = []
         self.pending = False
 
     def on_change(self, callback):
@@ -160,6 +162,17 @@ class LiveParameters:
             ``callback(values)``, with the new frozen mapping.
         """
         self._callbacks.append(callback)
+
+    def on_set(self, callback):
+        """Register ``callback(parameters)``, called after each accepted set, after the
+        ``on_change`` callbacks, with the rclpy Parameters set (a set to the same value too).
+
+        Parameters
+        ----------
+        callback : callable
+            ``callback(parameters)``.
+        """
+        self._set_callbacks.append(callback)
 
     def _candidate(self, parameters):
         candidate = dict(self.values)
@@ -202,6 +215,8 @@ class LiveParameters:
         self.pending = True
         for callback in self._callbacks:
             callback(self.values)
+        for callback in self._set_callbacks:
+            callback(parameters)
 
     def applied(self, stamp_ns):
         """Publish the values, applying from the sample stamped ``stamp_ns``.

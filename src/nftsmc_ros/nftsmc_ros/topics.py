@@ -85,7 +85,7 @@ TOPICS = (
           'at start, at each transition and (`transition` null) when `links` change',
           tuple((node, '') for node in LOOP_NODES),
           (('plant', 'starts once observer and controller are active and their `links` '
-            'reach every reader; safe command when the controller is not'),
+            'reach every reader; realtime: the safe command when the controller is not'),
            ('controller', "the observer's"))),
     Topic('<node>/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
           "rcl's own event of each transition (volatile: the state is `lifecycle`'s)",
