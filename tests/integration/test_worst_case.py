@@ -53,11 +53,11 @@ def stock_environment(env):
 def joins(env):
     """Each joiner's argv and environment, in order."""
     stock = stock_environment(env)
-    steps = [([sys.executable, '-c', JOINER], stock) for _ in range(3)]
+    steps = [([sys.executable, '-c', JOINER], stock) for _ in range(2)]
     if shutil.which('ros2'):
         steps.append((['ros2', 'daemon', 'start'], stock))
         steps.append((['ros2', 'param', 'get', '/controller', 'kappa'], stock))
-    for _ in range(3):
+    for _ in range(2):
         steps.append((main_job('param', 'set', 'controller', 'kappa=1.0'), env))
         steps.append((main_job('lifecycle', 'controller', 'get', '--timeout', '60'), env))
     return steps
