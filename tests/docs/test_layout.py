@@ -148,5 +148,6 @@ def test_a_module_that_says_it_is_ros_free_imports_no_ros():
                if 'ROS-free' in (ast.get_docstring(ast.parse(path.read_text())) or '')}
     assert {'nftsmc_controller.pairing', 'nftsmc_controller.twin', 'nftsmc_observer.pairing',
             'nftsmc_ros.sampling', 'nftsmc_ros.documents',
-            'nftsmc_plant.commands', 'nftsmc_plant.motion', 'nftsmc_plant.run'} <= claimed
+            'nftsmc_plant.commands', 'nftsmc_plant.motion', 'nftsmc_plant.run',
+            'nftsmc_plant.links', 'nftsmc_ros.names'} <= claimed
     assert sorted(claimed & ros_importers()) == []

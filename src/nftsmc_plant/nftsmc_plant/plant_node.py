@@ -25,6 +25,7 @@ from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.managed import ManagedNode
 from nftsmc_ros.node_main import run_node
 
+from .links import LoopLinks, StartGate, missing_links
 from .run import PlantRun
 from .stepping import LockstepStepping, RealtimeStepping
 
@@ -61,8 +62,7 @@ class PlantNode(ManagedNode):
         self.disturbance_pub = self.disturbance_readers.publisher
         # serialized both ways (interface.encode, interface.decode): no message objects per sample
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
-        self.started = False
-        self.waiting_since = self.waiting_logged = None   # steady ns, while the loop is open
+        self.gate = StartGate(WAIT_LOG)
         self.peers = {}            # 'observer', 'controller' -> its lifecycle state
         self.peer_links = {}       # ... -> {its output topic: readers its writer matched}
         self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
@@ -120,76 +120,37 @@ class PlantNode(ManagedNode):
         """Commands refused so far (realtime, stamped: too old, foreign or garbage)."""
         return self.stepping.refused
 
+    @property
+    def started(self):
+        """The run may start (and did): the loop was closed once."""
+        return self.gate.started
+
     def loop_connected(self):
-        """True once the run may start: ``wait_for_subscribers`` readers of ``state`` matched
-        and, with two or more (observer and controller), every other link of the loop in
-        place, so its first sample is answered (:meth:`missing_links`).  While it waits it
-        names what is missing, every WAIT_LOG seconds."""
-        if self.started:
+        """True once the run may start (:func:`~nftsmc_plant.links.missing_links`); while
+        it waits it names what is missing, every WAIT_LOG seconds."""
+        if self.gate.started:
             return True
-        missing = self.missing_links()
-        self.started = not missing
-        now = self.steady.now().nanoseconds
-        if self.started:
+        started, line = self.gate.check(self.missing_links(), self.steady.now().nanoseconds)
+        if started:
             self.disturbance_readers.sync()     # its matched events may not be taken yet
             self.get_logger().info(f'{self.state_pub.get_subscription_count()} state '
                                    'subscribers, loop closed: run starts')
-        elif self.waiting_since is None:
-            self.waiting_since = self.waiting_logged = now
-        elif now - self.waiting_logged >= WAIT_LOG * 1e9:
-            self.waiting_logged = now
-            self.get_logger().warning(
-                f'waiting {(now - self.waiting_since) / 1e9:.0f} s for the loop: '
-                + '; '.join(missing))
-        return self.started
+        elif line is not None:
+            self.get_logger().warning(line)
+        return started
 
     def missing_links(self):
-        """What the loop still lacks, one phrase a link (empty once it is closed).
-
-        ``wait_for_subscribers`` readers of ``state`` must be matched.  With two or more the
-        loop must be closed as well: the observer's estimate read by the controller, the
-        controller's command by the plant (its own reader matched) and the observer; and
-        each reader beyond those two (a recorder, a monitor) must read every loop topic,
-        ``/clock`` too in lockstep, so it gets the run's first sample of each (a reader
-        matched late gets at most the publisher's depth of history).  The readers of the
-        observer's and the controller's outputs are those their writers matched, as their
-        ``lifecycle`` documents say (``links``): the graph shows a reader some time before
-        another participant's writer has matched it and sends to it.
-        """
-        wanted = self.params.values['wait_for_subscribers']
-        missing = []
-
-        def need(topic, have, count, what):
-            if have < count:
-                missing.append(f'{topic}: {have} of {count} readers ({what})')
-        need(interface.STATE, self.state_pub.get_subscription_count(), wanted,
-             'wait_for_subscribers')
-        if wanted < 2:
-            return missing           # not the observer-and-controller loop: readers only
-        for kind in ('observer', 'controller'):
-            if self.peers.get(kind) != 'active':
-                missing.append(f'{interface.LIFECYCLE}: the {kind} is '
-                               f'{self.peers.get(kind, "not seen")}, not active')
-        extra = wanted - 2
-        command = self.stepping.command_topic
-        if not self.stepping.command_subscription.get_publisher_count():
-            missing.append(f'{command}: the plant has no matched writer (the controller)')
-        if not self.count_publishers(interface.ESTIMATE):
-            missing.append(f'{interface.ESTIMATE}: no writer (the observer)')
-        observer, controller = (self.peer_links.get(k, {}) for k in ('observer', 'controller'))
-        need(interface.ESTIMATE, observer.get(interface.ESTIMATE, 0), 1 + extra,
-             'the controller')
-        need(interface.DISTURBANCE, self.disturbance_pub.get_subscription_count(), extra,
-             'beyond observer and controller')
-        need(command, controller.get(command, 0), 2 + extra * (command != interface.COMMAND),
-             'the plant, the observer')
-        if command == interface.COMMAND:     # bare: the other readers take controller_state
-            need(interface.CONTROLLER_STATE, controller.get(interface.CONTROLLER_STATE, 0),
-                 extra, 'beyond observer and controller')
-        if self.stepping.clock_pub is not None:         # lockstep
-            need('/clock', self.stepping.clock_pub.get_subscription_count(), extra,
-                 'beyond observer and controller')
-        return missing
+        """What the loop still lacks (:func:`~nftsmc_plant.links.missing_links`), from this
+        node's matched endpoints and its peers' ``lifecycle`` documents."""
+        stepping = self.stepping
+        clock = stepping.clock_pub
+        return missing_links(LoopLinks(
+            self.params.values['wait_for_subscribers'], self.state_pub.get_subscription_count(),
+            stepping.command_topic, stepping.command_subscription.get_publisher_count(),
+            self.count_publishers(interface.ESTIMATE),
+            self.disturbance_pub.get_subscription_count(),
+            None if clock is None else clock.get_subscription_count(),
+            self.peers, self.peer_links))
 
     def actuator(self, u):
         """The actuator's range: a command beyond ±u_limit is applied clipped."""

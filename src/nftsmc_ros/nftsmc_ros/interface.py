@@ -32,6 +32,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64, String
 
 from . import cdr, documents
+# the loop's names (ROS-free, nftsmc_ros.names): part of this contract
+from .names import (COMMAND, CONFIG, CONTROLLER_STATE, DISTURBANCE, ESTIMATE, FLAG_HELD,
+                    FLAG_HELD_ESTIMATE, FLAG_NO_ESTIMATE, FLAG_SATURATED, FRAME_ID, LIFECYCLE,
+                    PLANT_STATUS, STATE)
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
            'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
@@ -44,21 +48,6 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'C
            'command_message', 'Estimate', 'ControllerState', 'CODECS', 'encode', 'decode',
            'encode_command', 'decode_command', 'estimate_values', 'controller_state_values',
            'finite']
-
-STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
-COMMAND, CONTROLLER_STATE = 'command', 'controller_state'
-CONFIG = 'config'
-PLANT_STATUS = 'plant_status'
-LIFECYCLE = 'lifecycle'      # latched: each loop node's lifecycle state (docs/nodes.md)
-FRAME_ID = 'nftsmc_state'     # header.frame_id of every stamped output
-
-# controller_state flags (angular.z, a small integer stored as a double).
-FLAG_SATURATED = 1      # |u| was clipped to u_max
-FLAG_HELD = 2           # the law gave a non-finite u; u_(k-1) was held
-FLAG_NO_ESTIMATE = 4    # the law ran with d̂ ≡ 0
-FLAG_HELD_ESTIMATE = 8  # the observer was silent: the law ran on its last estimate
-
-
 
 def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     """QoS of every loop topic.
