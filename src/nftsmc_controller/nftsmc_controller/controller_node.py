@@ -52,10 +52,10 @@ class ControllerNode(SampledNode):
         self.command_readers = self.counted_publisher(interface.Float64, interface.COMMAND,
                                                       self.publisher_qos)
         self.command_pub = self.command_readers.publisher
-        self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
-                                 self.qos, raw=True)
-        self.create_subscription(interface.TwistStamped, interface.ESTIMATE, self.on_estimate,
-                                 self.qos, raw=True)
+        self.create_subscription(interface.Vector3Stamped, interface.STATE,
+                                 self.when_active(self.on_state), self.qos, raw=True)
+        self.create_subscription(interface.TwistStamped, interface.ESTIMATE,
+                                 self.when_active(self.on_estimate), self.qos, raw=True)
         self.create_subscription(interface.String, interface.CONFIG, self.on_config,
                                  interface.CONFIG_READER_QOS)
         self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,

@@ -33,12 +33,13 @@ class ObserverNode(SampledNode):
         # serialized both ways (interface.encode, interface.decode): no message objects per sample
         self.pub = self.counted_publisher(interface.TwistStamped, interface.ESTIMATE,
                                           self.publisher_qos).publisher
-        self.create_subscription(interface.Vector3Stamped, interface.STATE, self.on_state,
-                                 self.qos, raw=True)
+        self.create_subscription(interface.Vector3Stamped, interface.STATE,
+                                 self.when_active(self.on_state), self.qos, raw=True)
         if self.clock.lockstep or self.params.values['command_source'] == 'stamped':
             # the command of each sample, identified by its stamp
             self.create_subscription(interface.TwistStamped, interface.CONTROLLER_STATE,
-                                     self.on_controller_state, self.qos, raw=True)
+                                     self.when_active(self.on_controller_state), self.qos,
+                                     raw=True)
         else:                     # the latest command is all a bare one tells
             self.create_subscription(interface.Float64, interface.COMMAND, self.on_command,
                                      self.qos, raw=True)

@@ -50,7 +50,7 @@ class RealtimeStepping:
         self.commands = RealtimeCommands(node, self)
         self.command_topic = self.commands.topic
         self.command_subscription = self.commands.subscription
-        node.create_timer(node.period, self.on_tick)
+        node.create_timer(node.period, node.when_active(self.on_tick))
         node.params.on_change(self._on_change)
 
     def _on_change(self, values):
@@ -106,7 +106,7 @@ class RealtimeStepping:
 
     def on_tick(self):
         node = self.node
-        if node.run_done.done() or not node.active or not node.loop_connected():
+        if node.run_done.done() or not node.loop_connected():
             return
         now, t = self.model_time()
         self.advance_to(t)
@@ -299,10 +299,10 @@ class LockstepStepping:
         self.clock_pub = node.create_publisher(ClockMessage, '/clock', node.publisher_qos)
         self.command_topic = interface.CONTROLLER_STATE
         self.command_subscription = node.create_subscription(
-            interface.TwistStamped, interface.CONTROLLER_STATE, self.on_command, node.qos,
-            raw=True)
+            interface.TwistStamped, interface.CONTROLLER_STATE, node.when_active(self.on_command),
+            node.qos, raw=True)
         self.last_sent = None         # steady time sample k was last sent
-        node.create_timer(0.01, self.resend, clock=node.steady)
+        node.create_timer(0.01, node.when_active(self.resend), clock=node.steady)
 
     def restart(self):
         """A new run (the node restarted its PlantRun): if the old one had begun, it starts two
@@ -342,8 +342,6 @@ class LockstepStepping:
 
     def resend(self):
         """Send sample k once someone listens; re-send it if its command does not come."""
-        if not self.node.active:
-            return
         now = self.node.steady.now().nanoseconds
         if self.last_sent is None:
             if not self.node.loop_connected():
@@ -367,7 +365,7 @@ class LockstepStepping:
         if message is None:
             return
         stamp, _, values = message
-        if node.run_done.done() or not node.active or self.last_sent is None \
+        if node.run_done.done() or self.last_sent is None \
                 or stamp != self.sample_ns(self.k) or len(values) != 6:
             return                              # not the command of the awaited sample
         controller_state = interface.read_controller_state(values)

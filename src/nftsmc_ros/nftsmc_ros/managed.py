@@ -200,6 +200,24 @@ class ManagedNode(LifecycleNode):
             self.kind, state, transition, self.get_clock().now().nanoseconds,
             name=self.get_fully_qualified_name(), refused=refused, links=self.links()))
 
+    def when_active(self, callback):
+        """``callback`` as a loop input (a subscription's or a timer's): run only while the
+        node is active, the lifecycle's gate of every loop input in one place.
+
+        Parameters
+        ----------
+        callback : callable
+            The callback.
+
+        Returns
+        -------
+        callable
+            The gated callback.
+        """
+        def gated(*args):
+            return callback(*args) if self.active else None
+        return gated
+
     def counted_publisher(self, msg_type, topic, qos):
         """A loop output whose writer's matched readers the ``lifecycle`` document carries
         (``links``), announced again as they change: the plant starts a run once they are

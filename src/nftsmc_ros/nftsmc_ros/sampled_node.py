@@ -220,7 +220,7 @@ class SampledNode(ManagedNode):
         data : bytes
             The serialized state message (a raw subscription's bytes).
         """
-        if not self.active or self.loss.drop():
+        if self.loss.drop():
             return
         sample = admit_state(self, self.clock, data)
         if sample is None:
@@ -280,7 +280,7 @@ class SampledNode(ManagedNode):
         tuple or None
             (stamp, value), or None.
         """
-        if not self.active or self.loss.drop():
+        if self.loss.drop():
             return None
         message = decoded(self, data)
         if message is None:
