@@ -22,7 +22,9 @@ EXECUTABLES = {
     'loop': ('nftsmc_bringup', 'composed'),
     'dashboard': ('nftsmc_dashboard', 'dashboard'),
 }
-STOP_TIMEOUT = 2.0
+# s a loop node may take to end after SIGINT before it is killed: they end in about 0.15 s,
+# the rest is margin for a slow middleware teardown (docs/reliability.md, "Known gaps")
+STOP_TIMEOUT = 5.0
 
 
 def executable_argv(package, executable):
