@@ -43,7 +43,6 @@ class RealtimeStepping:
     def __init__(self, node):
         self.node, self.run = node, node.run
         p = node.params.values
-        self.period_ns = round(1e9 / node.rate_hz)
         self.next_tick_ns = None      # predicted ROS time of the next tick
         self.motion = AheadMotion(node.model, node.rate_hz, p['substeps'])
         self.timing = PlantTiming(node.rate_hz) if p['timing_stats'] else None
@@ -110,7 +109,7 @@ class RealtimeStepping:
             return
         now, t = self.model_time()
         self.advance_to(t)
-        self.next_tick_ns = now + self.period_ns
+        self.next_tick_ns = now + self.run.period_ns
         safe = self.commands.sending(now, t)
         node.publish_sample(now)
         if self.timing is not None:

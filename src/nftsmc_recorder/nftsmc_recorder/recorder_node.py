@@ -38,6 +38,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 from nftsmc_ros import interface
 from nftsmc_ros.node_main import nanoseconds_reader, run_node
 from nftsmc_ros.parameters import SafeParameterService
+from nftsmc_ros.topics import TOPICS
 
 from .bag import BagError, BagWriter, default_bag_name
 
@@ -55,9 +56,9 @@ RECORDED_TOPICS = tuple('/' + t for t in (
     '/clock', '/parameter_events', '/diagnostics')
 SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy
 RELIABILITY = ('best_effort', 'reliable')
-# one message a sample: what a lagging recorder would have the loop resend
-STREAMS = (interface.STATE, interface.DISTURBANCE, interface.ESTIMATE,
-           interface.CONTROLLER_STATE, interface.COMMAND)
+# the loop's streams, one message a sample (the contract's loop-QoS topics): what a lagging
+# recorder would have the loop resend
+STREAMS = tuple(topic.name for topic in TOPICS if topic.qos == 'loop')
 
 
 class Recorder(Node):
