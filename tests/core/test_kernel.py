@@ -224,3 +224,13 @@ def test_a_second_process_loads_the_compiled_loop_from_the_disk_cache(tmp_path):
             for _ in range(2)]
     assert runs == [['0', '1'], ['1', '0']]       # compiled once, then read from the disk
     assert len(list(tmp_path.glob('nftsmc_kernel_*.py'))) == 1
+
+
+@pytest.mark.parametrize('law', schema.LAWS)
+@pytest.mark.parametrize('reference', ('sine', 'step'))
+def test_every_law_tracks_as_the_numpy_batch(law, reference):
+    params = schema.validate({**schema.for_example(1), 'law': law, 'reference': reference,
+                              'reference_amplitude': 0.5, 'reference_offset': 0.1})
+    plant, x0 = batch(1, runs=3)
+    result = assert_same_samples(plant, params, x0, 1.0)
+    assert np.ptp(result.trace['r']) > 0.01      # it tracked something that moves

@@ -45,6 +45,11 @@ controller:
     - -2.0
     - -2.0
     smc_gain: 1.5
+    reference: none
+    reference_amplitude: 0.5
+    reference_frequency: 0.2
+    reference_offset: 0.0
+    reference_time_constant: 0.5
     model: example2
     rate_hz: 1000.0
     max_interval: 3.0

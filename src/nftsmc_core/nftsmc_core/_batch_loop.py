@@ -18,10 +18,11 @@ from nftsmc_core.kernel import (_C0, _C1, _BETA, _EPS, _ETA, _GAMMA, _K, _K0, _K
 
 
 def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, use_observer,
-              n, period, substeps, record, slots, threshold, out, figures):
+              reference, tracking, n, period, substeps, record, slots, threshold, out, figures):
     """The closed loop of each run (numba.prange over the runs), in the order of
-    nftsmc_core.sim.simulate; the figures into ``figures``, and if ``record`` signal j of
-    SIGNALS into ``out[:, slots[j]]`` where ``slots[j]`` >= 0."""
+    nftsmc_core.sim.simulate, tracking ``reference[k]`` = (r, r', r'', r''', r'''') if
+    ``tracking``; the figures into ``figures``, and if ``record`` signal j of SIGNALS into
+    ``out[:, slots[j]]`` where ``slots[j]`` >= 0."""
     runs = x0.shape[1]
     for i in numba.prange(runs):
         p = params[i]                # this run's parameters: a candidate's, in a generation
@@ -62,8 +63,6 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
             u_prev = u
             fk, bk = fs, bs
             x3_dot = fk + bk * u_prev + e
-            s = x3 + p[_C1] * x2 + p[_C0] * x1
-            s_dot = x3_dot + p[_C1] * x3 + p[_C0] * x2
             if analytic:
                 g1, g2, g3, gt = grad_f(t, x1, x2, x3, c, tt)
                 f_dot = g1 * x2 + g2 * x3 + g3 * x3_dot + gt
@@ -79,10 +78,20 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
                 # keep the last finite history, so one bad sample costs one held command
                 prev_f = fk if _finite(fk) else prev_f
                 prev_b = bk if _finite(bk) else prev_b
+            # the law's state: x, or the error system e = x - (r, r', r'') with f - r''' (§9)
+            y1, y2, y3 = x1, x2, x3
+            r0 = r1 = r2 = 0.0
+            if tracking:
+                r0, r1, r2 = reference[k, 0], reference[k, 1], reference[k, 2]
+                y1, y2, y3 = x1 - r0, x2 - r1, x3 - r2
+                fk, f_dot, x3_dot = (fk - reference[k, 3], f_dot - reference[k, 4],
+                                     x3_dot - reference[k, 3])
+            s = y3 + p[_C1] * y2 + p[_C0] * y1
+            s_dot = x3_dot + p[_C1] * y3 + p[_C0] * y2
             compensation = (e + period * e_dot) / bk
             v_prev = u_prev + e / bk if k == 0 else v
             if law <= 1:
-                s_ddot_free = f_dot + b_dot * u_prev + p[_C1] * x3_dot + p[_C0] * x3
+                s_ddot_free = f_dot + b_dot * u_prev + p[_C1] * x3_dot + p[_C0] * y3
                 w = s_dot + p[_LAM] * s
                 if law == 0:                                                   # Eqs. 26-27
                     sigma = s + _sig(w, 1.0 / p[_ETA]) / p[_MU]
@@ -101,9 +110,9 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
                 u_raw = v_prev + period * (v_dot - e * b_dot / bk ** 2) - compensation
             else:
                 if law == 2:                                                   # Eqs. 4-6
-                    u_raw = (-fk - p[_K0] * x1 - p[_K1] * x2 - p[_K2] * x3 - e) / bk
+                    u_raw = (-fk - p[_K0] * y1 - p[_K1] * y2 - p[_K2] * y3 - e) / bk
                 else:
-                    u_raw = (-fk - e - p[_C1] * x3 - p[_C0] * x2 - p[_LAM] * s
+                    u_raw = (-fk - e - p[_C1] * y3 - p[_C0] * y2 - p[_LAM] * s
                              - p[_SMC] * _switch(s, p[_PHI])) / bk
                 w = s_dot + p[_LAM] * s
                 sigma = s
@@ -119,7 +128,7 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
                 v = v_prev
             last_u = u
             # --- the figures, and the record
-            norm = math.sqrt(x1 * x1 + x2 * x2 + x3 * x3)
+            norm = math.sqrt(y1 * y1 + y2 * y2 + y3 * y3)
             if not norm < threshold:
                 last_outside = k
             if _finite(u):
@@ -134,9 +143,9 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
             if record:                   # in nftsmc_core.sim.SIGNALS order, those asked for
                 values = (x1, x2, x3, u, (u - u_prev) / period, d_true, d_hat, dhf, dhf_dot,
                           s_o, s, s_dot, w, sigma, 1.0 if saturated else 0.0,
-                          1.0 if held else 0.0)
+                          1.0 if held else 0.0, r0, r1, r2, x1 - r0)
                 row = out[k]
-                for j in range(16):
+                for j in range(20):
                     if slots[j] >= 0:
                         row[slots[j], i] = values[j]
             # --- the plant over [t_k, t_(k+1)) with u held: RK4 substeps (sim._rk4)

@@ -6,6 +6,11 @@ s_o, which is where the printed paper puts it; §3 says why):
     s  = x3 + c1 x2 + c0 x1
     ṡ  = f + b u + d̂_f + c1 x3 + c0 x2
 
+Tracking a reference r(t) (docs/theory.md §9), every law acts on the error
+e = (x1 - r, x2 - r', x3 - r'') in place of x, with the known part f - r''' in place of f
+(and so ḟ - r'''' in s̈); f and b stay the plant's, at x.  Without a reference the
+code is the regulator's, unchanged.
+
 Laws that command u̇ (NFTSMC Eqs. 26-27 corrected, FTSMC Eqs. 20-21) are
 integrated by the controller, u_k = u_(k-1) + Ts u̇_k, so u is continuous.
 Laws that command u directly (pole placement Eqs. 4-6, classic sgn-SMC) set
@@ -314,8 +319,8 @@ class Controller:
         integrated over the interval since (docs/theory.md §6)."""
         return self._previous
 
-    def step(self, t, x, d_hat_f, d_hat_f_dot, dt):
-        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)).
+    def step(self, t, x, d_hat_f, d_hat_f_dot, dt, reference=None):
+        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)), tracking r_k if given.
 
         The state (u, its integrator and the (f, b) history) moves on to sample k.
 
@@ -331,6 +336,9 @@ class Controller:
             Its rate d̂_f',k (taken as 0 with ``use_observer`` false).
         dt : float
             The sample interval.
+        reference : tuple of float or None, optional
+            (r, r', r'', r''', r'''') of sample k (nftsmc_core.reference); None, the
+            default: regulation to 0.
 
         Returns
         -------
@@ -340,7 +348,7 @@ class Controller:
         """
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
         (output, state), ops = floats_first(
-            functools.partial(self._compute, t, x, d_hat_f, d_hat_f_dot, dt),
+            functools.partial(self._compute, t, x, d_hat_f, d_hat_f_dot, dt, reference),
             _finite,
             self.plant.scalar is not None and floats(t, dt, d_hat_f, d_hat_f_dot, self.u, *x))
         if ops is NUMPY and isinstance(self.u, float):   # one run stays on floats
@@ -352,7 +360,7 @@ class Controller:
         self.u, self.v, self._previous = state
         return output
 
-    def _compute(self, t, x, d_hat_f, d_hat_f_dot, dt, ops):
+    def _compute(self, t, x, d_hat_f, d_hat_f_dot, dt, reference, ops):
         """(ControlOutput, new state (u, v, (f, b))) of sample k; changes nothing."""
         p = self.params
         plant = self.plant.scalar if ops is FLOATS else self.plant
@@ -364,9 +372,13 @@ class Controller:
         f = plant.f(t, x)
         b = plant.b(t, x)
         x3_dot = f + b * u_prev + d_hat_f              # model of x3' with the estimate
+        f_dot, b_dot, previous = self._derivatives(plant, t, x, f, b, x3_dot, dt, ops)
+        if reference is not None:      # the error system: e for x, f - r''' for f (§9)
+            r, r1, r2, r3, r4 = reference
+            x = (x[0] - r, x[1] - r1, x[2] - r2)
+            f, f_dot, x3_dot = f - r3, f_dot - r4, x3_dot - r3
         s = state_surface(x, p['c1'], p['c0'])
         s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
-        f_dot, b_dot, previous = self._derivatives(plant, t, x, f, b, x3_dot, dt, ops)
         # The estimate's share of u̇, -d̂_f'/b, is applied as its integral -d̂_f/b
         # (predicted one sample ahead) instead of being integrated: identical to
         # u_k = u_(k-1) + dt u̇_k for a uniform dt, and free of the random walk that

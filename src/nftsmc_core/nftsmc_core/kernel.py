@@ -36,7 +36,9 @@ import numpy as np
 
 from .controller import pole_placement_gains
 from .metrics import SETTLE_THRESHOLD, settle_time, settle_time_after
+from .params import REFERENCE_PARAMS, reference_params
 from .plants import CompiledModel
+from .reference import make_reference
 from .sim import SIGNALS, Trace, simulate
 
 __all__ = ['CompiledModel', 'BatchResult', 'simulate_batch', 'simulate_candidates',
@@ -115,7 +117,8 @@ class BatchResult:
     trace : Trace or None
         The recorded signals (shape (n + 1, N) each); None if none were asked for.
     settle : numpy.ndarray
-        Each run's settle time (‖x‖ < 1e-2 and staying), NaN if not settled.
+        Each run's settle time (‖e‖ < 1e-2 and staying: ‖x‖ without a reference), NaN
+        if not settled.
     peak_u : numpy.ndarray
         Each run's largest |u| (inf if a u was not finite).
     variation : numpy.ndarray
@@ -204,7 +207,7 @@ def simulate_batch(plant, params, duration, x0, record=(), threshold=SETTLE_THRE
         The signals of :data:`~nftsmc_core.sim.SIGNALS` to keep; () by default (the figures
         only, nothing of size n kept).
     threshold : float, optional
-        The settle bound on ‖x‖, 1e-2 by default.
+        The settle bound on ‖e‖ (‖x‖ without a reference), 1e-2 by default.
 
     Returns
     -------
@@ -224,7 +227,8 @@ def simulate_batch(plant, params, duration, x0, record=(), threshold=SETTLE_THRE
 
 
 #: What must be the same for parameter sets to share one kernel call.
-STRUCTURE = ('law', 'derivative_mode', 'use_observer', 'substeps', 'rate_hz')
+STRUCTURE = ('law', 'derivative_mode', 'use_observer', 'substeps', 'rate_hz',
+             *REFERENCE_PARAMS)
 
 
 def simulate_candidates(plant, param_sets, duration, x0, threshold=SETTLE_THRESHOLD):
@@ -245,7 +249,7 @@ def simulate_candidates(plant, param_sets, duration, x0, threshold=SETTLE_THRESH
     x0 : array_like
         The initial states of the N runs, shape (3, N).
     threshold : float, optional
-        The settle bound on ‖x‖, 1e-2 by default.
+        The settle bound on ‖e‖ (‖x‖ without a reference), 1e-2 by default.
 
     Returns
     -------
@@ -298,12 +302,16 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
     figures = np.empty((4, sets * runs))
     run_batch, time_table = kernel_for(functions)
     terms = time_table(n, period, int(params['substeps']), len(functions[-1](0.0)))
+    reference = make_reference(reference_params(params))
+    # r at each sample, once for all runs: the expressions of sim.simulate, so the same floats
+    table = np.zeros((n + 1, 5)) if reference is None else \
+        np.array([reference.at(k * period) for k in range(n + 1)])
     run_batch(terms, coefficients,
                np.tile(_per_run(model.delta_f, (runs,)), sets),
                np.tile(_per_run(model.delta_b, (runs,)), sets), np.tile(x0, (1, sets)),
                vectors, LAW_CODES[params['law']], params['derivative_mode'] == 'analytic',
-               bool(params['use_observer']), n, period, int(params['substeps']), bool(record),
-               slots, threshold, recorded, figures)
+               bool(params['use_observer']), table, reference is not None, n, period,
+               int(params['substeps']), bool(record), slots, threshold, recorded, figures)
     t = np.arange(n + 1) * period
     trace = None
     if record:
@@ -317,10 +325,12 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
 
 
 def _numpy_batch(plant, params, duration, x0, record, threshold):
-    names = tuple(dict.fromkeys(('x1', 'x2', 'x3', 'u', 'saturated', *record)))
+    names = tuple(dict.fromkeys(('x1', 'x2', 'x3', 'u', 'saturated', 'r', 'r_dot', 'r_ddot',
+                                 *record)))
     with np.errstate(all='ignore'):
         trace = simulate(plant, params, duration=duration, x0=x0, record=names)
-        norm = np.sqrt(np.sum(trace.x * trace.x, axis=1))
+        error = trace.error
+        norm = np.sqrt(np.sum(error * error, axis=1))
         settle = np.atleast_1d(settle_time(trace.t, norm, threshold)).astype(float)
         u = trace['u']
         finite = np.isfinite(u).all(axis=0)

@@ -18,17 +18,22 @@ from dataclasses import dataclass
 import math
 from types import MappingProxyType
 
+from .reference import REFERENCES
+
 __all__ = [
     'ParamSpec', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES', 'COMPONENTS',
-    'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'defaults', 'for_example', 'validate', 'coerce',
+    'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'REFERENCE_PARAMS', 'defaults', 'for_example',
+    'validate', 'coerce',
     'markdown_table', 'specs_for', 'component_params', 'observer_params',
-    'controller_params', 'check_component',
+    'controller_params', 'reference_params', 'check_component',
 ]
 
 LAWS = ('nftsmc', 'ftsmc', 'pole_placement', 'smc')
 DERIVATIVE_MODES = ('analytic', 'delayed')
 #: The core objects that take parameters of their own: ParamSpec.component.
-COMPONENTS = ('observer', 'controller')
+COMPONENTS = ('observer', 'controller', 'reference')
+#: The node each component runs in.
+_COMPONENT_NODE = {'observer': 'observer', 'controller': 'controller', 'reference': 'controller'}
 
 
 @dataclass(frozen=True)
@@ -63,15 +68,17 @@ class ParamSpec:
         True if a change needs a restart (a read-only ROS parameter); False by default.
     component : {'observer', 'controller', ''}, optional
         The core object whose mathematics reads it: 'observer' (TSMObserver, Eqs. 13-15 and
-        the filter), 'controller' (Controller, the law) or '', the default (the loop around
-        them: rates, transport, timeouts, the plant).
+        the filter), 'controller' (Controller, the law), 'reference' (the r(t) the law
+        tracks, nftsmc_core.reference) or '', the default (the loop around them: rates,
+        transport, timeouts, the plant).
 
     Raises
     ------
     TypeError
         If ``nodes`` is not a tuple.
     ValueError
-        If ``component`` is set but is not one of :data:`COMPONENTS` or not among ``nodes``.
+        If ``component`` is set but is not one of :data:`COMPONENTS` or runs in none of
+        ``nodes``.
     """
 
     name: str
@@ -93,7 +100,7 @@ class ParamSpec:
         if not isinstance(self.nodes, tuple):
             raise TypeError(f'{self.name}: nodes must be a tuple of node names')
         if self.component and (self.component not in COMPONENTS
-                               or self.component not in self.nodes):
+                               or _COMPONENT_NODE[self.component] not in self.nodes):
             raise ValueError(f'{self.name}: component {self.component!r} must be one of '
                              f'{", ".join(COMPONENTS)} and among its nodes')
 
@@ -218,6 +225,20 @@ SCHEMA = (
               'k̄', 'Eqs. 4-6', high=0.0, high_open=True, length=3, component='controller'),
     _gain('smc_gain', 1.5, 'switching gain of the classic sgn-SMC', 'K', 'classic SMC',
           component='controller'),
+    # --- the reference r(t) the law tracks (none: regulation to 0) ----------
+    ParamSpec('reference', 'none', 'what x1 tracks: none (regulation to 0), step (from the '
+              'offset by the amplitude at the run\'s start, filtered), sine, or topic '
+              '(setpoints from the reference topic, filtered)', 'r', 'theory §9',
+              choices=REFERENCES, component='reference'),
+    ParamSpec('reference_amplitude', 0.5, "the step's size, the sine's amplitude", 'A',
+              'theory §9', low=-1e6, high=1e6, component='reference'),
+    ParamSpec('reference_frequency', 0.2, "the sine's frequency (Hz)", 'f_r', 'theory §9',
+              low=0.0, high=100.0, component='reference'),
+    ParamSpec('reference_offset', 0.0, 'r before a step or the first setpoint; added to '
+              'the sine', '', 'theory §9', low=-1e6, high=1e6, component='reference'),
+    _gain('reference_time_constant', 0.5, 'time constant of the fourth-order filter a step '
+          'or a setpoint passes, a⁴/(s + a)⁴ with a = 1/τ (bounds r\'\'\'\')', 'τ_r',
+          'theory §9', component='reference'),
     # --- plant simulator ---------------------------------------------------
     ParamSpec('model', 'example1', "plant model (nominal f, b for observer and controller): "
               "example1, example2 or 'module:attribute'", '', 'Eqs. 33-35', ALL_NODES,
@@ -346,7 +367,10 @@ def specs_for(node):
 OBSERVER_PARAMS = tuple(spec.name for spec in SCHEMA if spec.component == 'observer')
 #: The control law's own parameters, in schema order.
 CONTROLLER_PARAMS = tuple(spec.name for spec in SCHEMA if spec.component == 'controller')
-_COMPONENT_PARAMS = {'observer': OBSERVER_PARAMS, 'controller': CONTROLLER_PARAMS}
+#: The reference's parameters, in schema order.
+REFERENCE_PARAMS = tuple(spec.name for spec in SCHEMA if spec.component == 'reference')
+_COMPONENT_PARAMS = {'observer': OBSERVER_PARAMS, 'controller': CONTROLLER_PARAMS,
+                     'reference': REFERENCE_PARAMS}
 
 
 def _names_of(component):
@@ -362,7 +386,7 @@ def component_params(component, values):
 
     Parameters
     ----------
-    component : {'observer', 'controller'}
+    component : {'observer', 'controller', 'reference'}
         The core object.
     values : mapping
         A validated mapping (:func:`validate`, or a node's).
@@ -376,7 +400,7 @@ def component_params(component, values):
     ------
     ValueError
         Naming the parameters of ``component`` that ``values`` lacks; or if ``component``
-        is neither 'observer' nor 'controller'.
+        is not one of :data:`COMPONENTS`.
     """
     names = _names_of(component)
     missing = [name for name in names if name not in values]
@@ -427,12 +451,28 @@ def controller_params(values):
     return component_params('controller', values)
 
 
+def reference_params(values):
+    """The reference's parameters (:data:`REFERENCE_PARAMS`) of ``values``, read-only.
+
+    Parameters
+    ----------
+    values : mapping
+        A validated mapping (:func:`validate`, or a node's).
+
+    Returns
+    -------
+    types.MappingProxyType
+        {name: value} of just those.
+    """
+    return component_params('reference', values)
+
+
 def check_component(component, params):
     """Return ``params`` if its names are exactly those of ``component``.
 
     Parameters
     ----------
-    component : {'observer', 'controller'}
+    component : {'observer', 'controller', 'reference'}
         The core object.
     params : mapping
         The parameters handed to it.
@@ -447,7 +487,7 @@ def check_component(component, params):
     ValueError
         Naming the unknown and the missing ones (a whole parameter set, say, where
         :func:`observer_params` or :func:`controller_params` of it belongs); or if
-        ``component`` is neither 'observer' nor 'controller'.
+        ``component`` is not one of :data:`COMPONENTS`.
     """
     expected = set(_names_of(component))
     unknown = sorted(set(params) - expected)

@@ -18,13 +18,17 @@ import numpy as np
 from .controller import Controller
 from .functions import FLOATS, floats, floats_first
 from .observer import TSMObserver
-from .params import controller_params, observer_params, validate
+from .params import REFERENCE_PARAMS, controller_params, observer_params, reference_params, \
+    validate
+from .reference import make_reference, reconfigure
 from .watchdog import CommandWatchdog
 
-__all__ = ['SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate', 'closed_loop_step']
+__all__ = ['SIGNALS', 'REFERENCE_SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate', 'closed_loop_step']
 
 SIGNALS = ('x1', 'x2', 'x3', 'u', 'udot', 'd', 'd_hat', 'd_hat_f', 'd_hat_f_dot', 's_o', 's',
-           's_dot', 'w', 'sigma', 'saturated', 'held')
+           's_dot', 'w', 'sigma', 'saturated', 'held', 'r', 'r_dot', 'r_ddot', 'e1')
+#: What the loop tracks (0 without a reference) and the tracking error e1 = x1 - r.
+REFERENCE_SIGNALS = ('r', 'r_dot', 'r_ddot', 'e1')
 
 
 @dataclass
@@ -69,6 +73,14 @@ class Trace:
     def x(self):
         """State samples, shape (n, 3, ...)."""
         return np.stack([self['x1'], self['x2'], self['x3']], axis=1)
+
+    @property
+    def error(self):
+        """Tracking errors e = x - (r, r', r''), shape (n, 3, ...); x without a reference
+        signal."""
+        if 'r' not in self.signals:
+            return self.x
+        return self.x - np.stack([self['r'], self['r_dot'], self['r_ddot']], axis=1)
 
     def to_csv(self, path):
         """Write t and every signal as columns with a header (one run only).
@@ -198,7 +210,7 @@ class ControllerOutage:
 
 
 def closed_loop_step(plant, observer, controller, t, x, period, t_controller=None,
-                     u_held=None):
+                     u_held=None, reference=None):
     """The computations of sample k, in the order of docs/theory.md §5.
 
     The observer estimates, the controller computes u_k and the observer records it; the
@@ -223,6 +235,9 @@ def closed_loop_step(plant, observer, controller, t, x, period, t_controller=Non
         plant's (default ``t``).
     u_held : float or numpy.ndarray, optional
         The u the plant holds, if not the controller's last (default ``controller.u``).
+    reference : tuple of float or None, optional
+        (r, r', r'', r''', r'''') the controller tracks at this sample; None, the default:
+        regulation to 0.
 
     Returns
     -------
@@ -234,9 +249,9 @@ def closed_loop_step(plant, observer, controller, t, x, period, t_controller=Non
     d = plant.d(t, x, controller.u if u_held is None else u_held)
     estimate = observer.estimate(t, x, period)
     control = controller.step(t if t_controller is None else t_controller, x,
-                              estimate.d_hat_f, estimate.d_hat_f_dot, period)
+                              estimate.d_hat_f, estimate.d_hat_f_dot, period, reference)
     observer.update(control.u)
-    return {
+    return {**_tracked(x, reference),
         'x1': x[0], 'x2': x[1], 'x3': x[2], 'u': control.u, 'udot': control.u_dot,
         'd': d, 'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
         'd_hat_f_dot': estimate.d_hat_f_dot, 's_o': estimate.s_o, 's': control.s,
@@ -246,7 +261,7 @@ def closed_loop_step(plant, observer, controller, t, x, period, t_controller=Non
 
 
 def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=rk4_zoh,
-             schedule=None, outages=()):
+             schedule=None, outages=(), setpoints=None):
     """Run the closed loop for ``duration`` seconds; return a :class:`Trace`.
 
     Parameters
@@ -272,6 +287,9 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
         sample k on (a live re-tuning, replayed offline); None by default.
     outages : sequence of ControllerOutage, optional
         The plant's watchdog and a restarted controller replayed; () by default.
+    setpoints : dict, optional
+        Maps a sample index k to the setpoint the controller took before it (``reference``
+        = topic: the reference topic, replayed); None by default.
 
     Returns
     -------
@@ -303,19 +321,30 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     applied = controller.u          # what the plant holds
     t_origin = 0.0                  # the controller's t = 0
     watchdog = CommandWatchdog(params['command_timeout'])     # the plant node's
+    setpoints = dict(setpoints or {})
+    setpoint = None                 # the last one taken
+    reference = make_reference(reference_params(params))
     for k in range(n + 1):
+        t = k * period
+        if k in setpoints:
+            setpoint = setpoints[k]
+            if reference is not None and reference.kind == 'topic':
+                reference.set(t - t_origin, setpoint)
         if k in schedule:
             params = validate({**params, **schedule[k]})
             observer.params = observer_params(params)
             controller.params = controller_params(params)
             watchdog.timeout = params['command_timeout']
-        t = k * period
+            if schedule[k].keys() & set(REFERENCE_PARAMS):
+                reference = reconfigure(reference, reference_params(params), t - t_origin,
+                                        setpoint)
         if any(o.stopped and o.start == k for o in outages):
             watchdog.stop()
         if watchdog.send() and params['safe_command'] == 'zero':
             applied = 0.0 * applied
         if any(o.covers(k) for o in outages):
-            sample = _unanswered_step(plant, observer, t, x, period, applied)
+            sample = _unanswered_step(plant, observer, t, x, period, applied,
+                                      tracking=reference is not None)
         else:
             watchdog.command()
             if any(o.end == k for o in outages):
@@ -323,8 +352,11 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
                 controller = Controller(plant, controller_params(params))
                 controller.reset(np.shape(x[0]))
                 t_origin = t
+                reference = make_reference(reference_params(params), 0.0, setpoint)
             sample = closed_loop_step(plant, observer, controller, t, x, period,
-                                      t_controller=t - t_origin, u_held=applied)
+                                      t_controller=t - t_origin, u_held=applied,
+                                      reference=None if reference is None
+                                      else reference.at(t - t_origin))
             applied = controller.u
         for name, buffer in buffers.items():
             buffer[k] = sample[name]
@@ -335,12 +367,22 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     return Trace(np.arange(n + 1) * period, buffers, meta)
 
 
-def _unanswered_step(plant, observer, t, x, period, applied):
-    """Sample k without a controller: the observer runs on the u the plant holds."""
+def _unanswered_step(plant, observer, t, x, period, applied, tracking):
+    """Sample k without a controller: the observer runs on the u the plant holds; no r is
+    known unless the loop regulates (r = 0), as a recorded run has none."""
     estimate = observer.estimate(t, x, period)
     observer.update(applied)
     nan = np.full(np.shape(x[0]), np.nan)
-    return {'x1': x[0], 'x2': x[1], 'x3': x[2], 'd': plant.d(t, x, applied),
+    tracked = {name: nan for name in REFERENCE_SIGNALS} if tracking else _tracked(x, None)
+    return {**tracked, 'x1': x[0], 'x2': x[1], 'x3': x[2], 'd': plant.d(t, x, applied),
             'd_hat': estimate.d_hat, 'd_hat_f': estimate.d_hat_f,
             'd_hat_f_dot': estimate.d_hat_f_dot, 's_o': estimate.s_o,
             **{name: nan for name in _CONTROLLER_SIGNALS}}
+
+
+def _tracked(x, reference):
+    """The reference signals of a sample: r, r', r'' tracked and e1 = x1 - r."""
+    if reference is None:
+        return {'r': 0.0, 'r_dot': 0.0, 'r_ddot': 0.0, 'e1': x[0]}
+    return {'r': reference[0], 'r_dot': reference[1], 'r_ddot': reference[2],
+            'e1': x[0] - reference[0]}
