@@ -13,6 +13,7 @@ FIELDS = {
     'disturbance': ('d', 'u_held', 't_model'),
     'estimate': ('d_hat_f', 'd_hat_f_dot', 'd_hat', 's_o', 'z', None),
     'controller_state': ('u', 'udot', 's', 'sigma', 'w', 'flags'),
+    'reference_state': ('r', 'r_dot', 'r_ddot', 'r_dddot', 'r_ddddot', 'r_level'),
 }
 MS = 1_000_000
 

@@ -11,6 +11,7 @@ SRC = ROOT / 'src'
 DEFERRED = ('rclpy', 'nftsmc_ros', 'nftsmc_analysis.recording', 'nftsmc_analysis.report',
             'nftsmc_analysis.laws', 'nftsmc_recorder.bag', 'nftsmc_bringup.api.monitor',
             'nftsmc_bringup.api.parameters', 'nftsmc_bringup.api.lifecycle',
+            'nftsmc_bringup.api.setpoint',
             'nftsmc_bringup.api.tables', 'nftsmc_tuning', 'optuna', 'distributed', 'dask',
             'numba')        # numba: optional (the kernel falls back to numpy without it)
 

@@ -49,8 +49,8 @@ from integration.harness import new_domain
 __all__ = ['SimLoop', 'Stuck', 'GUARD', 'START_NS']
 
 NODES = {'observer': ObserverNode, 'controller': ControllerNode, 'plant': PlantNode}
-LOOP_TOPICS = (*interface.FIELDS, interface.COMMAND, interface.PLANT_STATUS, interface.CONFIG,
-               interface.LIFECYCLE)
+LOOP_TOPICS = (*interface.FIELDS, interface.COMMAND, interface.REFERENCE,
+               interface.PLANT_STATUS, interface.CONFIG, interface.LIFECYCLE)
 LATCHED = (interface.PLANT_STATUS, interface.CONFIG,
            interface.LIFECYCLE)    # transient-local: a late reader gets each writer's last
 GUARD = 30.0                 # s of wall time a step may take before it is a deadlock
@@ -396,7 +396,8 @@ class SimLoop:
     def inject(self, topic, msg):
         """Publish ``msg`` on ``topic`` from a foreign node of the test, and deliver it."""
         if topic not in self._injectors:
-            kind = {interface.COMMAND: interface.Float64, interface.PLANT_STATUS: interface.String,
+            kind = {interface.COMMAND: interface.Float64, interface.REFERENCE: interface.Float64,
+                    interface.PLANT_STATUS: interface.String,
                     interface.CONFIG: interface.String}.get(
                 topic, interface.FIELDS.get(topic, (None,))[0])
             qos = (interface.CONFIG_QOS if topic in LATCHED

@@ -85,6 +85,9 @@ def test_setting_x0_in_lockstep_starts_a_run_that_continues_the_clock_and_is_the
     first = starts[1]['first_stamp']
     period_ns = round(1e9 / RATE_HZ)
     for topic, rows in listener.records.items():
+        if topic == interface.REFERENCE_STATE:
+            assert rows == []                    # a regulator tracks nothing
+            continue
         stamps = [row[0] for row in rows]
         old = sorted({s for s in stamps if s < first})
         # the old run up to the sample whose command was awaited, one sample skipped, the

@@ -8,7 +8,7 @@ import numpy as np
 from rclpy.serialization import deserialize_message
 
 from nftsmc_core.sim import SIGNALS, Trace
-from nftsmc_ros.interface import FIELDS, stamp_ns, unpack
+from nftsmc_ros.interface import FIELDS, REFERENCE_STATE, stamp_ns, unpack
 
 __all__ = ['decode_records', 'trace_from_records', 'timing_series', 'loop_timing',
            'longest_gaps', 'GAP_TOPICS']
@@ -25,7 +25,8 @@ def trace_from_records(records, params, meta=None):
 
     ``values`` are in the order of :data:`nftsmc_ros.interface.FIELDS`.
 
-    ``params`` gives λ (for ṡ = w - λ s).  t is the time since the plant's run start,
+    ``params`` gives λ (for ṡ = w - λ s) and ``reference``: a run that tracked none has
+    r = 0 without ``reference_state``, one that did NaN where a sample of it is missing.  t is the time since the plant's run start,
     as its own model time (``disturbance``) tells it: a run the plant paused goes on after
     the pause at the t it had (docs/nodes.md).
     """
@@ -49,6 +50,10 @@ def trace_from_records(records, params, meta=None):
     flag_bits = np.where(known, flags, 0).astype(int)
     columns['saturated'] = np.where(known, (flag_bits & 1) != 0, np.nan)
     columns['held'] = np.where(known, (flag_bits & 2) != 0, np.nan)
+    if not records.get(REFERENCE_STATE) and params.get('reference', 'none') == 'none':
+        for name in ('r', 'r_dot', 'r_ddot'):     # regulation: the controller tracked 0
+            columns[name] = np.zeros(stamps.size)
+    columns['e1'] = columns['x1'] - columns['r']
     t = (stamps - _run_starts(records, stamps)) / 1e9
     return Trace(t, {name: columns[name] for name in SIGNALS}, dict(meta or {}))
 

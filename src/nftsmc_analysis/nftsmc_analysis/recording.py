@@ -31,7 +31,7 @@ from nftsmc_ros.diagnostics import LATE_LIMIT, read_diagnostic
 from . import RecordingError
 from .alignment import (decode_records, loop_timing, state_stamps, timing_series,
                         trace_from_records)
-from .report import write_comparison, write_run
+from .report import tracking_lines, write_comparison, write_run
 
 __all__ = ['RecordedRun', 'load_run', 'load_runs', 'write_analysis', 'reference_trace',
            'run_timing',
@@ -370,7 +370,23 @@ def reference_trace(run):
         schedule.setdefault(change['k'], {}).update(
             {k: tuple(v) if isinstance(v, list) else v for k, v in change['parameters'].items()})
     return simulate(plant, run.params, duration=duration, schedule=schedule,
-                    outages=_stops(run.statuses, run.params['rate_hz']))
+                    outages=_stops(run.statuses, run.params['rate_hz']),
+                    setpoints={s['k']: s['level'] for s in setpoints(run)})
+
+
+def setpoints(run):
+    """The setpoints the controller applied (``reference`` = topic), each at the sample it
+    applied from: where the level of its ``reference_state`` changed."""
+    if run.params['reference'] != 'topic':
+        return []
+    t_of = dict(zip(state_stamps(run.records), run.trace.t))
+    found, level = [], run.params['reference_offset']
+    for stamp, _, values in sorted(run.records.get(interface.REFERENCE_STATE, [])):
+        if stamp in t_of and values[5] != level:
+            level = values[5]
+            t = float(t_of[stamp])
+            found.append({'t': t, 'k': int(round(t * run.params['rate_hz'])), 'level': level})
+    return found
 
 
 def _stops(statuses, rate_hz):
@@ -393,14 +409,17 @@ def _stops(statuses, rate_hz):
 def write_analysis(run, out, reference=True):
     """trace.csv, metrics.json and the figures of a recorded run into ``out``."""
     ref = reference_trace(run) if reference else None
+    taken = setpoints(run)
     marks = [(c['t'], ', '.join(f'{k}={v}' for k, v in c['parameters'].items()))
              for c in run.changes] + [(c['t'], f'{c["node"]} {c["transition"]}')
-                                      for c in run.transitions]
+                                      for c in run.transitions] + [
+        (c['t'], f'setpoint {c["level"]:g}') for c in taken]
     timing = run_timing(run)
     extra = {'bag': {'path': run.path, 'messages': run.counts, 'missing_topics':
                      ['/' + t for t in run.missing], 'notes': run.notes,
                      'recorder': run.custom_data},
              'parameter_changes': run.changes, 'lifecycle_transitions': run.transitions,
+             'setpoints': taken,
              'loop': timing, 'plant_status': run.statuses,
              'diagnostics': diagnostics_summary(run)}
     if ref is not None:
@@ -500,11 +519,11 @@ def summary_lines(metrics, timing, values):
     settle = metrics['settle_time']
     lines = [f'{values["model"]}, law {values["law"]}, {values["mode"]}, '
              f'{values["rate_hz"]:g} Hz: {timing["samples"]} samples',
-             '  settle (|x| < 1e-2 and staying): '
-             + (f'{settle:.3f} s' if settle is not None else 'not settled'),
+             f'  settle ({"|x|" if values["reference"] == "none" else "|e|"} < 1e-2 and '
+             'staying): ' + (f'{settle:.3f} s' if settle is not None else 'not settled'),
              f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = '
              + (f'{metrics["max_abs_u"]:.4f}' if metrics['max_abs_u'] is not None
-                else 'none (no command recorded)')]
+                else 'none (no command recorded)'), *tracking_lines(metrics, values)]
     if 'latency_p50_ms' in timing:
         lines.append(f'  period {timing["period_mean_ms"]:.3f} ± {timing["period_std_ms"]:.3f} ms'
                      f'   as the recorder received them: state->command latency p50 '

@@ -16,7 +16,8 @@ import numpy as np  # noqa: E402
 
 from nftsmc_core.metrics import compute_metrics  # noqa: E402
 
-__all__ = ['figure_names', 'write_figures', 'write_run', 'write_json', 'write_comparison']
+__all__ = ['figure_names', 'write_figures', 'write_run', 'write_json', 'write_comparison',
+           'tracking_lines']
 
 _FIRST_FIGURE = {1: 1, 2: 4}
 
@@ -70,6 +71,8 @@ def write_figures(trace, out_dir, reference=None, marks=(), timing=None):
         if reference is not None:
             ax.plot(reference.t, reference[f'x{i}'], colour, ls='--', lw=0.8, alpha=0.7,
                     label=f'$x_{i}$ offline')
+    if _tracked(trace):
+        ax.plot(t, trace['r'], 'k', lw=1.0, ls=(0, (4, 2)), label='$r$ (tracked by $x_1$)')
     ax.set(xlabel='time t [s]', ylabel='state', title=_title(trace, 'state trajectories', first))
     ax.grid(True, alpha=0.3)
     _mark([ax], marks)
@@ -120,6 +123,11 @@ def write_figures(trace, out_dir, reference=None, marks=(), timing=None):
     return paths
 
 
+def _tracked(trace):
+    """True if the run tracked a reference other than 0."""
+    return 'r' in trace.signals and bool(np.any(np.nan_to_num(trace['r']) != 0.0))
+
+
 def _timing_figure(trace, timing, out_dir, marks):
     stamps, period, latency, late = timing
     t = trace.t[:stamps.size]
@@ -158,6 +166,17 @@ def write_run(trace, out_dir, reference=None, marks=(), extra=None, timing=None)
                {'metrics': metrics, 'run': trace.meta, **(extra or {})})
     write_figures(trace, out_dir, reference, marks, timing)
     return metrics
+
+
+def tracking_lines(metrics, values):
+    """The line ``simulate``, ``run`` and ``analyze`` print about what x1 tracked (none
+    without a reference)."""
+    if values.get('reference', 'none') == 'none':
+        return []
+    if metrics['tracking_error_max'] is None:
+        return [f'  tracking r ({values["reference"]}): |e| never stayed below 1e-2']
+    return [f'  tracking r ({values["reference"]}): after the settle time max |x1 - r| = '
+            f'{metrics["tracking_error_max"]:.3e}, rms {metrics["tracking_error_rms"]:.3e}']
 
 
 def write_comparison(runs, rows, out_dir, parameters=()):

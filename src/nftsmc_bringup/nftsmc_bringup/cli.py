@@ -25,12 +25,12 @@ from nftsmc_analysis import RecordingError
 from .api import CliError
 from .api.arguments import Parser
 from .verb import (analyze, compare, compare_laws, dashboard, lifecycle, param, record,
-                   reindex, run, simulate, tables, tune)
+                   reindex, run, setpoint, simulate, tables, tune)
 
 __all__ = ['main', 'build_parser', 'VERBS']
 
 VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, tables, param,
-         lifecycle, tune, dashboard)
+         lifecycle, setpoint, tune, dashboard)
 
 
 def build_parser():

@@ -5,7 +5,10 @@ completes the observer's step itself, from the observer's estimate of the last s
 answered (its z, d̂_f and raw d̂), its own f, b and u of that sample, and x_k, with the
 observer's parameters as the observer last published them on ``config`` (Eqs. 13-15, the
 same code: docs/theory.md §6).  The estimate travels beside the state, so a sample costs two
-messages in sequence, not three.  Which estimate a state is answered with, when it waits,
+messages in sequence, not three.  What the law tracks (a reference of the ``reference*``
+parameters, setpoints from the ``reference`` topic) is
+:class:`~nftsmc_controller.tracking.Tracking`'s, and while it tracks one the node publishes
+``reference_state`` (r to r'''' and the level) with each answer.  Which estimate a state is answered with, when it waits,
 and the realtime fallback when the observer falls silent (its last estimate held, then
 none) are :class:`~nftsmc_controller.pairing.EstimatePairing`'s rules; this node wires it to
 the topics.  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and, while
@@ -25,6 +28,7 @@ from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
 
 from .pairing import COMPLETED, HELD, WITHOUT, EstimatePairing, FallbackNotice
+from .tracking import Tracking
 from .twin import ObserverTwin
 
 FLAGS = {HELD: interface.FLAG_HELD_ESTIMATE, WITHOUT: interface.FLAG_NO_ESTIMATE}
@@ -46,6 +50,11 @@ class ControllerNode(SampledNode):
         self.params.on_change(self.pairing.configure)
         self.twin = ObserverTwin(self.core.plant, self.params.values['model'])
         self.notice = FallbackNotice(self.clock, self.stats.count, self._log)
+        self.tracking = Tracking(self.params.values)
+        self.params.on_change(self.tracking.configure)
+        self.reference_pub = self.create_publisher(interface.TwistStamped,
+                                                   interface.REFERENCE_STATE, self.publisher_qos)
+        self.create_subscription(interface.Float64, interface.REFERENCE, self.on_setpoint, 10)
         self.controller_state_pub = self.counted_publisher(
             interface.TwistStamped, interface.CONTROLLER_STATE, self.publisher_qos).publisher
         # bare ``command``: only while something reads it (the loop takes controller_state)
@@ -100,6 +109,14 @@ class ControllerNode(SampledNode):
         super().start_new_run(floor_ns)
         self.core.reset()
         self.pairing.reset(floor_ns, keep)
+        self.tracking.restart()
+
+    def on_setpoint(self, msg):
+        """A setpoint for x1 from the ``reference`` topic: applied from the next sample."""
+        if interface.finite(msg.data, limit=self.params.values['input_limit']):
+            self.tracking.take(msg.data)
+        else:
+            self.stats.count('refused')
 
     def on_config(self, msg):
         try:
@@ -127,7 +144,8 @@ class ControllerNode(SampledNode):
             d_hat_f, d_hat_f_dot = estimate.d_hat_f, estimate.d_hat_f_dot
         else:
             d_hat_f = d_hat_f_dot = 0.0
-        control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt)
+        reference = self.tracking.at(t)
+        control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt, reference)
         flags = ((interface.FLAG_SATURATED if control.saturated else 0)
                  | (interface.FLAG_HELD if control.held else 0) | FLAGS.get(source, 0))
         controller_state = interface.encode(interface.CONTROLLER_STATE, stamp,
@@ -138,6 +156,11 @@ class ControllerNode(SampledNode):
             command = interface.encode_command(control.u)
             self.command_pub.publish(command)
             outputs += ((self.command_pub, command),)
+        if reference is not None:
+            tracked = interface.encode(interface.REFERENCE_STATE, stamp,
+                                       (*reference, self.tracking.level))
+            self.reference_pub.publish(tracked)
+            outputs += ((self.reference_pub, tracked),)
         self.last_output = (stamp, outputs)
         self.stats.sample(stamp)
         if source in FLAGS:

@@ -44,14 +44,15 @@ from .bag import BagError, BagWriter, default_bag_name
 
 __all__ = ['Recorder', 'RECORDED_TOPICS', 'main']
 
-# The loop's topics, the plant's status, the nodes' lifecycle (latched, and rcl's own
-# transition events), /clock (lockstep), /parameter_events (tuning) and the nodes'
-# /diagnostics.
+# The loop's topics (with what the controller tracked and the setpoints it was sent), the
+# plant's status, the nodes' lifecycle (latched, and rcl's own transition events), /clock
+# (lockstep), /parameter_events (tuning) and the nodes' /diagnostics.
 # Not /command: its u is the controller_state's, stamped (add it to `topics` for a
 # controller that publishes only /command, command_source: bare).
 RECORDED_TOPICS = tuple('/' + t for t in (
     interface.STATE, interface.DISTURBANCE, interface.ESTIMATE, interface.CONTROLLER_STATE,
-    interface.CONFIG, interface.PLANT_STATUS, interface.LIFECYCLE)) + tuple(
+    interface.REFERENCE_STATE, interface.REFERENCE, interface.CONFIG, interface.PLANT_STATUS,
+    interface.LIFECYCLE)) + tuple(
     f'/{node}/transition_event' for node in ('observer', 'controller', 'plant')) + (
     '/clock', '/parameter_events', '/diagnostics')
 SUBSCRIPTION_DEPTH = 1000     # per topic, in DDS, while the callback is busy

@@ -35,9 +35,10 @@ from . import cdr, documents
 # the loop's names (ROS-free, nftsmc_ros.names): part of this contract
 from .names import (COMMAND, CONFIG, CONTROLLER_STATE, DISTURBANCE, ESTIMATE, FLAG_HELD,
                     FLAG_HELD_ESTIMATE, FLAG_NO_ESTIMATE, FLAG_SATURATED, FRAME_ID, LIFECYCLE,
-                    PLANT_STATUS, STATE)
+                    PLANT_STATUS, REFERENCE, REFERENCE_STATE, STATE)
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
+           'REFERENCE', 'REFERENCE_STATE',
            'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
            'config_message', 'LIFECYCLE', 'lifecycle_message',
            'PLANT_STATUS', 'status_message', 'FLAG_SATURATED', 'FLAG_HELD',
@@ -276,6 +277,8 @@ FIELDS = {
     DISTURBANCE: (Vector3Stamped, ('d', 'u_held', 't_model')),
     ESTIMATE: (TwistStamped, ('d_hat_f', 'd_hat_f_dot', 'd_hat', 's_o', 'z', None)),
     CONTROLLER_STATE: (TwistStamped, ('u', 'udot', 's', 'sigma', 'w', 'flags')),
+    REFERENCE_STATE: (TwistStamped, ('r', 'r_dot', 'r_ddot', 'r_dddot', 'r_ddddot',
+                                     'r_level')),
 }
 Estimate = namedtuple('Estimate', [n for n in FIELDS[ESTIMATE][1] if n])
 ControllerState = namedtuple('ControllerState', FIELDS[CONTROLLER_STATE][1])

@@ -23,6 +23,8 @@ FIELD_DOCS = {
     'd_hat_f': 'd̂_f', 'd_hat_f_dot': "d̂_f'", 'd_hat': 'raw d̂ (Eq. 15)',
     's_o': 's_o (Eq. 13)', 'z': 'z (Eq. 14)',
     'u': 'u', 'udot': 'u̇', 's': 's', 'sigma': 'σ (Eq. 26)', 'w': 'w = ṡ + λs',
+    'r': 'r', 'r_dot': "r'", 'r_ddot': "r''", 'r_dddot': "r'''", 'r_ddddot': "r''''",
+    'r_level': "the level r is set to (a step's or setpoint's, a sine's offset)",
     'flags': f'flags ({interface.FLAG_SATURATED} saturated, {interface.FLAG_HELD} held: '
              f'non-finite u refused, {interface.FLAG_NO_ESTIMATE} no estimate used, '
              f'{interface.FLAG_HELD_ESTIMATE} the observer was silent: its last estimate held)',
@@ -30,7 +32,8 @@ FIELD_DOCS = {
 
 #: ``writers`` and ``readers``: ((node, note), ...), the note '' or when or what for.
 #: ``qos``: 'loop' (interface.loop_qos, realtime / lockstep), 'lockstep' (lockstep only),
-#: 'latched' (interface.CONFIG_QOS) or 'diagnostics' (depth 10, the ROS default).
+#: 'latched' (interface.CONFIG_QOS) or 'default' (depth 10: the ROS default, reliable and
+#: volatile, what ``ros2 topic pub`` offers).
 Topic = namedtuple('Topic', 'name type fields qos rate writers readers')
 
 _REALTIME_BARE = 'realtime with `command_source: bare`'
@@ -54,6 +57,13 @@ TOPICS = (
           'one per answered sample, while something reads it',
           (('controller', 'while something reads it'),),
           (('plant', _REALTIME_BARE), ('observer', _REALTIME_BARE))),
+    Topic(interface.REFERENCE_STATE, 'geometry_msgs/msg/TwistStamped', None, 'loop',
+          'one per answered sample while the controller tracks a reference (`reference` '
+          'not none)', (('controller', 'while tracking'),), ()),
+    Topic(interface.REFERENCE, 'std_msgs/msg/Float64',
+          'data = a setpoint for x1 (`reference: topic`; it passes the fourth-order filter)',
+          'default', 'as a user sends them (`nftsmc setpoint`, `ros2 topic pub`, the '
+          'dashboard)', (), (('controller', ''),)),
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'sim time of sample k', 'lockstep',
           'one per sample (lockstep only)', (('plant', 'lockstep'),), ()),
     Topic(interface.CONFIG, 'std_msgs/msg/String',
@@ -89,11 +99,11 @@ TOPICS = (
            ('controller', "the observer's"))),
     Topic('<node>/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
           "rcl's own event of each transition (volatile: the state is `lifecycle`'s)",
-          'diagnostics', 'at each transition', tuple((node, '') for node in LOOP_NODES), ()),
+          'default', 'at each transition', tuple((node, '') for node in LOOP_NODES), ()),
     Topic(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray',
           "one DiagnosticStatus `<node>: loop`: the second's samples, rate, period, the "
           'faults counted (late, unanswered, refused, ...), a fallback or safe command, '
-          'level and message', 'diagnostics', 'once a second per node',
+          'level and message', 'default', 'once a second per node',
           tuple((node, '') for node in LOOP_NODES), ()),
 )
 
@@ -144,7 +154,7 @@ def qos_text(topic):
     """
     if topic.qos == 'latched':
         return f'{_abbreviation(interface.CONFIG_QOS)} (latched)'
-    if topic.qos == 'diagnostics':
+    if topic.qos == 'default':
         return _abbreviation(QoSProfile(depth=10))      # what an int depth gives
     lockstep = _abbreviation(interface.loop_qos('lockstep'))
     if topic.qos == 'lockstep':

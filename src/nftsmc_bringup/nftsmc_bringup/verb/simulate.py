@@ -18,7 +18,8 @@ def add_arguments(cmd):
 
 
 def main(args):
-    from nftsmc_analysis.report import write_run     # matplotlib: only when it is needed
+    # matplotlib: only when it is needed
+    from nftsmc_analysis.report import tracking_lines, write_run
     params = scenario_params(args)
     try:
         plant = load_plant(params['model'])
@@ -30,10 +31,13 @@ def main(args):
     settle = metrics['settle_time']
     rms = metrics['rms_observer_error_filtered']
     print(f'{plant.name}, law {params["law"]}, {params["rate_hz"]:g} Hz, {args.duration:g} s')
-    print(f'  settle (|x| < {metrics["settle_threshold"]:g} and staying): '
+    norm = '|x|' if params['reference'] == 'none' else '|e|'
+    print(f'  settle ({norm} < {metrics["settle_threshold"]:g} and staying): '
           + (f'{settle:.3f} s' if settle is not None else f'not within {args.duration:g} s'))
     print(f'  |x(T)| = {metrics["x_final_norm"]:.3e}   max|u| = {metrics["max_abs_u"]:.3f}   '
           f'observer RMS error after {metrics["observer_transient"]:g} s = '
           + ('n/a' if rms is None else f'{rms:.4f}'))
+    for line in tracking_lines(metrics, params):
+        print(line)
     print(f'  wrote {out}/trace.csv, metrics.json and figures')
     return 0
