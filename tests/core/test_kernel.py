@@ -93,6 +93,19 @@ def test_the_tuners_figures_are_the_numpy_paths():
     np.testing.assert_allclose(compiled.variation, numpy_path.variation, rtol=1e-9)
     np.testing.assert_array_equal(compiled.saturated, numpy_path.saturated)
     assert compiled.saturated.any() and not compiled.saturated.all()
+    np.testing.assert_allclose(compiled.tracking_rms, numpy_path.tracking_rms, rtol=1e-9)
+
+
+def test_the_tracking_figure_is_the_numpy_paths_and_the_second_halfs_rms_of_e1():
+    params = schema.validate({**schema.for_example(1), 'reference': 'sine',
+                              'reference_amplitude': 0.5})
+    plant, x0 = batch(1, runs=3, seed=2)
+    compiled = simulate_batch(plant, params, 2.0, x0, record=('e1',))
+    numpy_path = simulate_batch(replace(plant, compiled=None), params, 2.0, x0)
+    np.testing.assert_allclose(compiled.tracking_rms, numpy_path.tracking_rms, rtol=1e-9)
+    e1 = compiled.trace['e1'][compiled.trace.t.size // 2:]
+    np.testing.assert_allclose(compiled.tracking_rms, np.sqrt(np.mean(e1 ** 2, axis=0)),
+                               rtol=1e-9)
 
 
 def test_a_run_that_does_not_settle_is_nan_and_one_settled_from_the_start_is_zero():
@@ -132,7 +145,7 @@ def test_several_parameter_sets_in_one_call_equal_each_alone():
     together = simulate_candidates(plant, sets, 2.0, x0)
     for params, result in zip(sets, together):
         alone = simulate_batch(plant, params, 2.0, x0)
-        for name in ('settle', 'peak_u', 'variation', 'saturated'):
+        for name in ('settle', 'peak_u', 'variation', 'saturated', 'tracking_rms'):
             np.testing.assert_array_equal(getattr(result, name), getattr(alone, name))
     assert len({float(np.sum(r.variation)) for r in together}) == 3
 

@@ -257,6 +257,26 @@ def test_x0_set_in_the_page_starts_a_run_from_it(setup):
     until(browser, lambda: plots(browser)['run_first_x'] == [0.5, -0.5, 0.25], 'it starts at x0')
 
 
+def test_a_setpoint_typed_in_the_page_is_tracked_and_drawn(setup):
+    loop, _, browser = setup
+    forms_ready(browser)
+
+    def last_r():
+        text = browser.find_element(By.ID, 'plots').get_attribute('data-last-r')
+        return float(text) if text else None
+    assert last_r() is None                      # a regulator draws no r
+    assert set_remote(loop, 'controller', {'reference': 'topic'})[0]
+    entry = browser.find_element(By.ID, 'setpoint')
+    entry.clear()
+    entry.send_keys('0.5', Keys.ENTER)
+    # page -> dashboard -> the controller's reference topic -> reference_state -> page: r
+    # climbs through the filter toward the setpoint (half of it about 1.8 s after)
+    until(browser, lambda: (last_r() or 0.0) > 0.25, 'r drawn climbing to the setpoint')
+    assert alert(browser, 'controller').text == ''
+    assert set_remote(loop, 'controller', {'reference': 'none'})[0]
+    until(browser, lambda: last_r() is None, 'r gone once the controller tracks none')
+
+
 def test_the_controller_is_deactivated_and_activated_again_from_the_page(setup):
     # last in the module: the loop runs without its controller for a while
     loop, _, browser = setup

@@ -36,8 +36,35 @@ def feed(joiner, stamp, k, topics=('state', 'disturbance', 'estimate', 'controll
 def test_a_complete_sample_is_one_row_in_signal_order():
     joiner = model.SampleJoiner(FIELDS, max_rate=1000)
     feed(joiner, 5 * MS, 5)
-    assert joiner.take() == [[0.005, 5.1, 5.2, 5.3, 5.6, 5.4, 5.5, 5.7, 5.8]]
+    assert joiner.take() == [[0.005, 5.1, 5.2, 5.3, 5.6, 5.4, 5.5, 5.7, 5.8, None]]
+    assert joiner.take() == []      # (no r: the controller tracks no reference)
+
+
+def test_while_the_controller_tracks_a_row_waits_for_its_r():
+    joiner = model.SampleJoiner(FIELDS, max_rate=1000, expire=0.5)
+    feed(joiner, 1 * MS, 1)
+    joiner.add('reference_state', 1 * MS, (0.25, 0, 0, 0, 0, 0.5))
+    assert joiner.take()[0][-1] == 0.25
+    feed(joiner, 2 * MS, 2)                 # its r has not come yet: the row waits
     assert joiner.take() == []
+    joiner.add('reference_state', 2 * MS, (0.26, 0, 0, 0, 0, 0.5))
+    assert [row[-1] for row in joiner.take()] == [0.26]
+    # tracking ends (reference: none): after ``expire`` without an r, rows need none
+    for k in range(3, 700):
+        feed(joiner, k * MS, k)
+    rows = joiner.take()
+    assert rows and rows[-1][1] == 699.1 and rows[-1][-1] is None
+
+
+def test_a_setpoint_request_is_a_finite_number():
+    request = model.parse_request('{"type": "setpoint", "id": 4, "value": 1}', {})
+    assert request == model.SetpointRequest(4, 1.0) and isinstance(request.value, float)
+    for text, reason in (('{"type": "setpoint", "id": 5, "value": "x"}', 'number'),
+                         ('{"type": "setpoint", "id": 6, "value": 1e999}', 'finite'),
+                         ('{"type": "setpoint", "id": 7, "value": 1, "node": "plant"}',
+                          'unknown field')):
+        with pytest.raises(model.RequestError, match=reason):
+            model.parse_request(text, {})
 
 
 def test_one_state_in_each_time_bucket_is_kept_and_the_others_messages_dropped():
@@ -89,7 +116,7 @@ def test_an_incomplete_row_goes_after_expire_with_gaps_and_its_time_from_the_pla
     feed(joiner, 11 * MS, 11, topics=('state',))
     feed(joiner, 200 * MS, 200, topics=('state', 'disturbance'))
     rows = joiner.take()
-    assert rows[1] == [0.011, 11.1, 11.2, 11.3, None, None, None, None, None]
+    assert rows[1] == [0.011, 11.1, 11.2, 11.3, None, None, None, None, None, None]
     assert len(rows) == 2                       # 200 is recent: it waits
 
 

@@ -35,6 +35,10 @@ class FakeBackend:
         self.requests.append(request)
         return model.result_message(request.id, request.node, (), False, 'refused (inactive)')
 
+    async def setpoint(self, request):
+        self.requests.append(request)
+        return model.result_message(request.id, 'controller', (), True, '')
+
 
 def run(scenario):
     async def main():
@@ -132,6 +136,22 @@ def test_a_lifecycle_request_reaches_the_backends_transition_and_a_bad_one_never
         # the backend's answer, the node's refusal with it, goes back as it is
         assert answer == model.result_message(2, 'controller', (), False, 'refused (inactive)')
         assert backend.requests == [model.TransitionRequest(2, 'controller', 'deactivate')]
+        await ws.close()
+    run(scenario)
+
+
+def test_a_setpoint_reaches_the_backend_and_a_bad_one_never_does():
+    async def scenario(client, backend):
+        ws = await client.ws_connect('/ws', headers={'Origin': ORIGIN})
+        await ws.receive_json(timeout=5)
+        await ws.receive_json(timeout=5)
+        await ws.send_str('{"type": "setpoint", "id": 1, "value": NaN}')
+        assert not (await ws.receive_json(timeout=5))['ok']
+        assert backend.requests == []
+        await ws.send_str(json.dumps({'type': 'setpoint', 'id': 2, 'value': 0.5}))
+        answer = await ws.receive_json(timeout=5)
+        assert answer['ok'] and answer['id'] == 2
+        assert backend.requests == [model.SetpointRequest(2, 0.5)]
         await ws.close()
     run(scenario)
 

@@ -59,3 +59,32 @@ def test_a_generation_in_one_call_scores_each_candidate_as_alone(tiny_problem):
         for key in ('values', 'feasible', 'violation', 'settle_runs', 'peak_u', 'chattering'):
             assert result[key] == alone[key], (gains, key)
     assert len({result['values']['settle'] for result in together}) == 3
+
+
+def tracking_problem(problem, **changes):
+    return Problem(problem.model, problem.params, problem.uncertainty, problem.runs,
+                   problem.seed, problem.duration, changes.get('u_max', problem.u_max),
+                   ('tracking',))
+
+
+def test_the_tracking_objective_scores_every_reference_on_the_batch(tiny_problem):
+    from nftsmc_tuning.objective import TRACKING_REFERENCES
+    problem = tracking_problem(tiny_problem)
+    paper = evaluate(problem, PAPER)
+    assert len(TRACKING_REFERENCES) == 4 and paper['feasible']
+    assert 0.0 < paper['values']['tracking'] < 0.05      # the second half of 6 s runs
+    assert paper['tracking_over_limit'] == 0.0
+    # a slow law follows the references worse
+    slow = evaluate(problem, {**PAPER, 'kappa': 0.2, 'gamma': 0.5})
+    assert slow['values']['tracking'] > paper['values']['tracking']
+
+
+def test_a_reference_the_actuator_cannot_follow_makes_the_candidate_infeasible(tiny_problem):
+    # u_max = 10: regulation from the batch's x(0) stays inside it, some references do not
+    regulation = evaluate(Problem(tiny_problem.model, tiny_problem.params,
+                                  tiny_problem.uncertainty, tiny_problem.runs,
+                                  tiny_problem.seed, tiny_problem.duration, 10.0), PAPER)
+    assert regulation['feasible']
+    tracking = evaluate(tracking_problem(tiny_problem, u_max=10.0), PAPER)
+    assert tracking['tracking_over_limit'] > 0.0 and not tracking['feasible']
+    assert tracking['violation'] == tracking['tracking_over_limit']

@@ -7,6 +7,9 @@
     ros2 launch nftsmc_bringup nftsmc.launch.py bag:=runs/kappa2
     ros2 launch nftsmc_bringup nftsmc.launch.py composed:=true  # one process, one executor
     ros2 launch nftsmc_bringup nftsmc.launch.py activate:=false # configured, left inactive
+    ros2 launch nftsmc_bringup nftsmc.launch.py reference:=sine reference_amplitude:=0.5
+    ros2 launch nftsmc_bringup nftsmc.launch.py reference:=topic   # then: ros2 topic pub
+        --once /reference std_msgs/msg/Float64 "{data: 0.5}"
 
 The processes, their order and the parameters beside the example's file are the ones
 ``nftsmc run --example N`` starts (nftsmc_bringup.api.loop): the recorder first, then
@@ -44,7 +47,7 @@ from lifecycle_msgs.msg import Transition
 
 from nftsmc_bringup.api.loop import (LIFECYCLE_SEQUENCE, LOOP_NODES, loop_rate,
                                      plant_parameters, recorder_parameters)
-from nftsmc_core.params import for_example
+from nftsmc_core.params import REFERENCE_PARAMS, coerce, for_example, specs_for
 
 TRANSITION_IDS = {'configure': Transition.TRANSITION_CONFIGURE,
                   'activate': Transition.TRANSITION_ACTIVATE}
@@ -63,6 +66,10 @@ def _processes(context):
     if rate is not None:
         overrides['rate_hz'] = rate
     plant = plant_parameters(record)
+    # what x1 tracks, where given (else the example file's: none)
+    tracking = {name: coerce(name, argument(name) if name == 'reference' else
+                             float(argument(name)))
+                for name in REFERENCE_PARAMS if argument(name)}
     processes = []
     if record:
         recorder = {'output': argument('bag'),
@@ -74,13 +81,16 @@ def _processes(context):
         # the three nodes in one process (no name remapping: it would rename all three;
         # each reads its own section of the params file)
         processes.append(Node(package='nftsmc_bringup', executable='composed',
-                              parameters=[params_file, overrides, plant], output='screen',
+                              parameters=[params_file, overrides, plant]
+                              + ([tracking] if tracking else []), output='screen',
                               emulate_tty=True))
     else:
         managed = {name: LifecycleNode(package=f'nftsmc_{name}', executable=f'{name}_node',
                                        name=name, namespace='',
                                        parameters=[params_file, overrides, {'autostart': False}]
-                                       + ([plant] if name == 'plant' else []),
+                                       + ([plant] if name == 'plant' else [])
+                                       + ([tracking] if name == 'controller' and tracking
+                                          else []),
                                        output='screen', emulate_tty=True)
                    for name in LOOP_NODES}
         processes += list(managed.values()) + _bring_up(
@@ -139,5 +149,8 @@ def generate_launch_description():
                               'they wait inactive)'),
         DeclareLaunchArgument('bag', default_value='',
                               description="bag folder ('' = rosbag2_<date>-<time> here)"),
+        *(DeclareLaunchArgument(spec.name, default_value='',
+                                description=f"{spec.description} ('' = the example file's)")
+          for spec in specs_for('controller') if spec.name in REFERENCE_PARAMS),
         OpaqueFunction(function=_processes),
     ])

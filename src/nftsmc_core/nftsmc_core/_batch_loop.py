@@ -18,11 +18,13 @@ from nftsmc_core.kernel import (_C0, _C1, _BETA, _EPS, _ETA, _GAMMA, _K, _K0, _K
 
 
 def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, use_observer,
-              reference, tracking, n, period, substeps, record, slots, threshold, out, figures):
+              reference, tracking, track_from, n, period, substeps, record, slots, threshold,
+              out, figures):
     """The closed loop of each run (numba.prange over the runs), in the order of
     nftsmc_core.sim.simulate, tracking ``reference[k]`` = (r, r', r'', r''', r'''') if
-    ``tracking``; the figures into ``figures``, and if ``record`` signal j of SIGNALS into
-    ``out[:, slots[j]]`` where ``slots[j]`` >= 0."""
+    ``tracking``; the figures into ``figures`` (the rms of e1 from sample ``track_from``
+    on the fifth), and if ``record`` signal j of SIGNALS into ``out[:, slots[j]]`` where
+    ``slots[j]`` >= 0."""
     runs = x0.shape[1]
     for i in numba.prange(runs):
         p = params[i]                # this run's parameters: a candidate's, in a generation
@@ -37,6 +39,7 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
         prev_f = prev_b = 0.0
         last_outside = -1
         peak, variation, saturated_any = 0.0, 0.0, 0.0
+        tracked_sq = 0.0
         h = period / substeps
         for k in range(n + 1):
             t = k * period
@@ -140,6 +143,8 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
                 peak = variation = math.inf
             if saturated:
                 saturated_any = 1.0
+            if k >= track_from:
+                tracked_sq += (x1 - r0) * (x1 - r0)
             if record:                   # in nftsmc_core.sim.SIGNALS order, those asked for
                 values = (x1, x2, x3, u, (u - u_prev) / period, d_true, d_hat, dhf, dhf_dot,
                           s_o, s, s_dot, w, sigma, 1.0 if saturated else 0.0,
@@ -170,6 +175,7 @@ def run_batch(terms, coefficients, delta_f, delta_b, x0, params, law, analytic, 
         figures[1, i] = peak
         figures[2, i] = variation
         figures[3, i] = saturated_any
+        figures[4, i] = math.sqrt(tracked_sq / (n + 1 - track_from))
 
 
 def _acceleration(c, df, db, t, x1, x2, x3, u, tt):

@@ -127,6 +127,9 @@ class BatchResult:
         True for a run whose command was clipped at least once.
     compiled : bool
         True if the kernel ran, False if the numpy path did.
+    tracking_rms : numpy.ndarray
+        Each run's rms of e1 = x1 - r over the second half of its samples (of x1 without
+        a reference; NaN if one was not finite).
     """
 
     trace: object
@@ -135,6 +138,7 @@ class BatchResult:
     variation: np.ndarray
     saturated: np.ndarray
     compiled: bool
+    tracking_rms: np.ndarray
 
 
 def model_functions(model):
@@ -299,7 +303,7 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
     record = tuple(record)
     slots = np.array([record.index(name) if name in record else -1 for name in SIGNALS])
     recorded = np.empty((n + 1 if record else 1, max(len(record), 1), sets * runs))
-    figures = np.empty((4, sets * runs))
+    figures = np.empty((5, sets * runs))
     run_batch, time_table = kernel_for(functions)
     terms = time_table(n, period, int(params['substeps']), len(functions[-1](0.0)))
     reference = make_reference(reference_params(params))
@@ -310,8 +314,9 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
                np.tile(_per_run(model.delta_f, (runs,)), sets),
                np.tile(_per_run(model.delta_b, (runs,)), sets), np.tile(x0, (1, sets)),
                vectors, LAW_CODES[params['law']], params['derivative_mode'] == 'analytic',
-               bool(params['use_observer']), table, reference is not None, n, period,
-               int(params['substeps']), bool(record), slots, threshold, recorded, figures)
+               bool(params['use_observer']), table, reference is not None, _track_from(n),
+               n, period, int(params['substeps']), bool(record), slots, threshold, recorded,
+               figures)
     t = np.arange(n + 1) * period
     trace = None
     if record:
@@ -321,12 +326,17 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
     settle = settle_time_after(t, figures[0])
     shares = [slice(i * runs, (i + 1) * runs) for i in range(sets)]
     return [BatchResult(trace, settle[share], figures[1, share], figures[2, share],
-                        figures[3, share] > 0.5, True) for share in shares]
+                        figures[3, share] > 0.5, True, figures[4, share]) for share in shares]
+
+
+def _track_from(n):
+    """The first sample of the tracking figure: the second half of samples 0 .. n."""
+    return (n + 1) // 2
 
 
 def _numpy_batch(plant, params, duration, x0, record, threshold):
     names = tuple(dict.fromkeys(('x1', 'x2', 'x3', 'u', 'saturated', 'r', 'r_dot', 'r_ddot',
-                                 *record)))
+                                 'e1', *record)))
     with np.errstate(all='ignore'):
         trace = simulate(plant, params, duration=duration, x0=x0, record=names)
         error = trace.error
@@ -336,10 +346,13 @@ def _numpy_batch(plant, params, duration, x0, record, threshold):
         finite = np.isfinite(u).all(axis=0)
         peak = np.where(finite, np.max(np.abs(np.nan_to_num(u, nan=np.inf)), axis=0), np.inf)
         variation = np.where(finite, np.sum(np.abs(np.diff(u, axis=0)), axis=0), np.inf)
+        e1 = trace['e1'][_track_from(trace.t.size - 1):]
+        tracking = np.sqrt(np.mean(e1 * e1, axis=0))
     saturated = np.asarray(np.nansum(trace['saturated'], axis=0)) > 0
     kept = Trace(trace.t, {name: trace[name] for name in record}, trace.meta) if record \
         else None
-    return BatchResult(kept, settle, peak, variation, saturated, False)
+    return BatchResult(kept, settle, peak, variation, saturated, False,
+                       np.atleast_1d(tracking))
 
 
 # --- the kernel ---------------------------------------------------------------------------

@@ -1,5 +1,5 @@
-"""The dashboard's ROS side: a node that reads the loop topics and sets parameters, nothing
-else.
+"""The dashboard's ROS side: a node that reads the loop topics, sets parameters and sends
+setpoints, nothing else.
 
 Its callbacks run on an executor in a background thread (nftsmc_ros.node_main.Spinner); the
 web server runs in the asyncio loop of the main thread and uses the node as its backend
@@ -13,7 +13,8 @@ Parameters go through each node's standard services (rclpy.parameter_client), so
 made here is on ``/parameter_events`` and in the bag like any other; changes made
 elsewhere come from ``/parameter_events``.  Lifecycle transitions go through each node's
 ``~/change_state`` service, as ``nftsmc lifecycle`` sends them; the states shown are those
-the nodes announce on ``lifecycle``.
+the nodes announce on ``lifecycle``.  A setpoint goes on the controller's ``reference``
+topic, as ``nftsmc setpoint`` sends one.
 """
 import asyncio
 from collections import deque
@@ -47,12 +48,13 @@ NOT_SETTABLE = ('use_sim_time',)   # the nodes refuse it while they run
 
 class DashboardNode(Node):
     """Reads ``state``, ``disturbance``, ``estimate``, ``controller_state``,
-    ``plant_status``, ``lifecycle`` and the loop nodes' ``/diagnostics``; calls the
-    parameter and change_state services of :data:`model.NODES`.
+    ``reference_state``, ``plant_status``, ``lifecycle`` and the loop nodes'
+    ``/diagnostics``; calls the parameter and change_state services of :data:`model.NODES`;
+    publishes the page's setpoints on ``reference``.
 
     The backend methods (:attr:`catalogue`, :meth:`initial_messages`, :meth:`drain`,
-    :meth:`set`, :meth:`transition`, :meth:`watch`) are called in the asyncio ``loop``'s
-    thread.
+    :meth:`set`, :meth:`transition`, :meth:`setpoint`, :meth:`watch`) are called in the
+    asyncio ``loop``'s thread.
     """
 
     def __init__(self, loop, window=10.0, max_rate=250.0, push_rate=25.0, context=None):
@@ -87,6 +89,8 @@ class DashboardNode(Node):
         self.parameter_clients = {node: AsyncParameterClient(self, node) for node in model.NODES}
         self.change_state_clients = {node: self.create_client(ChangeState, f'{node}/change_state')
                                      for node in model.NODES}
+        # setpoints for x1, as `ros2 topic pub` sends them (the ROS default QoS)
+        self.setpoints = self.create_publisher(interface.Float64, interface.REFERENCE, 10)
 
     def destroy_node(self):
         self.sampler.destroy_node()
@@ -209,6 +213,15 @@ class DashboardNode(Node):
         state = self._lifecycle.get(request.node, {}).get('state', 'unknown')
         return model.result_message(request.id, request.node, (), successful, '' if successful
                                     else f'{request.transition} refused (it is {state})')
+
+    async def setpoint(self, request):
+        """Publish the checked setpoint ``request`` on ``reference``; the result message
+        (refused if nothing reads the topic: no controller to take it)."""
+        if self.setpoints.get_subscription_count() == 0:
+            return model.result_message(request.id, 'controller', (), False,
+                                        f'nothing reads {self.setpoints.topic_name}')
+        self.setpoints.publish(interface.Float64(data=request.value))
+        return model.result_message(request.id, 'controller', (), True, '')
 
     async def watch(self):
         """Forever: describe a node when it comes (or re-declares its parameters), say when

@@ -1,7 +1,7 @@
 """What the dashboard does without ROS: the samples it plots, the requests it accepts, the
 messages it sends.
 
-* :class:`SampleJoiner` joins the loop's four stamped topics into rows of :data:`SIGNALS`,
+* :class:`SampleJoiner` joins the loop's stamped topics into rows of :data:`SIGNALS`,
   by stamp, keeping at most ``max_rate`` rows per second of model time and the first
   sample of every run (decimation on the server: the loop runs at 1 kHz, a plot needs far
   less); :class:`History` keeps the last
@@ -22,10 +22,12 @@ import math
 __all__ = ['SIGNALS', 'NODES', 'TYPES', 'SampleJoiner', 'History', 'RequestError', 'Request',
            'parameter_info', 'choices_of', 'parse_request', 'allowed_origins', 'dumps',
            'samples_message', 'parameters_message', 'changed_message', 'result_message',
-           'hello_message', 'MAX_REQUEST_BYTES']
+           'hello_message', 'MAX_REQUEST_BYTES', 'SetpointRequest']
 
-#: The columns of a sample row: the plant's model time, then what the page plots.
-SIGNALS = ('t', 'x1', 'x2', 'x3', 'u', 'd', 'd_hat_f', 's', 'sigma')
+#: The columns of a sample row: the plant's model time, then what the page plots; r is the
+#: reference x1 tracks (None while the controller tracks none).
+SIGNALS = ('t', 'x1', 'x2', 'x3', 'u', 'd', 'd_hat_f', 's', 'sigma', 'r')
+_TRACKED = 'r'       # on reference_state, only while the controller tracks a reference
 #: The nodes whose parameters the page shows and sets, and nothing else.
 NODES = ('controller', 'observer', 'plant')
 #: ROS parameter type codes (rcl_interfaces/ParameterType) -> the page's names.
@@ -70,6 +72,7 @@ class SampleJoiner:
         self.offsets = deque(maxlen=8)   # (first stamp seen, stamp - model time) of each run
         self.last_t = None         # model time of the last row taken, kept or not
         self.last_bucket = None    # model-time bucket of the last row kept
+        self.tracked_ns = None     # stamp of the newest row with an r
 
     def add(self, topic, stamp_ns, values):
         """One decoded message of ``topic``: (stamp, values in FIELDS order)."""
@@ -88,6 +91,8 @@ class SampleJoiner:
             if index < len(values):
                 value = values[index]
                 row[name] = value if math.isfinite(value) else None
+                if name == _TRACKED:
+                    self.tracked_ns = max(stamp_ns, self.tracked_ns or stamp_ns)
         if topic == self.disturbance and row.get('t_model') is not None:
             offset = stamp_ns - round(row['t_model'] * 1e9)
             if not self.offsets or abs(offset - self.offsets[-1][1]) > 1000:  # a new run
@@ -107,11 +112,16 @@ class SampleJoiner:
         order.
 
         Done: complete; or incomplete before a complete one (each topic comes in order, so
-        what it lacks was lost on the way: best effort), or older than ``expire``.
+        what it lacks was lost on the way: best effort), or older than ``expire``.  r makes
+        a row complete only while the controller tracks (an r came within ``expire``).
         """
         rows = []
         stamps = list(self.pending)
-        complete = [len(self.pending[stamp]) == len(SIGNALS) for stamp in stamps]  # 8 + t
+        tracking = self.tracked_ns is not None and \
+            self.newest_ns - self.tracked_ns < self.expire_ns
+        complete = [len(self.pending[stamp]) + (not tracking and _TRACKED not in
+                                                self.pending[stamp]) == len(SIGNALS)
+                    for stamp in stamps]      # the signals, t as t_model
         last_complete = max((i for i, done in enumerate(complete) if done), default=-1)
         for i, stamp in enumerate(stamps):
             row = self.pending[stamp]
@@ -260,7 +270,9 @@ def parse_request(text, catalogue):
     rules are the node's to judge: its reason is the one to show).  A lifecycle request is
     ``{"type": "transition", "id": N, "node": NODE, "transition": T}``, T one of
     :data:`TRANSITIONS` (:class:`TransitionRequest`; whether the node's state allows it is
-    the node's to judge).
+    the node's to judge).  A setpoint request is ``{"type": "setpoint", "id": N, "value":
+    V}``, V a finite number, for the controller's ``reference`` topic
+    (:class:`SetpointRequest`).
     """
     if isinstance(text, bytes):
         raise RequestError('requests are JSON text')
@@ -281,8 +293,10 @@ def parse_request(text, catalogue):
     node = document.get('node')
     if document.get('type') == 'transition':
         return _transition_request(document, request_id, node)
+    if document.get('type') == 'setpoint':
+        return _setpoint_request(document, request_id)
     if document.get('type') != 'set':
-        raise RequestError('a request is "set" or "transition"', request_id)
+        raise RequestError('a request is "set", "transition" or "setpoint"', request_id)
     unknown = sorted(set(document) - {'type', 'id', 'node', 'values', 'atomic'})
     if unknown:
         raise RequestError(f'unknown field(s) in request: {", ".join(unknown)}', request_id)
@@ -325,6 +339,24 @@ def _transition_request(document, request_id, node):
         raise RequestError(f'transition must be one of {", ".join(TRANSITIONS)}', request_id,
                            node)
     return TransitionRequest(request_id, node, transition)
+
+
+@dataclass(frozen=True)
+class SetpointRequest:
+    """A checked setpoint for x1: ``value``, finite."""
+    id: int
+    value: float
+
+
+def _setpoint_request(document, request_id):
+    unknown = sorted(set(document) - {'type', 'id', 'value'})
+    if unknown:
+        raise RequestError(f'unknown field(s) in request: {", ".join(unknown)}', request_id)
+    try:
+        value = float(_number('setpoint', document.get('value')))
+    except ValueError as exc:
+        raise RequestError(str(exc), request_id, 'controller') from None
+    return SetpointRequest(request_id, value)
 
 
 def _number(name, value):

@@ -129,6 +129,8 @@ async def _answer(backend, client, text):
         return
     if isinstance(request, model.TransitionRequest):
         client.send(model.dumps(await backend.transition(request)))
+    elif isinstance(request, model.SetpointRequest):
+        client.send(model.dumps(await backend.setpoint(request)))
     else:
         client.send(model.dumps(await backend.set(request)))
 

@@ -8,10 +8,15 @@ The objectives, each over the batch of N runs:
   whole duration;
 * ``peak_u`` — the largest |u| of any run;
 * ``chattering`` — the 95th percentile of ∫|u̇| dt = Σ|u_k − u_(k−1)|, the total
-  variation of u (the chattering index of metrics.json).
+  variation of u (the chattering index of metrics.json);
+* ``tracking`` — the 95th percentile, over the runs and the references of
+  :data:`TRACKING_REFERENCES` (steps both ways and two sines, docs/theory.md §9), of the
+  rms of the tracking error e1 = x1 − r over the second half of each run: the same batch
+  of perturbed plants and initial states once per reference, through the compiled kernel.
 
 The constraints: every run converges (settles within the duration) and in every run
-|u| <= u_max without the controller clipping its demand.  A candidate that breaks one
+|u| <= u_max without the controller clipping its demand (with ``tracking``, in every run
+of every reference too).  A candidate that breaks one
 is infeasible; its ``violation`` (0 exactly when feasible) says how far it is: the
 share of runs that do not converge, the share that hit the limit, and the relative
 excess of the peak |u| over u_max, added up.
@@ -32,14 +37,24 @@ from nftsmc_core.params import validate
 
 from .uncertainty import UncertaintySet, draw_batch, perturbed_plant, plant_factory
 
-__all__ = ['OBJECTIVES', 'Problem', 'evaluate', 'evaluate_many', 'penalised', 'PENALTY']
+__all__ = ['OBJECTIVES', 'Problem', 'evaluate', 'evaluate_many', 'penalised', 'PENALTY',
+           'TRACKING_REFERENCES']
 
 #: name -> (label, unit) of the objectives; all are minimised.
 OBJECTIVES = {
     'settle': ('settle time p95', 's'),
     'peak_u': ('peak |u|', ''),
     'chattering': ('∫|u̇| dt p95', ''),
+    'tracking': ('rms tracking error p95', ''),
 }
+#: The references the ``tracking`` objective scores a candidate on, each a set of the
+#: reference parameters.
+TRACKING_REFERENCES = (
+    {'reference': 'step', 'reference_amplitude': 1.0, 'reference_time_constant': 0.5},
+    {'reference': 'step', 'reference_amplitude': -0.5, 'reference_time_constant': 0.3},
+    {'reference': 'sine', 'reference_amplitude': 0.5, 'reference_frequency': 0.2},
+    {'reference': 'sine', 'reference_amplitude': 0.3, 'reference_frequency': 0.5},
+)
 #: What an infeasible candidate is charged on top of its values with one objective: it
 #: ranks after every feasible one, the nearer to feasible the better.
 PENALTY = 1e6
@@ -117,6 +132,14 @@ def evaluate_many(problem, candidates, detail=False):
         figures = simulate_candidates(plant, param_sets, problem.duration, batch.x0)
         results = [batch_statistics(f, problem.duration, problem.u_max, detail)
                    for f in figures]
+        if 'tracking' in problem.objectives:
+            tracked = [simulate_candidates(
+                plant, [validate({**params, **reference}) for params in param_sets],
+                problem.duration, batch.x0) for reference in TRACKING_REFERENCES]
+            for result, runs in zip(results, zip(*tracked)):
+                result.update(tracking_statistics(runs, problem.u_max))
+                result['violation'] += result['tracking_over_limit']
+                result['feasible'] = result['violation'] == 0.0
     seconds = (time.perf_counter() - started) / max(len(results), 1)
     address = 'local' if worker is None else worker.address
     for result, f in zip(results, figures):
@@ -155,6 +178,15 @@ def batch_statistics(figures, duration, u_max, detail=False):
     return result
 
 
+def tracking_statistics(figures, u_max):
+    """``tracking`` and ``tracking_over_limit`` (the share of the runs that reach u_max) of
+    one candidate's BatchResults, one per reference of :data:`TRACKING_REFERENCES`."""
+    rms = np.concatenate([f.tracking_rms for f in figures])
+    over = np.concatenate([f.saturated | (f.peak_u > u_max) for f in figures])
+    return {'tracking': float(np.percentile(np.nan_to_num(rms, nan=1e300, posinf=1e300), 95)),
+            'tracking_over_limit': float(np.mean(over))}
+
+
 def penalised(result, objective):
     """The value an optimiser with one objective sees: the objective, plus
     :data:`PENALTY` × (1 + violation) if the candidate is infeasible."""
@@ -182,4 +214,7 @@ def broken_constraints(result):
                        'duration')
     if result.get('over_limit', 0.0) > 0.0:
         reasons.append(f'{result["over_limit"]:.0%} of runs reach u_max')
+    if result.get('tracking_over_limit', 0.0) > 0.0:
+        reasons.append(f'{result["tracking_over_limit"]:.0%} of the tracking runs reach '
+                       'u_max')
     return ' and '.join(reasons) or f'violation {result["violation"]:.3g}'

@@ -53,7 +53,8 @@ def add_arguments(cmd):
                             'evaluate in this process, no Dask)')
     cmd.add_argument('--objective', default='settle',
                      help='objectives, comma-separated: settle (95th-percentile settle time, '
-                          'default), peak_u (peak |u|), chattering (95th percentile of ∫|u̇| dt); '
+                          'default), peak_u (peak |u|), chattering (95th percentile of ∫|u̇| dt), '
+                          'tracking (95th-percentile rms of x1 - r over steps and sines); '
                           'several give a Pareto front (NSGA-II)')
     cmd.add_argument('--gains', help='tuned gains, comma-separated (default kappa,gamma,lambda,'
                      'mu,eta,c1,c0,k,beta,epsilon; also phi, phi_o)')

@@ -1,14 +1,14 @@
 // The dashboard page: live plots (uPlot) and one form per node, over one websocket.
 // The server sends hello, samples, parameters, changed, status, diagnostics, lifecycle and
-// result messages (nftsmc_dashboard/model.py); the page sends {"type": "set", ...} and
-// {"type": "transition", ...} requests.
+// result messages (nftsmc_dashboard/model.py); the page sends {"type": "set", ...},
+// {"type": "transition", ...} and {"type": "setpoint", ...} requests.
 'use strict';
 
 (function () {
-  const SIGNALS = ['t', 'x1', 'x2', 'x3', 'u', 'd', 'd_hat_f', 's', 'sigma'];
+  const SIGNALS = ['t', 'x1', 'x2', 'x3', 'u', 'd', 'd_hat_f', 's', 'sigma', 'r'];
   const COL = Object.fromEntries(SIGNALS.map((name, i) => [name, i]));
   const PLOTS = [
-    {id: 'plot-states', title: 'state', series: [['x1', '#1f77b4'], ['x2', '#ff7f0e'], ['x3', '#2ca02c']]},
+    {id: 'plot-states', title: 'state (r: what x1 tracks)', series: [['x1', '#1f77b4'], ['x2', '#ff7f0e'], ['x3', '#2ca02c'], ['r', '#000000', [6, 4]]]},
     {id: 'plot-control', title: 'control u', series: [['u', '#d62728']]},
     {id: 'plot-disturbance', title: 'disturbance: true d and estimate d\u0302_f', series: [['d', '#7f7f7f'], ['d_hat_f', '#9467bd']]},
     {id: 'plot-surfaces', title: 'surfaces s and \u03c3', series: [['s', '#17becf'], ['sigma', '#8c564b']]},
@@ -38,8 +38,8 @@
       title: plot.title, width: plotWidth(element), height: plotHeight(),
       scales: {x: {time: false}},
       axes: [{label: 't [s]'}, {}],
-      series: [{label: 't', value: (u, v) => v == null ? '-' : v.toFixed(3)}].concat(plot.series.map(([name, color]) => ({
-        label: LABELS[name] || name, stroke: color, width: 1.5, spanGaps: false,
+      series: [{label: 't', value: (u, v) => v == null ? '-' : v.toFixed(3)}].concat(plot.series.map(([name, color, dash]) => ({
+        label: LABELS[name] || name, stroke: color, width: 1.5, spanGaps: false, dash,
         value: (u, v) => v == null ? '-' : v.toPrecision(4),
       }))),
       legend: {live: true},
@@ -89,6 +89,8 @@
       plotsSection.dataset.rows = String(t.length);
       plotsSection.dataset.firstT = t.length ? String(t[0]) : '';
       plotsSection.dataset.lastT = t.length ? String(t[t.length - 1]) : '';
+      const r = state.columns[COL.r];
+      plotsSection.dataset.lastR = r.length && r[r.length - 1] != null ? String(r[r.length - 1]) : '';
       plotsSection.dataset.runs = String(state.runs);
       plotsSection.dataset.firstX = t.length ? JSON.stringify(
         ['x1', 'x2', 'x3'].map((name) => state.columns[COL[name]][0])) : '';
@@ -386,6 +388,25 @@
         : 'Activate controller';
     }
   }
+
+  // a setpoint for x1 on the controller's reference topic (it tracks it with reference: topic)
+  const setpointInput = document.getElementById('setpoint');
+  setpointInput.addEventListener('keydown', (event) => {
+    if (event.key !== 'Enter') return;
+    event.preventDefault();
+    const value = Number(setpointInput.value);
+    if (setpointInput.value.trim() === '' || !Number.isFinite(value)) {
+      showAlert('controller', 'a setpoint is a finite number');
+      return;
+    }
+    if (!state.ws || state.ws.readyState !== WebSocket.OPEN) {
+      showAlert('controller', 'not connected to the dashboard server');
+      return;
+    }
+    const id = state.nextId++;
+    state.pending[id] = {node: 'controller', names: []};
+    state.ws.send(JSON.stringify({type: 'setpoint', id, value}));
+  });
 
   document.getElementById('controller-switch').addEventListener('click', (event) => {
     const transition = event.target.dataset.transition;
