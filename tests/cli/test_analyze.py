@@ -70,6 +70,8 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
              'parameter_events': 'rcl_interfaces/msg/ParameterEvent',
              interface.PLANT_STATUS: 'std_msgs/msg/String',
              'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}     # quiet: a short run
+    if values['reference'] != 'none':           # what the controller tracked
+        types[interface.REFERENCE_STATE] = 'geometry_msgs/msg/TwistStamped'
     if stop:
         types[interface.LIFECYCLE] = 'std_msgs/msg/String'
     if 'diagnostics' in names.values():       # an older recording: no DiagnosticArray
@@ -119,8 +121,13 @@ def write_bag(path, trace, values, skip=(), change=None, safe=None, names=None,
                 interface.CONTROLLER_STATE: twist(ns, (run['u'][k], run['udot'][k], run['s'][k],
                                            run['sigma'][k], run['w'][k], flags)),
                 interface.COMMAND: T['std_msgs/msg/Float64'](run['u'][k])}
+            if interface.REFERENCE_STATE in types:
+                messages[interface.REFERENCE_STATE] = twist(ns, (
+                    run['r'][k], run['r_dot'][k], run['r_ddot'][k], 0.0, 0.0,
+                    values['reference_offset']))
             if np.isnan(run['u'][k]):              # no controller: no answer
                 del messages[interface.CONTROLLER_STATE], messages[interface.COMMAND]
+                messages.pop(interface.REFERENCE_STATE, None)
             if stop and number == 0 and k in stop:     # the transition just before sample k
                 write(interface.LIFECYCLE, log - 5, text(interface.lifecycle_message(
                     'controller', 'inactive' if k == stop[0] else 'active',
@@ -324,6 +331,19 @@ def test_a_bag_missing_a_topic_is_analysed_with_what_it_has(tmp_path, lockstep, 
     np.testing.assert_array_equal(run.trace['u'], trace['u'])
     document = json.loads((tmp_path / 'a' / 'metrics.json').read_text())
     assert set(document['bag']['missing_topics']) == {'/estimate', '/config'}
+
+
+def test_a_tracking_run_is_analysed_with_its_r_and_noted_without_it(tmp_path, capsys):
+    values = validate({**for_example(1), 'mode': 'lockstep', 'reference': 'sine'})
+    trace = simulate(EXAMPLES[1](), values, duration=DURATION)
+    run = load_run(write_bag(tmp_path / 'bag', trace, values))
+    for name in ('r', 'r_dot', 'r_ddot', 'e1'):
+        np.testing.assert_allclose(run.trace[name], trace[name], rtol=0, atol=1e-12)
+    assert run.notes == []
+    bag = write_bag(tmp_path / 'without', trace, values, skip=(interface.REFERENCE_STATE,))
+    assert cli.main(['analyze', str(bag), '--out', str(tmp_path / 'a')]) == 0
+    assert 'no /reference_state in the bag: r and the tracking error' in capsys.readouterr().out
+    assert np.all(np.isnan(load_run(bag).trace['r']))
 
 
 def test_compare_puts_two_tunings_side_by_side(tmp_path, lockstep, capsys):

@@ -25,7 +25,8 @@ from .harness import ModelTime, wait_for
 
 pytestmark = pytest.mark.integration
 
-STAMPED = tuple(interface.FIELDS)          # state, disturbance, estimate, controller_state
+# state, disturbance, estimate, controller_state: a regulator's (it tracks no reference)
+STAMPED = tuple(topic for topic in interface.FIELDS if topic != interface.REFERENCE_STATE)
 
 
 def start_recorder(loop, *ros_args, args=(), cwd=None):

@@ -183,6 +183,9 @@ def load_runs(path, example=None):
                              f'plant published in this run: {lost[0]} lost by the recording '
                              '(a reader that lagged or joined late loses what DDS cannot keep '
                              'for it; the loop does not wait for it)')
+        if params['reference'] != 'none' and not part[interface.REFERENCE_STATE]:
+            run_notes.append(f'no /{interface.REFERENCE_STATE} in the bag: r and the tracking '
+                             'error of this run are unknown')
         safe = [s for s in run.statuses if s['state'] == 'safe']
         if safe:
             run_notes.append(f'the plant applied its safe command {len(safe)} time(s), at t = '
