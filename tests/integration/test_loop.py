@@ -1,6 +1,6 @@
 """The stack as real processes, judged on what a slow host cannot break: the README's main
 job closes the loop, converges below a loose band and stops cleanly on Ctrl-C; lockstep
-equals the offline simulator; the composed mode runs to its end.  Behaviour and control quality are
+tracking a sine equals the offline simulator; the composed mode runs to its end.  Behaviour and control quality are
 tested exactly on a driven clock (tests/ros).  Each test runs in its own ROS domain and
 kills what it starts."""
 import json
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from nftsmc_analysis.recording import load_run
-from nftsmc_core.params import for_example
+from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 
@@ -21,6 +21,7 @@ from .harness import (background_job, children_of, cmdline, not_converged, run_m
 pytestmark = pytest.mark.integration
 
 DEADLINE = 5.0       # s: the offline run settles into 3e-2 by 3.9 s, into LOOSE by 2.3 s
+SINE = {'reference': 'sine', 'reference_amplitude': 0.5, 'reference_frequency': 0.5}
 
 
 def read_trace_csv(path):
@@ -62,13 +63,20 @@ def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_
 
 
 def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path):
-    out, stdout = run_main_job(tmp_path, '--mode', 'lockstep', '--duration', '2')
+    # tracking a sine (docs/theory.md §9): the law's error system, the reference on its own
+    # topic and in the bag, all to 1e-9 (regulation, r = 0, is the same on a driven clock:
+    # tests/ros)
+    out, stdout = run_main_job(tmp_path, '--mode', 'lockstep', '--duration', '2',
+                               *(f'{k}={v}' for k, v in SINE.items()))
     header, data = read_trace_csv(out / 'trace.csv')
-    reference = simulate(EXAMPLES[1](), for_example(1), duration=2.0)
+    reference = simulate(EXAMPLES[1](), validate({**for_example(1), **SINE}), duration=2.0)
     assert data.shape == (reference.t.size, len(SIGNALS) + 1)
     for j, name in enumerate(header):
         expected = reference.t if name == 't' else reference[name]
         np.testing.assert_allclose(data[:, j], expected, rtol=0, atol=1e-9, err_msg=name)
+    assert np.ptp(data[:, header.index('r')]) > 0.9          # the sine, not the regulator's 0
+    document = json.loads((out / 'metrics.json').read_text())
+    assert document['reference']['max_state_deviation'] <= 1e-9
     # the trace came from the bag the main job recorded, and is next to it
     assert (out / 'bag' / 'metadata.yaml').is_file() and 'bag/ (rosbag2, MCAP)' in stdout
 
