@@ -91,6 +91,14 @@ def test_example_1_tracks_the_filtered_step_of_the_issue():
     assert trace['r'][-1] == pytest.approx(1.0, abs=1e-5)     # e^(-20) (1 + ... + 20³/6)
 
 
+@pytest.mark.parametrize('law', schema.LAWS)
+@pytest.mark.parametrize('reference', ('sine', 'step'))
+def test_every_law_tracks(law, reference):
+    trace = tracking_run(1, law=law, reference=reference, reference_amplitude=0.5)
+    assert np.max(np.abs(trace['e1'])[trace.t >= 8.0]) <= 5e-3, law
+    assert np.ptp(trace['r']) > 0.49      # the step is within 2e-6 of its level at 10 s
+
+
 def test_example_2_tracks_a_sine():
     trace = tracking_run(2, reference='sine', reference_amplitude=0.3,
                          reference_frequency=0.5)

@@ -3,7 +3,7 @@ taken from the ``reference`` topic, and live changes of either, applied at the n
 answered, as the offline simulator applies them (nftsmc_core.sim.simulate: a setpoint, then
 a parameter change, at the sample's model time).  ROS-free: the node hands it its inputs by
 method calls; tested in samples without rclpy (tests/controller/test_tracking.py)."""
-from nftsmc_core.params import reference_params
+from nftsmc_core.params import component_params
 from nftsmc_core.reference import make_reference, reconfigure
 
 __all__ = ['Tracking']
@@ -26,7 +26,7 @@ class Tracking:
     """
 
     def __init__(self, values):
-        self.values = reference_params(values)
+        self.values = component_params('reference', values)
         self.setpoint = None
         self._setpoint = None        # taken, not applied yet
         self._changed = False        # the parameters changed, not applied yet
@@ -40,7 +40,7 @@ class Tracking:
         values : mapping
             The controller's parameters after the change.
         """
-        new = reference_params(values)
+        new = component_params('reference', values)
         if dict(new) != dict(self.values):
             self.values, self._changed = new, True
 

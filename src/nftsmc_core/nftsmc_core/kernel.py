@@ -36,7 +36,7 @@ import numpy as np
 
 from .controller import pole_placement_gains
 from .metrics import SETTLE_THRESHOLD, settle_time, settle_time_after
-from .params import REFERENCE_PARAMS, reference_params
+from .params import REFERENCE_PARAMS
 from .plants import CompiledModel
 from .reference import make_reference
 from .sim import SIGNALS, Trace, simulate
@@ -306,7 +306,7 @@ def _compiled(plant, param_sets, duration, x0, record, threshold):
     figures = np.empty((5, sets * runs))
     run_batch, time_table = kernel_for(functions)
     terms = time_table(n, period, int(params['substeps']), len(functions[-1](0.0)))
-    reference = make_reference(reference_params(params))
+    reference = make_reference(params)
     # r at each sample, once for all runs: the expressions of sim.simulate, so the same floats
     table = np.zeros((n + 1, 5)) if reference is None else \
         np.array([reference.at(k * period) for k in range(n + 1)])

@@ -25,7 +25,7 @@ __all__ = [
     'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'REFERENCE_PARAMS', 'defaults', 'for_example',
     'validate', 'coerce',
     'markdown_table', 'specs_for', 'component_params', 'observer_params',
-    'controller_params', 'reference_params', 'check_component',
+    'controller_params', 'check_component',
 ]
 
 LAWS = ('nftsmc', 'ftsmc', 'pole_placement', 'smc')
@@ -449,22 +449,6 @@ def controller_params(values):
         Naming the law's parameters that ``values`` lacks.
     """
     return component_params('controller', values)
-
-
-def reference_params(values):
-    """The reference's parameters (:data:`REFERENCE_PARAMS`) of ``values``, read-only.
-
-    Parameters
-    ----------
-    values : mapping
-        A validated mapping (:func:`validate`, or a node's).
-
-    Returns
-    -------
-    types.MappingProxyType
-        {name: value} of just those.
-    """
-    return component_params('reference', values)
 
 
 def check_component(component, params):

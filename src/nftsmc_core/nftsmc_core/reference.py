@@ -8,13 +8,38 @@ is a value of the controller's model time t only (no wall clock), evaluated by
 """
 import math
 
-__all__ = ['REFERENCES', 'Sine', 'SetpointFilter', 'make_reference', 'reconfigure']
+__all__ = ['REFERENCES', 'Reference', 'Sine', 'SetpointFilter', 'make_reference',
+           'reconfigure']
 
 #: The ``reference`` parameter's choices.
 REFERENCES = ('none', 'step', 'sine', 'topic')
 
 
-class Sine:
+class Reference:
+    """A reference r(t); ``kind`` is the ``reference`` parameter it was made for."""
+
+    kind = ''
+
+    def at(self, t):
+        """(r, r', r'', r''', r'''') at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            The controller's model time (not before a setpoint already set).
+
+        Returns
+        -------
+        tuple of float
+            r and its first four derivatives.
+        """
+        return self._at(t)
+
+    def _at(self, t):
+        raise NotImplementedError
+
+
+class Sine(Reference):
     """r = offset + A sin(2π f t).
 
     Parameters
@@ -28,25 +53,13 @@ class Sine:
     def __init__(self, amplitude, frequency, offset):
         self.amplitude, self.frequency, self.offset = amplitude, frequency, offset
 
-    def at(self, t):
-        """(r, r', r'', r''', r'''') at ``t``.
-
-        Parameters
-        ----------
-        t : float
-            The controller's model time.
-
-        Returns
-        -------
-        tuple of float
-            r and its first four derivatives.
-        """
+    def _at(self, t):
         w = 2.0 * math.pi * self.frequency
         s, c = self.amplitude * math.sin(w * t), self.amplitude * math.cos(w * t)
         return (self.offset + s, w * c, -w * w * s, -w ** 3 * c, w ** 4 * s)
 
 
-class SetpointFilter:
+class SetpointFilter(Reference):
     """A setpoint through the critically damped fourth-order filter a⁴/(s + a)⁴, a = 1/τ.
 
     Four first-order lags in a chain, z1' = a (L - z1), z_i' = a (z_(i-1) - z_i), r = z4;
@@ -81,19 +94,7 @@ class SetpointFilter:
         w = self.deviation
         return tuple(decay * sum(powers[k] * w[i - k] for k in range(i + 1)) for i in range(4))
 
-    def at(self, t):
-        """(r, r', r'', r''', r'''') at ``t`` (not before the last setpoint).
-
-        Parameters
-        ----------
-        t : float
-            The controller's model time.
-
-        Returns
-        -------
-        tuple of float
-            r and its first four derivatives.
-        """
+    def _at(self, t):
         w = self._state(t)
         out = [self.level + w[3]]
         for _ in range(4):       # z' = A (z - L): one lag's rate each, the shift below it
@@ -147,8 +148,8 @@ def make_reference(values, t=0.0, setpoint=None):
     Parameters
     ----------
     values : mapping
-        The reference parameters (reference, reference_amplitude, reference_frequency,
-        reference_offset, reference_time_constant).
+        Validated parameters; the reference's are read (reference, reference_amplitude,
+        reference_frequency, reference_offset, reference_time_constant).
     t : float, optional
         The controller's model time it starts at; 0.0 by default.
     setpoint : float or None, optional
@@ -184,7 +185,7 @@ def reconfigure(reference, values, t, setpoint=None):
     reference : Sine or SetpointFilter or None
         The reference before the change.
     values : mapping
-        The new reference parameters.
+        The parameters after the change; the reference's are read.
     t : float
         The controller's model time of the first sample computed with them.
     setpoint : float or None, optional

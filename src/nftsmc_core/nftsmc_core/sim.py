@@ -18,8 +18,7 @@ import numpy as np
 from .controller import Controller
 from .functions import FLOATS, floats, floats_first
 from .observer import TSMObserver
-from .params import REFERENCE_PARAMS, controller_params, observer_params, reference_params, \
-    validate
+from .params import REFERENCE_PARAMS, controller_params, observer_params, validate
 from .reference import make_reference, reconfigure
 from .watchdog import CommandWatchdog
 
@@ -323,7 +322,7 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     watchdog = CommandWatchdog(params['command_timeout'])     # the plant node's
     setpoints = dict(setpoints or {})
     setpoint = None                 # the last one taken
-    reference = make_reference(reference_params(params))
+    reference = make_reference(params)
     for k in range(n + 1):
         t = k * period
         if k in setpoints:
@@ -336,7 +335,7 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
             controller.params = controller_params(params)
             watchdog.timeout = params['command_timeout']
             if schedule[k].keys() & set(REFERENCE_PARAMS):
-                reference = reconfigure(reference, reference_params(params), t - t_origin,
+                reference = reconfigure(reference, params, t - t_origin,
                                         setpoint)
         if any(o.stopped and o.start == k for o in outages):
             watchdog.stop()
@@ -352,7 +351,7 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
                 controller = Controller(plant, controller_params(params))
                 controller.reset(np.shape(x[0]))
                 t_origin = t
-                reference = make_reference(reference_params(params), 0.0, setpoint)
+                reference = make_reference(params, 0.0, setpoint)
             sample = closed_loop_step(plant, observer, controller, t, x, period,
                                       t_controller=t - t_origin, u_held=applied,
                                       reference=None if reference is None
