@@ -14,6 +14,8 @@ import pytest
 from nftsmc_bringup.api.loop import LIFECYCLE_SEQUENCE, LOOP_NODES, REALTIME_RATE_HZ
 from nftsmc_core.params import REFERENCE_PARAMS, for_example
 
+from test_packaging import console_scripts     # (tests/docs is on the path: no package)
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 LAUNCH_FILE = ROOT / 'src' / 'nftsmc_bringup' / 'launch' / 'nftsmc.launch.py'
 SHARE = ROOT / 'src' / 'nftsmc_bringup'          # what the install's share/ holds
@@ -245,3 +247,15 @@ def test_the_reference_arguments_reach_the_controller_only(launch_file):
 def test_a_bad_reference_argument_ends_the_launch_with_the_reason(launch_file):
     with pytest.raises(ValueError, match='must be a number|could not convert'):
         evaluate(launch_file, reference_amplitude='high')
+
+
+def test_every_process_it_can_start_is_an_installed_executable_with_its_config(launch_file):
+    declared, _ = evaluate(launch_file)
+    for example in declared['example'].choices:
+        assert (SHARE / 'config' / f'example{example}.yaml').is_file(), example
+        for composed in ('false', 'true'):
+            _, entities = evaluate(launch_file, example=example, composed=composed)
+            for node in nodes_of(entities).values():
+                assert node.executable in console_scripts(node.package), node.executable
+                for layer in node.parameters:
+                    assert not isinstance(layer, str) or pathlib.Path(layer).is_file()
