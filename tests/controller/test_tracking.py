@@ -17,7 +17,7 @@ def values(**overrides):
 def test_without_a_reference_nothing_is_tracked():
     tracking = Tracking(values())
     assert tracking.at(0.0) is None and tracking.level is None
-    tracking.take(0.5)                       # kept, for when the topic is chosen
+    assert tracking.take(0.5, 1e6)           # kept, for when the topic is chosen
     assert tracking.at(PERIOD) is None
 
 
@@ -25,7 +25,7 @@ def test_a_setpoint_applies_at_the_next_sample_at_its_model_time():
     tracking = Tracking(values(reference='topic'))
     for k in range(5):
         assert tracking.at(k * PERIOD) == (0.0, 0.0, 0.0, 0.0, 0.0)
-    tracking.take(0.5)
+    assert tracking.take(0.5, 1e6)
     expected = SetpointFilter(0.5, 0.0)
     expected.set(5 * PERIOD, 0.5)
     assert tracking.at(5 * PERIOD) == expected.at(5 * PERIOD)
@@ -54,8 +54,15 @@ def test_a_change_of_something_else_leaves_the_reference_alone():
 def test_a_new_run_starts_the_reference_again_with_the_setpoint_in_force():
     tracking = Tracking(values(reference='topic'))
     tracking.at(0.0)
-    tracking.take(0.8)
+    assert tracking.take(0.8, 1e6)
     tracking.at(PERIOD)
     tracking.restart()
     again = make_reference(values(reference='topic'), 0.0, 0.8)
     assert tracking.at(0.0) == again.at(0.0) and tracking.at(0.4) == again.at(0.4)
+
+
+def test_a_setpoint_not_finite_or_beyond_the_limit_is_refused_and_changes_nothing():
+    tracking = Tracking(values(reference='topic'))
+    for bad in (float('nan'), float('inf'), 2e6):
+        assert not tracking.take(bad, 1e6)
+    assert tracking.at(0.0) == (0.0, 0.0, 0.0, 0.0, 0.0) and tracking.setpoint is None

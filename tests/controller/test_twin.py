@@ -63,10 +63,18 @@ class Pairing:
 MS = 1_000_000
 
 
+class Told:
+    """A logger that keeps (level, text) of each line."""
+
+    def __init__(self, told):
+        self.info = lambda text: told.append(('info', text))
+        self.warning = lambda text: told.append(('warning', text))
+
+
 def test_each_change_is_counted_and_told_at_most_once_a_second_of_stamps():
     counted, told = [], []
     notice = FallbackNotice(SampleClock('realtime', 1000.0), counted.append,
-                            lambda level, text: told.append((level, text)))
+                            Told(told))
     pairing = Pairing()
     pairing.newest = (0, object())
     modes = {k: None for k in range(0, 100)}
@@ -92,7 +100,7 @@ def test_a_return_told_late_says_since_when_and_how_many_samples_went_without():
     # says the return was 997 periods before it, after 3 samples without the estimate
     told = []
     notice = FallbackNotice(SampleClock('realtime', 1000.0), lambda name: None,
-                            lambda level, text: told.append((level, text)))
+                            Told(told))
     pairing = Pairing()
     pairing.newest = (0, object())
     for k in range(0, 1101):

@@ -1,8 +1,8 @@
 """The stack as real processes, judged on what a slow host cannot break: the README's main
 job closes the loop, converges below a loose band and stops cleanly on Ctrl-C; lockstep
-tracking a sine equals the offline simulator; the composed mode runs to its end.  Behaviour and control quality are
-tested exactly on a driven clock (tests/ros).  Each test runs in its own ROS domain and
-kills what it starts."""
+tracking a sine equals the offline simulator; the composed mode runs to its end.  Behaviour
+and control quality are tested exactly on a driven clock (tests/ros).  Each test runs in its
+own ROS domain and kills what it starts."""
 import json
 import os
 import signal

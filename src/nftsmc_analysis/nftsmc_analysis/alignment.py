@@ -26,9 +26,10 @@ def trace_from_records(records, params, meta=None):
     ``values`` are in the order of :data:`nftsmc_ros.interface.FIELDS`.
 
     ``params`` gives λ (for ṡ = w - λ s) and ``reference``: a run that tracked none has
-    r = 0 without ``reference_state``, one that did NaN where a sample of it is missing.  t is the time since the plant's run start,
-    as its own model time (``disturbance``) tells it: a run the plant paused goes on after
-    the pause at the t it had (docs/nodes.md).
+    r = 0 without ``reference_state``, one that did NaN where a sample of it is missing.
+    t is the time since the plant's run start, as its own model time (``disturbance``)
+    tells it: a run the plant paused goes on after the pause at the t it had
+    (docs/nodes.md).
     """
     if not records.get('state'):
         raise ValueError('no state samples')

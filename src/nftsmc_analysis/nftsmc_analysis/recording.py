@@ -125,7 +125,8 @@ def load_runs(path, example=None):
             elif topic == interface.PLANT_STATUS:
                 statuses.append(_status(_decode(data, String, topic).data))
             elif topic == interface.LIFECYCLE:
-                lifecycles.append(_lifecycle(_decode(data, String, topic).data))
+                lifecycles.append(documents.read_lifecycle(_decode(data, String, topic).data,
+                                                             default=None))
             elif topic == 'diagnostics' and connection.msgtype.endswith('DiagnosticArray'):
                 for status in _decode(data, DiagnosticArray, topic).status:
                     node, _, task = status.name.partition(': ')
@@ -218,13 +219,6 @@ def _run_starts(statuses):
             starts.setdefault(first, status.get('run'))
     return sorted(((run, first) for first, run in starts.items()), key=lambda s: s[1]) \
         or [(None, None)]
-
-
-def _lifecycle(text):
-    try:
-        return documents.read_lifecycle(text)
-    except ValueError:
-        return None
 
 
 def _transitions(announced, records, trace, first, high):

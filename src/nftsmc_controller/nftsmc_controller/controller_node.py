@@ -8,11 +8,11 @@ same code: docs/theory.md §6).  The estimate travels beside the state, so a sam
 messages in sequence, not three.  What the law tracks (a reference of the ``reference*``
 parameters, setpoints from the ``reference`` topic) is
 :class:`~nftsmc_controller.tracking.Tracking`'s, and while it tracks one the node publishes
-``reference_state`` (r to r'''' and the level) with each answer.  Which estimate a state is answered with, when it waits,
-and the realtime fallback when the observer falls silent (its last estimate held, then
-none) are :class:`~nftsmc_controller.pairing.EstimatePairing`'s rules; this node wires it to
-the topics.  Publishes ``controller_state`` (stamped: u, u̇, s, σ, w, flags) and, while
-something reads it, ``command`` (std_msgs/Float64 u).
+``reference_state`` (r to r'''' and the level) with each answer.  Which estimate a state is
+answered with, when it waits, and the realtime fallback when the observer falls silent (its
+last estimate held, then none) are :class:`~nftsmc_controller.pairing.EstimatePairing`'s
+rules; this node wires it to the topics.  Publishes ``controller_state`` (stamped: u, u̇, s,
+σ, w, flags) and, while something reads it, ``command`` (std_msgs/Float64 u).
 
 Realtime: a state that arrives more than ``max_state_age`` periods later than the
 quickest of the run is skipped (SampleClock.late): after an outage a reliable link
@@ -47,11 +47,10 @@ class ControllerNode(SampledNode):
         super().configure_loop()
         self.pairing = EstimatePairing(self.clock, self.stats.count)
         self.pairing.configure(self.params.values)
-        self.params.on_change(self.pairing.configure)
-        self.twin = ObserverTwin(self.core.plant, self.params.values['model'])
-        self.notice = FallbackNotice(self.clock, self.stats.count, self._log)
         self.tracking = Tracking(self.params.values)
-        self.params.on_change(self.tracking.configure)
+        self.params.on_change(self.pairing.configure, self.tracking.configure)
+        self.twin = ObserverTwin(self.core.plant, self.params.values['model'])
+        self.notice = FallbackNotice(self.clock, self.stats.count, self.get_logger())
         self.reference_pub = self.create_publisher(interface.TwistStamped,
                                                    interface.REFERENCE_STATE, self.publisher_qos)
         self.create_subscription(interface.Float64, interface.REFERENCE, self.on_setpoint, 10)
@@ -80,28 +79,20 @@ class ControllerNode(SampledNode):
 
     def on_lifecycle(self, msg):
         """An observer that is not active estimates nothing: the fallback starts at once."""
-        try:
-            document = documents.read_lifecycle(msg.data)
-        except ValueError:
-            return
-        if document['node'] == 'observer':
+        document = documents.read_lifecycle(msg.data, default={})
+        if document.get('node') == 'observer':
             self.pairing.observer_lifecycle(document['state'] == 'active')
 
     def restamp(self, old_ns, new_ns):
         self.pairing.restamp(old_ns, new_ns)
 
     def take_state(self, stamp, x):
-        answer = self.pairing.state(stamp, x)
-        if answer is not None:
-            self.answer(answer)
+        self.answer(self.pairing.state(stamp, x))
 
     def on_estimate(self, data):
         message = self.receive(data, interface.read_estimate)
-        if message is None:
-            return
-        answer = self.pairing.estimate(*message)
-        if answer is not None:
-            self.answer(answer)
+        if message is not None:
+            self.answer(self.pairing.estimate(*message))
 
     def start_new_run(self, floor_ns=None, keep=None):
         """Clear the law's integrator and the old run's samples; the new run's estimate
@@ -113,68 +104,42 @@ class ControllerNode(SampledNode):
 
     def on_setpoint(self, msg):
         """A setpoint for x1 from the ``reference`` topic: applied from the next sample."""
-        if interface.finite(msg.data, limit=self.params.values['input_limit']):
-            self.tracking.take(msg.data)
-        else:
+        if not self.tracking.take(msg.data, self.params.values['input_limit']):
             self.stats.count('refused')
 
     def on_config(self, msg):
-        try:
-            node, values, _ = documents.read_config(msg.data)
-        except ValueError as exc:
-            line = self.twin.forget(exc)
-        else:
-            if node != 'observer':
-                return
-            line = self.twin.configure(values)
+        line = self.twin.read_config(msg.data)
         if line is not None:
             self.get_logger().warning(line)
         self.pairing.observer_configured(self.twin.ready)
 
     def answer(self, answer):
-        """Run the law on the pairing's :class:`~nftsmc_controller.pairing.Answer`; publish."""
+        """Run the law on the pairing's :class:`~nftsmc_controller.pairing.Answer` and
+        publish (None: the pairing waits)."""
+        if answer is None:
+            return
         stamp, x, estimate, source = answer
         t, dt = self.clock.advance(stamp)
         if source == COMPLETED:      # (the law stepped on the last sample: its f, b are known)
-            d_hat_f, d_hat_f_dot = self.twin.complete(estimate, *self.core.sample_model,
-                                                      self.core.u, t, x, dt)
-            self.pairing.completed_here(stamp, d_hat_f, d_hat_f_dot)
+            estimate = self.twin.complete(estimate, *self.core.sample_model, self.core.u, t,
+                                          x, dt)
+            self.pairing.completed_here(stamp, *estimate)
             self.stats.count('completed')
-        elif estimate is not None:
-            d_hat_f, d_hat_f_dot = estimate.d_hat_f, estimate.d_hat_f_dot
-        else:
-            d_hat_f = d_hat_f_dot = 0.0
+        d_hat_f, d_hat_f_dot = (0.0, 0.0) if estimate is None else estimate[:2]
         reference = self.tracking.at(t)
         control = self.core.step(t, x, d_hat_f, d_hat_f_dot, dt, reference)
-        flags = ((interface.FLAG_SATURATED if control.saturated else 0)
-                 | (interface.FLAG_HELD if control.held else 0) | FLAGS.get(source, 0))
-        controller_state = interface.encode(interface.CONTROLLER_STATE, stamp,
-                                     interface.controller_state_values(control, flags))
-        self.controller_state_pub.publish(controller_state)
-        outputs = ((self.controller_state_pub, controller_state),)
+        outputs = [(self.controller_state_pub, interface.encode(  # first: the plant waits
+            interface.CONTROLLER_STATE, stamp,
+            interface.controller_state_values(control, FLAGS.get(source, 0))))]
         if self.command_readers.count:
-            command = interface.encode_command(control.u)
-            self.command_pub.publish(command)
-            outputs += ((self.command_pub, command),)
+            outputs.append((self.command_pub, interface.encode_command(control.u)))
         if reference is not None:
-            tracked = interface.encode(interface.REFERENCE_STATE, stamp,
-                                       (*reference, self.tracking.level))
-            self.reference_pub.publish(tracked)
-            outputs += ((self.reference_pub, tracked),)
-        self.last_output = (stamp, outputs)
-        self.stats.sample(stamp)
+            outputs.append((self.reference_pub, interface.encode(
+                interface.REFERENCE_STATE, stamp, (*reference, self.tracking.level))))
+        self.emit(stamp, outputs)
         if source in FLAGS:
             self.stats.count('held_estimate' if source == HELD else 'no_estimate')
-        if self.params.pending:          # the first sample computed with a change
-            self.params.applied(stamp)
         self.notice.update(self.pairing, stamp, self.params.values['estimate_hold'])
-
-    def _log(self, level, text):
-        # one call site per severity: rclpy refuses another severity from the same line
-        if level == 'info':
-            self.get_logger().info(text)
-        else:
-            self.get_logger().warning(text)
 
     def assess(self, figures):
         if self.pairing.fallback is not None:

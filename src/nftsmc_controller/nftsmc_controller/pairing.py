@@ -288,7 +288,7 @@ class FallbackNotice:
 
     The fallback is None, HELD or WITHOUT.  Each change is counted
     (``count('fallbacks')``, for /diagnostics), and the mode it is in told in one line
-    (``log(level, text)``) at most once a second of stamps: an observer that lags around
+    (on ``logger``) at most once a second of stamps: an observer that lags around
     ``estimate_timeout`` flaps in and out.  So the line of a return may come up to a second
     after it: it says since when the estimates are back and how many samples went without.
 
@@ -298,12 +298,12 @@ class FallbackNotice:
         The controller's SampleClock (the period, for ages in periods).
     count : callable
         ``count(name)``.
-    log : callable
-        ``log(level, text)``, level 'info' or 'warning'.
+    logger : object
+        Its ``info(text)`` and ``warning(text)`` take the lines (the node's rclpy logger).
     """
 
-    def __init__(self, clock, count, log):
-        self.clock, self.count, self.log = clock, count, log
+    def __init__(self, clock, count, logger):
+        self.clock, self.count, self.logger = clock, count, logger
         self.seen = None             # the mode as last counted
         self.told = None             # ... and as last logged
         self.told_at = None          # stamp of the last line
@@ -341,11 +341,11 @@ class FallbackNotice:
         if mode is None:
             fallen, self.fallen = self.fallen, 0
             since = (stamp_ns - self.back_ns) * 1e-9 / self.clock.period
-            self.log('info', 'estimates are back: the law uses the observer again, since '
+            self.logger.info('estimates are back: the law uses the observer again, since '
                      f'{since:.0f} periods ({fallen} samples answered in the fallback)')
         elif mode == HELD:
-            self.log('warning', f'no estimate for {age:.0f} periods: the observer is silent; '
+            self.logger.warning(f'no estimate for {age:.0f} periods: the observer is silent; '
                      f'holding its last estimate (estimate_hold = {estimate_hold:g} periods)')
         else:
-            self.log('warning', f'no estimate for {age:.0f} periods: running without the '
+            self.logger.warning(f'no estimate for {age:.0f} periods: running without the '
                      'estimate (d̂ = 0) until it is back')

@@ -3,6 +3,8 @@ taken from the ``reference`` topic, and live changes of either, applied at the n
 answered, as the offline simulator applies them (nftsmc_core.sim.simulate: a setpoint, then
 a parameter change, at the sample's model time).  ROS-free: the node hands it its inputs by
 method calls; tested in samples without rclpy (tests/controller/test_tracking.py)."""
+import math
+
 from nftsmc_core.params import component_params
 from nftsmc_core.reference import make_reference, reconfigure
 
@@ -44,16 +46,26 @@ class Tracking:
         if dict(new) != dict(self.values):
             self.values, self._changed = new, True
 
-    def take(self, level):
-        """A setpoint from the topic (finite: the node refuses the rest); it applies from
-        the next sample.
+    def take(self, level, limit):
+        """A setpoint from the topic; it applies from the next sample.  One that is not
+        finite or beyond ±``limit`` is refused (False), as every input of the loop.
 
         Parameters
         ----------
         level : float
             The new setpoint for x1.
+        limit : float
+            The bound on its magnitude (``input_limit``).
+
+        Returns
+        -------
+        bool
+            True if taken.
         """
+        if not (math.isfinite(level) and abs(level) <= limit):
+            return False
         self._setpoint = level
+        return True
 
     def restart(self):
         """A new run: the reference starts again at its model time 0, from the offset, with

@@ -3,6 +3,7 @@ state has not come (docs/theory.md §6).  ROS-free: the node hands it the observ
 ``config`` and the samples; tested without rclpy."""
 from nftsmc_core import params as schema
 from nftsmc_core.observer import TSMObserver
+from nftsmc_ros import documents
 
 __all__ = ['ObserverTwin']
 
@@ -33,6 +34,16 @@ class ObserverTwin:
     @property
     def ready(self):
         return self.observer is not None
+
+    def read_config(self, text):
+        """A ``config`` document: the observer's configures the twin, another node's
+        changes nothing.  Returns a line to log if the twin is off because of it (None
+        otherwise)."""
+        try:
+            node, values, _ = documents.read_config(text)
+        except ValueError as exc:
+            return self.forget(exc)
+        return self.configure(values) if node == 'observer' else None
 
     def forget(self, reason):
         """A config that cannot be read (an observer of another version, say): no twin,

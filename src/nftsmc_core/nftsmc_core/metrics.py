@@ -82,10 +82,11 @@ def compute_metrics(trace, transient=1.0):
     -------
     dict
         ``settle_time``: time to ‖e‖ < 1e-2 and staying there (None if never), e the
-        tracking error x - (r, r', r'') (x without a reference), with ``settle_threshold``; ``x_final_norm``: ‖x(T)‖; ``max_abs_u``; ``max_abs_udot``;
-        ``ise_x`` = ∫‖x‖² dt; ``ise_u`` = ∫u² dt; ``tv_u`` = Σ|u_k - u_(k-1)| (chattering
-        index); ``rms_observer_error_filtered`` and ``rms_observer_error_raw``: the rms
-        observer errors of d̂_f and raw d̂ against the true d after ``transient`` seconds
+        tracking error x - (r, r', r'') (x without a reference), with ``settle_threshold``;
+        ``x_final_norm``: ‖x(T)‖; ``max_abs_u``; ``max_abs_udot``; ``ise_x`` = ∫‖x‖² dt;
+        ``ise_u`` = ∫u² dt; ``tv_u`` = Σ|u_k - u_(k-1)| (chattering index);
+        ``rms_observer_error_filtered`` and ``rms_observer_error_raw``: the rms observer
+        errors of d̂_f and raw d̂ against the true d after ``transient`` seconds
         (``observer_transient``); ``saturated_samples`` and ``held_samples`` (0 without the
         signal); ``samples`` and ``samples_without_command``; ``tracking_error_max`` and
         ``tracking_error_rms``: max |e1| and the rms of e1 = x1 - r from the settle time on
@@ -98,7 +99,8 @@ def compute_metrics(trace, transient=1.0):
     out of the observer errors.  A maximum or rms of no samples is None.
     """
     t = trace.t
-    norm = np.linalg.norm(trace.error, axis=1)      # ‖x‖ without a reference
+    norm = np.linalg.norm(trace.x, axis=1)
+    error = np.linalg.norm(trace.error, axis=1)     # ‖x‖ without a reference
     u, udot = trace['u'], trace['udot']
     # A trace rebuilt from recorded messages may lack some samples (NaN): skip them.
     known = np.isfinite(u)
@@ -106,7 +108,7 @@ def compute_metrics(trace, transient=1.0):
     error_f = trace['d_hat_f'][after] - trace['d'][after]
     error_raw = trace['d_hat'][after] - trace['d'][after]
     return {
-        'settle_time': settle_time(t, norm),
+        'settle_time': settle_time(t, error),
         'settle_threshold': SETTLE_THRESHOLD,
         'x_final_norm': float(norm[-1]),
         'max_abs_u': _max_abs(u[known]),
@@ -121,7 +123,7 @@ def compute_metrics(trace, transient=1.0):
         'held_samples': int(np.nansum(trace['held'])) if 'held' in trace.signals else 0,
         'samples': int(t.size),
         'samples_without_command': int(np.sum(~known)),
-        **_tracking(t, trace, settle_time(t, norm)),
+        **_tracking(t, trace, settle_time(t, error)),
     }
 
 

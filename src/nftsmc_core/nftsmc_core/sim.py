@@ -22,7 +22,8 @@ from .params import REFERENCE_PARAMS, controller_params, observer_params, valida
 from .reference import make_reference, reconfigure
 from .watchdog import CommandWatchdog
 
-__all__ = ['SIGNALS', 'REFERENCE_SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate', 'closed_loop_step']
+__all__ = ['SIGNALS', 'REFERENCE_SIGNALS', 'Trace', 'ControllerOutage', 'rk4_zoh', 'simulate',
+           'closed_loop_step']
 
 SIGNALS = ('x1', 'x2', 'x3', 'u', 'udot', 'd', 'd_hat', 'd_hat_f', 'd_hat_f_dot', 's_o', 's',
            's_dot', 'w', 'sigma', 'saturated', 'held', 'r', 'r_dot', 'r_ddot', 'e1')

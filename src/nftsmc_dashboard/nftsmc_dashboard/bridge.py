@@ -113,11 +113,8 @@ class DashboardNode(Node):
                     node, diagnostics.read_diagnostic(status)))
 
     def _on_lifecycle(self, msg):
-        try:
-            document = documents.read_lifecycle(msg.data)
-        except ValueError:
-            return
-        if document['node'] in model.NODES:
+        document = documents.read_lifecycle(msg.data, default={})
+        if document.get('node') in model.NODES:
             self._events.append(model.lifecycle_message(document['node'], document['state']))
 
     def _on_event(self, event):

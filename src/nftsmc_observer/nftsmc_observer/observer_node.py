@@ -88,13 +88,8 @@ class ObserverNode(SampledNode):
             self.core.update(u)
         t, dt = self.clock.advance(stamp_ns)
         estimate = self.core.estimate(t, x, dt)
-        data = interface.encode(interface.ESTIMATE, stamp_ns,
-                                interface.estimate_values(estimate, self.core.z))
-        self.last_output = (stamp_ns, ((self.pub, data),))
-        self.pub.publish(data)
-        self.stats.sample(stamp_ns)
-        if self.params.pending:          # the first sample estimated with a change
-            self.params.applied(stamp_ns)
+        self.emit(stamp_ns, ((self.pub, interface.encode(
+            interface.ESTIMATE, stamp_ns, interface.estimate_values(estimate, self.core.z))),))
 
     def restamp(self, old_ns, new_ns):
         self.pairing.restamp(old_ns, new_ns)

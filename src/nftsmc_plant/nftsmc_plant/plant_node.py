@@ -87,11 +87,8 @@ class PlantNode(ManagedNode):
     def on_lifecycle(self, msg):
         """The lifecycle of observer and controller: the run starts when both are active; a
         controller that leaves ``active`` stopped on purpose (RealtimeStepping.stopped)."""
-        try:
-            document = documents.read_lifecycle(msg.data)
-        except ValueError:
-            return
-        kind, state = document['node'], document['state']
+        document = documents.read_lifecycle(msg.data, default={})
+        kind, state = document.get('node'), document.get('state')
         if kind not in ('observer', 'controller'):
             return
         before, self.peers[kind] = self.peers.get(kind), state

@@ -116,31 +116,42 @@ def lifecycle_document(node, state, transition, stamp_ns, name=None, refused=Non
     return json.dumps(document)
 
 
-def read_lifecycle(text):
+_RAISE = object()
+
+
+def read_lifecycle(text, default=_RAISE):
     """The document of a ``lifecycle`` message's data.
 
     Parameters
     ----------
     text : str
         The message's data.
+    default : object, optional
+        What to return if ``text`` is not such a document (another node's, a garbled
+        one); by default ValueError is raised.
 
     Returns
     -------
     dict
-        node, state, transition and stamp (:func:`lifecycle_document`).
+        node, state, transition and stamp (:func:`lifecycle_document`), or ``default``.
 
     Raises
     ------
     ValueError
-        If ``text`` is not such a document.
+        If ``text`` is not such a document and no ``default`` was given.
     """
-    document = json.loads(text)
+    try:
+        document = json.loads(text)
+    except ValueError:
+        document = None
     stamp = document.get('stamp') if isinstance(document, dict) else None
-    if not (isinstance(document, dict) and isinstance(document.get('node'), str)
-            and document.get('state') in LIFECYCLE_STATES
-            and isinstance(stamp, int) and not isinstance(stamp, bool)):
+    if isinstance(document, dict) and isinstance(document.get('node'), str) \
+            and document.get('state') in LIFECYCLE_STATES \
+            and isinstance(stamp, int) and not isinstance(stamp, bool):
+        return document
+    if default is _RAISE:
         raise ValueError('not a lifecycle document')
-    return document
+    return default
 
 
 def status_document(state, **fields):

@@ -590,21 +590,23 @@ def read_command(u, limit=math.inf):
     return u if finite(u, limit=limit) else None
 
 
-def controller_state_values(control, flags):
-    """The ``controller_state`` values of a ControlOutput and its flags, in FIELDS order.
+def controller_state_values(control, flags=0):
+    """The ``controller_state`` values of a ControlOutput, in FIELDS order.
 
     Parameters
     ----------
     control : ControlOutput
-        The controller's output of the sample.
-    flags : int
-        The sum of the FLAG_* of the sample.
+        The controller's output of the sample; its ``saturated`` and ``held`` give
+        FLAG_SATURATED and FLAG_HELD.
+    flags : int, optional
+        The sample's other FLAG_* (the estimate's), summed; 0 by default.
 
     Returns
     -------
     tuple
         (u, u̇, s, σ, w, flags).
     """
+    flags |= (FLAG_SATURATED if control.saturated else 0) | (FLAG_HELD if control.held else 0)
     return (control.u, control.u_dot, control.s, control.sigma, control.w, flags)
 
 

@@ -3,8 +3,8 @@ the flags of ``controller_state``.  ROS-free; :mod:`nftsmc_ros.interface` builds
 codecs on them."""
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG',
-           'PLANT_STATUS', 'LIFECYCLE', 'REFERENCE', 'REFERENCE_STATE', 'FRAME_ID', 'FLAG_SATURATED', 'FLAG_HELD',
-           'FLAG_NO_ESTIMATE', 'FLAG_HELD_ESTIMATE']
+           'PLANT_STATUS', 'LIFECYCLE', 'REFERENCE', 'REFERENCE_STATE', 'FRAME_ID',
+           'FLAG_SATURATED', 'FLAG_HELD', 'FLAG_NO_ESTIMATE', 'FLAG_HELD_ESTIMATE']
 
 STATE, DISTURBANCE, ESTIMATE = 'state', 'disturbance', 'estimate'
 COMMAND, CONTROLLER_STATE = 'command', 'controller_state'

@@ -153,15 +153,16 @@ class LiveParameters:
         self._set_callbacks = []
         self.pending = False
 
-    def on_change(self, callback):
-        """Register ``callback(values)``, called after each accepted change.
+    def on_change(self, *callbacks):
+        """Register each ``callback(values)``, called in this order after each accepted
+        change.
 
         Parameters
         ----------
-        callback : callable
+        *callbacks : callable
             ``callback(values)``, with the new frozen mapping.
         """
-        self._callbacks.append(callback)
+        self._callbacks.extend(callbacks)
 
     def on_set(self, callback):
         """Register ``callback(parameters)``, called after each accepted set, after the

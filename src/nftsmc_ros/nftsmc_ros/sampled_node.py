@@ -348,6 +348,24 @@ class SampledNode(ManagedNode):
         self.stats.restart()
         self.last_output = None
 
+    def emit(self, stamp, outputs):
+        """Publish the answer to the state stamped ``stamp``, keep it for a re-sent state,
+        count the sample and mark it the first computed with a change if it is.
+
+        Parameters
+        ----------
+        stamp : int
+            The state's stamp, in nanoseconds.
+        outputs : sequence of (publisher, bytes)
+            What answers it, published in this order.
+        """
+        for publisher, message in outputs:
+            publisher.publish(message)
+        self.last_output = (stamp, tuple(outputs))
+        self.stats.sample(stamp)
+        if self.params.pending:          # the first sample computed with a change
+            self.params.applied(stamp)
+
     def _apply_parameters(self, values):
         self.core.params = component_params(self.kind, values)
         self.clock.max_interval = values['max_interval']

@@ -39,10 +39,7 @@ class LifecycleTool(RemoteTool):
                                       f'(answered within {timeout:g} s)')
 
     def _on_lifecycle(self, msg):
-        try:
-            document = documents.read_lifecycle(msg.data)
-        except ValueError:
-            return
+        document = documents.read_lifecycle(msg.data, default={})
         if document.get('name') == self.remote:
             self.refusals[document.get('refused_transition')] = document.get('refused')
 
