@@ -11,6 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import ControllerOutage, rk4_zoh, simulate
+from nftsmc_plant.links import links_of, missing_links
 from nftsmc_plant.plant_node import PlantNode
 from nftsmc_ros import interface
 
@@ -76,13 +77,13 @@ def test_in_realtime_the_truth_is_published_only_while_something_reads_it(make_l
     assert len(truth) == len(states) > 0
     qos = loop.truth_reader.qos_profile
     loop.tester.destroy_subscription(loop.truth_reader)
-    loop.spin_until(lambda: plant.disturbance_readers.count == 0, 'the reader of the truth to go')
+    loop.spin_until(lambda: plant.outputs.disturbance_readers.count == 0, 'the reader of the truth to go')
     sent, published = len(states), len(truth)
     loop.step(5)
     assert len(states) == sent + 5 and len(truth) == published       # states go on, d not
     loop.tester.create_subscription(interface.Vector3Stamped, interface.DISTURBANCE,
                                     lambda msg: None, qos, raw=True)
-    loop.spin_until(lambda: plant.disturbance_readers.count == 1, 'a new reader of the truth')
+    loop.spin_until(lambda: plant.outputs.disturbance_readers.count == 1, 'a new reader of the truth')
     loop.step(5)
     assert [stamp for stamp, _, _ in truth[published:]] == \
         [stamp for stamp, _, _ in states[-5:]]                         # from the next sample
@@ -91,8 +92,8 @@ def test_in_realtime_the_truth_is_published_only_while_something_reads_it(make_l
 def test_a_reader_of_the_truth_matched_before_the_run_gets_its_first_sample(make_loop):
     loop = make_loop()
     plant = loop.nodes['plant']
-    assert not plant.started
-    plant.disturbance_readers.count = 0     # as if its matched event were not yet taken
+    assert not plant.gate.started
+    plant.outputs.disturbance_readers.count = 0     # as if its matched event were not yet taken
     loop.step(3)
     states, truth = loop.records[interface.STATE], loop.records[interface.DISTURBANCE]
     assert states and [stamp for stamp, _, _ in truth] == [stamp for stamp, _, _ in states]
@@ -102,7 +103,7 @@ def test_lockstep_clock_keeps_the_history_of_every_loop_topics_writer(context):
     # a recorder that lags behind a lockstep run flat out is re-sent /clock as it is the state
     plant = PlantNode(context=context, parameter_overrides=overrides(
         'plant', lockstep_values(wait_for_subscribers=1)))
-    clock, state = plant.stepping.clock_pub.qos_profile, plant.state_pub.qos_profile
+    clock, state = plant.stepping.clock_pub.qos_profile, plant.outputs.state.qos_profile
     assert (clock.depth, clock.reliability, clock.durability) == \
         (state.depth, state.reliability, state.durability)
     assert clock.depth > plant.qos.depth               # a writer's, not a reader's
@@ -186,13 +187,13 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
         lifecycle.publish(interface.lifecycle_message(kind, 'active', 'activate', 0,
                                                       links=links))
     for lacking, add in links:
-        spin_until(executor, lambda: any(lacking in m for m in plant.missing_links()),
+        spin_until(executor, lambda: any(lacking in m for m in missing_links(links_of(plant))),
                    f'the plant to lack {lacking!r}')
-        assert not plant.started and not listener.records[interface.STATE]
+        assert not plant.gate.started and not listener.records[interface.STATE]
         add()
     spin_until(executor, lambda: listener.records[interface.STATE],
                'sample 0 once the loop closed')
-    assert plant.started and plant.missing_links() == []
+    assert plant.gate.started and missing_links(links_of(plant)) == []
     spin_until(executor, lambda: listener.clock, 'the /clock of sample 0')
     assert listener.clock[0] == 0
     plant.destroy_node()

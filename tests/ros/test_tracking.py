@@ -48,8 +48,7 @@ def test_a_bad_setpoint_is_refused_and_changes_nothing(make_loop):
         loop.inject(interface.REFERENCE, interface.Float64(data=bad))
     loop.step(50)
     assert_same_run(loop.trace(), offline(loop, 100))
-    stats = loop.nodes['controller'].stats      # this second's counts and the seconds' before
-    assert stats.counts['refused'] + stats.totals['refused'] == 3
+    assert loop.nodes['controller'].stats.total('refused') == 3
 
 
 def test_a_live_change_of_the_reference_applies_from_the_next_sample(make_loop):

@@ -1,11 +1,46 @@
-"""When the plant may start a run: every link of the loop in place.  ROS-free: the node hands
-it the counts DDS and its peers' ``lifecycle`` documents give (nftsmc_plant.plant_node);
-tested in samples without rclpy (tests/plant/test_links.py)."""
+"""When the plant may start a run: every link of the loop in place.  ROS-free: the counts DDS
+gives the node's endpoints (:func:`links_of`) and its peers' ``lifecycle`` documents
+(:class:`Peers`) are judged here; tested in samples without rclpy (tests/plant/test_links.py)."""
 from dataclasses import dataclass, field
 
 from nftsmc_ros.names import COMMAND, CONTROLLER_STATE, DISTURBANCE, ESTIMATE, LIFECYCLE, STATE
 
-__all__ = ['LoopLinks', 'missing_links', 'StartGate']
+__all__ = ['LoopLinks', 'missing_links', 'StartGate', 'Peers', 'links_of']
+
+
+class Peers:
+    """Observer and controller as their latched ``lifecycle`` documents tell them.
+
+    Attributes
+    ----------
+    states : dict
+        {'observer', 'controller': lifecycle state}.
+    links : dict
+        {...: {topic: readers its writer matched}}.
+    """
+
+    def __init__(self):
+        self.states, self.links = {}, {}
+
+    def update(self, document):
+        """A ``lifecycle`` document (another node's, or {}, changes nothing).
+
+        Parameters
+        ----------
+        document : dict
+            The document (nftsmc_ros.documents.read_lifecycle).
+
+        Returns
+        -------
+        bool
+            True if the controller left ``active`` with it: stopped on purpose.
+        """
+        kind, state = document.get('node'), document.get('state')
+        if kind not in ('observer', 'controller'):
+            return False
+        before, self.states[kind] = self.states.get(kind), state
+        self.links[kind] = document.get('links') or {}
+        return kind == 'controller' and before == 'active' and state != 'active'
 
 
 @dataclass
@@ -27,6 +62,31 @@ class LoopLinks:
     clock_readers: int | None = None
     peers: dict = field(default_factory=dict)
     peer_links: dict = field(default_factory=dict)
+
+
+def links_of(node):
+    """The :class:`LoopLinks` of a plant node now: its endpoints' matched counts (its
+    writers' readers, its command reader's writers, the graph's estimate writers) and its
+    peers.
+
+    Parameters
+    ----------
+    node : nftsmc_plant.plant_node.PlantNode
+        The node, configured.
+
+    Returns
+    -------
+    LoopLinks
+        What it knows of the loop's links.
+    """
+    stepping, clock = node.stepping, node.stepping.clock_pub
+    return LoopLinks(
+        node.params.values['wait_for_subscribers'],
+        node.outputs.state.get_subscription_count(), stepping.command_topic,
+        stepping.command_subscription.get_publisher_count(), node.count_publishers(ESTIMATE),
+        node.outputs.disturbance.get_subscription_count(),
+        None if clock is None else clock.get_subscription_count(),
+        node.peers.states, node.peers.links)
 
 
 def missing_links(links):

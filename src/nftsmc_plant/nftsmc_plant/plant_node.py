@@ -16,7 +16,6 @@ resumes it; a controller that is deactivated gets the safe command from the next
 (realtime; docs/nodes.md).
 """
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 
 from nftsmc_core.plants import load_plant
 from nftsmc_ros import documents, interface
@@ -25,7 +24,8 @@ from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.managed import ManagedNode
 from nftsmc_ros.node_main import run_node
 
-from .links import LoopLinks, StartGate, missing_links
+from .links import Peers, StartGate, links_of, missing_links
+from .outputs import SampleOutputs
 from .run import PlantRun
 from .stepping import LockstepStepping, RealtimeStepping
 
@@ -46,25 +46,15 @@ class PlantNode(ManagedNode):
         self.qos = interface.node_qos(p)
         self.loss = InjectedLoss.following(self.params)
         self.model = load_plant(p['model'])
-        self.model_d = (self.model.scalar or self.model).d     # floats: the scalar twin
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz
         self.run = PlantRun(self.model, p['x0'], round(1e9 / self.rate_hz))
         self.unanswered_before = 0  # the node's unanswered count when this run started
-        self.publisher_qos = publisher_qos = interface.node_qos(p, publisher=True)
-        self.state_pub = self.create_publisher(interface.Vector3Stamped, interface.STATE,
-                                               publisher_qos)
-        # realtime (volatile): the truth only while something reads it, as the controller's
-        # bare command; lockstep keeps it for readers that come later (transient-local)
-        self.disturbance_always = p['mode'] == 'lockstep'
-        self.disturbance_readers = interface.ReaderCount(
-            self, interface.Vector3Stamped, interface.DISTURBANCE, publisher_qos)
-        self.disturbance_pub = self.disturbance_readers.publisher
-        # serialized both ways (interface.encode, interface.decode): no message objects per sample
+        self.publisher_qos = interface.node_qos(p, publisher=True)
+        self.outputs = SampleOutputs(self, self.model, self.publisher_qos, p['mode'] == 'lockstep')
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.gate = StartGate(WAIT_LOG)
-        self.peers = {}            # 'observer', 'controller' -> its lifecycle state
-        self.peer_links = {}       # ... -> {its output topic: readers its writer matched}
+        self.peers = Peers()
         self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
                                  interface.CONFIG_READER_QOS)
         stepping = LockstepStepping if p['mode'] == 'lockstep' else RealtimeStepping
@@ -87,13 +77,7 @@ class PlantNode(ManagedNode):
     def on_lifecycle(self, msg):
         """The lifecycle of observer and controller: the run starts when both are active; a
         controller that leaves ``active`` stopped on purpose (RealtimeStepping.stopped)."""
-        document = documents.read_lifecycle(msg.data, default={})
-        kind, state = document.get('node'), document.get('state')
-        if kind not in ('observer', 'controller'):
-            return
-        before, self.peers[kind] = self.peers.get(kind), state
-        self.peer_links[kind] = document.get('links') or {}
-        if kind == 'controller' and before == 'active' and state != 'active':
+        if self.peers.update(documents.read_lifecycle(msg.data, default={})):
             self.stepping.controller_stopped()
 
     def _on_set(self, parameters):
@@ -107,7 +91,7 @@ class PlantNode(ManagedNode):
         so, as at a run's start, so observer and controller re-initialise.  A user retries
         a gain on the same transient this way."""
         self.run.restart(x0)
-        self.unanswered_before = self._unanswered()
+        self.unanswered_before = self.stats.total('unanswered')
         self.get_logger().info(f'x0 = {list(self.run.x)}: new run {self.run.id}')
         self.stats.restart()
         self.stepping.restart()
@@ -117,53 +101,25 @@ class PlantNode(ManagedNode):
         """Commands refused so far (realtime, stamped: too old, foreign or garbage)."""
         return self.stepping.refused
 
-    @property
-    def started(self):
-        """The run may start (and did): the loop was closed once."""
-        return self.gate.started
-
     def loop_connected(self):
         """True once the run may start (:func:`~nftsmc_plant.links.missing_links`); while
         it waits it names what is missing, every WAIT_LOG seconds."""
         if self.gate.started:
             return True
-        started, line = self.gate.check(self.missing_links(), self.steady.now().nanoseconds)
+        started, line = self.gate.check(missing_links(links_of(self)),
+                                        self.steady.now().nanoseconds)
         if started:
-            self.disturbance_readers.sync()     # its matched events may not be taken yet
-            self.get_logger().info(f'{self.state_pub.get_subscription_count()} state '
+            self.outputs.disturbance_readers.sync()   # its matched events may not be taken
+            self.get_logger().info(f'{self.outputs.state.get_subscription_count()} state '
                                    'subscribers, loop closed: run starts')
         elif line is not None:
             self.get_logger().warning(line)
         return started
 
-    def missing_links(self):
-        """What the loop still lacks (:func:`~nftsmc_plant.links.missing_links`), from this
-        node's matched endpoints and its peers' ``lifecycle`` documents."""
-        stepping = self.stepping
-        clock = stepping.clock_pub
-        return missing_links(LoopLinks(
-            self.params.values['wait_for_subscribers'], self.state_pub.get_subscription_count(),
-            stepping.command_topic, stepping.command_subscription.get_publisher_count(),
-            self.count_publishers(interface.ESTIMATE),
-            self.disturbance_pub.get_subscription_count(),
-            None if clock is None else clock.get_subscription_count(),
-            self.peers, self.peer_links))
-
-    def actuator(self, u):
-        """The actuator's range: a command beyond ±u_limit is applied clipped."""
-        limit = self.params.values['u_limit']
-        return min(max(u, -limit), limit)
-
     def publish_sample(self, stamp_ns):
-        """x as the state stamped ``stamp_ns``, with the true d and the u held at it (d in
-        realtime only while ``disturbance`` has a reader)."""
-        run = self.run
-        self.state_pub.publish(interface.encode(interface.STATE, stamp_ns, run.x))
-        run.published_sample(stamp_ns)
-        if self.disturbance_readers.count or self.disturbance_always:
-            d = self.model_d(run.t, run.x, run.u)
-            self.disturbance_pub.publish(
-                interface.encode(interface.DISTURBANCE, stamp_ns, (d, run.u, run.t)))
+        """The run's outputs of the sample stamped ``stamp_ns``, counted."""
+        self.outputs.publish(self.run, stamp_ns)
+        self.run.published_sample(stamp_ns)
         self.stats.sample(stamp_ns)
 
     def publish_status(self, state, **fields):
@@ -172,7 +128,7 @@ class PlantNode(ManagedNode):
         self.status_pub.publish(interface.status_message(state, run=self.run.id, **fields))
 
     def publish_event(self, event):
-        """Publish a :class:`~nftsmc_plant.run.PlantRun` event, (state, fields), if any."""
+        """A :class:`~nftsmc_plant.run.PlantRun` event, (state, fields), if any."""
         if event is not None:
             self.publish_status(event[0], **event[1])
 
@@ -181,25 +137,16 @@ class PlantNode(ManagedNode):
         states it published, by which a bag tells what its recorder lost, and those not
         answered before the next, whichever /diagnostics a lagging recorder missed), exit 0."""
         self.publish_event(self.run.end(
-            unanswered=self._unanswered() - self.unanswered_before, **fields))
+            unanswered=self.stats.total('unanswered') - self.unanswered_before, **fields))
         self.run_done.set_result(0)
 
-    def _unanswered(self):
-        stats = self.stats
-        return stats.totals.get('unanswered', 0) + stats.counts.get('unanswered', 0)
-
     def drain(self, executor, limit=1.0):
-        """Before the node goes, let every reliable reader acknowledge the last samples: a
-        writer that goes first takes them along, and a reader that lags (a recorder on a
-        slow host) would miss the run's last states.  Nothing to do for a node that is not
-        configured (never, or cleaned up or shut down): its publishers are gone."""
-        if not self.params.loaded:
-            return
-        deadline = self.steady.now().nanoseconds + limit * 1e9   # in all: a stopped node
-        for publisher in (self.state_pub, self.disturbance_pub, self.status_pub):  # goes in time
-            left = (deadline - self.steady.now().nanoseconds) / 1e9
-            if left <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
-                return
+        """Before the node goes, its readers acknowledge the last samples (a lagging
+        recorder would miss the run's last states); ``limit`` s in all, so a stopped node
+        goes in time.  Not configured (never, or cleaned up), it has no publishers."""
+        if self.params.loaded:
+            outputs = self.outputs
+            self.wait_acked((outputs.state, outputs.disturbance, self.status_pub), limit)
 
 
 def main(args=None):

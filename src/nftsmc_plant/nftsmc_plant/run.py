@@ -83,9 +83,9 @@ class PlantRun:
         return self.start_ns is not None and self.phase == RUNNING
 
     # --- the state ------------------------------------------------------------------------
-    def hold(self, u):
-        """Hold ``u`` from now on (already within the actuator's range)."""
-        self.u = u
+    def hold(self, u, limit=float('inf')):
+        """Hold ``u`` from now on, clipped to the actuator's range ±``limit``."""
+        self.u = min(max(u, -limit), limit)
 
     def move(self, t, x):
         """The state ``x`` at model time ``t``, integrated elsewhere (AheadMotion)."""

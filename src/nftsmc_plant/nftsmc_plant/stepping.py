@@ -269,7 +269,7 @@ class RealtimeCommands:
                                        'lifted')
                 node.publish_status('running', reason=documents.COMMANDS_BACK, t=t,
                                     timeouts=self.watchdog.timeouts)
-        stepping.run.hold(node.actuator(u))
+        stepping.run.hold(u, node.params.values['u_limit'])
         stepping.integrate_ahead()
         return True
 
@@ -374,7 +374,7 @@ class LockstepStepping:
         if node.params.pending:                 # a change acts from this sample's interval
             node.params.applied(stamp)
         run = self.run
-        run.hold(node.actuator(controller_state.u))
+        run.hold(controller_state.u, node.params.values['u_limit'])
         steps = self.k - self.first_k           # of this run
         duration = node.params.values['duration']
         if duration and steps * node.period >= duration - 0.5 * node.period:

@@ -93,6 +93,21 @@ class LoopStats:
         """
         self.counts[name] = self.counts.get(name, 0) + n
 
+    def total(self, name):
+        """The count ``name`` in all: the seconds reported and this one so far.
+
+        Parameters
+        ----------
+        name : str
+            The count.
+
+        Returns
+        -------
+        int
+            Its total.
+        """
+        return self.totals.get(name, 0) + self.counts.get(name, 0)
+
     def restart(self):
         """A new run: the next sample's period is not measured from the old run's last."""
         self._last = None

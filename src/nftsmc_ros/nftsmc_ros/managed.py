@@ -21,6 +21,8 @@ learn the state from it.
 import traceback
 
 from rclpy.client import Client
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
@@ -217,6 +219,31 @@ class ManagedNode(LifecycleNode):
         def gated(*args):
             return callback(*args) if self.active else None
         return gated
+
+    def wait_acked(self, publishers, limit):
+        """Wait, ``limit`` s of steady time in all, until every reliable reader of each of
+        ``publishers`` acknowledged what it was sent (a writer that goes first takes the
+        rest along).
+
+        Parameters
+        ----------
+        publishers : sequence of rclpy.publisher.Publisher
+            The writers, in the order waited for.
+        limit : float
+            Seconds in all.
+
+        Returns
+        -------
+        bool
+            True if all were acknowledged in time.
+        """
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        deadline = steady.now().nanoseconds + limit * 1e9
+        for publisher in publishers:
+            left = (deadline - steady.now().nanoseconds) / 1e9
+            if left <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
+                return False
+        return True
 
     def counted_publisher(self, msg_type, topic, qos):
         """A loop output whose writer's matched readers the ``lifecycle`` document carries
