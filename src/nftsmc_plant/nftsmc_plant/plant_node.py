@@ -99,7 +99,7 @@ class PlantNode(ManagedNode):
     @property
     def refused(self):
         """Commands refused so far (realtime, stamped: too old, foreign or garbage)."""
-        return self.stepping.refused
+        return self.stepping.commands.refused
 
     def loop_connected(self):
         """True once the run may start (:func:`~nftsmc_plant.links.missing_links`); while

@@ -56,10 +56,6 @@ class RealtimeStepping:
         self.motion.substeps = values['substeps']
         self.motion.drop()
 
-    @property
-    def refused(self):
-        return self.commands.refused
-
     def restart(self):
         """A new run (the node restarted its PlantRun): its first tick is t = 0 and announces
         it (plant_status ``run starts``, a new id and first stamp); a command for a state of
@@ -94,6 +90,7 @@ class RealtimeStepping:
         return now, t
 
     def advance_to(self, t):
+        """The run's x at model time ``t``, the held u acting until then."""
         run = self.run
         run.move(*self.motion.advance(run.t, run.x, run.u, t))
 
@@ -114,8 +111,7 @@ class RealtimeStepping:
         node.publish_sample(now)
         if self.timing is not None:
             self.timing.published(now)
-        if node.params.pending:          # a change acts from this sample on
-            node.params.applied(now)
+        node.params.applied(now)         # a change acts from this sample on
         if safe is not None:
             # after the sample: the interval up to it ran on the old u, which the observer
             # integrates on this sample, and on the safe u from the next
@@ -128,7 +124,7 @@ class RealtimeStepping:
                 summary = self.timing.summary()
                 node.get_logger().info(f'timing at the plant: {json.dumps(summary)}')
             node.end_run(t=t, timing=summary, dropped_commands=node.loss.dropped,
-                         refused_commands=self.refused)
+                         refused_commands=self.commands.refused)
 
     def assess(self, figures):
         watchdog = self.commands.watchdog
@@ -371,8 +367,7 @@ class LockstepStepping:
         if controller_state is None:
             node.stats.count('refused')     # non-finite
             return
-        if node.params.pending:                 # a change acts from this sample's interval
-            node.params.applied(stamp)
+        node.params.applied(stamp)              # a change acts from this sample's interval
         run = self.run
         run.hold(controller_state.u, node.params.values['u_limit'])
         steps = self.k - self.first_k           # of this run

@@ -220,15 +220,16 @@ class LiveParameters:
             callback(parameters)
 
     def applied(self, stamp_ns):
-        """Publish the values, applying from the sample stamped ``stamp_ns``.
-
-        The node computed that sample with the values changed since the last config.
+        """A sample computed, stamped ``stamp_ns``: if it is the first with a change
+        accepted since the last config, publish the values applying from it.
 
         Parameters
         ----------
         stamp_ns : int
             The sample's stamp, in nanoseconds.
         """
+        if not self.pending:
+            return
         self.pending = False
         self._config.publish(interface.config_message(self._kind, self.values,
                                                       applies_from=stamp_ns))

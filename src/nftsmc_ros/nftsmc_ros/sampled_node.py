@@ -363,8 +363,7 @@ class SampledNode(ManagedNode):
             publisher.publish(message)
         self.last_output = (stamp, tuple(outputs))
         self.stats.sample(stamp)
-        if self.params.pending:          # the first sample computed with a change
-            self.params.applied(stamp)
+        self.params.applied(stamp)       # the first sample computed with a change, if it is
 
     def _apply_parameters(self, values):
         self.core.params = component_params(self.kind, values)
