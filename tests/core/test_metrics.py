@@ -126,3 +126,17 @@ def test_metrics_are_plain_json_types():
     m = compute_metrics(synthetic_trace())
     for key, value in m.items():
         assert value is None or type(value) in (int, float), key
+
+
+def test_samples_without_r_leave_the_settle_time_and_tracking_errors_alone():
+    from nftsmc_core import params as schema
+    from nftsmc_core.plants import example1
+    from nftsmc_core.sim import simulate
+    trace = simulate(example1(), schema.validate({**schema.for_example(1),
+                                                  'reference': 'sine'}), duration=8.0)
+    whole = compute_metrics(trace)
+    for k in (trace.t.size - 1, 7000, 7001):     # a recording that lacks these r
+        trace['r'][k] = trace['e1'][k] = np.nan
+    gappy = compute_metrics(trace)
+    assert gappy['settle_time'] == whole['settle_time'] is not None
+    assert gappy['tracking_error_max'] == pytest.approx(whole['tracking_error_max'], rel=1e-3)

@@ -46,15 +46,16 @@ def samples_in(seconds):
 
 
 def not_converged(trace, since, band=LOOSE):
-    """Why ``trace`` is not below ``band`` from ``since`` s on, or None if it is."""
-    norm = np.linalg.norm(trace.x, axis=1)
-    window = trace.t >= since
+    """Why ``trace``'s error (x - (r, r', r''); x without a reference) is not below
+    ``band`` from ``since`` s on, or None if it is."""
+    norm = np.linalg.norm(trace.error, axis=1)
+    window = (trace.t >= since) & np.isfinite(trace['r'])   # r unknown: no reference_state
     if not window.any():
         return f'no sample after t = {since:.3f} s'
     outside = window & ~(norm < band)          # NaN too
     if outside.any():
         i = np.flatnonzero(outside)
-        return (f'|x| = {norm[i[0]]:.3g} >= {band:g} at t = {trace.t[i[0]]:.3f} s and '
+        return (f'|e| = {norm[i[0]]:.3g} >= {band:g} at t = {trace.t[i[0]]:.3f} s and '
                 f'{i.size - 1} more samples after {since:g} s')
     return None
 

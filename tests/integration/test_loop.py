@@ -1,22 +1,23 @@
 """The stack as real processes, judged on what a slow host cannot break: the README's main
-job closes the loop, converges below a loose band and stops cleanly on Ctrl-C; lockstep
-tracking a sine equals the offline simulator; the composed mode runs to its end.  Behaviour
-and control quality are tested exactly on a driven clock (tests/ros).  Each test runs in its
-own ROS domain and kills what it starts."""
+job closes the loop, converges below a loose band, tracks a setpoint sent to it and stops
+cleanly on Ctrl-C; lockstep tracking a sine equals the offline simulator; the composed mode
+runs to its end.  Behaviour and control quality are tested exactly on a driven clock
+(tests/ros).  Each test runs in its own ROS domain and kills what it starts."""
 import json
 import os
 import signal
+import subprocess
 
 import numpy as np
 import pytest
 
-from nftsmc_analysis.recording import load_run
+from nftsmc_analysis.recording import load_run, setpoints
 from nftsmc_core.params import for_example, validate
 from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import SIGNALS, simulate
 
-from .harness import (background_job, children_of, cmdline, not_converged, run_main_job,
-                      wait_for)
+from .harness import (background_job, children_of, cmdline, main_job, not_converged,
+                      run_main_job, wait_for)
 
 pytestmark = pytest.mark.integration
 
@@ -30,13 +31,19 @@ def read_trace_csv(path):
     return header, np.loadtxt(path, delimiter=',', skiprows=1)
 
 
-def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_path):
+def test_the_main_job_closes_the_loop_tracks_a_setpoint_and_stops_cleanly_on_ctrl_c(tmp_path):
     # the README's main job (Example 1, four processes, recorded and analysed) at RATE_HZ,
-    # stopped by Ctrl-C once the plant's own clock is past the deadline
+    # sent a setpoint with `nftsmc setpoint` (docs/theory.md §9), stopped by Ctrl-C once
+    # the plant's own clock is past the deadline and five seconds past the setpoint
     out = tmp_path / 'out'
-    job, env, model = background_job(out, '--duration', '60')
+    job, env, model = background_job(out, '--duration', '60', 'reference=topic')
     try:
-        wait_for(lambda: model.seconds() >= DEADLINE + 1.0, 120, 'the run to pass the deadline')
+        wait_for(lambda: model.seconds() >= 0.5, 120, 'the run to start')
+        sent = subprocess.run(main_job('setpoint', '0.5'), env=env, capture_output=True,
+                              text=True, timeout=60)
+        assert sent.returncode == 0, sent.stderr
+        until = max(DEADLINE + 1.0, model.seconds() + 5.5)
+        wait_for(lambda: model.seconds() >= until, 120, 'the run to pass the deadline')
         children = children_of(job.pid)
         recorder = [pid for pid in children if 'recorder_node' in cmdline(pid)]
         assert len(children) == 4 and len(recorder) == 1
@@ -60,6 +67,13 @@ def test_the_main_job_closes_the_loop_converges_and_stops_cleanly_on_ctrl_c(tmp_
     assert answered.mean() > 0.5, 'the loop did not close'
     assert np.all(np.abs(run.trace['u'][answered]) <= for_example(1)['u_max'])
     assert not_converged(run.trace, DEADLINE) is None, stdout
+    # the setpoint: taken, recorded, marked; x1 within 1e-2 of it within 5 s (τ = 0.5 s:
+    # the filter has 1 % of the step left then)
+    taken = setpoints(run)
+    assert [s['level'] for s in taken] == [0.5]
+    assert [s['level'] for s in document['setpoints']] == [0.5]
+    since = run.trace.t >= taken[0]['t'] + 5.0
+    assert since.sum() > 100 and np.nanmax(np.abs(run.trace['x1'][since] - 0.5)) < 1e-2
 
 
 def test_lockstep_reproduces_the_offline_simulator_within_1e_9(tmp_path):

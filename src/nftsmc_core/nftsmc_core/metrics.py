@@ -95,12 +95,17 @@ def compute_metrics(trace, transient=1.0):
     Notes
     -----
     A trace rebuilt from recorded messages may lack some samples (NaN): samples without a
-    command (u NaN) are left out of the u figures, and samples whose d̂_f or d is not finite
-    out of the observer errors.  A maximum or rms of no samples is None.
+    command (u NaN) are left out of the u figures, samples whose d̂_f or d is not finite
+    out of the observer errors, and samples without r out of the settle time and the
+    tracking errors.  A maximum or rms of no samples is None.
     """
     t = trace.t
     norm = np.linalg.norm(trace.x, axis=1)
-    error = np.linalg.norm(trace.error, axis=1)     # ‖x‖ without a reference
+    # ‖e‖ (‖x‖ without a reference), of the samples whose r is known: a recorded run lacks r
+    # where the controller's reference_state did not come, which says nothing of e there
+    tracked = np.isfinite(trace['r']) if 'r' in trace.signals else np.ones(t.size, bool)
+    error = np.linalg.norm(trace.error, axis=1)[tracked]
+    settled = settle_time(t[tracked], error) if tracked.any() else None
     u, udot = trace['u'], trace['udot']
     # A trace rebuilt from recorded messages may lack some samples (NaN): skip them.
     known = np.isfinite(u)
@@ -108,7 +113,7 @@ def compute_metrics(trace, transient=1.0):
     error_f = trace['d_hat_f'][after] - trace['d'][after]
     error_raw = trace['d_hat'][after] - trace['d'][after]
     return {
-        'settle_time': settle_time(t, error),
+        'settle_time': settled,
         'settle_threshold': SETTLE_THRESHOLD,
         'x_final_norm': float(norm[-1]),
         'max_abs_u': _max_abs(u[known]),
@@ -123,7 +128,7 @@ def compute_metrics(trace, transient=1.0):
         'held_samples': int(np.nansum(trace['held'])) if 'held' in trace.signals else 0,
         'samples': int(t.size),
         'samples_without_command': int(np.sum(~known)),
-        **_tracking(t, trace, settle_time(t, error)),
+        **_tracking(t, trace, settled),
     }
 
 
