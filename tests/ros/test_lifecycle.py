@@ -240,3 +240,14 @@ def test_observer_and_controller_announce_the_readers_their_writers_matched(make
         interface.CONTROLLER_STATE: controller.count_subscribers(interface.CONTROLLER_STATE),
         interface.COMMAND: controller.count_subscribers(interface.COMMAND)}
     assert 'links' not in last('plant')
+
+
+def test_a_lifecycle_document_is_read_or_its_reader_gets_the_default():
+    text = documents.lifecycle_document('controller', 'active', 'activate', 5)
+    assert documents.read_lifecycle(text)['state'] == 'active'
+    for other in ('not json', '{"node": "controller"}', '[1, 2]',
+                  documents.lifecycle_document('controller', 'active', None, 5)
+                  .replace('"stamp": 5', '"stamp": true')):
+        assert documents.read_lifecycle(other, default={}) == {}
+        with pytest.raises(ValueError):
+            documents.read_lifecycle(other)
