@@ -15,7 +15,7 @@ import rclpy
 from rclpy.node import Node
 
 from nftsmc_bringup.api import CliError
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 from nftsmc_ros.node_main import limit_discovery
 
 from .common import parser, run
@@ -56,7 +56,7 @@ def measure(messages, repeats):
     node = Node('bench_alloc', context=context)
     try:
         publisher = node.create_publisher(interface.TwistStamped, 'bench_alloc',
-                                          interface.loop_qos('realtime', publisher=True))
+                                          qos.loop_qos('realtime', publisher=True))
         values = (0.1, 0.2, 0.3, 0.4, 0.5, 6.0)
         reused = interface.TwistStamped()
         ways = {

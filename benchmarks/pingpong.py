@@ -13,7 +13,7 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 from nftsmc_ros.node_main import limit_discovery, make_executor, raise_priority
 from nftsmc_ros.timing import PlantTiming
 
@@ -26,15 +26,15 @@ def _pingpong(role, rate_hz, duration, raw=False):
     limit_discovery()
     rclpy.init()
     node = Node(f'pingpong_{role}')
-    qos = interface.loop_qos('realtime')
+    profile = qos.loop_qos('realtime')
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     if role == 'pong':
-        echo = node.create_publisher(interface.Vector3Stamped, PONG, qos)
-        node.create_subscription(interface.Vector3Stamped, PING, echo.publish, qos, raw=raw)
+        echo = node.create_publisher(interface.Vector3Stamped, PONG, profile)
+        node.create_subscription(interface.Vector3Stamped, PING, echo.publish, profile, raw=raw)
     else:
-        out = node.create_publisher(interface.Vector3Stamped, PING, qos)
+        out = node.create_publisher(interface.Vector3Stamped, PING, profile)
         timing = PlantTiming(rate_hz, int(rate_hz * duration) + 10)   # as the plant times
         count = [0]                        # sent
         message = interface.state_message(0, (1.0, 2.0, 3.0))
@@ -56,7 +56,7 @@ def _pingpong(role, rate_hz, duration, raw=False):
                 count[0] += 1
             else:
                 stop.append(1)
-        node.create_subscription(interface.Vector3Stamped, PONG, back, qos, raw=raw)
+        node.create_subscription(interface.Vector3Stamped, PONG, back, profile, raw=raw)
         while (out.get_subscription_count() < 1 or node.count_publishers(PONG) < 1) \
                 and not stop:              # both directions of the echo matched
             time.sleep(0.01)

@@ -17,7 +17,7 @@ import rclpy
 
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_bringup.api.monitor import Monitor
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 from nftsmc_ros.discovery import discovery_settings
 from nftsmc_ros.node_main import Spinner
 
@@ -204,7 +204,7 @@ class ModelTime:
         self.latest = 0.0
         self.node.create_subscription(interface.Vector3Stamped, interface.DISTURBANCE,
                                       self._on_sample,
-                                      interface.loop_qos('realtime'))
+                                      qos.loop_qos('realtime'))
         self.spinner = Spinner(self.node)
 
     def _on_sample(self, msg):

@@ -12,7 +12,7 @@ from std_msgs.msg import String
 
 from nftsmc_analysis.alignment import trace_from_records
 from nftsmc_core.params import for_example
-from nftsmc_ros import documents, interface
+from nftsmc_ros import documents, interface, qos
 from nftsmc_ros.node_main import Spinner
 
 from .harness import LOOSE, ModelTime, not_converged, wait_for
@@ -31,7 +31,7 @@ class StatusWatch:
         self.seen = []
         self.node.create_subscription(String, interface.PLANT_STATUS,
                                       lambda m: self.seen.append(documents.read_plant_status(m.data)),
-                                      interface.CONFIG_QOS)
+                                      qos.CONFIG_QOS)
         self.spinner = Spinner(self.node)
 
     def has(self, state, reason=None):

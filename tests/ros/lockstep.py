@@ -12,7 +12,7 @@ from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import documents, interface
+from nftsmc_ros import documents, interface, qos
 
 from .conftest import RATE_HZ
 
@@ -52,7 +52,7 @@ class Listener:
             self.listen_to_clock()
         self.node.create_subscription(interface.String, interface.PLANT_STATUS,
                                       lambda msg: self.statuses.append(
-            documents.read_plant_status(msg.data)), interface.CONFIG_READER_QOS)
+            documents.read_plant_status(msg.data)), qos.CONFIG_READER_QOS)
         executor.add_node(self.node)
 
     def listen_to_clock(self):

@@ -42,7 +42,7 @@ from nftsmc_controller.controller_node import ControllerNode
 from nftsmc_core.params import for_example, specs_for, validate
 from nftsmc_observer.observer_node import ObserverNode
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import diagnostics, documents, interface
+from nftsmc_ros import diagnostics, documents, interface, qos
 
 from integration.harness import new_domain
 
@@ -186,7 +186,7 @@ class SimLoop:
         # ``disturbance`` only while one is matched (the records come from its publish)
         self.truth_reader = self.tester.create_subscription(
             interface.Vector3Stamped, interface.DISTURBANCE, lambda msg: None,
-            interface.loop_qos(self.values['mode']), raw=True)
+            qos.loop_qos(self.values['mode']), raw=True)
         self._injectors = {}
         self._clients = {}
         for name in nodes:
@@ -400,9 +400,9 @@ class SimLoop:
                     interface.PLANT_STATUS: interface.String,
                     interface.CONFIG: interface.String}.get(
                 topic, interface.FIELDS.get(topic, (None,))[0])
-            qos = (interface.CONFIG_QOS if topic in LATCHED
-                   else interface.loop_qos('realtime', True))
-            pub = self.tester.create_publisher(kind, topic, qos)
+            profile = (qos.CONFIG_QOS if topic in LATCHED
+                       else qos.loop_qos('realtime', True))
+            pub = self.tester.create_publisher(kind, topic, profile)
             self._record(pub, topic, 'tester', injected=True)
             self._injectors[topic] = pub
             self._wait_matched()

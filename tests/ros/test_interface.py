@@ -2,7 +2,7 @@
 import math
 
 from benchmarks.alloc import WAYS, measure
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 
 
 def test_a_reused_message_filled_anew_equals_a_new_one_for_every_topic():
@@ -41,15 +41,15 @@ def test_the_wire_form_of_every_topic_is_the_message_rclpy_would_send():
 def test_loop_writers_offer_reliable_so_a_best_effort_node_leaves_a_recorder_every_sample():
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy, qos_check_compatible
     from rclpy.qos import QoSCompatibility
-    writer = interface.loop_qos('realtime', publisher=True, reliability='best_effort')
-    reader = interface.loop_qos('realtime', reliability='best_effort', depth=1)
+    writer = qos.loop_qos('realtime', publisher=True, reliability='best_effort')
+    reader = qos.loop_qos('realtime', reliability='best_effort', depth=1)
     assert writer.reliability == ReliabilityPolicy.RELIABLE and writer.depth == 1000
     assert reader.reliability == ReliabilityPolicy.BEST_EFFORT and reader.depth == 1
     assert writer.durability == reader.durability == DurabilityPolicy.VOLATILE
-    recorder = interface.loop_qos('realtime')                  # a reliable reader
+    recorder = qos.loop_qos('realtime')                  # a reliable reader
     for taker in (reader, recorder):      # (a WARNING only for the system-default liveliness)
         assert qos_check_compatible(writer, taker)[0] != QoSCompatibility.ERROR
-    best_effort_writer = interface.loop_qos('realtime', reliability='best_effort')
+    best_effort_writer = qos.loop_qos('realtime', reliability='best_effort')
     assert qos_check_compatible(best_effort_writer, recorder)[0] == QoSCompatibility.ERROR
-    assert interface.loop_qos('lockstep', reliability='best_effort').reliability \
+    assert qos.loop_qos('lockstep', reliability='best_effort').reliability \
         == ReliabilityPolicy.RELIABLE                          # lockstep waits for every one

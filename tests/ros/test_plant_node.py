@@ -13,7 +13,7 @@ from nftsmc_core.plants import EXAMPLES
 from nftsmc_core.sim import ControllerOutage, rk4_zoh, simulate
 from nftsmc_plant.links import links_of, missing_links
 from nftsmc_plant.plant_node import PlantNode
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 
 from .conftest import RATE_HZ, assert_same_run, offline
 from .lockstep import Listener, ended, lockstep_values, overrides, spin_until, start_lockstep
@@ -43,7 +43,7 @@ def test_lockstep_steps_only_on_the_awaited_command_and_resends_a_sample_until_i
     plant = PlantNode(context=context, parameter_overrides=overrides('plant', values))
     executor.add_node(plant)
     answer = listener.node.create_publisher(interface.TwistStamped, interface.CONTROLLER_STATE,
-                                            interface.loop_qos('lockstep', True))
+                                            qos.loop_qos('lockstep', True))
     states = listener.records[interface.STATE]
     spin_until(executor, lambda: states, 'sample 0')
     period_ns = round(1e9 / RATE_HZ)
@@ -75,15 +75,17 @@ def test_in_realtime_the_truth_is_published_only_while_something_reads_it(make_l
     states, truth = loop.records[interface.STATE], loop.records[interface.DISTURBANCE]
     loop.step(5)
     assert len(truth) == len(states) > 0
-    qos = loop.truth_reader.qos_profile
+    profile = loop.truth_reader.qos_profile
     loop.tester.destroy_subscription(loop.truth_reader)
-    loop.spin_until(lambda: plant.outputs.disturbance_readers.count == 0, 'the reader of the truth to go')
+    loop.spin_until(lambda: plant.outputs.disturbance_readers.count == 0,
+                    'the reader of the truth to go')
     sent, published = len(states), len(truth)
     loop.step(5)
     assert len(states) == sent + 5 and len(truth) == published       # states go on, d not
     loop.tester.create_subscription(interface.Vector3Stamped, interface.DISTURBANCE,
-                                    lambda msg: None, qos, raw=True)
-    loop.spin_until(lambda: plant.outputs.disturbance_readers.count == 1, 'a new reader of the truth')
+                                    lambda msg: None, profile, raw=True)
+    loop.spin_until(lambda: plant.outputs.disturbance_readers.count == 1,
+                    'a new reader of the truth')
     loop.step(5)
     assert [stamp for stamp, _, _ in truth[published:]] == \
         [stamp for stamp, _, _ in states[-5:]]                         # from the next sample
@@ -159,18 +161,18 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
     listener = Listener(context, executor, clock=False)
     plant = PlantNode(context=context, parameter_overrides=overrides('plant', values))
     executor.add_node(plant)
-    node, qos = listener.node, interface.loop_qos('lockstep', True)
-    reader = interface.loop_qos('lockstep')
+    node, profile = listener.node, qos.loop_qos('lockstep', True)
+    reader = qos.loop_qos('lockstep')
     links = [
         ('state: 1 of 3 readers', lambda: node.create_subscription(
             interface.Vector3Stamped, interface.STATE, lambda _: None, reader)),
         ('state: 2 of 3 readers', lambda: node.create_subscription(
             interface.Vector3Stamped, interface.STATE, lambda _: None, reader)),
         ('controller_state: the plant has no matched writer', lambda: node.create_publisher(
-            interface.TwistStamped, interface.CONTROLLER_STATE, qos)),
+            interface.TwistStamped, interface.CONTROLLER_STATE, profile)),
         ('estimate: no writer', lambda: node.create_publisher(interface.TwistStamped,
                                                               interface.ESTIMATE,
-                                                              qos)),
+                                                              profile)),
         # the readers the observer's and controller's writers matched: their lifecycle's links
         ('lifecycle: the observer is not seen', lambda: announce('observer', estimate=1)),
         ('estimate: 1 of 2 readers', lambda: announce('observer', estimate=2)),
@@ -181,7 +183,7 @@ def test_the_run_starts_only_once_every_link_of_the_loop_is_in_place(context):
         ('/clock: 0 of 1 readers', listener.listen_to_clock),
     ]
     lifecycle = node.create_publisher(interface.String, interface.LIFECYCLE,
-                                      interface.CONFIG_QOS)
+                                      qos.CONFIG_QOS)
 
     def announce(kind, **links):
         lifecycle.publish(interface.lifecycle_message(kind, 'active', 'activate', 0,

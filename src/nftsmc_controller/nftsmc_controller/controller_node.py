@@ -22,7 +22,7 @@ left is logged once.
 """
 
 from nftsmc_core.controller import Controller
-from nftsmc_ros import documents, interface
+from nftsmc_ros import documents, interface, qos
 from nftsmc_ros.diagnostics import LATE_LIMIT, OK, WARN
 from nftsmc_ros.node_main import run_node
 from nftsmc_ros.sampled_node import SampledNode
@@ -65,9 +65,9 @@ class ControllerNode(SampledNode):
         self.create_subscription(interface.TwistStamped, interface.ESTIMATE,
                                  self.when_active(self.on_estimate), self.qos, raw=True)
         self.create_subscription(interface.String, interface.CONFIG, self.on_config,
-                                 interface.CONFIG_READER_QOS)
+                                 qos.CONFIG_READER_QOS)
         self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
-                                 interface.CONFIG_READER_QOS)
+                                 qos.CONFIG_READER_QOS)
 
     def activate_loop(self):
         super().activate_loop()

@@ -29,7 +29,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import (HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy,
                        qos_profile_parameter_events)
 
-from nftsmc_ros import diagnostics, documents, interface
+from nftsmc_ros import diagnostics, documents, interface, qos
 
 from . import model
 
@@ -76,12 +76,12 @@ class DashboardNode(Node):
             kind, topic, lambda data: None, SAMPLE_QOS, raw=True))
             for topic, (kind, _) in interface.FIELDS.items()]
         self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
-                                 interface.CONFIG_QOS)
+                                 qos.CONFIG_QOS)
         self._health = {}            # node -> its last diagnostics message
         self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diagnostics, 10)
         self._lifecycle = {}         # node -> its last lifecycle message
         self.create_subscription(interface.String, interface.LIFECYCLE, self._on_lifecycle,
-                                 interface.CONFIG_READER_QOS)
+                                 qos.CONFIG_READER_QOS)
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_event,
                                  qos_profile_parameter_events)
         namespace = self.get_namespace().rstrip('/')

@@ -1,7 +1,7 @@
 """The plant's outputs of each sample: ``state``, and ``disturbance`` (the true lumped d, the
 u held and the model time, for judging the estimate).  Serialized (nftsmc_ros.interface
 .encode): no message objects per sample."""
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 
 __all__ = ['SampleOutputs']
 
@@ -19,16 +19,16 @@ class SampleOutputs:
         The plant node.
     model : nftsmc_core.plants.Plant
         The plant's model (its d; the scalar twin on floats where there is one).
-    qos : rclpy.qos.QoSProfile
+    profile : rclpy.qos.QoSProfile
         The writers' profile.
     always : bool
         Send the truth whether read or not (lockstep).
     """
 
-    def __init__(self, node, model, qos, always):
-        self.state = node.create_publisher(interface.Vector3Stamped, interface.STATE, qos)
-        self.disturbance_readers = interface.ReaderCount(
-            node, interface.Vector3Stamped, interface.DISTURBANCE, qos)
+    def __init__(self, node, model, profile, always):
+        self.state = node.create_publisher(interface.Vector3Stamped, interface.STATE, profile)
+        self.disturbance_readers = qos.ReaderCount(
+            node, interface.Vector3Stamped, interface.DISTURBANCE, profile)
         self.disturbance = self.disturbance_readers.publisher
         self.d = (model.scalar or model).d
         self.always = always

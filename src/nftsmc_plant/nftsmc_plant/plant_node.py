@@ -18,7 +18,7 @@ resumes it; a controller that is deactivated gets the safe command from the next
 from rclpy.clock import Clock, ClockType
 
 from nftsmc_core.plants import load_plant
-from nftsmc_ros import documents, interface
+from nftsmc_ros import documents, interface, qos
 from nftsmc_ros.diagnostics import Diagnostics, LoopStats
 from nftsmc_ros.loss import InjectedLoss
 from nftsmc_ros.managed import ManagedNode
@@ -43,27 +43,27 @@ class PlantNode(ManagedNode):
     def configure_loop(self):
         p = self.params.values
         self.params.on_set(self._on_set)      # x0 set: a new run
-        self.qos = interface.node_qos(p)
+        self.qos = qos.node_qos(p)
         self.loss = InjectedLoss.following(self.params)
         self.model = load_plant(p['model'])
         self.rate_hz = p['rate_hz']
         self.period = 1.0 / self.rate_hz
         self.run = PlantRun(self.model, p['x0'], round(1e9 / self.rate_hz))
         self.unanswered_before = 0  # the node's unanswered count when this run started
-        self.publisher_qos = interface.node_qos(p, publisher=True)
+        self.publisher_qos = qos.node_qos(p, publisher=True)
         self.outputs = SampleOutputs(self, self.model, self.publisher_qos, p['mode'] == 'lockstep')
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)   # never sim time
         self.gate = StartGate(WAIT_LOG)
         self.peers = Peers()
         self.create_subscription(interface.String, interface.LIFECYCLE, self.on_lifecycle,
-                                 interface.CONFIG_READER_QOS)
+                                 qos.CONFIG_READER_QOS)
         stepping = LockstepStepping if p['mode'] == 'lockstep' else RealtimeStepping
         self.stats = LoopStats(self.rate_hz, stepping.COUNTS)
         self.stepping = stepping(self)
         self.diagnostics = Diagnostics(self, self.stats, self.stepping.assess,
                                        self.stepping.FAULTS, self.stepping.diagnostic_extra)
         self.status_pub = self.create_publisher(interface.String, interface.PLANT_STATUS,
-                                                interface.CONFIG_QOS)
+                                                qos.CONFIG_QOS)
         self.publish_status('running', reason=documents.STARTED)
         self.get_logger().info(f'{self.model.name}, {p["mode"]}, {self.rate_hz:g} Hz, '
                                f'{p["substeps"]} RK4 substeps')

@@ -1,4 +1,6 @@
-"""The topic contract of the stack: names, message types, field mapping, QoS.
+"""The loop's messages: types, the field mapping of the stamped topics, the wire codecs and
+the std_msgs wrappers of the JSON documents (the names: :mod:`.names`; the QoS:
+:mod:`.qos`; the documents: :mod:`.documents`).
 
 Only std_msgs and geometry_msgs types cross the loop (plus rosgraph_msgs/Clock
 on /clock in lockstep, which is how ROS distributes sim time).  Every output
@@ -27,8 +29,6 @@ from collections import namedtuple
 import math
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
-from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 
 from . import cdr, documents
@@ -39,137 +39,16 @@ from .names import (COMMAND, CONFIG, CONTROLLER_STATE, DISTURBANCE, ESTIMATE, FL
 
 __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'CONFIG', 'FRAME_ID',
            'REFERENCE', 'REFERENCE_STATE',
-           'FIELDS', 'loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS',
+           'FIELDS',
            'config_message', 'LIFECYCLE', 'lifecycle_message',
            'PLANT_STATUS', 'status_message', 'FLAG_SATURATED', 'FLAG_HELD',
            'FLAG_NO_ESTIMATE',
-           'FLAG_HELD_ESTIMATE', 'stamp_ns', 'ReaderCount',
+           'FLAG_HELD_ESTIMATE', 'stamp_ns',
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'read_estimate', 'read_command', 'read_controller_state',
            'command_message', 'Estimate', 'ControllerState', 'CODECS', 'encode', 'decode',
            'encode_command', 'decode_command', 'estimate_values', 'controller_state_values',
            'finite']
-
-def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
-    """QoS of every loop topic.
-
-    Parameters
-    ----------
-    mode : {'realtime', 'lockstep'}
-        realtime: volatile; a subscription ``reliability`` (parameter of the same name) and
-        keep-last ``depth`` (parameter ``qos_depth``; the nodes act on the freshest sample),
-        a publisher reliable whatever ``reliability`` says.
-        lockstep: reliable, transient-local, keep-last 100, so a reader that matches a
-        little after the plant's first sample (a monitor, a recorder) still gets it.
-    publisher : bool, optional
-        The profile of a publisher, which keeps the last 1000 in both modes; False by default.
-    reliability : {'reliable', 'best_effort'}, optional
-        Realtime subscriptions only; 'reliable' by default.
-    depth : int, optional
-        Realtime only: the keep-last depth of a subscription; 10 by default.
-
-    Returns
-    -------
-    rclpy.qos.QoSProfile
-        The profile.
-
-    Notes
-    -----
-    A publisher keeps the last 1000 (1 s at 1 kHz) in both modes, so a reader that
-    falls behind for a while (a recorder at low priority, a busy monitor) gets every
-    sample re-sent instead of losing it inside DDS: with only the readers' depths a
-    starved reader loses samples under load (docs/recording.md).  Depth is not part of
-    QoS matching; a late-joining loop node still gets at most its own depth of history.
-    Reliability is, one way: a reliable reader does not match a best-effort writer.  So the
-    loop's writers offer reliable always, and ``reliability`` is what each loop node asks
-    of its inputs: with best_effort a node is sent each sample once (a lagging node is not
-    sent its backlog again, which only costs it more), while a reliable reader beside it (a
-    recorder, a monitor) still gets every sample re-sent.
-    """
-    if mode == 'lockstep':
-        return QoSProfile(depth=1000 if publisher else 100, history=HistoryPolicy.KEEP_LAST,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    policy = ReliabilityPolicy.RELIABLE if publisher else {
-        'reliable': ReliabilityPolicy.RELIABLE,
-        'best_effort': ReliabilityPolicy.BEST_EFFORT}[reliability]
-    return QoSProfile(depth=1000 if publisher else depth, history=HistoryPolicy.KEEP_LAST,
-                      reliability=policy, durability=DurabilityPolicy.VOLATILE)
-
-
-def node_qos(params, publisher=False):
-    """:func:`loop_qos` of a node with schema parameters ``params``.
-
-    Parameters
-    ----------
-    params : mapping
-        The node's parameters; mode, reliability and qos_depth are read.
-    publisher : bool, optional
-        The profile of a publisher; False by default.
-
-    Returns
-    -------
-    rclpy.qos.QoSProfile
-        The profile.
-    """
-    return loop_qos(params['mode'], publisher, params['reliability'], params['qos_depth'])
-
-
-class ReaderCount:
-    """How many readers a publisher has matched, kept by its matched events: a topic that
-    only some runs read (the bare ``command``, the truth ``disturbance``) is published
-    while ``count`` is not 0, at no per-sample cost of asking DDS.
-
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node that makes the publisher.
-    msg_type : type
-        The message class, as for ``node.create_publisher``.
-    topic : str
-        The topic.
-    qos : rclpy.qos.QoSProfile
-        The publisher's profile.
-    on_change : callable, optional
-        ``on_change(count)`` after a matched event changed the count.
-
-    Attributes
-    ----------
-    publisher : rclpy.publisher.Publisher
-        The publisher.
-    count : int
-        Its readers, as of the last matched event taken (or :meth:`sync`).
-    """
-
-    def __init__(self, node, msg_type, topic, qos, on_change=lambda count: None):
-        self.count = 0
-        self.on_change = on_change
-        self.publisher = node.create_publisher(
-            msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(matched=self._matched))
-
-    def _matched(self, status):
-        changed = status.current_count != self.count
-        self.count = status.current_count
-        if changed:
-            self.on_change(self.count)
-
-    def sync(self):
-        """The count DDS has now, for a moment when a matched event may still wait to be
-        taken (a run's first sample)."""
-        self.count = self.publisher.get_subscription_count()
-
-
-# latched: a late reader gets each node's last config
-CONFIG_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-# a reader of every node's config: one latched message per writer, so depth > 1
-CONFIG_READER_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                               reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
 
 def config_message(node, values, applies_from=None):
     """:func:`~nftsmc_ros.documents.config_document` as a std_msgs/String.

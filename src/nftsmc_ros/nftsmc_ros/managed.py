@@ -29,7 +29,7 @@ from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rclpy.timer import Timer
 
-from . import interface
+from . import interface, qos
 from .node_main import nanoseconds_reader
 from .parameters import LiveParameters, SafeParameterService
 
@@ -102,7 +102,7 @@ class ManagedNode(LifecycleNode):
         self._links = {}          # topic -> ReaderCount of the outputs in ``links``
         self.params = LiveParameters(self, kind)
         self._lifecycle = self.create_publisher(interface.String, interface.LIFECYCLE,
-                                                interface.CONFIG_QOS)
+                                                qos.CONFIG_QOS)
         self._announce('unconfigured', None)
         self._autostarting = bool(self.params.values['autostart'])
         if self._autostarting:
@@ -245,7 +245,7 @@ class ManagedNode(LifecycleNode):
                 return False
         return True
 
-    def counted_publisher(self, msg_type, topic, qos):
+    def counted_publisher(self, msg_type, topic, profile):
         """A loop output whose writer's matched readers the ``lifecycle`` document carries
         (``links``), announced again as they change: the plant starts a run once they are
         all matched.
@@ -256,15 +256,15 @@ class ManagedNode(LifecycleNode):
             The message class.
         topic : str
             The topic.
-        qos : rclpy.qos.QoSProfile
+        profile : rclpy.qos.QoSProfile
             The publisher's profile.
 
         Returns
         -------
-        nftsmc_ros.interface.ReaderCount
+        nftsmc_ros.qos.ReaderCount
             The publisher and its count.
         """
-        readers = interface.ReaderCount(self, msg_type, topic, qos,
+        readers = qos.ReaderCount(self, msg_type, topic, profile,
                                         on_change=self._announce_links)
         self._links[topic] = readers
         return readers

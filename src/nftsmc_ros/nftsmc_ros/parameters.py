@@ -21,7 +21,7 @@ from rclpy.parameter_service import ParameterService
 
 from nftsmc_core import params as schema
 
-from . import interface
+from . import interface, qos
 
 __all__ = ['LiveParameters', 'descriptor_for', 'SafeParameterService']
 
@@ -122,7 +122,7 @@ class LiveParameters:
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
         self._config = node.create_publisher(interface.String, interface.CONFIG,
-                                             interface.CONFIG_QOS)
+                                             qos.CONFIG_QOS)
         self.pending = False         # a change accepted, its config not yet published
 
     def _declared(self):

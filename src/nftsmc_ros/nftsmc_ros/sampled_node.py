@@ -2,7 +2,7 @@
 from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
-from . import documents, interface
+from . import documents, interface, qos
 from .diagnostics import Diagnostics, LoopStats
 from .loss import InjectedLoss
 from .managed import ManagedNode
@@ -134,8 +134,8 @@ class SampledNode(ManagedNode):
 
     def configure_loop(self):
         p = self.params.values
-        self.qos = interface.node_qos(p)
-        self.publisher_qos = interface.node_qos(p, publisher=True)
+        self.qos = qos.node_qos(p)
+        self.publisher_qos = qos.node_qos(p, publisher=True)
         self.loss = InjectedLoss.following(self.params)
         self.core = self.core_class(load_plant(p['model']), component_params(self.kind, p))
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
@@ -149,7 +149,7 @@ class SampledNode(ManagedNode):
         self.plant_run = None      # id of the plant run last announced on plant_status
         if not self.clock.lockstep:     # lockstep: a new run is sample 0 again
             self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
-                                     interface.CONFIG_QOS)
+                                     qos.CONFIG_QOS)
 
     def activate_loop(self):
         self.start_new_run()      # as a node started now: its first state is sample 0

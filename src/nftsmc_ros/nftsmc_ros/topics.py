@@ -8,7 +8,7 @@ from collections import namedtuple
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from . import interface
+from . import interface, qos
 from .diagnostics import TOPIC as DIAGNOSTICS
 
 __all__ = ['Topic', 'TOPICS', 'LOOP_NODES', 'field_text', 'qos_text']
@@ -31,8 +31,8 @@ FIELD_DOCS = {
 }
 
 #: ``writers`` and ``readers``: ((node, note), ...), the note '' or when or what for.
-#: ``qos``: 'loop' (interface.loop_qos, realtime / lockstep), 'lockstep' (lockstep only),
-#: 'latched' (interface.CONFIG_QOS) or 'default' (depth 10: the ROS default, reliable and
+#: ``qos``: 'loop' (qos.loop_qos, realtime / lockstep), 'lockstep' (lockstep only),
+#: 'latched' (qos.CONFIG_QOS) or 'default' (depth 10: the ROS default, reliable and
 #: volatile, what ``ros2 topic pub`` offers).
 Topic = namedtuple('Topic', 'name type fields qos rate writers readers')
 
@@ -153,10 +153,10 @@ def qos_text(topic):
         Reliability/durability/depth, e.g. ``R/TL/1 (latched)``.
     """
     if topic.qos == 'latched':
-        return f'{_abbreviation(interface.CONFIG_QOS)} (latched)'
+        return f'{_abbreviation(qos.CONFIG_QOS)} (latched)'
     if topic.qos == 'default':
         return _abbreviation(QoSProfile(depth=10))      # what an int depth gives
-    lockstep = _abbreviation(interface.loop_qos('lockstep'))
+    lockstep = _abbreviation(qos.loop_qos('lockstep'))
     if topic.qos == 'lockstep':
         return f'— / {lockstep}'
-    return f"{_abbreviation(interface.loop_qos('realtime'))} / {lockstep}"
+    return f"{_abbreviation(qos.loop_qos('realtime'))} / {lockstep}"

@@ -5,7 +5,7 @@ tool can drive a node the other started.
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 
-from nftsmc_ros import documents, interface
+from nftsmc_ros import documents, interface, qos
 
 from .parameters import RemoteTool
 
@@ -26,7 +26,7 @@ class LifecycleTool(RemoteTool):
         self.refusals = {}     # the node's last failed transition's reason (lifecycle topic)
         namespace = self.remote.rsplit('/', 1)[0]
         self.node.create_subscription(interface.String, f'{namespace}/{interface.LIFECYCLE}',
-                                      self._on_lifecycle, interface.CONFIG_READER_QOS)
+                                      self._on_lifecycle, qos.CONFIG_READER_QOS)
         self.clients = {service: self.node.create_client(kind, f'{self.remote}/{service}')
                         for service, kind in (('get_state', GetState),
                                               ('change_state', ChangeState),

@@ -5,7 +5,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from nftsmc_analysis.alignment import decode_records
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 
 __all__ = ['Monitor']
 
@@ -25,17 +25,17 @@ class Monitor(Node):
         # a reader that falls behind a burst must not drop samples: its own depth, in
         # lockstep too (the loop's readers keep 100 there, 0.1 s of a busy test process or
         # main job)
-        qos = interface.loop_qos(mode, reliability=reliability)
-        qos.depth = 10000
+        profile = qos.loop_qos(mode, reliability=reliability)
+        profile.depth = 10000
         self.raw = {topic: [] for topic in interface.FIELDS}
         for topic in topics:
             kind, store = interface.FIELDS[topic][0], self.raw[topic]
             self.create_subscription(
                 kind, topic, lambda data, store=store: store.append((time.time_ns(), data)),
-                qos, raw=True)
+                profile, raw=True)
         self.clock = []
         if clock:
-            self.create_subscription(Clock, '/clock', self.clock.append, qos, raw=True)
+            self.create_subscription(Clock, '/clock', self.clock.append, profile, raw=True)
 
     def count(self, topic):
         return len(self.raw[topic])
