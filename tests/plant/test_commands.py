@@ -61,3 +61,16 @@ def test_a_bare_command_answers_the_newest_sample_sent():
     assert commands.sent(0) is False and commands.sent(MS) is False
     commands.answered()
     assert commands.sent(2 * MS) is False and commands.sent(3 * MS) is True
+
+
+def test_the_safe_notice_says_why_and_carries_what_the_status_needs():
+    from nftsmc_plant.commands import safe_notice
+    values = {'safe_command': 'zero', 'command_timeout': 50.0}
+    line, fields = safe_notice(values, 0.0, 1.25, 101.0, 1)
+    assert line.startswith('no command for 101.0 ms (command_timeout = 50 periods) at t = 1.250')
+    assert fields == {'reason': 'no command', 'silent_ms': 101.0, 't': 1.25,
+                      'safe_command': 'zero', 'u': 0.0, 'timeouts': 1}
+    line, fields = safe_notice({**values, 'safe_command': 'hold'}, 0.3, 2.0, None, 0)
+    assert line == ('the controller is inactive at t = 2.000 s: applying the safe command '
+                    'hold (u = 0.3)')
+    assert fields['reason'] == 'controller inactive' and 'silent_ms' not in fields

@@ -1,9 +1,46 @@
 """Which commands the realtime plant applies, and what it counts of them.  ROS-free: the
 node decodes, asks, applies (nftsmc_plant.stepping); tested in samples without rclpy."""
 
-__all__ = ['CommandAcceptance', 'REFUSED', 'LATE', 'IN_TIME']
+from nftsmc_ros.documents import CONTROLLER_INACTIVE, NO_COMMAND
+
+__all__ = ['CommandAcceptance', 'REFUSED', 'LATE', 'IN_TIME', 'safe_notice']
 
 REFUSED, LATE, IN_TIME = 'refused', 'late', 'in time'
+
+
+def safe_notice(values, u, t, silent_ms, timeouts):
+    """What the plant says when its watchdog applies the safe command at model time ``t``:
+    the line to log and the fields of its ``safe`` status.
+
+    Parameters
+    ----------
+    values : mapping
+        The plant's parameters; safe_command and command_timeout are read.
+    u : float
+        The u it applies now.
+    t : float
+        The model time.
+    silent_ms : float or None
+        ms since the last valid command; None if the controller was stopped on purpose.
+    timeouts : int
+        The watchdog's timeouts so far.
+
+    Returns
+    -------
+    tuple
+        (line, fields).
+    """
+    safe = values['safe_command']
+    if silent_ms is None:
+        line = (f'the controller is inactive at t = {t:.3f} s: applying the safe command '
+                f'{safe} (u = {u:g})')
+        fields = dict(reason=CONTROLLER_INACTIVE, t=t)
+    else:
+        line = (f'no command for {silent_ms:.1f} ms (command_timeout = '
+                f'{values["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
+                f'command {safe} (u = {u:g})')
+        fields = dict(reason=NO_COMMAND, silent_ms=silent_ms, t=t)
+    return line, {**fields, 'safe_command': safe, 'u': u, 'timeouts': timeouts}
 
 
 class CommandAcceptance:

@@ -17,7 +17,7 @@ from nftsmc_ros.diagnostics import ERROR, LATE_LIMIT, OK, WARN
 from nftsmc_ros.sampled_node import decoded
 from nftsmc_ros.timing import PlantTiming
 
-from .commands import LATE, REFUSED, CommandAcceptance
+from .commands import LATE, REFUSED, CommandAcceptance, safe_notice
 from .motion import AheadMotion
 from .run import PAUSED
 
@@ -184,28 +184,19 @@ class RealtimeCommands:
     def sending(self, now, t):
         """Sample ``now`` (model time ``t``) is about to go out: the watchdog's turn.
         Returns the fields of the ``safe`` status to publish after it, or None."""
-        node = self.node
+        node, watchdog = self.node, self.watchdog
         safe = None
-        if self.watchdog.send():
-            p = node.params.values
-            run = self.stepping.run
+        if watchdog.send():
+            p, run = node.params.values, self.stepping.run
             if p['safe_command'] == 'zero':
                 run.hold(0.0)
-            if self.watchdog.stopped:
-                node.get_logger().info(
-                    f'the controller is inactive at t = {t:.3f} s: applying the safe command '
-                    f'{p["safe_command"]} (u = {run.u:g})')
-                safe = dict(reason=documents.CONTROLLER_INACTIVE, t=t)
+            silent_ms = None if watchdog.stopped else (now - self.last_command_ns) / 1e6
+            line, safe = safe_notice(p, run.u, t, silent_ms, watchdog.timeouts)
+            if watchdog.stopped:
+                node.get_logger().info(line)
             else:
                 node.stats.count('timeouts')
-                silent_ms = (now - self.last_command_ns) / 1e6
-                node.get_logger().warning(
-                    f'no command for {silent_ms:.1f} ms (command_timeout = '
-                    f'{p["command_timeout"]:g} periods) at t = {t:.3f} s: applying the safe '
-                    f'command {p["safe_command"]} (u = {run.u:g})')
-                safe = dict(reason=documents.NO_COMMAND, silent_ms=silent_ms, t=t)
-            safe.update(safe_command=p['safe_command'], u=run.u,
-                        timeouts=self.watchdog.timeouts)
+                node.get_logger().warning(line)
         # the sample before got no command; not a fault while the controller is inactive
         if self.acceptance.sent(now) and not self.watchdog.stopped:
             node.stats.count('unanswered')
