@@ -251,3 +251,11 @@ def test_a_lifecycle_document_is_read_or_its_reader_gets_the_default():
         assert documents.read_lifecycle(other, default={}) == {}
         with pytest.raises(ValueError):
             documents.read_lifecycle(other)
+
+
+def test_a_plant_status_is_read_or_its_reader_gets_the_default():
+    assert documents.read_plant_status('{"state": "running"}')['state'] == 'running'
+    for other in ('not json', '{"state": "bored"}', '[1]'):
+        assert documents.read_plant_status(other, default=None) is None
+        with pytest.raises(ValueError):
+            documents.read_plant_status(other)

@@ -123,7 +123,8 @@ def load_runs(path, example=None):
             elif topic == 'parameter_events':
                 events.append((received, _decode(data, ParameterEvent, topic)))
             elif topic == interface.PLANT_STATUS:
-                statuses.append(_status(_decode(data, String, topic).data))
+                statuses.append(documents.read_plant_status(   # None: a foreign publisher's
+                    _decode(data, String, topic).data, default=None))
             elif topic == interface.LIFECYCLE:
                 lifecycles.append(documents.read_lifecycle(_decode(data, String, topic).data,
                                                              default=None))
@@ -237,13 +238,6 @@ def _transitions(announced, records, trace, first, high):
             found.append({'t': float(trace.t[k]), 'k': k, 'node': document['node'],
                           'transition': document['transition'], 'state': document['state']})
     return sorted(found, key=lambda item: item['k'])
-
-
-def _status(text):
-    try:
-        return documents.read_plant_status(text)
-    except ValueError:
-        return None           # not ours: a foreign publisher on the topic
 
 
 def _decode(data, kind, topic):

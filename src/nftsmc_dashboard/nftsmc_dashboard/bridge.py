@@ -98,9 +98,8 @@ class DashboardNode(Node):
 
     # --- ROS thread -----------------------------------------------------------------------
     def _on_status(self, msg):
-        try:
-            status = documents.read_plant_status(msg.data)
-        except ValueError:
+        status = documents.read_plant_status(msg.data, default=None)
+        if status is None:
             return
         self._events.append({'type': 'status', 'status': status})
 

@@ -140,17 +140,26 @@ def read_lifecycle(text, default=_RAISE):
     ValueError
         If ``text`` is not such a document and no ``default`` was given.
     """
-    try:
-        document = json.loads(text)
-    except ValueError:
-        document = None
+    document = _json_or_none(text)
     stamp = document.get('stamp') if isinstance(document, dict) else None
     if isinstance(document, dict) and isinstance(document.get('node'), str) \
             and document.get('state') in LIFECYCLE_STATES \
             and isinstance(stamp, int) and not isinstance(stamp, bool):
         return document
+    return _refused('not a lifecycle document', default)
+
+
+def _json_or_none(text):
+    try:
+        return json.loads(text)
+    except ValueError:
+        return None
+
+
+def _refused(reason, default):
+    """A reader's answer to text that is not its document: ``default``, if one was given."""
     if default is _RAISE:
-        raise ValueError('not a lifecycle document')
+        raise ValueError(reason)
     return default
 
 
@@ -172,25 +181,29 @@ def status_document(state, **fields):
     return json.dumps({'state': state, **fields})
 
 
-def read_plant_status(text):
+def read_plant_status(text, default=_RAISE):
     """The document of a ``plant_status`` message's data.
 
     Parameters
     ----------
     text : str
         The message's data.
+    default : object, optional
+        What to return if ``text`` is not a plant status (a foreign publisher's, a garbled
+        one); by default ValueError is raised.
 
     Returns
     -------
     dict
-        The JSON document, its ``state`` one of running, safe, paused and ended.
+        The JSON document, its ``state`` one of running, safe, paused and ended, or
+        ``default``.
 
     Raises
     ------
     ValueError
-        If ``text`` is not JSON or not a plant status.
+        If ``text`` is not JSON or not a plant status and no ``default`` was given.
     """
-    document = json.loads(text)
-    if not isinstance(document, dict) or document.get('state') not in PLANT_STATES:
-        raise ValueError('not a plant status')
-    return document
+    document = _json_or_none(text)
+    if isinstance(document, dict) and document.get('state') in PLANT_STATES:
+        return document
+    return _refused('not a plant status', default)

@@ -155,9 +155,8 @@ class SampledNode(ManagedNode):
         self.start_new_run()      # as a node started now: its first state is sample 0
 
     def _on_status(self, msg):
-        try:
-            status = documents.read_plant_status(msg.data)
-        except ValueError:
+        status = documents.read_plant_status(msg.data, default=None)
+        if status is None:
             return                 # not the plant's
         if status.get('reason') == documents.RUN_STARTS:
             self._run_starts(status.get('run'), status.get('first_stamp'))
