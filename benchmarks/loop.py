@@ -86,14 +86,14 @@ def loop_run(rate, duration, mode, env, work, on_poll=None, composed=False, over
     return timing, cpu, stamps, text
 
 
-# What rclpy offers, tried at 1 kHz against the default (three processes, reliable,
-# keep-last 10, EventsExecutor, SCHED_FIFO 50): (label, parameters, executor, composed)
+# What rclpy offers, tried at 1 kHz against the default (three processes, best-effort
+# inputs, keep-last 10, EventsExecutor, SCHED_FIFO 50): (label, parameters, executor, composed)
 VARIANTS = (('SCHED_FIFO off', ('thread_priority=0',), 'events', False),
             ('composed', (), 'events', True),
-            ('best_effort', ('reliability=best_effort',), 'events', False),
+            ('reliable', ('reliability=reliable',), 'events', False),
             ('qos_depth 1', ('qos_depth=1',), 'events', False),
             ('SingleThreadedExecutor', (), 'single', False),
-            ('composed best_effort', ('reliability=best_effort',), 'events', True))
+            ('composed reliable', ('reliability=reliable',), 'events', True))
 
 
 def _ratio(value, floor):

@@ -251,12 +251,19 @@ def test_restart_after_must_be_longer_than_a_stall_of_the_same_run(restart_after
             schema.validate(values)
 
 
-@pytest.mark.parametrize('name, value', [('reliability', 'best_effort'), ('drop_rate', 0.1)])
-def test_lockstep_refuses_a_lossy_loop_it_would_stall_on(name, value):
-    values = {**schema.defaults(), name: value}
-    assert schema.validate(values)[name] == value                      # realtime takes it
-    with pytest.raises(ValueError, match=f'{name} .* needs mode = realtime'):
+def test_lockstep_refuses_a_lossy_loop_it_would_stall_on():
+    values = {**schema.defaults(), 'drop_rate': 0.1}
+    assert schema.validate(values)['drop_rate'] == 0.1                  # realtime takes it
+    with pytest.raises(ValueError, match='drop_rate .* needs mode = realtime'):
         schema.validate({**values, 'mode': 'lockstep'})
+
+
+def test_the_realtime_default_takes_the_loop_best_effort_and_lockstep_takes_it_either_way():
+    values = schema.defaults()
+    assert values['reliability'] == 'best_effort'
+    for reliability in ('best_effort', 'reliable'):     # lockstep's QoS is reliable always
+        lockstep = {**values, 'mode': 'lockstep', 'reliability': reliability}
+        assert schema.validate(lockstep)['reliability'] == reliability
 
 
 @pytest.mark.parametrize('rate', [-0.1, 1.0, float('nan')])

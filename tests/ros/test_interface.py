@@ -46,7 +46,8 @@ def test_loop_writers_offer_reliable_so_a_best_effort_node_leaves_a_recorder_eve
     assert writer.reliability == ReliabilityPolicy.RELIABLE and writer.depth == 1000
     assert reader.reliability == ReliabilityPolicy.BEST_EFFORT and reader.depth == 1
     assert writer.durability == reader.durability == DurabilityPolicy.VOLATILE
-    recorder = qos.loop_qos('realtime')                  # a reliable reader
+    assert qos.loop_qos('realtime').reliability == ReliabilityPolicy.BEST_EFFORT  # default
+    recorder = qos.loop_qos('realtime', reliability='reliable')      # a reliable reader
     for taker in (reader, recorder):      # (a WARNING only for the system-default liveliness)
         assert qos_check_compatible(writer, taker)[0] != QoSCompatibility.ERROR
     best_effort_writer = qos.loop_qos('realtime', reliability='best_effort')

@@ -18,7 +18,7 @@ observer:
     input_limit: 1000000.0
     command_source: stamped
     mode: realtime
-    reliability: reliable
+    reliability: best_effort
     qos_depth: 10
     drop_rate: 0.0
     drop_seed: 0
@@ -59,7 +59,7 @@ controller:
     estimate_hold: 50.0
     max_state_age: 50.0
     mode: realtime
-    reliability: reliable
+    reliability: best_effort
     qos_depth: 10
     drop_rate: 0.0
     drop_seed: 0
@@ -83,7 +83,7 @@ plant:
     mode: realtime
     wait_for_subscribers: 2
     u_limit: 100.0
-    reliability: reliable
+    reliability: best_effort
     qos_depth: 10
     drop_rate: 0.0
     drop_seed: 0

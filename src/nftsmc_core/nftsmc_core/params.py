@@ -302,10 +302,12 @@ SCHEMA = (
               'observer', '', '', PLANT, low=0, high=1000, read_only=True),
     ParamSpec('u_limit', 100.0, 'actuator range of the simulated plant: a command beyond '
               '±u_limit is applied clipped', '', '', PLANT, low=0.0, low_open=True),
-    ParamSpec('reliability', 'reliable', 'realtime: QoS reliability a loop node asks of the loop '
-              'topics it takes (state, estimate, command, controller_state): reliable has a '
-              'lost sample re-sent, best_effort does not (a late sample is worth nothing to a '
-              'loop); the loop nodes publish reliable either way, so a recorder gets every sample',
+    ParamSpec('reliability', 'best_effort', 'realtime: QoS reliability a loop node asks of the '
+              'loop topics it takes (state, estimate, command, controller_state): best_effort '
+              'takes each sample as it comes (the loop acts on the freshest), reliable also has '
+              'a lost one re-sent, at a heartbeat and acknowledgement exchange per sample; the '
+              'loop nodes publish reliable either way, so a reliable reader gets every sample; '
+              'lockstep takes every sample reliably whatever this says',
               '', '', ALL_NODES, choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('qos_depth', 10, 'realtime: keep-last depth of the loop subscriptions (1: only '
               'the freshest sample waits to be taken)', '', '', ALL_NODES, low=1, high=1000,
@@ -573,7 +575,7 @@ def validate(params, node=None):
     parameter that node declares.  Unknown names are errors, never ignored.  Each value is
     converted (:func:`coerce`) and checked against its spec, then the cross-field rules
     p0 < q0, τ_d >= Ts and, in realtime, restart_after > max_interval periods are checked;
-    lockstep needs reliability ``reliable`` and drop_rate 0.
+    lockstep needs drop_rate 0.
 
     Parameters
     ----------
@@ -620,12 +622,10 @@ def validate(params, node=None):
         raise ValueError(f'restart_after = {checked["restart_after"]:g} s must be longer than '
                          f'max_interval = {checked["max_interval"]:g} periods '
                          f'({checked["max_interval"] / checked["rate_hz"]:g} s)')
-    if checked.get('mode') == 'lockstep':
+    if checked.get('mode') == 'lockstep' and checked.get('drop_rate', 0.0) != 0.0:
         # lockstep waits for every sample: a lost one stalls the run until it is re-sent
-        for name, normal in (('reliability', 'reliable'), ('drop_rate', 0.0)):
-            if name in checked and checked[name] != normal:
-                raise ValueError(f'{name} = {checked[name]!r} needs mode = realtime '
-                                 '(lockstep waits for every sample)')
+        raise ValueError(f'drop_rate = {checked["drop_rate"]!r} needs mode = realtime '
+                         '(lockstep waits for every sample)')
     return MappingProxyType(checked)
 
 

@@ -3,10 +3,15 @@ only while something reads it)."""
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from nftsmc_core.params import defaults
+
 __all__ = ['loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS', 'ReaderCount']
 
+DEFAULTS = defaults()
 
-def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
+
+def loop_qos(mode, publisher=False, reliability=DEFAULTS['reliability'],
+             depth=DEFAULTS['qos_depth']):
     """QoS of every loop topic.
 
     Parameters
@@ -19,10 +24,11 @@ def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
         little after the plant's first sample (a monitor, a recorder) still gets it.
     publisher : bool, optional
         The profile of a publisher, which keeps the last 1000 in both modes; False by default.
-    reliability : {'reliable', 'best_effort'}, optional
-        Realtime subscriptions only; 'reliable' by default.
+    reliability : {'best_effort', 'reliable'}, optional
+        Realtime subscriptions only; by default the parameter's default, 'best_effort'.
     depth : int, optional
-        Realtime only: the keep-last depth of a subscription; 10 by default.
+        Realtime only: the keep-last depth of a subscription; by default the parameter's,
+        10.
 
     Returns
     -------
@@ -40,7 +46,10 @@ def loop_qos(mode, publisher=False, reliability='reliable', depth=10):
     loop's writers offer reliable always, and ``reliability`` is what each loop node asks
     of its inputs: with best_effort a node is sent each sample once (a lagging node is not
     sent its backlog again, which only costs it more), while a reliable reader beside it (a
-    recorder, a monitor) still gets every sample re-sent.
+    recorder, a monitor) still gets every sample re-sent.  best_effort is the default:
+    a reliable reader's heartbeats and acknowledgements wake its node's and the writer's
+    DDS event threads every sample, which at 1 kHz on two cores cost the loop most of its
+    late commands (docs/benchmarks.md, "Best-effort inputs").
     """
     if mode == 'lockstep':
         return QoSProfile(depth=1000 if publisher else 100, history=HistoryPolicy.KEEP_LAST,
