@@ -5,7 +5,7 @@
 #
 # EXAMPLE=2 docker compose -f docker/compose.yaml up   loads config/example2.yaml.
 # RATE_HZ=1000.0 docker compose -f docker/compose.yaml up  the paper's 1 ms (default: the
-# main job's 500 Hz, nftsmc_bringup.api.loop.REALTIME_RATE_HZ; a double: with no decimal
+# main job's 750 Hz, nftsmc_bringup.api.loop.REALTIME_RATE_HZ; a double: with no decimal
 # point the nodes refuse it as an integer).
 # Not run here: the development machine has no Docker engine (see docs/docker.md).
 x-node: &node
@@ -28,11 +28,11 @@ services:
   observer:
     <<: *node
     command: [ros2, run, nftsmc_observer, observer_node, --ros-args, --params-file, *params,
-              -p, "rate_hz:=${RATE_HZ:-500.0}"]
+              -p, "rate_hz:=${RATE_HZ:-750.0}"]
   controller:
     <<: *node
     command: [ros2, run, nftsmc_controller, controller_node, --ros-args, --params-file, *params,
-              -p, "rate_hz:=${RATE_HZ:-500.0}"]
+              -p, "rate_hz:=${RATE_HZ:-750.0}"]
   recorder:
     <<: *node
     # bags land in docker/bags/ on the host, one rosbag2_<date>-<time> folder a run
@@ -44,7 +44,7 @@ services:
     <<: *node
     depends_on: [observer, controller, recorder]
     command: [ros2, run, nftsmc_plant, plant_node, --ros-args, --params-file, *params,
-              -p, "rate_hz:=${RATE_HZ:-500.0}", -p, wait_for_subscribers:=3]
+              -p, "rate_hz:=${RATE_HZ:-750.0}", -p, wait_for_subscribers:=3]
   loop:
     # composed mode instead of the three services above (docs/reliability.md):
     #   docker compose -f docker/compose.yaml --profile composed up recorder loop
@@ -52,7 +52,7 @@ services:
     profiles: [composed]
     depends_on: [recorder]
     command: [ros2, run, nftsmc_bringup, composed, --ros-args, --params-file, *params,
-              -p, "rate_hz:=${RATE_HZ:-500.0}", -p, wait_for_subscribers:=3]
+              -p, "rate_hz:=${RATE_HZ:-750.0}", -p, wait_for_subscribers:=3]
   tune:
     <<: *node
     profiles: [tools]

@@ -39,7 +39,7 @@ Topic = namedtuple('Topic', 'name type fields qos rate writers readers')
 _REALTIME_BARE = 'realtime with `command_source: bare`'
 TOPICS = (
     Topic(interface.STATE, 'geometry_msgs/msg/Vector3Stamped', None, 'loop',
-          'one per sample (`rate_hz`: 1 kHz in the examples\' files, 500 Hz in the '
+          'one per sample (`rate_hz`: 1 kHz in the examples\' files, 750 Hz in the '
           'realtime main job)', (('plant', ''),),
           (('observer', ''), ('controller', ''))),
     Topic(interface.DISTURBANCE, 'geometry_msgs/msg/Vector3Stamped', None, 'loop',

@@ -35,7 +35,7 @@ LIFECYCLE_SEQUENCE = tuple((node, transition, goal) for transition, goal in (
 # four processes held every second on a 2-core machine (docs/benchmarks.md, "The main
 # job's rate"); the offline settle time is the paper's 1 kHz one, which stays `--rate 1000`.
 # Lockstep is not bound by the wall clock: it keeps the schema's rate.
-REALTIME_RATE_HZ = 500.0
+REALTIME_RATE_HZ = 750.0
 
 
 def loop_rate(mode):
