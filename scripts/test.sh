@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # The README's test command: bootstrap (idempotent), then the whole test suite.
-# Without arguments: the deterministic tests on both cores (pytest-xdist), then the few
-# real-process tests (marker "integration") alone, so nothing else competes with their
-# loops.  Arguments go to one plain pytest run instead.  Exit status is pytest's (the
-# first failing phase's); "no tests ran" (5) fails.
+# Without arguments, two sessions at once: the few real-process tests (marker
+# "integration", one at a time), and beside them the deterministic tests on both cores
+# (pytest-xdist) at the lowest priority (nice 19), so they take only the CPU the real
+# processes leave (whose loop nodes run at SCHED_FIFO where permitted, their helpers at
+# normal priority).  The real-process session's output follows the other's.  Arguments
+# go to one plain pytest run instead.  Exit status is pytest's (the first failing
+# session's); "no tests ran" (5) fails.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bash "$root/scripts/bootstrap.sh"
@@ -26,9 +29,11 @@ if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
   }
 fi
 
-run_pytest() {
+run_pytest() {            # [nice -n N] pytest arguments
+  local prefix=()
+  if [ "${1:-}" = nice ]; then prefix=(nice -n "$3"); shift 3; fi
   set +e
-  "$root/.venv/bin/python" -m pytest "$@"
+  "${prefix[@]}" "$root/.venv/bin/python" -m pytest "$@"
   local status=$?
   set -e
   if [ "$status" -eq 5 ]; then
@@ -42,8 +47,18 @@ if [ "$#" -gt 0 ]; then
   run_pytest "$@"
   exit $?
 fi
-# --durations: the slowest tests of each phase, so the suite's time budget can be watched
+# --durations: the slowest tests of each session, so the suite's time budget can be watched
+real_log=$(mktemp)
+trap 'rm -f "$real_log"' EXIT
+# (no cache writes from the second session: the two would race on .pytest_cache)
+run_pytest -m integration --durations=25 -p no:cacheprovider > "$real_log" 2>&1 &
+real_pid=$!
 status=0
-run_pytest -n 2 -m "not integration" --durations=25 || status=$?
-run_pytest -m integration --durations=25 || { code=$?; [ "$status" -ne 0 ] || status=$code; }
+echo "test.sh: the real-process tests run beside these; their output follows" >&2
+run_pytest nice -n 19 -n 2 -m "not integration" --durations=25 || status=$?
+real_status=0
+wait "$real_pid" || real_status=$?
+echo "test.sh: the real-process tests (marker integration):" >&2
+cat "$real_log"
+[ "$status" -ne 0 ] || status=$real_status
 exit "$status"
