@@ -417,7 +417,7 @@ def test_the_controller_reads_exactly_its_own_parameters(names_read):
 
 
 @pytest.mark.parametrize('values, message', [
-    (params_with(), r'unknown: .*input_limit.*rate_hz'),
+    (dict(params_with()), r'unknown: .*input_limit.*rate_hz'),      # a whole set, unvalidated
     ({**schema.controller_params(params_with()), 'drop_rate': 0.0}, 'unknown: drop_rate$'),
     ({n: v for n, v in schema.controller_params(params_with()).items() if n != 'u_max'},
      'missing: u_max$'),

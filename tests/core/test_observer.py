@@ -314,7 +314,7 @@ def test_the_observer_reads_exactly_its_own_parameters(names_read):
 
 
 @pytest.mark.parametrize('values, message', [
-    (params_with(), r'unknown: .*input_limit.*rate_hz'),
+    (dict(params_with()), r'unknown: .*input_limit.*rate_hz'),      # a whole set, unvalidated
     ({**schema.observer_params(params_with()), 'command_source': 'stamped'},
      'unknown: command_source$'),
     ({n: v for n, v in schema.observer_params(params_with()).items() if n != 'tau_d'},

@@ -335,3 +335,26 @@ def test_descriptions_cite_sections_of_docs_theory_that_exist():
         assert 'DESIGN' not in text, spec.name
         cited |= set(re.findall(r'theory §(\d+)', text))
     assert cited and cited <= sections
+
+
+def test_a_set_is_validated_once_and_every_component_takes_its_part_as_cut_then():
+    from nftsmc_core.controller import Controller
+    from nftsmc_core.observer import TSMObserver
+    from nftsmc_core.plants import example1
+    from nftsmc_core.sim import simulate
+    values = schema.for_example(1)
+    assert isinstance(values, schema.Parameters) and dict(values) == dict(
+        schema.validate(dict(values)))
+    plant = example1()
+    assert TSMObserver(plant, values).params is values.part('observer')
+    assert Controller(plant, values).params is values.part('controller')
+    assert schema.controller_params(values) is values.part('controller')
+    with pytest.raises(TypeError):
+        values['kappa'] = 2.0                                              # frozen
+    observer_node = schema.validate({s.name: values[s.name] for s in schema.specs_for(
+        'observer')}, node='observer')
+    assert observer_node.part('observer') == values.part('observer')
+    with pytest.raises(ValueError, match='missing controller parameter'):
+        observer_node.part('controller')                 # a node's set holds its own parts
+    with pytest.raises(ValueError, match='eta'):         # a plain set is validated on entry
+        simulate(plant, {**values, 'eta': 1.2}, duration=0.01)

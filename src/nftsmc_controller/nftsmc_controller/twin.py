@@ -63,9 +63,9 @@ class ObserverTwin:
             return (f"the observer runs model {values['model']!r}: waiting for its estimate "
                     'of each sample')
         if self.observer is None:
-            self.observer = TSMObserver(self.plant, schema.observer_params(values))
+            self.observer = TSMObserver(self.plant, values)
         else:
-            self.observer.params = schema.observer_params(values)
+            self.observer.params = values.part('observer')
         return None
 
     def complete(self, previous, f, b, u, t, x, dt):

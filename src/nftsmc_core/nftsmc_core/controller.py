@@ -278,14 +278,14 @@ class Controller:
     ----------
     plant : Plant
         Supplies only the nominal f, b (and their gradients).
-    params : mapping
-        Exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`, as
-        :func:`~.params.controller_params` cuts them from a validated mapping.
+    params : Parameters or mapping
+        A validated set (:func:`~.params.validate`), whose controller part it takes, or
+        exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`.
 
     Attributes
     ----------
     params : mapping
-        The parameters as given.  Read once per step; may be replaced between steps by
+        Its own parameters.  Read once per step; may be replaced between steps by
         another such mapping (live tuning).
     u : float or numpy.ndarray
         u_(k-1), the last command.
@@ -293,7 +293,7 @@ class Controller:
     Raises
     ------
     ValueError
-        If ``params`` has any other name, or lacks one.
+        If ``params``, not a validated set, has any other name or lacks one.
     """
 
     def __init__(self, plant, params):

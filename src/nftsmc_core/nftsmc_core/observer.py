@@ -95,14 +95,14 @@ class TSMObserver:
     ----------
     plant : Plant
         The nominal model: its f and b, and its ``scalar`` twin for one run.
-    params : mapping
-        Exactly the observer's parameters, :data:`~.params.OBSERVER_PARAMS`, as
-        :func:`~.params.observer_params` cuts them from a validated mapping.
+    params : Parameters or mapping
+        A validated set (:func:`~.params.validate`), whose observer part it takes, or
+        exactly the observer's parameters, :data:`~.params.OBSERVER_PARAMS`.
 
     Attributes
     ----------
     params : mapping
-        The parameters as given.  Read once per call; may be replaced between samples by
+        Its own parameters.  Read once per call; may be replaced between samples by
         another such mapping (live tuning).
     z, d_hat_f : float or numpy.ndarray or None
         The state (z, d̂_f) after the last estimate; None before the first sample of a run
@@ -111,7 +111,7 @@ class TSMObserver:
     Raises
     ------
     ValueError
-        If ``params`` has any other name, or lacks one.
+        If ``params``, not a validated set, has any other name or lacks one.
     """
 
     def __init__(self, plant, params):

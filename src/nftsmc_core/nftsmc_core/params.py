@@ -8,12 +8,15 @@ with :func:`validate`, the ROS nodes build their ParameterDescriptors and
 set-parameter validation from the same specs, and the README table is printed
 by :func:`markdown_table`.
 
-The observer (:class:`~nftsmc_core.observer.TSMObserver`) and the controller
-(:class:`~nftsmc_core.controller.Controller`) take only their own parameters,
-:data:`OBSERVER_PARAMS` and :data:`CONTROLLER_PARAMS`, cut from a validated
-mapping by :func:`observer_params` and :func:`controller_params`; the others
-(rates, transport, QoS, timeouts, fault injection) belong to the loop around them.
+A parameter set is validated once, by :func:`validate`, into a frozen
+:class:`Parameters`, which every component takes: the observer
+(:class:`~nftsmc_core.observer.TSMObserver`) and the controller
+(:class:`~nftsmc_core.controller.Controller`) read only their own part of it,
+:data:`OBSERVER_PARAMS` and :data:`CONTROLLER_PARAMS` (:meth:`Parameters.part`), cut when it
+was validated; the others (rates, transport, QoS, timeouts, fault injection) belong to the
+loop around them.
 """
+from collections.abc import Mapping
 from dataclasses import dataclass
 import math
 from types import MappingProxyType
@@ -21,7 +24,7 @@ from types import MappingProxyType
 from .reference import REFERENCES
 
 __all__ = [
-    'ParamSpec', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES', 'COMPONENTS',
+    'ParamSpec', 'Parameters', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES', 'COMPONENTS',
     'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'REFERENCE_PARAMS', 'defaults', 'for_example',
     'validate', 'coerce',
     'markdown_table', 'specs_for', 'component_params', 'observer_params',
@@ -383,6 +386,66 @@ def _names_of(component):
                          f'got {component!r}') from None
 
 
+class Parameters(Mapping):
+    """A validated parameter set, read-only: what :func:`validate` returns.
+
+    Its components' parts are cut once, when it is made (those whose parameters it holds:
+    a node's set holds its own components'), so a component handed it takes its part
+    without checking it again.
+
+    Parameters
+    ----------
+    values : mapping
+        {name: value}, already validated (:func:`validate` makes these).
+    """
+
+    __slots__ = ('_values', '_parts')
+
+    def __init__(self, values):
+        self._values = MappingProxyType(dict(values))
+        self._parts = MappingProxyType({
+            component: MappingProxyType({name: self._values[name] for name in names})
+            for component, names in _COMPONENT_PARAMS.items()
+            if all(name in self._values for name in names)})
+
+    def __getitem__(self, name):
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self):
+        return len(self._values)
+
+    def __repr__(self):
+        return f'Parameters({dict(self._values)!r})'
+
+    def part(self, component):
+        """The parameters of ``component``, read-only, in schema order.
+
+        Parameters
+        ----------
+        component : {'observer', 'controller', 'reference'}
+            The core object.
+
+        Returns
+        -------
+        types.MappingProxyType
+            {name: value} of just its parameters.
+
+        Raises
+        ------
+        ValueError
+            If this set lacks some of them, or ``component`` is not one of
+            :data:`COMPONENTS`.
+        """
+        names = _names_of(component)
+        if component not in self._parts:
+            missing = [name for name in names if name not in self._values]
+            raise ValueError(f'missing {component} parameter(s): {", ".join(missing)}')
+        return self._parts[component]
+
+
 def component_params(component, values):
     """The parameters of ``component`` in ``values``, as a read-only mapping of just those.
 
@@ -404,6 +467,8 @@ def component_params(component, values):
         Naming the parameters of ``component`` that ``values`` lacks; or if ``component``
         is not one of :data:`COMPONENTS`.
     """
+    if isinstance(values, Parameters):
+        return values.part(component)
     names = _names_of(component)
     missing = [name for name in names if name not in values]
     if missing:
@@ -454,19 +519,20 @@ def controller_params(values):
 
 
 def check_component(component, params):
-    """Return ``params`` if its names are exactly those of ``component``.
+    """What ``component`` takes of ``params``: the part of a validated :class:`Parameters`
+    as it was cut, or ``params`` itself if its names are exactly those of ``component``.
 
     Parameters
     ----------
     component : {'observer', 'controller', 'reference'}
         The core object.
-    params : mapping
-        The parameters handed to it.
+    params : Parameters or mapping
+        A validated set, or just the component's parameters.
 
     Returns
     -------
     mapping
-        ``params`` itself.
+        The component's parameters.
 
     Raises
     ------
@@ -475,6 +541,8 @@ def check_component(component, params):
         :func:`observer_params` or :func:`controller_params` of it belongs); or if
         ``component`` is not one of :data:`COMPONENTS`.
     """
+    if isinstance(params, Parameters):
+        return params.part(component)
     expected = set(_names_of(component))
     unknown = sorted(set(params) - expected)
     missing = [name for name in _names_of(component) if name not in params]
@@ -508,7 +576,7 @@ def for_example(example):
 
     Returns
     -------
-    types.MappingProxyType
+    Parameters
         The validated parameter set (:func:`validate`).
     """
     return validate({**defaults(), **EXAMPLE_PARAMS[example], 'model': f'example{example}'})
@@ -586,8 +654,8 @@ def validate(params, node=None):
 
     Returns
     -------
-    types.MappingProxyType
-        The converted values, read-only.
+    Parameters
+        The converted values, read-only, with each component's part cut.
 
     Raises
     ------
@@ -626,7 +694,7 @@ def validate(params, node=None):
         # lockstep waits for every sample: a lost one stalls the run until it is re-sent
         raise ValueError(f'drop_rate = {checked["drop_rate"]!r} needs mode = realtime '
                          '(lockstep waits for every sample)')
-    return MappingProxyType(checked)
+    return Parameters(checked)
 
 
 def markdown_table():

@@ -18,7 +18,7 @@ import numpy as np
 from .controller import Controller
 from .functions import FLOATS, floats, floats_first
 from .observer import TSMObserver
-from .params import REFERENCE_PARAMS, controller_params, observer_params, validate
+from .params import REFERENCE_PARAMS, Parameters, validate
 from .reference import make_reference, reconfigure
 from .watchdog import CommandWatchdog
 
@@ -268,8 +268,9 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     ----------
     plant : Plant
         The plant, and the nominal model of observer and controller.
-    params : mapping
-        A validated parameter set (:func:`~.params.validate`).  The sample rate and the RK4
+    params : Parameters or mapping
+        The parameter set: a validated one (:func:`~.params.validate`) as it is, any other
+        validated here, once; observer and controller take it.  The sample rate and the RK4
         substeps are ``params['rate_hz']`` and ``params['substeps']``; command_timeout and
         safe_command set the plant's watchdog.
     duration : float, optional
@@ -300,10 +301,13 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     Raises
     ------
     ValueError
-        If ``duration`` is not > 0, or an entry of ``schedule`` does not validate.
+        If ``duration`` is not > 0, ``params`` or an entry of ``schedule`` does not
+        validate.
     """
     if not duration > 0:
         raise ValueError(f'duration must be > 0, got {duration}')
+    if not isinstance(params, Parameters):
+        params = validate(params)
     rate_hz, substeps = params['rate_hz'], params['substeps']
     period = 1.0 / rate_hz
     n = int(round(duration * rate_hz))
@@ -312,8 +316,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
     x = tuple(np.asarray(v, dtype=float) for v in x0)
     if np.ndim(x[0]) == 0:
         x = tuple(float(v) for v in x)      # one run: floats, the math fast path
-    observer = TSMObserver(plant, observer_params(params))
-    controller = Controller(plant, controller_params(params))
+    observer = TSMObserver(plant, params)
+    controller = Controller(plant, params)
     observer.reset(x[2])
     controller.reset(np.shape(x[0]))
     buffers = {name: np.empty((n + 1,) + np.shape(x[0])) for name in record}
@@ -332,8 +336,8 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
                 reference.set(t - t_origin, setpoint)
         if k in schedule:
             params = validate({**params, **schedule[k]})
-            observer.params = observer_params(params)
-            controller.params = controller_params(params)
+            observer.params = params.part('observer')
+            controller.params = params.part('controller')
             watchdog.timeout = params['command_timeout']
             if schedule[k].keys() & set(REFERENCE_PARAMS):
                 reference = reconfigure(reference, params, t - t_origin,
@@ -349,7 +353,7 @@ def simulate(plant, params, duration=10.0, x0=None, record=SIGNALS, integrator=r
             watchdog.command()
             if any(o.end == k for o in outages):
                 # a fresh controller, on its own clock
-                controller = Controller(plant, controller_params(params))
+                controller = Controller(plant, params)
                 controller.reset(np.shape(x[0]))
                 t_origin = t
                 reference = make_reference(params, 0.0, setpoint)

@@ -87,9 +87,9 @@ class LiveParameters:
 
     Attributes
     ----------
-    values : types.MappingProxyType
-        The current frozen mapping: validated once :meth:`load` succeeded, until then the
-        declared values as they are.
+    values : nftsmc_core.params.Parameters or types.MappingProxyType
+        The current frozen set: validated (Parameters) once :meth:`load` succeeded, until
+        then the declared values as they are.
     loaded : bool
         :meth:`load` succeeded: the values are valid, changes are checked as a whole.
     pending : bool

@@ -1,5 +1,4 @@
 """Base of the observer and controller nodes: what both do with a stream of state samples."""
-from nftsmc_core.params import component_params
 from nftsmc_core.plants import load_plant
 
 from . import documents, interface, qos
@@ -99,9 +98,8 @@ class SampledNode(ManagedNode):
         The node's name and the schema's node kind.
     core_class : callable
         ``core_class(plant, params)`` builds the nftsmc_core object (TSMObserver or
-        Controller, the node ``kind`` of the same name) on its own parameters
-        (nftsmc_core.params.component_params), not the node's transport and fault-injection
-        ones.
+        Controller, the node ``kind`` of the same name) from the node's validated set, of
+        which it takes its own part (nftsmc_core.params.Parameters.part).
     **node_options : dict
         Further keyword arguments of ``rclpy.node.Node`` (ManagedNode).
 
@@ -137,7 +135,7 @@ class SampledNode(ManagedNode):
         self.qos = qos.node_qos(p)
         self.publisher_qos = qos.node_qos(p, publisher=True)
         self.loss = InjectedLoss.following(self.params)
-        self.core = self.core_class(load_plant(p['model']), component_params(self.kind, p))
+        self.core = self.core_class(load_plant(p['model']), p)     # its part of the set
         self.clock = SampleClock(p['mode'], p['rate_hz'], p['max_interval'],
                                  p['restart_after'], p.get('max_state_age', 0.0))
         self.params.on_change(self._apply_parameters)
@@ -365,7 +363,7 @@ class SampledNode(ManagedNode):
         self.params.applied(stamp)       # the first sample computed with a change, if it is
 
     def _apply_parameters(self, values):
-        self.core.params = component_params(self.kind, values)
+        self.core.params = values.part(self.kind)
         self.clock.max_interval = values['max_interval']
         self.clock.restart_after = values['restart_after']
         self.clock.max_age = values.get('max_state_age', 0.0)   # the controller's only
