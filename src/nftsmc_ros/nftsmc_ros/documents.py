@@ -1,7 +1,6 @@
-"""The JSON documents of the latched topics: ``config``, ``lifecycle`` and ``plant_status``,
-their readers, and the reasons a ``plant_status`` gives.  ROS-free: text in, text out
-(:mod:`nftsmc_ros.interface` wraps them in std_msgs/String); the writers and readers of a
-reason share its constant here."""
+"""The JSON documents of the latched topics ``config``, ``lifecycle`` and ``plant_status``,
+their readers, and the reasons a ``plant_status`` gives (constants its writers and readers
+share).  ROS-free, text in and out: :mod:`nftsmc_ros.interface` wraps them in std_msgs/String."""
 from collections import namedtuple
 import json
 
@@ -31,8 +30,7 @@ def config_document(node, values, applies_from=None):
     values : mapping
         {name: value}; tuples are sent as lists.
     applies_from : int or None, optional
-        After a change, the stamp (ns) of the first sample computed with them; None by
-        default.
+        After a change, the stamp (ns) of the first sample computed with them; None by default.
 
     Returns
     -------
@@ -59,8 +57,7 @@ def read_config(text):
     Raises
     ------
     ValueError
-        If ``text`` is malformed: not JSON, without node or parameters, or with an
-        applies_from that is not an integer stamp.
+        If ``text`` is not JSON, lacks node or parameters, or has a non-integer applies_from.
     """
     document = json.loads(text)
     if not (isinstance(document, dict) and isinstance(document.get('node'), str)
@@ -96,9 +93,8 @@ def lifecycle_document(node, state, transition, stamp_ns, name=None, refused=Non
         (transition, reason) of a transition that failed just now, the node staying in
         ``state``; None by default.
     links : dict or None, optional
-        {topic: readers its writer matched} of the node's loop outputs: DDS sends a sample
-        only to the readers a writer matched, which the graph (``count_subscribers``) does
-        not tell; None by default.
+        {topic: readers its writer matched} of the node's loop outputs (DDS sends only to
+        matched readers, which ``count_subscribers`` does not tell); None by default.
 
     Returns
     -------
@@ -164,7 +160,7 @@ def _refused(reason, default):
 
 
 def status_document(state, **fields):
-    """The plant's ``plant_status``: JSON {"state": "running" | "safe" | "paused" | "ended", ...}.
+    """The plant's ``plant_status`` document: JSON ``{"state": state, **fields}``.
 
     Parameters
     ----------
@@ -195,8 +191,7 @@ def read_plant_status(text, default=_RAISE):
     Returns
     -------
     dict
-        The JSON document, its ``state`` one of running, safe, paused and ended, or
-        ``default``.
+        The document, its ``state`` one of :data:`PLANT_STATES`, or ``default``.
 
     Raises
     ------

@@ -1,29 +1,24 @@
-"""The loop's messages: types, the field mapping of the stamped topics, the wire codecs and
-the std_msgs wrappers of the JSON documents (the names: :mod:`.names`; the QoS:
-:mod:`.qos`; the documents: :mod:`.documents`).
+"""The loop's message contract: the field mapping of the stamped topics (:data:`FIELDS`), their
+wire codecs, and the std_msgs wrappers of the JSON documents (:mod:`.documents`).
 
-Only std_msgs and geometry_msgs types cross the loop (plus rosgraph_msgs/Clock
-on /clock in lockstep, which is how ROS distributes sim time).  Every output
-except the bare ``command`` carries the stamp of the state sample it was
-computed from.
+The names (re-exported, part of the contract) are in :mod:`.names`, the QoS in :mod:`.qos`,
+and the topics with their types and who writes and reads each in :mod:`nftsmc_ros.topics`
+(docs/nodes.md's tables are generated from it and from :data:`FIELDS`).  Only std_msgs and
+geometry_msgs types cross the loop, plus rosgraph_msgs/Clock on /clock in lockstep (how ROS
+distributes sim time).
 
-The topics, their types, fields, QoS and who writes and reads each: :mod:`nftsmc_ros.topics`
-(docs/nodes.md's tables are generated from it and from :data:`FIELDS`).
+Every output except the bare ``command`` carries the stamp of the state sample it was computed
+from.  Stamps never repeat across one plant's runs: a new run continues the clock (in lockstep
+skipping one sample, so the gap marks it), so a stamp names one sample of one run.
+``plant_status`` announces a run (reason ``run starts``, with ``run``, an id, and
+``first_stamp``, the run's origin); in realtime observer and controller start a new run on it.
+The plant applies the u of ``controller_state``, whose stamp names the state it answers so an
+old one can be refused, or with ``command_source: bare`` the u of ``command``.
 
-``plant_status`` also says when a run starts (reason ``run starts``, with ``run``, an id,
-and ``first_stamp``, the stamp of its first sample, the run's origin): in realtime observer
-and controller start a new run on it.  Stamps never repeat across the runs of one plant:
-a new run continues the clock where the old one stopped (in lockstep one sample is skipped
-between runs, so the gap itself tells a new run), so every stamp names one sample of one
-run.  The plant applies the u of ``controller_state`` (whose
-stamp says which of its states the command answers, so it can refuse an old one), or
-with ``command_source: bare`` the u of ``command``.
-
-``config`` is transient-local, one message per node: every node publishes its whole
-parameter set at start and when it accepts a change (``applies_from`` null), and again with
-the first sample it computes with the change, whose stamp ``applies_from`` names; so a
-recording that starts late (``ros2 bag record`` too) still knows the scenario of the run,
-and an analysis places each change at the sample it took effect.
+``config`` is transient-local, one message per node: its whole parameter set at start and on
+an accepted change (``applies_from`` null), and again with the first sample computed with the
+change (``applies_from`` its stamp), so a late recording (``ros2 bag record`` too) still knows
+the run's scenario and an analysis places each change at the sample it took effect.
 """
 from collections import namedtuple
 import math
@@ -32,7 +27,6 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from std_msgs.msg import Float64, String
 
 from . import cdr, documents
-# the loop's names (ROS-free, nftsmc_ros.names): part of this contract
 from .names import (COMMAND, CONFIG, CONTROLLER_STATE, DISTURBANCE, ESTIMATE, FLAG_HELD,
                     FLAG_HELD_ESTIMATE, FLAG_NO_ESTIMATE, FLAG_SATURATED, FRAME_ID, LIFECYCLE,
                     PLANT_STATUS, REFERENCE, REFERENCE_STATE, STATE)
@@ -130,7 +124,7 @@ def stamp_ns(msg):
 
 
 def set_stamp(msg, stamp_ns):
-    """Set header.stamp from integer nanoseconds and the stack's frame id.
+    """Set header.stamp from integer nanoseconds and header.frame_id to :data:`FRAME_ID`.
 
     Parameters
     ----------
@@ -142,15 +136,15 @@ def set_stamp(msg, stamp_ns):
     Returns
     -------
     object
-        ``msg``, with header.stamp and header.frame_id (:data:`FRAME_ID`) set.
+        ``msg``.
     """
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
     msg.header.frame_id = FRAME_ID
     return msg
 
 
-# The one field mapping of the stamped topics: topic -> (type, the value carried by each
-# field in order: Vector3 x, y, z or Twist linear x, y, z, angular x, y, z; None = unused).
+# topic -> (type, the value each field carries, in order: Vector3 x, y, z or Twist linear
+# x, y, z, angular x, y, z; None = unused)
 FIELDS = {
     STATE: (Vector3Stamped, ('x1', 'x2', 'x3')),
     DISTURBANCE: (Vector3Stamped, ('d', 'u_held', 't_model')),
@@ -179,12 +173,10 @@ def pack(topic, stamp_ns, values, into=None):
     stamp_ns : int
         The stamp, in nanoseconds.
     values : sequence of float
-        The values in FIELDS order; the unused fields after them are 0.0.
+        The values; the unused fields after them are 0.0.
     into : geometry_msgs.msg.Vector3Stamped or geometry_msgs.msg.TwistStamped, optional
-        A message of the topic's type to fill and return instead of a new one, for
-        code that publishes message objects every period (the loop nodes publish bytes:
-        :func:`encode`): a new TwistStamped per message costs CPU a reused one does not
-        (``bash scripts/bench.sh alloc``, docs/benchmarks.md).  None by default.
+        A message of the topic's type to fill instead of a new one, which saves CPU where
+        message objects are published every period (docs/benchmarks.md); None by default.
 
     Returns
     -------
@@ -203,7 +195,7 @@ def pack(topic, stamp_ns, values, into=None):
 
 
 def unpack(msg):
-    """The values of a stamped loop message in FIELDS order (3 or 6 floats).
+    """The values of a stamped loop message in FIELDS order.
 
     Parameters
     ----------
@@ -213,7 +205,7 @@ def unpack(msg):
     Returns
     -------
     tuple of float
-        Vector3 x, y, z or Twist linear x, y, z, angular x, y, z.
+        3 or 6 values.
     """
     if isinstance(msg, Vector3Stamped):
         return (msg.vector.x, msg.vector.y, msg.vector.z)
@@ -222,7 +214,7 @@ def unpack(msg):
 
 
 def finite(*values, limit=math.inf):
-    """All values finite and within ±``limit``.
+    """Whether all values are finite and within ±``limit``.
 
     Parameters
     ----------
@@ -234,24 +226,21 @@ def finite(*values, limit=math.inf):
     Returns
     -------
     bool
-        True if every value is finite and within ±``limit``.
+        True if so.
     """
     return all(math.isfinite(v) and abs(v) <= limit for v in values)
 
 
-# --- the wire form, which the nodes send and take -------------------------------------------
+# --- the wire form --------------------------------------------------------------------------
 # The loop nodes publish serialized CDR (``Publisher.publish(bytes)``) and subscribe raw
-# (``raw=True``), with the fixed layout of nftsmc_ros.cdr: one struct call each way instead
-# of rclpy's message classes (docs/benchmarks.md).  Readers with message classes (ros2 topic
-# echo, a recorder, tests) see the same messages.
+# (``raw=True``) in nftsmc_ros.cdr's fixed layout: one struct call each way instead of rclpy's
+# message classes (docs/benchmarks.md).  Readers with message classes see the same messages.
 CODECS = {topic: cdr.StampedCodec(FRAME_ID, 3 if kind is Vector3Stamped else 6)
           for topic, (kind, _) in FIELDS.items()}
 
 
 def encode(topic, stamp_ns, values):
-    """The serialized message of ``topic`` stamped ``stamp_ns`` with ``values`` in FIELDS order.
-
-    The rest are 0.0; the frame is :data:`FRAME_ID`.
+    """The serialized message of ``topic`` stamped ``stamp_ns``, frame :data:`FRAME_ID`.
 
     Parameters
     ----------
@@ -260,7 +249,7 @@ def encode(topic, stamp_ns, values):
     stamp_ns : int
         The stamp, in nanoseconds.
     values : sequence of float
-        The values in FIELDS order.
+        The values in FIELDS order; the unused fields after them are 0.0.
 
     Returns
     -------
@@ -275,7 +264,7 @@ def encode(topic, stamp_ns, values):
     return CODECS[topic].encode(stamp_ns, _fields_of(topic, values))
 
 
-# the loop's own layouts by size: one of ours is decoded with one struct call
+# the loop's own layouts by size, which decode reads with one struct call
 _OURS = {codec.size: codec for codec in CODECS.values()}
 
 
@@ -299,7 +288,7 @@ def decode(data):
     Raises
     ------
     ValueError
-        If the bytes are not one.
+        If the bytes are not such a message.
     """
     ours = _OURS.get(len(data))
     if ours is not None:
@@ -359,7 +348,7 @@ def state_message(stamp_ns, x, into=None):
     x : sequence of float
         The state (x1, x2, x3).
     into : geometry_msgs.msg.Vector3Stamped, optional
-        A message to fill and return instead of a new one (:func:`pack`); None by default.
+        A message to fill instead of a new one; None by default.
 
     Returns
     -------
@@ -377,7 +366,7 @@ def read_state(x, limit=math.inf):
     x : sequence of float
         The values of a state message.
     limit : float, optional
-        The bound on the magnitude of the values checked; infinite by default.
+        The bound on their magnitude; infinite by default.
 
     Returns
     -------
@@ -401,7 +390,7 @@ def disturbance_message(stamp_ns, d, u, t, into=None):
     t : float
         The plant's model time (s since its run start).
     into : geometry_msgs.msg.Vector3Stamped, optional
-        A message to fill and return instead of a new one (:func:`pack`); None by default.
+        A message to fill instead of a new one (:func:`pack`); None by default.
 
     Returns
     -------
@@ -437,7 +426,7 @@ def read_estimate(values, limit=math.inf):
     values : sequence of float
         The values of an estimate message.
     limit : float, optional
-        The bound on the magnitude of the values checked; infinite by default.
+        The bound on the magnitude of d̂_f and d̂_f'; infinite by default.
 
     Returns
     -------
@@ -459,7 +448,7 @@ def read_command(u, limit=math.inf):
     u : float
         The command's data.
     limit : float, optional
-        The bound on the magnitude of the values checked; infinite by default.
+        The bound on its magnitude; infinite by default.
 
     Returns
     -------
@@ -475,15 +464,14 @@ def controller_state_values(control, flags=0):
     Parameters
     ----------
     control : ControlOutput
-        The controller's output of the sample; its ``saturated`` and ``held`` give
-        FLAG_SATURATED and FLAG_HELD.
+        The controller's output of the sample.
     flags : int, optional
         The sample's other FLAG_* (the estimate's), summed; 0 by default.
 
     Returns
     -------
     tuple
-        (u, u̇, s, σ, w, flags).
+        (u, u̇, s, σ, w, flags), flags with FLAG_SATURATED and FLAG_HELD added from ``control``.
     """
     flags |= (FLAG_SATURATED if control.saturated else 0) | (FLAG_HELD if control.held else 0)
     return (control.u, control.u_dot, control.s, control.sigma, control.w, flags)
@@ -497,7 +485,7 @@ def read_controller_state(values, limit=math.inf):
     values : sequence of float
         The values of a controller_state message.
     limit : float, optional
-        The bound on the magnitude of the values checked; infinite by default.
+        The bound on the magnitude of u; infinite by default.
 
     Returns
     -------
@@ -519,7 +507,7 @@ def command_message(u, into=None):
     u : float
         The command.
     into : std_msgs.msg.Float64, optional
-        A message to fill and return instead of a new one; None by default.
+        A message to fill instead of a new one; None by default.
 
     Returns
     -------
