@@ -53,11 +53,14 @@ def test_a_cut_link_gives_the_safe_command_and_control_resumes_after(hosts, tmp_
         started = time.monotonic()
         # the scenario's timeline is the plant's run: wall time is what it is measured in
         time.sleep(max(0.0, started + CUT_AT - time.monotonic()))
-        hosts.cut()
+        # each instant taken before the call: the link is down (up) somewhere within it, and
+        # `started` (seen in the log) is no earlier than the plant's run start, so the run's
+        # own times of what follows are no earlier than these, however slow the host
         cut = time.monotonic() - started
+        hosts.cut()
         time.sleep(CUT_FOR)
-        hosts.restore()
         restored = time.monotonic() - started
+        hosts.restore()
         plant.wait(DURATION + 30)
         assert plant.returncode == 0, log('plant')
     finally:
