@@ -1,7 +1,8 @@
 """The public API of nftsmc_core and nftsmc_ros is documented in numpydoc style, as
 python-control documents its own: every function, class and public method that takes
 parameters names each in a ``Parameters`` section, and one that returns a value has a
-``Returns`` (or ``Yields``) section."""
+``Returns`` (or ``Yields``) section.  On purpose, though it makes docstrings the larger
+share of a module of one-line functions (nftsmc_ros.interface: about 60 % of its lines)."""
 import ast
 import importlib
 import inspect
