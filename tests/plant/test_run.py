@@ -14,21 +14,21 @@ X0 = (-1.0, 1.5, 1.0)
 def test_the_first_sample_starts_the_run_and_model_time_counts_from_it():
     run = PlantRun(example1(), X0, 2 * MS)
     assert run.phase == WAITING and not run.running and run.x == X0
-    t, event = run.model_time(7 * MS)
+    t, event = run.clock_in(7 * MS)
     assert (t, event) == (0.0, ('running', {'reason': RUN_STARTS, 'first_stamp': 7 * MS}))
     assert run.phase == RUNNING and run.running
-    assert run.model_time(9 * MS) == (pytest.approx(0.002), None)     # a query, no event
+    assert run.clock_in(9 * MS) == (pytest.approx(0.002), None)     # within the run: no event
 
 
 def test_a_paused_run_resumes_one_period_after_its_last_sample():
     run = PlantRun(example1(), X0, 2 * MS)
     assert run.pause() is None                           # nothing went out yet
     for k in range(3):
-        run.model_time(k * 2 * MS)
+        run.clock_in(k * 2 * MS)
         run.published_sample(k * 2 * MS)
     assert run.pause() == ('paused', {'t': 0.004, 'last_stamp': 4 * MS})
     assert run.phase == PAUSED and not run.running
-    t, event = run.model_time(100 * MS)                  # activated much later
+    t, event = run.clock_in(100 * MS)                  # activated much later
     assert t == pytest.approx(0.006)                     # one period after 0.004
     assert event == ('running', {'reason': RESUMED, 'first_stamp': 100 * MS, 't': t})
     assert run.running
@@ -51,7 +51,7 @@ def test_the_state_moves_only_through_its_methods_and_a_restart_starts_afresh():
     run.move(0.002, (0.0, 0.0, 0.0))
     assert (run.t, run.x, run.u) == (0.002, (0.0, 0.0, 0.0), 0.5)
     old = run.id
-    run.model_time(5 * MS)
+    run.clock_in(5 * MS)
     run.published_sample(5 * MS)
     run.restart((1.0, 0.0, 0.0))
     assert (run.x, run.t, run.u, run.published, run.phase) == ((1.0, 0.0, 0.0), 0.0, 0.0, 0,

@@ -18,7 +18,7 @@ class PlantRun:
     The run is WAITING until its first sample, RUNNING, PAUSED (realtime: the node was
     deactivated; it resumes one period after its last sample, in model time) or ENDED.
     Realtime model time is the plant's ROS time since the run's first sample
-    (:meth:`model_time`); lockstep moves t itself (:meth:`integrate`).  Methods that change
+    (:meth:`clock_in`); lockstep moves t itself (:meth:`integrate`).  Methods that change
     the phase return the ``plant_status`` to publish, (state, fields), or None.
 
     Parameters
@@ -48,11 +48,11 @@ class PlantRun:
         self.published = 0            # distinct samples (a lockstep re-send is not one)
 
     # --- realtime: model time from the plant's clock -----------------------------------
-    def model_time(self, now_ns):
-        """(t at ``now_ns``, the status to publish or None): the run's first sample starts
-        it (``run starts``, stamped ``now_ns``); the first after a pause resumes it one
-        period after its last sample (``resumed``), so observer and controller move their
-        clocks by as much (SampleClock.resume)."""
+    def clock_in(self, now_ns):
+        """Clock in at ``now_ns``: (t then, the status to publish or None).  The run's first
+        instant starts it (``run starts``, stamped ``now_ns``); the first after a pause
+        resumes it one period after its last sample (``resumed``), so observer and
+        controller move their clocks by as much (SampleClock.resume)."""
         event = None
         if self.start_ns is None:
             self.start_ns = now_ns

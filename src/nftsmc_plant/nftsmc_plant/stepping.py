@@ -66,7 +66,7 @@ class RealtimeStepping:
         self.motion.drop()
 
     def activate(self):
-        """Activated: the run goes on at the next tick (:meth:`model_time`)."""
+        """Activated: the run goes on at the next tick (:meth:`clock_in`)."""
 
     def pause(self):
         """Deactivated: no sample goes out until activated again; the model stops at the last
@@ -78,12 +78,12 @@ class RealtimeStepping:
         if self.run.start_ns is not None:
             self.commands.watchdog.stop()
 
-    def model_time(self):
-        """(now, t) on the plant's clock; a run's first sample (or the first after a pause)
-        publishes the status that starts (resumes) it: a restart that no gap in the stamps
-        shows is told by this (observer, controller)."""
+    def clock_in(self):
+        """Clock the run in now: (now, t) on the plant's clock, publishing the status that
+        starts (resumes) the run at its first instant (the first after a pause): a restart
+        that no gap in the stamps shows is told by this (observer, controller)."""
         now = self.node.now_ns()
-        t, event = self.run.model_time(now)
+        t, event = self.run.clock_in(now)
         if event is not None:
             self.next_tick_ns = None
             self.node.publish_event(event)
@@ -104,7 +104,7 @@ class RealtimeStepping:
         node = self.node
         if node.run_done.done() or not node.loop_connected():
             return
-        now, t = self.model_time()
+        now, t = self.clock_in()
         self.advance_to(t)
         self.next_tick_ns = now + self.run.period_ns
         safe = self.commands.sending(now, t)
@@ -248,7 +248,7 @@ class RealtimeCommands:
             node.stats.count('refused')
             return False
         if stepping.run.running:
-            now, t = stepping.model_time()
+            now, t = stepping.clock_in()
             stepping.advance_to(t)                  # the old u acted until now
             self.last_command_ns = now
             if self.watchdog.command():
