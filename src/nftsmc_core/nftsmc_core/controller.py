@@ -1,26 +1,23 @@
 """Control laws on the state switching curve, and the discrete controller.
 
-Every law acts on the state surface of docs/theory.md §4 (not on the observer's
-s_o, which is where the printed paper puts it; §3 says why):
+Every law acts on the state surface of docs/theory.md §4, not on the observer's s_o where the
+printed paper puts it (§3 says why):
 
     s  = x3 + c1 x2 + c0 x1
     ṡ  = f + b u + d̂_f + c1 x3 + c0 x2
 
-Tracking a reference r(t) (docs/theory.md §9), every law acts on the error
-e = (x1 - r, x2 - r', x3 - r'') in place of x, with the known part f - r''' in place of f
-(and so ḟ - r'''' in s̈); f and b stay the plant's, at x.  Without a reference the
-code is the regulator's, unchanged.
+Tracking a reference r(t) (docs/theory.md §9), the laws act on the error
+e = (x1 - r, x2 - r', x3 - r'') in place of x and on f - r''' in place of f (so ḟ - r'''' in
+s̈); f and b stay the plant's, at x.  Without a reference the regulator's code runs unchanged.
 
-Laws that command u̇ (NFTSMC Eqs. 26-27 corrected, FTSMC Eqs. 20-21) are
-integrated by the controller, u_k = u_(k-1) + Ts u̇_k, so u is continuous.
-Laws that command u directly (pole placement Eqs. 4-6, classic sgn-SMC) set
-u_k and report u̇_k = (u_k - u_(k-1)) / Ts.  The command is clipped to
-±u_max; the clip is the anti-windup: the integrator state is u itself, so it
-is held at the limit while saturated.  A non-finite command is never output:
-the controller holds u_(k-1) and flags the sample.
+Laws that command u̇ (NFTSMC Eqs. 26-27 corrected, FTSMC Eqs. 20-21) are integrated,
+u_k = u_(k-1) + Ts u̇_k, so u is continuous; laws that command u (pole placement Eqs. 4-6,
+classic sgn-SMC) set u_k and report u̇_k = (u_k - u_(k-1)) / Ts.  The clip to ±u_max is the
+anti-windup: the integrator state is u itself, so it is held at the limit while saturated.
+A non-finite command is never output: u_(k-1) is held and the sample flagged.
 
-One run (Python floats) is computed with float arithmetic (:data:`~.functions.FLOATS`),
-a batch with numpy; both are the same code, :meth:`Controller._compute`.
+One run (Python floats) is computed with float arithmetic (:data:`~.functions.FLOATS`), a batch
+with numpy, by the same code, :meth:`Controller._compute`.
 """
 from dataclasses import dataclass
 import functools
@@ -38,14 +35,12 @@ __all__ = ['ControlOutput', 'Controller', 'nftsmc_udot', 'ftsmc_udot', 'pole_pla
 def state_surface(x, c1, c0):
     """The state surface s = x3 + c1 x2 + c0 x1 (docs/theory.md §4).
 
-    λ² + c1 λ + c0 is Hurwitz for c1, c0 > 0.
-
     Parameters
     ----------
     x : sequence of float or sequence of numpy.ndarray
         The state (x1, x2, x3).
     c1, c0 : float
-        The surface gains.
+        The surface gains; λ² + c1 λ + c0 is Hurwitz for c1, c0 > 0.
 
     Returns
     -------
@@ -65,18 +60,16 @@ def nftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
 
     Parameters
     ----------
-    s : float or numpy.ndarray
-        The state surface s (:func:`state_surface`).
-    s_dot : float or numpy.ndarray
-        ṡ.
+    s, s_dot : float or numpy.ndarray
+        The state surface s (:func:`state_surface`) and ṡ.
     s_ddot_free : float or numpy.ndarray
         s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
     b : float or numpy.ndarray
-        The input gain b.
+        The input gain.
     p : mapping
-        The law's parameters; eta, mu, lambda, w_min, kappa, gamma and phi are read.
+        The law's parameters: eta, mu, lambda, w_min, kappa, gamma, phi.
     ops : types.SimpleNamespace, optional
-        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
+        :data:`~.functions.NUMPY` (default) or :data:`~.functions.FLOATS`.
 
     Returns
     -------
@@ -95,16 +88,14 @@ def nftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
         ẇ = -μ η max(|w|, w_min)^(1-1/η) (ṡ + κ sig(σ)^η + γ σ)         (Eq. 27 corrected)
         b u̇ = ẇ - λ ṡ - (ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3)
 
-    which gives σ' = -κ sig(σ)^η - γ σ (Eq. 31) wherever |w| >= w_min.  The
-    floor w_min bounds the factor |w|^(1-1/η), singular at w = 0 for η < 1.  The sgn of
-    the reaching law becomes sat with Φ > 0 (Eq. 32).
+    gives σ' = -κ sig(σ)^η - γ σ (Eq. 31) wherever |w| >= w_min; the floor w_min bounds the
+    factor |w|^(1-1/η), singular at w = 0 for η < 1.
     """
     eta, mu = p['eta'], p['mu']
     w = s_dot + p['lambda'] * s
     sigma = s + ops.sig(w, 1.0 / eta) / mu                              # Eq. 26
-    factor = ops.maximum(ops.abs(w), p['w_min']) ** (1.0 - 1.0 / eta)  # bounded singular factor
+    factor = ops.maximum(ops.abs(w), p['w_min']) ** (1.0 - 1.0 / eta)  # Eq. 27 corrected
     w_dot = -mu * eta * factor * (s_dot + _reaching(sigma, p, ops))
-    # s̈ = ẇ - λ ṡ = s_ddot_free + b u̇, solved for u̇
     return (w_dot - p['lambda'] * s_dot - s_ddot_free) / b, w, sigma
 
 
@@ -113,18 +104,16 @@ def ftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
 
     Parameters
     ----------
-    s : float or numpy.ndarray
-        The state surface s (:func:`state_surface`).
-    s_dot : float or numpy.ndarray
-        ṡ.
+    s, s_dot : float or numpy.ndarray
+        The state surface s (:func:`state_surface`) and ṡ.
     s_ddot_free : float or numpy.ndarray
         s̈ less b u̇: ḟ + ḃ u + d̂_f' + c1 ẋ3 + c0 x3.
     b : float or numpy.ndarray
-        The input gain b.
+        The input gain.
     p : mapping
-        The law's parameters; eta, mu, lambda, kappa, gamma and phi are read.
+        The law's parameters: eta, mu, lambda, kappa, gamma, phi.
     ops : types.SimpleNamespace, optional
-        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
+        :data:`~.functions.NUMPY` (default) or :data:`~.functions.FLOATS`.
 
     Returns
     -------
@@ -142,14 +131,13 @@ def ftsmc_udot(s, s_dot, s_ddot_free, b, p, ops=NUMPY):
         σ = ṡ + λ s + μ sig(s)^η                                          (Eq. 20)
         s̈ = -κ sig(σ)^η - γ σ - (λ + μ η |s|^(η-1)) ṡ                    (Eq. 21)
 
-    |s|^(η-1) is infinite at s = 0: this is the singularity the NFTSMC removes.  It is
-    computed with numpy's warnings off (``ops.errors()``).
+    |s|^(η-1) is infinite at s = 0: the singularity the NFTSMC removes.
     """
     eta = p['eta']
     w = s_dot + p['lambda'] * s
     sigma = w + p['mu'] * ops.sig(s, eta)                               # Eq. 20
     with ops.errors():
-        singular = p['mu'] * eta * ops.abs(s) ** (eta - 1.0)           # Eq. 21, unbounded
+        singular = p['mu'] * eta * ops.abs(s) ** (eta - 1.0)           # Eq. 21
         s_ddot = -_reaching(sigma, p, ops) - (p['lambda'] + singular) * s_dot
         return (s_ddot - s_ddot_free) / b, w, sigma
 
@@ -160,20 +148,19 @@ def pole_placement_gains(poles):
     Parameters
     ----------
     poles : sequence of float
-        The closed-loop poles p_i (three).
+        The three closed-loop poles p_i.
 
     Returns
     -------
     tuple of float
-        (k̄0, k̄1, k̄2), the real parts of the coefficients; cached per tuple of poles.
+        (k̄0, k̄1, k̄2), the real parts of the coefficients.
     """
     return _characteristic_coefficients(tuple(poles))
 
 
 @functools.lru_cache(maxsize=16)
 def _characteristic_coefficients(poles):
-    # cached: a live change of pp_poles is a new key, and np.poly would cost more than
-    # the rest of the sample
+    # cached: np.poly costs more than the rest of a sample; a live pp_poles change is a new key
     coefficients = np.real(np.poly(poles))
     return float(coefficients[3]), float(coefficients[2]), float(coefficients[1])
 
@@ -185,10 +172,8 @@ def pole_placement_u(x, f, b, d_hat_f, p):
     ----------
     x : sequence of float or sequence of numpy.ndarray
         The state (x1, x2, x3).
-    f, b : float or numpy.ndarray
-        The nominal drift and input gain.
-    d_hat_f : float or numpy.ndarray
-        The estimate d̂_f.
+    f, b, d_hat_f : float or numpy.ndarray
+        The nominal drift and input gain, and the estimate d̂_f.
     p : mapping
         The law's parameters; pp_poles gives k̄ (:func:`pole_placement_gains`).
 
@@ -204,22 +189,19 @@ def pole_placement_u(x, f, b, d_hat_f, p):
 def smc_u(x, s, f, b, d_hat_f, p, ops=NUMPY):
     """Classic SMC: u = b⁻¹ (-f - d̂_f - c1 x3 - c0 x2 - λ s - K sgn(s)); chatters by design.
 
-    With Φ > 0 the sgn becomes sat(s/Φ) (Eq. 32).
-
     Parameters
     ----------
     x : sequence of float or sequence of numpy.ndarray
         The state (x1, x2, x3).
     s : float or numpy.ndarray
         The state surface s (:func:`state_surface`).
-    f, b : float or numpy.ndarray
-        The nominal drift and input gain.
-    d_hat_f : float or numpy.ndarray
-        The estimate d̂_f.
+    f, b, d_hat_f : float or numpy.ndarray
+        The nominal drift and input gain, and the estimate d̂_f.
     p : mapping
-        The law's parameters; c1, c0, lambda, smc_gain (K) and phi (Φ) are read.
+        The law's parameters: c1, c0, lambda, smc_gain (K), phi (Φ > 0: sgn -> sat(s/Φ),
+        Eq. 32).
     ops : types.SimpleNamespace, optional
-        :data:`~.functions.NUMPY` (the default) or :data:`~.functions.FLOATS`.
+        :data:`~.functions.NUMPY` (default) or :data:`~.functions.FLOATS`.
 
     Returns
     -------
@@ -247,12 +229,8 @@ class ControlOutput:
         The command u_k, clipped to ±u_max.
     u_dot : float or numpy.ndarray
         u̇_k = (u_k - u_(k-1)) / dt.
-    s : float or numpy.ndarray
-        The state surface s.
-    s_dot : float or numpy.ndarray
-        ṡ.
-    w : float or numpy.ndarray
-        w = ṡ + λ s.
+    s, s_dot, w : float or numpy.ndarray
+        The state surface s, ṡ and w = ṡ + λ s.
     sigma : float or numpy.ndarray
         σ of the law (Eq. 26 or 20); s for pole placement and the classic SMC.
     saturated : bool or numpy.ndarray
@@ -279,14 +257,13 @@ class Controller:
     plant : Plant
         Supplies only the nominal f, b (and their gradients).
     params : Parameters or mapping
-        A validated set (:func:`~.params.validate`), whose controller part it takes, or
-        exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`.
+        A validated set (:func:`~.params.validate`), of which it takes the controller part,
+        or exactly the law's parameters, :data:`~.params.CONTROLLER_PARAMS`.
 
     Attributes
     ----------
     params : mapping
-        Its own parameters.  Read once per step; may be replaced between steps by
-        another such mapping (live tuning).
+        Its own parameters, read once per step; replaceable between steps (live tuning).
     u : float or numpy.ndarray
         u_(k-1), the last command.
 
@@ -320,9 +297,8 @@ class Controller:
         return self._previous
 
     def step(self, t, x, d_hat_f, d_hat_f_dot, dt, reference=None):
-        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)), tracking r_k if given.
-
-        The state (u, its integrator and the (f, b) history) moves on to sample k.
+        """u_k from (x_k, d̂_f,k, d̂_f',k, u_(k-1)), tracking r_k if given; moves the state
+        (u, its integrator, the (f, b) history) on to sample k.
 
         Parameters
         ----------
@@ -330,21 +306,17 @@ class Controller:
             The controller's model time of sample k.
         x : tuple of float or tuple of numpy.ndarray
             The sampled state x_k = (x1, x2, x3).
-        d_hat_f : float or numpy.ndarray
-            The estimate d̂_f,k (taken as 0 with ``use_observer`` false).
-        d_hat_f_dot : float or numpy.ndarray
-            Its rate d̂_f',k (taken as 0 with ``use_observer`` false).
+        d_hat_f, d_hat_f_dot : float or numpy.ndarray
+            The estimate d̂_f,k and its rate d̂_f',k (both 0 with ``use_observer`` false).
         dt : float
             The sample interval.
         reference : tuple of float or None, optional
-            (r, r', r'', r''', r'''') of sample k (nftsmc_core.reference); None, the
-            default: regulation to 0.
+            (r, r', r'', r''', r'''') of sample k (nftsmc_core.reference); None: regulate to 0.
 
         Returns
         -------
         ControlOutput
-            The output of sample k.  A non-finite command is never output: u_(k-1) is held and
-            the sample flagged ``held``.
+            The output of sample k.
         """
         # the floats path needs the plant's scalar twin: a numpy model gives numpy scalars
         (output, state), ops = floats_first(
@@ -373,16 +345,15 @@ class Controller:
         b = plant.b(t, x)
         x3_dot = f + b * u_prev + d_hat_f              # model of x3' with the estimate
         f_dot, b_dot, previous = self._derivatives(plant, t, x, f, b, x3_dot, dt, ops)
-        if reference is not None:      # the error system: e for x, f - r''' for f (§9)
+        if reference is not None:      # the error system (docs/theory.md §9)
             r, r1, r2, r3, r4 = reference
             x = (x[0] - r, x[1] - r1, x[2] - r2)
             f, f_dot, x3_dot = f - r3, f_dot - r4, x3_dot - r3
         s = state_surface(x, p['c1'], p['c0'])
         s_dot = x3_dot + p['c1'] * x[2] + p['c0'] * x[1]
-        # The estimate's share of u̇, -d̂_f'/b, is applied as its integral -d̂_f/b
-        # (predicted one sample ahead) instead of being integrated: identical to
-        # u_k = u_(k-1) + dt u̇_k for a uniform dt, and free of the random walk that
-        # jittered, measured intervals would otherwise integrate (docs/theory.md §5).
+        # The estimate's share of u̇, -d̂_f'/b, enters as its integral -d̂_f/b, predicted one
+        # sample ahead: equal to u_k = u_(k-1) + dt u̇_k for a uniform dt, and free of the random
+        # walk integrating it over jittered, measured intervals would add (docs/theory.md §5).
         compensation = (d_hat_f + dt * d_hat_dot) / b
         v_prev = u_prev + d_hat_f / b if self.v is None else self.v
         law = p['law']
@@ -406,7 +377,7 @@ class Controller:
         u_raw = np.where(held, u_prev, u_raw)
         u = np.clip(u_raw, -p['u_max'], p['u_max'])
         saturated = np.abs(u_raw) > p['u_max']
-        # back-calculated integrator: held at the limit while saturated (no windup)
+        # back-calculated from the clipped u, so no windup
         v = np.where(held | ~np.isfinite(compensation), v_prev, u + compensation)
         return ControlOutput(u, (u - u_prev) / dt, s, s_dot, w, sigma, saturated, held), \
             (u, v, previous)
@@ -418,7 +389,7 @@ class Controller:
             return (plant.time_derivative('f', t, x, x3_dot),
                     plant.time_derivative('b', t, x, x3_dot), (f, b))
         if self._previous is None:
-            return 0.0 * f, 0.0 * b, (f, b)     # no history yet at the first sample
+            return 0.0 * f, 0.0 * b, (f, b)
         f_dot = (f - self._previous[0]) / dt
         b_dot = (b - self._previous[1]) / dt
         if ops is NUMPY:
