@@ -133,9 +133,25 @@ def cmdline(pid):
         return ''
 
 
+def domain_band(worker=None, count=1):
+    """The domain ids a pytest process draws from: one without xdist workers (the
+    real-process session of scripts/test.sh, or a plain run) 1-40; xdist worker ``gwN`` of
+    ``count`` its share of 41-200.  test.sh runs both kinds of session at once, and a domain
+    two of them used at the same time would join their tests' graphs."""
+    if worker is None:
+        return range(1, 41)
+    width = 160 // max(1, count)
+    start = 41 + int(worker.removeprefix('gw')) % max(1, count) * width
+    return range(start, start + width)
+
+
 def new_domain():
-    """A domain id no other test of this session (or a parallel session, by pid) uses."""
-    return 1 + (os.getpid() * 17 + next(_domains)) % 200
+    """A domain id of this process's band (:func:`domain_band`) that no other test of this
+    session uses at the same time (a parallel session of the same kind starts elsewhere in
+    the band, by pid)."""
+    band = domain_band(os.environ.get('PYTEST_XDIST_WORKER'),
+                       int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1')))
+    return band[(os.getpid() * 17 + next(_domains)) % len(band)]
 
 
 def executable(package, name):
