@@ -24,8 +24,8 @@ from types import MappingProxyType
 from .reference import REFERENCES
 
 __all__ = [
-    'ParamSpec', 'Parameters', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES', 'COMPONENTS',
-    'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'REFERENCE_PARAMS', 'defaults', 'for_example',
+    'ParamSpec', 'Parameters', 'SCHEMA', 'EXAMPLE_PARAMS', 'LAWS', 'DERIVATIVE_MODES',
+    'COMPONENTS', 'OBSERVER_PARAMS', 'CONTROLLER_PARAMS', 'REFERENCE_PARAMS', 'defaults', 'for_example',
     'validate', 'coerce',
     'markdown_table', 'specs_for', 'component_params', 'observer_params',
     'controller_params', 'check_component',
