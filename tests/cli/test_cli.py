@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from nftsmc_bringup import cli
+from nftsmc_bringup.api import CliError
 from nftsmc_bringup.api.scenario import load_params_file, parse_override, resolve_params
 from nftsmc_core import params as schema
 
@@ -150,6 +151,17 @@ def test_parse_override_reads_the_value_as_yaml():
 def test_a_ros_params_file_is_flattened_over_its_nodes(files):
     values = load_params_file(files / 'ros.yaml')
     assert values == {'beta': 1.25, 'tau_d': 0.02, 'kappa': 1.5, 'law': 'nftsmc'}
+
+
+def test_a_ros_params_file_giving_nodes_different_values_is_refused_in_one_line(tmp_path):
+    path = tmp_path / 'per_node.yaml'
+    path.write_text('observer:\n  ros__parameters:\n    thread_priority: 40\n    k: 2.0\n'
+                    'plant:\n  ros__parameters:\n    thread_priority: 60\n    k: 2.0\n')
+    with pytest.raises(CliError, match=r'thread_priority is 40 for observer but 60 for plant'):
+        load_params_file(path)
+    path.write_text('observer:\n  ros__parameters:\n    niceness: -5\n'
+                    'plant:\n  ros__parameters:\n    niceness: -5\n')
+    assert load_params_file(path) == {'niceness': -5}          # the same value: one value
 
 
 @pytest.mark.parametrize('name', ['ros.yaml', 'flat.yaml'])

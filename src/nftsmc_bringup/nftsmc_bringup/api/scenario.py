@@ -58,9 +58,16 @@ def load_params_file(path):
     if not isinstance(data, dict):
         raise CliError(f'parameter file {path} must hold a mapping')
     if all(isinstance(v, dict) and 'ros__parameters' in v for v in data.values()) and data:
-        flat = {}
-        for node in data.values():
-            flat.update(node['ros__parameters'] or {})
+        flat, given_by = {}, {}
+        for node, section in data.items():
+            for name, value in (section['ros__parameters'] or {}).items():
+                if name in flat and flat[name] != value:
+                    # one run takes one value of each parameter: which node's is not for
+                    # this reader to choose
+                    raise CliError(f'parameter file {path}: {name} is {flat[name]!r} for '
+                                   f'{given_by[name]} but {value!r} for {node}; a run takes '
+                                   'one value for every node')
+                flat[name], given_by[name] = value, node
         return {k: v for k, v in flat.items() if k not in ROS_BUILTIN_PARAMETERS}
     return data
 
