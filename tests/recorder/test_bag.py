@@ -123,3 +123,63 @@ def test_rosbags_writer_as_it_comes_loses_everything_on_sigkill(tmp_path):
     assert written >= 3000
     kept = reindex(bag)
     assert kept['messages'] == 0
+
+
+def crcs(path):
+    """(each chunk's uncompressed_crc, the data end's data_section_crc, the footer's
+    summary_crc, the summary CRC computed as the MCAP spec defines it) of ``path``."""
+    from mcap.records import Chunk, DataEnd, Footer
+    from mcap.stream_reader import StreamReader
+    import zlib
+    with open(path, 'rb') as stream:
+        records = list(StreamReader(stream, skip_magic=False, emit_chunks=True).records)
+    data = pathlib.Path(path).read_bytes()
+    footer = next(r for r in records if isinstance(r, Footer))
+    end = len(data) - 8 - 4              # the magic, then the summary_crc field itself
+    return ([r.uncompressed_crc for r in records if isinstance(r, Chunk)],
+            next(r for r in records if isinstance(r, DataEnd)).data_section_crc,
+            footer.summary_crc, zlib.crc32(data[footer.summary_start:end]))
+
+
+def test_every_chunk_the_data_section_and_the_summary_carry_a_valid_crc(tmp_path):
+    from mcap.stream_reader import StreamReader
+    bag = BagWriter(tmp_path / 'run')
+    bag.add_topic('/command', FLOAT64)
+    for i in range(300):
+        bag.write('/command', 10 ** 18 + i, float64(i / 7))
+        if i % 100 == 99:
+            bag.flush()                                   # a chunk per flush
+    bag.close()
+    path = tmp_path / 'run' / 'run_0.mcap'
+    chunks, data_crc, summary_crc, summary_computed = crcs(path)
+    assert len(chunks) == 3 and all(chunks) and data_crc and summary_crc == summary_computed
+    with open(path, 'rb') as stream:                     # a reader that checks them all
+        assert sum(1 for _ in StreamReader(stream, skip_magic=False,
+                                           validate_crcs=True).records) > 300
+    by_rosbags, by_mcap = read_both(tmp_path / 'run')
+    assert by_rosbags == by_mcap and len(by_mcap) == 300
+
+
+def test_a_flipped_byte_in_a_chunk_is_refused_and_reindex_keeps_what_is_sound(tmp_path):
+    from mcap.stream_reader import CRCValidationError, StreamReader
+    bag = BagWriter(tmp_path / 'run')
+    bag.add_topic('/command', FLOAT64)
+    values = [i / 7 for i in range(200)]
+    for i, value in enumerate(values):
+        bag.write('/command', 10 ** 18 + i, float64(value))
+        if i == 99:
+            bag.flush()
+    bag.close()
+    path = tmp_path / 'run' / 'run_0.mcap'
+    data = bytearray(path.read_bytes())
+    last = data.rfind(float64(values[-1]))               # in the second chunk's records
+    data[last + 5] ^= 0x01
+    path.write_bytes(bytes(data))
+    with open(path, 'rb') as stream, pytest.raises(CRCValidationError, match='Chunk'):
+        list(StreamReader(stream, skip_magic=False, validate_crcs=True).records)
+    kept = reindex(tmp_path / 'run')                     # the first chunk, and nothing damaged
+    assert kept['damaged'] and kept['messages'] == 100
+    chunks, data_crc, summary_crc, summary_computed = crcs(path)
+    assert chunks and all(chunks) and data_crc and summary_crc == summary_computed
+    by_rosbags, by_mcap = read_both(tmp_path / 'run')
+    assert [v for _, _, v in by_mcap] == values[:100] == [v for _, _, v in by_rosbags]

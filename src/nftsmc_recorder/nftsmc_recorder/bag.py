@@ -8,14 +8,19 @@ in memory and writes the summary only at close, so a writer killed before its
 first chunk closed leaves an MCAP file with a header only.  Here the chunk is
 closed, and the file fsynced, at every :meth:`BagWriter.flush` (the recorder
 flushes every 0.25 s): what was flushed survives SIGKILL and a power cut as
-complete MCAP records.  :func:`reindex` reads those records with the
-independent ``mcap`` reader and writes the bag anew with its summary and
-``metadata.yaml``, the job ``ros2 bag reindex`` does for a bag whose recorder died.
+complete MCAP records.  Every chunk carries the CRC-32 of its records and, once closed,
+the file its data-section and summary CRCs, as rosbag2's own MCAP writer writes them
+(rosbags writes 0, which tells a reader nothing): a flipped bit is refused by a reader that
+checks them.  :func:`reindex` reads those records with the independent ``mcap`` reader,
+checking the CRCs, and writes the bag anew with its summary and ``metadata.yaml``, the job
+``ros2 bag reindex`` does for a bag whose recorder died.
 """
 from __future__ import annotations
 
 import os
 import shutil
+import struct
+import zlib
 from io import BytesIO
 from pathlib import Path
 
@@ -72,6 +77,49 @@ class _FlushingMcapStorage(McapWriter):
             self.close_chunk()
         self.bio.flush()
         os.fsync(self.bio.fileno())
+
+    def close_chunk(self):
+        """rosbags' chunk, with the CRC-32 of its uncompressed records written in."""
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        start = self.bio.tell()
+        super().close_chunk()
+        end = self.bio.tell()
+        self.bio.seek(start + _CHUNK_CRC_AT)
+        self.bio.write(struct.pack('<I', crc))
+        self.bio.seek(end)
+
+    def close(self, version, metadata):
+        """rosbags' summary and footer, then the data-section and summary CRCs."""
+        super().close(version, metadata)
+        _write_file_crcs(self.path)
+
+
+# MCAP records (https://mcap.dev/spec): opcode (1 byte), length (8), fields.  The chunk's
+# uncompressed_crc follows its start and end times and uncompressed size; the data end's
+# one field is the data section's CRC; the footer is summary_start, summary_offset_start,
+# summary_crc, and the file ends with the 8-byte magic.
+_CHUNK_CRC_AT = 1 + 8 + 3 * 8
+_DATA_END = 0x0F
+_DATA_END_SIZE = 1 + 8 + 4
+_FOOTER_SIZE = 1 + 8 + 8 + 8 + 4
+_MAGIC_SIZE = 8
+
+
+def _write_file_crcs(path):
+    """Write the data-section CRC (every byte before the data end record) and the summary
+    CRC (from the summary's start through the footer's summary_offset_start) of the closed
+    MCAP file ``path``, which has a summary."""
+    with open(path, 'r+b') as stream:
+        data = stream.read()
+        footer = len(data) - _MAGIC_SIZE - _FOOTER_SIZE
+        summary_start, = struct.unpack_from('<Q', data, footer + 9)
+        data_end = summary_start - _DATA_END_SIZE
+        if data[data_end] != _DATA_END:
+            raise BagError(f'{path}: no data end record before the summary')
+        stream.seek(data_end + 9)
+        stream.write(struct.pack('<I', zlib.crc32(data[:data_end])))
+        stream.seek(footer + 1 + 8 + 16)
+        stream.write(struct.pack('<I', zlib.crc32(data[summary_start:footer + 1 + 8 + 16])))
 
 
 class _Rosbag2Writer(Writer):
@@ -217,7 +265,7 @@ def _copy_records(source, writer):
     damaged = False
     with open(source, 'rb') as stream:
         try:
-            for record in StreamReader(stream, skip_magic=False).records:
+            for record in StreamReader(stream, skip_magic=False, validate_crcs=True).records:
                 if isinstance(record, DataEnd):
                     break                     # the summary after it repeats what we have
                 if isinstance(record, McapSchema):
@@ -238,5 +286,6 @@ def _copy_records(source, writer):
                     writer.write(topic, record.log_time, record.data)
                     kept[topic] += 1
         except (McapError, EOFError, ValueError, KeyError):
-            damaged = True       # an incomplete or unreadable record: the end of what is kept
+            damaged = True       # an incomplete, unreadable or corrupt record: the end of
+            #                      what is kept
     return kept, damaged
