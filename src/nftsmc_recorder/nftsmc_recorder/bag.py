@@ -110,16 +110,23 @@ def _write_file_crcs(path):
     CRC (from the summary's start through the footer's summary_offset_start) of the closed
     MCAP file ``path``, which has a summary."""
     with open(path, 'r+b') as stream:
-        data = stream.read()
-        footer = len(data) - _MAGIC_SIZE - _FOOTER_SIZE
-        summary_start, = struct.unpack_from('<Q', data, footer + 9)
+        footer = stream.seek(-(_MAGIC_SIZE + _FOOTER_SIZE), os.SEEK_END)
+        summary_start, = struct.unpack('<Q', stream.read(_FOOTER_SIZE)[9:17])
         data_end = summary_start - _DATA_END_SIZE
-        if data[data_end] != _DATA_END:
+        stream.seek(0)
+        crc, left = 0, data_end
+        while left:                            # the data section, a MiB at a time
+            block = stream.read(min(left, 1 << 20))
+            if not block:
+                raise BagError(f'{path}: shorter than its footer says')
+            crc, left = zlib.crc32(block, crc), left - len(block)
+        if stream.read(1) != bytes([_DATA_END]):
             raise BagError(f'{path}: no data end record before the summary')
         stream.seek(data_end + 9)
-        stream.write(struct.pack('<I', zlib.crc32(data[:data_end])))
-        stream.seek(footer + 1 + 8 + 16)
-        stream.write(struct.pack('<I', zlib.crc32(data[summary_start:footer + 1 + 8 + 16])))
+        stream.write(struct.pack('<I', crc))
+        stream.seek(summary_start)
+        summary = stream.read(footer + 1 + 8 + 16 - summary_start)
+        stream.write(struct.pack('<I', zlib.crc32(summary)))
 
 
 class _Rosbag2Writer(Writer):
