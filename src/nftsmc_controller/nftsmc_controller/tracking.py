@@ -3,8 +3,7 @@ taken from the ``reference`` topic, and live changes of either, applied at the n
 answered, as the offline simulator applies them (nftsmc_core.sim.simulate: a setpoint, then
 a parameter change, at the sample's model time).  ROS-free: the node hands it its inputs by
 method calls; tested in samples without rclpy (tests/controller/test_tracking.py)."""
-import math
-
+from nftsmc_core.functions import bounded
 from nftsmc_core.params import component_params
 from nftsmc_core.reference import make_reference, reconfigure
 
@@ -62,7 +61,7 @@ class Tracking:
         bool
             True if taken.
         """
-        if not (math.isfinite(level) and abs(level) <= limit):
+        if not bounded(level, limit=limit):
             return False
         self._setpoint = level
         return True

@@ -10,12 +10,13 @@ callers recompute such a sample with :data:`NUMPY`, whose IEEE semantics define
 the result.
 """
 from contextlib import nullcontext
+import math
 from types import SimpleNamespace
 
 import numpy as np
 
 __all__ = ['sgn', 'sat', 'sig', 'switch', 'NUMPY', 'FLOATS', 'FLOAT_ERRORS', 'floats',
-           'floats_first']
+           'floats_first', 'bounded']
 
 
 def sgn(a):
@@ -168,3 +169,22 @@ def floats(*values):
         if type(value) is not float:
             return False
     return True
+
+
+def bounded(*values, limit=math.inf):
+    """Whether all values are finite and within ±``limit``: the rule every input of the loop
+    is held to (the nodes' messages, a setpoint).
+
+    Parameters
+    ----------
+    *values : float
+        The values.
+    limit : float, optional
+        The bound on their magnitude; infinite by default.
+
+    Returns
+    -------
+    bool
+        True if so.
+    """
+    return all(math.isfinite(v) and abs(v) <= limit for v in values)

@@ -26,6 +26,8 @@ import math
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from std_msgs.msg import Float64, String
 
+from nftsmc_core.functions import bounded
+
 from . import cdr, documents
 from .names import (COMMAND, CONFIG, CONTROLLER_STATE, DISTURBANCE, ESTIMATE, FLAG_HELD,
                     FLAG_HELD_ESTIMATE, FLAG_NO_ESTIMATE, FLAG_SATURATED, FRAME_ID, LIFECYCLE,
@@ -41,8 +43,7 @@ __all__ = ['STATE', 'DISTURBANCE', 'ESTIMATE', 'COMMAND', 'CONTROLLER_STATE', 'C
            'set_stamp', 'pack', 'unpack', 'state_message', 'read_state', 'disturbance_message',
            'read_estimate', 'read_command', 'read_controller_state',
            'command_message', 'Estimate', 'ControllerState', 'CODECS', 'encode', 'decode',
-           'encode_command', 'decode_command', 'estimate_values', 'controller_state_values',
-           'finite']
+           'encode_command', 'decode_command', 'estimate_values', 'controller_state_values']
 
 def config_message(node, values, applies_from=None):
     """:func:`~nftsmc_ros.documents.config_document` as a std_msgs/String.
@@ -213,24 +214,6 @@ def unpack(msg):
     return (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
 
 
-def finite(*values, limit=math.inf):
-    """Whether all values are finite and within ±``limit``.
-
-    Parameters
-    ----------
-    *values : float
-        The values.
-    limit : float, optional
-        The bound on their magnitude; infinite by default.
-
-    Returns
-    -------
-    bool
-        True if so.
-    """
-    return all(math.isfinite(v) and abs(v) <= limit for v in values)
-
-
 # --- the wire form --------------------------------------------------------------------------
 # The loop nodes publish serialized CDR (``Publisher.publish(bytes)``) and subscribe raw
 # (``raw=True``) in nftsmc_ros.cdr's fixed layout: one struct call each way instead of rclpy's
@@ -373,7 +356,7 @@ def read_state(x, limit=math.inf):
     tuple of float or None
         The state, or None if the values are not three or any is NaN/Inf or beyond ±limit.
     """
-    return tuple(x) if len(x) == 3 and finite(*x, limit=limit) else None
+    return tuple(x) if len(x) == 3 and bounded(*x, limit=limit) else None
 
 
 def disturbance_message(stamp_ns, d, u, t, into=None):
@@ -437,7 +420,7 @@ def read_estimate(values, limit=math.inf):
     if len(values) != 6:
         return None
     values = tuple(values[:len(Estimate._fields)])
-    return Estimate(*values) if finite(*values[:2], limit=limit) else None
+    return Estimate(*values) if bounded(*values[:2], limit=limit) else None
 
 
 def read_command(u, limit=math.inf):
@@ -455,7 +438,7 @@ def read_command(u, limit=math.inf):
     float or None
         u, or None.
     """
-    return u if finite(u, limit=limit) else None
+    return u if bounded(u, limit=limit) else None
 
 
 def controller_state_values(control, flags=0):
@@ -493,7 +476,7 @@ def read_controller_state(values, limit=math.inf):
         The controller state, its flags an int (0 if not finite), or None if the values are
         not six or u is NaN/Inf or beyond ±limit.
     """
-    if len(values) != 6 or not finite(values[0], limit=limit):
+    if len(values) != 6 or not bounded(values[0], limit=limit):
         return None
     flags = int(values[5]) if math.isfinite(values[5]) else 0
     return ControllerState(*values[:5], flags)
