@@ -212,10 +212,12 @@ class DashboardNode(Node):
 
     async def setpoint(self, request):
         """Publish the checked setpoint ``request`` on ``reference``; the result message
-        (refused if nothing reads the topic: no controller to take it)."""
-        if self.setpoints.get_subscription_count() == 0:
+        (refused while the controller's reader is not matched: nothing would take it)."""
+        controller = f'{self.get_namespace().rstrip("/")}/controller'
+        if not qos.read_by(self, self.setpoints, controller):
             return model.result_message(request.id, 'controller', (), False,
-                                        f'nothing reads {self.setpoints.topic_name}')
+                                        f'{controller} does not read '
+                                        f'{self.setpoints.topic_name}')
         self.setpoints.publish(interface.Float64(data=request.value))
         return model.result_message(request.id, 'controller', (), True, '')
 

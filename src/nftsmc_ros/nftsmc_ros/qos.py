@@ -5,7 +5,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from nftsmc_core.params import defaults
 
-__all__ = ['loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS', 'ReaderCount']
+__all__ = ['loop_qos', 'node_qos', 'CONFIG_QOS', 'CONFIG_READER_QOS', 'ReaderCount',
+           'read_by']
 
 DEFAULTS = defaults()
 
@@ -134,3 +135,27 @@ CONFIG_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 CONFIG_READER_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def read_by(node, publisher, remote):
+    """Whether the node named ``remote`` reads ``publisher``'s topic and every reader the
+    graph lists there is matched: a message published then reaches it (one sent when only
+    a recorder had matched would miss it).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node of ``publisher``, for the graph.
+    publisher : rclpy.publisher.Publisher
+        The writer.
+    remote : str
+        The reader's fully qualified node name, e.g. ``/controller``.
+
+    Returns
+    -------
+    bool
+        True if so.
+    """
+    readers = node.get_subscriptions_info_by_topic(publisher.topic_name)
+    ours = any(f'{r.node_namespace.rstrip("/")}/{r.node_name}' == remote for r in readers)
+    return ours and publisher.get_subscription_count() >= len(readers)

@@ -4,7 +4,7 @@ import time
 
 from rclpy.duration import Duration
 
-from nftsmc_ros import interface
+from nftsmc_ros import interface, qos
 
 from .parameters import RemoteTool
 
@@ -32,7 +32,7 @@ class SetpointTool(RemoteTool):
             timeout.
         """
         deadline = time.monotonic() + self.timeout
-        while not self._controller_matched():
+        while not qos.read_by(self.node, self.publisher, self.remote):
             if time.monotonic() > deadline:
                 raise ConnectionError(f'{self.remote} does not read {self.topic} (not '
                                       f'within {self.timeout:g} s)')
@@ -42,11 +42,3 @@ class SetpointTool(RemoteTool):
             raise ConnectionError(f'the reader of {self.topic} did not take the setpoint '
                                   f'within {self.timeout:g} s')
         return f'{self.topic}: setpoint {value:g} taken by {self.remote}'
-
-    def _controller_matched(self):
-        """The remote's reader is in the graph and every reader there is matched (a
-        recorder may match first: a setpoint sent then would miss the controller)."""
-        readers = self.node.get_subscriptions_info_by_topic(self.topic)
-        ours = any(f'{r.node_namespace.rstrip("/")}/{r.node_name}' == self.remote
-                   for r in readers)
-        return ours and self.publisher.get_subscription_count() >= len(readers)
