@@ -439,11 +439,9 @@ class Parameters(Mapping):
             If this set lacks some of them, or ``component`` is not one of
             :data:`COMPONENTS`.
         """
-        names = _names_of(component)
-        if component not in self._parts:
-            missing = [name for name in names if name not in self._values]
-            raise ValueError(f'missing {component} parameter(s): {", ".join(missing)}')
-        return self._parts[component]
+        if component in self._parts:
+            return self._parts[component]
+        return component_params(component, self._values)    # raises: some are missing
 
 
 def component_params(component, values):
