@@ -57,8 +57,9 @@ class DashboardNode(Node):
     asyncio ``loop``'s thread.
     """
 
-    def __init__(self, loop, window=10.0, max_rate=250.0, push_rate=25.0, context=None):
-        super().__init__('nftsmc_dashboard', context=context, start_parameter_services=False)
+    def __init__(self, loop, window=10.0, max_rate=250.0, push_rate=25.0, context=None,
+                 samples=True, name='nftsmc_dashboard'):
+        super().__init__(name, context=context, start_parameter_services=False)
         self.loop = loop
         self.window, self.max_rate, self.push_rate = window, max_rate, push_rate
         self._joiner = model.SampleJoiner({topic: names for topic, (_, names)
@@ -70,11 +71,11 @@ class DashboardNode(Node):
         self._status = None
         # taken in :meth:`drain`: a node of its own that no executor spins (state first, so
         # each batch has the states before the messages that answer them)
-        self.sampler = Node('nftsmc_dashboard_samples', context=context,
+        self.sampler = Node(f'{name}_samples', context=context,
                             start_parameter_services=False)
         self._samples = [(topic, self.sampler.create_subscription(
             kind, topic, lambda data: None, SAMPLE_QOS, raw=True))
-            for topic, (kind, _) in interface.FIELDS.items()]
+            for topic, (kind, _) in interface.FIELDS.items()] if samples else []
         self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
                                  qos.CONFIG_QOS)
         self._health = {}            # node -> its last diagnostics message
@@ -165,7 +166,7 @@ class DashboardNode(Node):
         """Every loop message DDS holds for the sampler node, into the joiner."""
         joiner = self._joiner
         for topic, subscription in self._samples:
-            for data in take_serialized(subscription):
+            for data, _ in take_serialized(subscription):
                 try:
                     stamp, _, values = interface.decode(data)
                 except ValueError:
@@ -192,6 +193,14 @@ class DashboardNode(Node):
                                         f'{request.node} did not answer ({exc or "timeout"})')
         return model.result_message(request.id, request.node, names, successful,
                                     reason if not successful else '')
+
+    async def get(self, node, names):
+        """{name: value} that ``node`` holds now, of those of ``names`` it declares (asked
+        of the node itself, not of :attr:`catalogue`)."""
+        values = (await self._call(self.parameter_clients[node].get_parameters(
+            list(names)))).values
+        return {name: parameter_value_to_python(value) for name, value in zip(names, values)
+                if value.type != 0}          # NOT_SET: not declared
 
     async def transition(self, request):
         """Ask the node for the checked lifecycle ``request`` through its change_state service;
@@ -273,7 +282,8 @@ class DashboardNode(Node):
 
 
 def take_serialized(subscription):
-    """Every serialized message DDS holds for a raw ``subscription``, oldest first.
+    """Every serialized message DDS holds for a raw ``subscription``, oldest first, each as
+    (bytes, its rmw message info: ``received_timestamp`` etc.).
 
     rclpy has no public call that takes a message without dispatching a callback: its
     executors take through ``subscription.handle.take_message(msg_type, raw)`` under the
@@ -287,4 +297,4 @@ def take_serialized(subscription):
             taken = handle.take_message(subscription.msg_type, True)
             if taken is None:
                 return
-            yield taken[0]
+            yield taken

@@ -23,22 +23,14 @@ from . import model
 from .bridge import DashboardNode
 from .server import ORIGINS, PUSH_RATE, make_app
 
-__all__ = ['main', 'build_parser']
+__all__ = ['main', 'build_parser', 'Parser']
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose error is one line and exit status 2."""
+
     def error(self, message):
         self.exit(2, f'{self.prog}: error: {message}\n')
-
-
-def _port(text):
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a port number: {text!r}') from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f'port must be 0-65535 (0: any free one), got {port}')
-    return port
 
 
 def _positive(text):
@@ -58,11 +50,11 @@ def _origin(text):
 
 
 def build_parser():
-    parser = _Parser(prog='dashboard', description='Web dashboard of the live NFTSMC loop: '
+    parser = Parser(prog='dashboard', description='Web dashboard of the live NFTSMC loop: '
                      'live plots and gain controls (docs/dashboard.md).')
     parser.add_argument('--host', default='127.0.0.1',
                         help='address to listen on (default 127.0.0.1: this machine only)')
-    parser.add_argument('--port', type=_port, default=8080,
+    parser.add_argument('--port', type=model.port_number, default=8080,
                         help='TCP port (default 8080; 0: any free one)')
     parser.add_argument('--window', type=_positive, default=10.0,
                         help='seconds of model time the plots keep (default 10)')

@@ -13,6 +13,7 @@ messages it sends.
   :func:`changed_message`, :func:`result_message`, :func:`hello_message`; :func:`dumps`
   never writes NaN or Infinity (JSON has neither).
 """
+import argparse
 from collections import deque
 from dataclasses import dataclass
 import ipaddress
@@ -22,7 +23,8 @@ import math
 __all__ = ['SIGNALS', 'NODES', 'TYPES', 'SampleJoiner', 'History', 'RequestError', 'Request',
            'parameter_info', 'choices_of', 'parse_request', 'allowed_origins', 'dumps',
            'samples_message', 'parameters_message', 'changed_message', 'result_message',
-           'hello_message', 'MAX_REQUEST_BYTES', 'SetpointRequest']
+           'hello_message', 'MAX_REQUEST_BYTES', 'SetpointRequest', 'typed_value',
+           'port_number']
 
 #: The columns of a sample row: the plant's model time, then what the page plots; r is the
 #: reference x1 tracks (None while the controller tracks none).
@@ -322,7 +324,7 @@ def parse_request(text, catalogue):
             raise RequestError(f'{name} is read-only (a change needs a restart)', request_id,
                                node)
         try:
-            checked[name] = _typed(name, info['type'], value)
+            checked[name] = typed_value(name, info['type'], value)
         except ValueError as exc:
             raise RequestError(str(exc), request_id, node) from None
     return Request(request_id, node, checked, atomic)
@@ -367,8 +369,9 @@ def _number(name, value):
     return value
 
 
-def _typed(name, type_name, value):
-    """``value`` as the type the node declared, or ValueError."""
+def typed_value(name, type_name, value):
+    """``value`` as the type the node declared (a :data:`TYPES` name), or ValueError with
+    the reason."""
     if type_name == 'double':
         return float(_number(name, value))
     if type_name == 'integer':
@@ -394,7 +397,7 @@ def _typed(name, type_name, value):
         if not 0 < len(value) <= _MAX_ARRAY:
             raise ValueError(f'{name} must hold 1 to {_MAX_ARRAY} numbers')
         return [float(_number(name, v)) for v in value]
-    raise ValueError(f'{name} is of a type the dashboard does not set')
+    raise ValueError(f'{name} is of a type that is not set from here')
 
 
 # --- origins ----------------------------------------------------------------------------------
@@ -417,6 +420,18 @@ def allowed_origins(host, port, extra=()):
     if loopback:
         origins |= {f'http://{name}:{port}' for name in ('localhost', '127.0.0.1', '[::1]')}
     return origins | {origin.rstrip('/') for origin in extra}
+
+
+def port_number(text):
+    """The TCP port of a command line's ``text`` (0: any free one); argparse's
+    ArgumentTypeError with the reason."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a port number: {text!r}') from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f'port must be 0-65535 (0: any free one), got {port}')
+    return port
 
 
 # --- messages ---------------------------------------------------------------------------------
