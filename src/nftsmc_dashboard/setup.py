@@ -6,14 +6,14 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # the page and its assets live in the package: found beside the code, from source and
-    # from the colcon install alike, and never fetched from a CDN
-    package_data={package_name: ['static/*']},
+    # the page and its assets, and the Foxglove layout, live in the package: found beside the
+    # code, from source and from the colcon install alike, and never fetched from a CDN
+    package_data={package_name: ['static/*', 'layouts/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    install_requires=['setuptools', 'aiohttp'],
+    install_requires=['setuptools', 'aiohttp', 'foxglove-sdk'],
     zip_safe=False,
     maintainer='NFTSMC maintainers',
     maintainer_email='maintainers@nftsmc.invalid',
@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'dashboard = nftsmc_dashboard.main:main',
+            'foxglove = nftsmc_dashboard.foxglove_bridge:main',
         ],
     },
 )

@@ -28,7 +28,7 @@ KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3
         'mcap_ros2': 'mcap-ros2-support'}
 # module -> PyPI package, where rosdistro has no key
 PYPI_ONLY = {'numba': 'numba', 'optuna': 'optuna', 'cmaes': 'cmaes', 'dask': 'dask',
-             'distributed': 'distributed', 'mcap': 'mcap'}
+             'distributed': 'distributed', 'mcap': 'mcap', 'foxglove': 'foxglove-sdk'}
 APT = {key for key in KEYS.values() if not key.endswith('-pip') and key != 'mcap-ros2-support'}
 
 

@@ -81,7 +81,8 @@ class Node(Made):
                  parameters=None, remappings=None, ros_arguments=None, arguments=None,
                  output='log', emulate_tty=False):
         super().__init__(executable=executable, package=package, name=name,
-                         namespace=namespace, parameters=parameters, output=output)
+                         namespace=namespace, parameters=parameters, argv=arguments,
+                         output=output)
 
 
 class LifecycleNode(Node):
@@ -231,6 +232,16 @@ def test_example_mode_rate_record_and_composed_choose_the_processes(launch_file)
         ('nftsmc_recorder', 'recorder_node'), ('nftsmc_bringup', 'composed')]
 
 
+def test_foxglove_true_starts_the_bridge_first_on_its_port(launch_file):
+    _, entities = evaluate(launch_file)
+    assert all(node.executable != 'foxglove' for node in nodes_of(entities).values())
+    _, entities = evaluate(launch_file, foxglove='true', foxglove_port='9000')
+    first = [e for e in entities if isinstance(e, Node)][0]
+    assert (first.package, first.executable) == ('nftsmc_dashboard', 'foxglove')
+    assert first.argv == ['--port', '9000'] and first.name is None
+    assert list(nodes_of(entities))[1:] == ['nftsmc_recorder', *LOOP_NODES]
+
+
 def test_the_reference_arguments_reach_the_controller_only(launch_file):
     declared, entities = evaluate(launch_file, reference='sine', reference_amplitude='0.5',
                                   reference_frequency='0.25')
@@ -254,8 +265,9 @@ def test_every_process_it_can_start_is_an_installed_executable_with_its_config(l
     for example in declared['example'].choices:
         assert (SHARE / 'config' / f'example{example}.yaml').is_file(), example
         for composed in ('false', 'true'):
-            _, entities = evaluate(launch_file, example=example, composed=composed)
+            _, entities = evaluate(launch_file, example=example, composed=composed,
+                                   foxglove='true')
             for node in nodes_of(entities).values():
                 assert node.executable in console_scripts(node.package), node.executable
-                for layer in node.parameters:
+                for layer in node.parameters or ():
                     assert not isinstance(layer, str) or pathlib.Path(layer).is_file()

@@ -118,7 +118,8 @@ def test_function_local_imports_only_defer_heavy_modules():
 def test_benchmarks_live_outside_the_packages():
     assert not [path for path in SRC.rglob('*.py') if 'bench' in path.stem]
     assert sorted(p.stem for p in (ROOT / 'benchmarks').glob('*.py')) == [
-        '__init__', 'alloc', 'common', 'dashboard', 'loop', 'loss', 'pingpong', 'profile',
+        '__init__', 'alloc', 'common', 'dashboard', 'foxglove', 'loop', 'loss', 'pingpong',
+        'profile',
         'record', 'sim', 'soak', 'starts', 'tune']
 
 

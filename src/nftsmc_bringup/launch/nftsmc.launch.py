@@ -10,6 +10,7 @@
     ros2 launch nftsmc_bringup nftsmc.launch.py reference:=sine reference_amplitude:=0.5
     ros2 launch nftsmc_bringup nftsmc.launch.py reference:=topic   # then: ros2 topic pub
         --once /reference std_msgs/msg/Float64 "{data: 0.5}"
+    ros2 launch nftsmc_bringup nftsmc.launch.py foxglove:=true  # + the Foxglove bridge
 
 The processes, their order and the parameters beside the example's file are the ones
 ``nftsmc run --example N`` starts (nftsmc_bringup.api.loop): the recorder first, then
@@ -71,6 +72,12 @@ def _processes(context):
                              float(argument(name)))
                 for name in REFERENCE_PARAMS if argument(name)}
     processes = []
+    if argument('foxglove') == 'true':
+        # first, as the recorder: it has found the nodes when they start.  No name=: a
+        # __node remap would rename both nodes of its process
+        processes.append(Node(package='nftsmc_dashboard', executable='foxglove',
+                              arguments=['--port', str(int(argument('foxglove_port')))],
+                              output='screen', emulate_tty=True))
     if record:
         recorder = {'output': argument('bag'),
                     **recorder_parameters({**for_example(int(example)), 'mode': mode})}
@@ -147,6 +154,11 @@ def generate_launch_description():
         DeclareLaunchArgument('activate', default_value='true', choices=['true', 'false'],
                               description='activate the loop nodes once configured (else '
                               'they wait inactive)'),
+        DeclareLaunchArgument('foxglove', default_value='false', choices=['true', 'false'],
+                              description='serve the loop to the Foxglove app '
+                              '(ws://127.0.0.1:PORT, docs/foxglove.md)'),
+        DeclareLaunchArgument('foxglove_port', default_value='8765',
+                              description='TCP port of the Foxglove bridge'),
         DeclareLaunchArgument('bag', default_value='',
                               description="bag folder ('' = rosbag2_<date>-<time> here)"),
         *(DeclareLaunchArgument(spec.name, default_value='',

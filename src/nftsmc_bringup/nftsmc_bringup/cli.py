@@ -1,6 +1,7 @@
 """The ``nftsmc`` command: one entry point for the verbs of the project.
 
-    nftsmc run      [--mode realtime|lockstep] [--duration S] [--composed] + the scenario
+    nftsmc run      [--mode realtime|lockstep] [--duration S] [--composed] [--foxglove [PORT]]
+                    + the scenario
     nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]
     nftsmc analyze  BAG [--out DIR] [--example N] [--no-reference]   (a recorded run)
@@ -13,6 +14,7 @@
     nftsmc tune     [--example N | --plant MODULE:ATTR] [--trials T] [--seed S] [--out DIR]
                     [--scheduler ADDRESS] [--apply NODE] ...   (robust gains, Optuna + Dask)
     nftsmc dashboard [--host H] [--port P] ...  (live plots and gain controls in a browser)
+    nftsmc foxglove [--host H] [--port P] ...   (the live loop in the Foxglove app)
 
 Each verb is a module of :mod:`nftsmc_bringup.verb`.  Bad input prints one line
 ``nftsmc: error: ...`` on stderr and exits with 2.
@@ -24,13 +26,13 @@ from nftsmc_analysis import RecordingError
 
 from .api import CliError
 from .api.arguments import Parser
-from .verb import (analyze, compare, compare_laws, dashboard, lifecycle, param, record,
-                   reindex, run, setpoint, simulate, tables, tune)
+from .verb import (analyze, compare, compare_laws, dashboard, foxglove, lifecycle, param,
+                   record, reindex, run, setpoint, simulate, tables, tune)
 
 __all__ = ['main', 'build_parser', 'VERBS']
 
 VERBS = (run, simulate, analyze, compare, record, reindex, compare_laws, tables, param,
-         lifecycle, setpoint, tune, dashboard)
+         lifecycle, setpoint, tune, dashboard, foxglove)
 
 
 def build_parser():

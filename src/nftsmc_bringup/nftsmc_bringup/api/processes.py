@@ -21,6 +21,7 @@ EXECUTABLES = {
     'plant': ('nftsmc_plant', 'plant_node'),
     'loop': ('nftsmc_bringup', 'composed'),
     'dashboard': ('nftsmc_dashboard', 'dashboard'),
+    'foxglove': ('nftsmc_dashboard', 'foxglove'),
 }
 # s a loop node may take to end after SIGINT before it is killed: they end in about 0.15 s,
 # the rest is margin for a slow middleware teardown (docs/reliability.md, "Known gaps")

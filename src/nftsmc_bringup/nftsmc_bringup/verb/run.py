@@ -36,11 +36,16 @@ def add_arguments(cmd):
                           'many on the wall clock); default 10')
     cmd.add_argument('--composed', action='store_true',
                      help='the three nodes in one process on one executor (composed mode)')
+    cmd.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None,
+                     metavar='PORT', help='serve the loop to the Foxglove app on '
+                     'ws://127.0.0.1:PORT (default 8765; 0: any free port) while it runs')
 
 
 def main(args):
     if not (args.duration > 0 and args.duration < float('inf')):
         raise CliError(f'--duration must be a finite number > 0, got {args.duration}')
+    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+        raise CliError(f'--foxglove: a port is 0-65535 (0: any free one), got {args.foxglove}')
     overrides = [f'mode={args.mode}'] if args.mode else []
     overrides += [f'duration={args.duration!r}',     # it records: the recorder too
                   *(f'{k}={v}' for k, v in plant_parameters(record=True).items())]
@@ -52,12 +57,14 @@ def main(args):
     params_file = write_node_params(values, os.path.join(out, 'params.yaml'))
     env = ros_environment()
     os.environ.update(env)                 # the monitor in this process discovers alike
-    return main_job(values, params_file, out, env, args.duration, args.composed)
+    return main_job(values, params_file, out, env, args.duration, args.composed,
+                    args.foxglove)
 
 
-def main_job(values, params_file, out, env, duration, composed=False):
-    """Start recorder and nodes, wait for the plant to end its run (or Ctrl-C), stop all,
-    then analyse the bag into ``out``.  Returns the exit status."""
+def main_job(values, params_file, out, env, duration, composed=False, foxglove=None):
+    """Start recorder and nodes (and the Foxglove bridge on port ``foxglove``, if given),
+    wait for the plant to end its run (or Ctrl-C), stop all, then analyse the bag into
+    ``out``.  Returns the exit status."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     from nftsmc_analysis.recording import (diagnostics_lines, load_runs, summary_lines,
@@ -86,6 +93,10 @@ def main_job(values, params_file, out, env, duration, composed=False):
         recorder_args = ['-p', f'output:={bag}']
         for name, value in recorder_parameters(values).items():
             recorder_args += ['-p', f'{name}:={value}']
+        if foxglove is not None:      # first: it has found every node when the run starts
+            loop.start('foxglove', args=['--port', str(foxglove)])
+            print(loop.wait_for_line('foxglove', r'foxglove: (ws://\S+)').group(0),
+                  flush=True)
         loop.start('recorder', *recorder_args)
         # the plant's wait_for_subscribers counts the recorder: the run starts once it and
         # the loop nodes are matched on every loop topic

@@ -1,0 +1,406 @@
+"""``ros2 run nftsmc_dashboard foxglove`` (and ``nftsmc foxglove``): the live loop in the
+Foxglove app, over the Foxglove WebSocket protocol (Foxglove's own ``foxglove-sdk``).
+
+    foxglove [--host 127.0.0.1] [--port 8765] [--niceness 10] [--ros-args ...]
+
+What foxglove_bridge serves on a stock install, for the pip path too (docs/foxglove.md):
+
+* every topic of the graph whose type has a definition here, as a channel under its ROS
+  name (message encoding ``cdr``, schema ``ros2msg`` with its dependencies), advertised
+  when it appears; the raw CDR bytes pass through, stamped with their receive time.  A
+  topic is read only while a client subscribes to it (best effort, or reliable and
+  transient-local where every writer latches: a late client gets each node's last
+  ``config``), taken in a batch :data:`TAKE_RATE` times a second as the dashboard takes
+  its samples;
+* the loop nodes' parameters, named ``/controller.kappa``: get, set (through the node's
+  own parameter service: a refused value leaves the node as it was, the client gets the
+  node's value back and a status message with the node's reason) and subscribe (a change
+  made anywhere reaches subscribed clients, from ``/parameter_events``);
+* each loop node's ``change_state`` service (lifecycle_msgs/srv/ChangeState, CDR).
+
+The SDK calls the listener on its own thread; the ROS side is the dashboard's node
+(nftsmc_dashboard.bridge.DashboardNode, without its sample readers) on an executor
+thread, and this module's asyncio loop in the main thread does the rest.  A bad port or
+host prints one line ``foxglove: error: ...`` and exits 2.
+"""
+import argparse
+import asyncio
+import importlib
+import ipaddress
+import os
+import signal
+import sys
+import threading
+
+import foxglove
+import rclpy
+from foxglove.websocket import Capability, ServerListener
+from lifecycle_msgs.srv import ChangeState
+from rclpy.qos import DurabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from nftsmc_ros import qos
+from nftsmc_ros.node_main import Spinner, limit_discovery
+
+from . import foxglove_model as fm
+from . import model
+from .bridge import SAMPLE_QOS, DashboardNode, take_serialized
+from .main import Parser
+
+__all__ = ['main', 'build_parser', 'FoxgloveBridge', 'TopicChannels', 'TAKE_RATE', 'LAYOUT']
+
+TAKE_RATE = 50.0          # batches a second from each subscribed topic to the clients
+WATCH_PERIOD = 0.5        # s between looks at the graph for new topics
+CALL_TIMEOUT = 2.0        # s for a node to answer a client's request (the SDK waits)
+CHANGE_STATE = 'lifecycle_msgs/srv/ChangeState'
+#: The Foxglove layout of the loop (Foxglove's Import layout): states, u, d against its
+#: estimate, the parameters and the diagnostics panels.
+LAYOUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'layouts', 'nftsmc.json')
+
+
+def message_class(type_name):
+    """The rclpy message class of ``geometry_msgs/msg/Vector3Stamped``; ImportError or
+    AttributeError if this Python has none."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+class _Bridged:
+    """One topic as a channel; ``subscription`` while a client subscribes."""
+
+    def __init__(self, topic, msg_class, profile, channel):
+        self.topic, self.msg_class, self.profile, self.channel = \
+            topic, msg_class, profile, channel
+        self.clients = set()
+        self.subscription = None
+
+
+class TopicChannels:
+    """The graph's topics as channels of ``context``, read through ``sampler`` (a node no
+    executor spins) while a client subscribes.  Called in one thread only."""
+
+    def __init__(self, graph, sampler, context):
+        self.graph, self.sampler, self.context = graph, sampler, context
+        self.by_id = {}           # channel id -> _Bridged
+        self._seen = set()        # topics advertised, or of a type without a definition
+
+    def watch(self):
+        """Advertise every topic that has a writer and a known type and is new."""
+        for topic, types in self.graph.get_topic_names_and_types():
+            if topic in self._seen or len(types) != 1:
+                continue
+            writers = self.graph.get_publishers_info_by_topic(topic)
+            if not writers:
+                continue             # only readers so far: its writer's QoS decides
+            self._seen.add(topic)
+            try:
+                definition = fm.message_definition(types[0])
+                msg_class = message_class(types[0])
+            except (KeyError, ImportError, AttributeError, ValueError):
+                continue             # no definition or class here: not bridged
+            latched = all(w.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for w in writers)
+            channel = foxglove.Channel(
+                topic, message_encoding=fm.MESSAGE_ENCODING, context=self.context,
+                schema=foxglove.Schema(name=types[0], encoding=fm.SCHEMA_ENCODING,
+                                       data=definition.encode()))
+            self.by_id[channel.id()] = _Bridged(
+                topic, msg_class, qos.CONFIG_READER_QOS if latched else SAMPLE_QOS, channel)
+
+    def subscribe(self, client_id, channel_id):
+        bridged = self.by_id.get(channel_id)
+        if bridged is None:
+            return
+        bridged.clients.add(client_id)
+        if bridged.subscription is None:
+            bridged.subscription = self.sampler.create_subscription(
+                bridged.msg_class, bridged.topic, lambda data: None, bridged.profile,
+                raw=True)
+
+    def unsubscribe(self, client_id, channel_id):
+        bridged = self.by_id.get(channel_id)
+        if bridged is None:
+            return
+        bridged.clients.discard(client_id)
+        if not bridged.clients and bridged.subscription is not None:
+            self.sampler.destroy_subscription(bridged.subscription)
+            bridged.subscription = None
+
+    def take(self):
+        """Every message the subscribed topics hold, to their channels; how many."""
+        count = 0
+        for bridged in self.by_id.values():
+            if bridged.subscription is None:
+                continue
+            for data, info in take_serialized(bridged.subscription):
+                bridged.channel.log(data, log_time=info['received_timestamp'])
+                count += 1
+        return count
+
+
+class FoxgloveBridge(ServerListener):
+    """The listener of the SDK's server and what it asks of ROS.
+
+    ``node`` is a :class:`~nftsmc_dashboard.bridge.DashboardNode` (spun elsewhere) and
+    ``loop`` the asyncio loop its backend methods run in; the SDK calls the ``on_*``
+    methods on its own thread, which wait for ``loop`` up to :data:`CALL_TIMEOUT`.
+    """
+
+    def __init__(self, node, loop, context):
+        self.node, self.loop = node, loop
+        self.topics = TopicChannels(node, node.sampler, context)
+        self.server = None        # the SDK's server, once started
+        namespace = node.get_namespace().rstrip('/')
+        self.full = {short: f'{namespace}/{short}' for short in model.NODES}
+
+    # --- channels -------------------------------------------------------------------------
+    def on_subscribe(self, client, channel):
+        self.loop.call_soon_threadsafe(self.topics.subscribe, client.id, channel.id)
+
+    def on_unsubscribe(self, client, channel):
+        self.loop.call_soon_threadsafe(self.topics.unsubscribe, client.id, channel.id)
+
+    def push(self):
+        """What the subscribed topics hold, and the parameters changed, to the clients."""
+        self.topics.take()
+        self.publish_changes(self.node.drain())
+
+    # --- parameters -----------------------------------------------------------------------
+    def on_get_parameters(self, client, param_names, request_id=None):
+        return self._wait(self.get_parameters(param_names), [])
+
+    def on_set_parameters(self, client, parameters, request_id=None):
+        requested = [(p.name, p.get_value()) for p in parameters]
+        return self._wait(self.set_parameters(requested),
+                          [], on_timeout='the nodes did not answer in time')
+
+    def _wait(self, coroutine, default, on_timeout=None):
+        future = asyncio.run_coroutine_threadsafe(coroutine, self.loop)
+        try:
+            return future.result(CALL_TIMEOUT)
+        except TimeoutError:
+            future.cancel()
+            if on_timeout:
+                self._status(on_timeout)
+            return default
+
+    def _status(self, message):
+        if self.server is not None:
+            self.server.publish_status(message, foxglove.StatusLevel.Warning)
+
+    def _parameter(self, node, name, value):
+        """The SDK's Parameter of ``node``'s ``name``: a double stays a double on the wire."""
+        kind = self.node.catalogue.get(node, {}).get(name, {}).get('type')
+        hint = {'double': foxglove.ParameterType.Float64,
+                'double_array': foxglove.ParameterType.Float64Array}.get(kind)
+        if hint is not None:
+            value = float(value) if kind == 'double' else [float(v) for v in value]
+        return foxglove.Parameter(fm.parameter_name(self.full[node], name), value=value,
+                                  type=hint)
+
+    def _short(self, full_name):
+        """(short node name, parameter) of ``/controller.kappa``; None if no loop node's."""
+        try:
+            node, name = fm.split_parameter_name(full_name)
+        except ValueError:
+            return None
+        short = self.node.full_names.get(node)
+        return (short, name) if short in self.node.catalogue else None
+
+    async def get_parameters(self, names):
+        """The Parameters of ``names`` (every loop node's, if empty) as the nodes hold them."""
+        wanted = {}
+        if not names:
+            wanted = {node: list(known) for node, known in self.node.catalogue.items()}
+        for full_name in names:
+            found = self._short(full_name)
+            if found is not None:
+                wanted.setdefault(found[0], []).append(found[1])
+        parameters = []
+        for node, node_names in wanted.items():
+            try:
+                values = await self.node.get(node, node_names)
+            except (asyncio.TimeoutError, ConnectionError):
+                continue            # gone meanwhile: nothing to tell of it
+            parameters += [self._parameter(node, name, value) for name, value in values.items()]
+        return parameters
+
+    async def set_parameters(self, requested):
+        """Set [(full name, value)] through each node's services; the values the nodes then
+        hold (those it accepted, else what it has, asked of it); a status message for each
+        refusal, with the reason."""
+        by_node, refused, names, accepted = {}, [], [], []
+        for full_name, value in requested:
+            found = self._short(full_name)
+            if found is None:
+                refused.append(f'{full_name}: no loop node answers for it')
+                continue
+            node, name = found
+            names.append(full_name)
+            info = self.node.catalogue[node].get(name)
+            if info is None:
+                refused.append(f'{full_name}: {node} declares no parameter {name!r}')
+            elif info['read_only']:
+                refused.append(f'{full_name}: read-only (a change needs a restart)')
+            else:
+                try:
+                    by_node.setdefault(node, {})[name] = model.typed_value(
+                        full_name, info['type'], value)
+                except ValueError as exc:
+                    refused.append(str(exc))
+        for node, values in by_node.items():
+            result = await self.node.set(model.Request(0, node, values, False))
+            if result['ok']:
+                accepted += [(node, name, value) for name, value in values.items()]
+            else:
+                refused.append(f'{self.full[node]}: {result["reason"]}')
+        for reason in refused:
+            self._status(f'parameter not set: {reason}')
+        done = {fm.parameter_name(self.full[node], name) for node, name, _ in accepted}
+        asked = [name for name in names if name not in done]
+        return [self._parameter(*entry) for entry in accepted] + (
+            await self.get_parameters(asked) if asked else [])
+
+    def publish_changes(self, messages):
+        """Tell subscribed clients the values a drain of the node reports changed."""
+        parameters = []
+        for message in messages:
+            node = message.get('node')
+            if message['type'] == 'changed' and node in self.node.catalogue:
+                parameters += [self._parameter(node, name, value)
+                               for name, value in message['values'].items()
+                               if name in self.node.catalogue[node]]
+            elif message['type'] == 'parameters' and message['available']:
+                parameters += [self._parameter(node, info['name'], info['value'])
+                               for info in message['parameters']]
+        if parameters and self.server is not None:
+            self.server.publish_parameter_values(parameters)
+
+    # --- services ---------------------------------------------------------------------------
+    def services(self):
+        """Each loop node's ``change_state`` as the SDK's Service."""
+        request, response = fm.service_definitions(
+            CHANGE_STATE, ChangeState.Request.get_fields_and_field_types(),
+            ChangeState.Response.get_fields_and_field_types())
+
+        def half(name, text):
+            return foxglove.MessageSchema(encoding=fm.MESSAGE_ENCODING, schema=foxglove.Schema(
+                name=name, encoding=fm.SCHEMA_ENCODING, data=text.encode()))
+
+        schema = foxglove.ServiceSchema(
+            CHANGE_STATE, request=half(f'{CHANGE_STATE}_Request', request),
+            response=half(f'{CHANGE_STATE}_Response', response))
+        return [foxglove.Service(f'{full}/change_state', schema=schema,
+                                 handler=lambda call, node=node: self.change_state(node, call))
+                for node, full in self.full.items()]
+
+    def change_state(self, node, call):
+        """Forward a client's CDR ChangeState request to ``node``; its CDR response.  An
+        exception is the SDK's failure answer, with its text."""
+        try:
+            request = deserialize_message(bytes(call.payload), ChangeState.Request)
+        except Exception:        # rclpy raises a bare RuntimeError on bad CDR
+            raise ValueError(f'not a CDR {CHANGE_STATE} request') from None
+        client = self.node.change_state_clients[node]
+        if not client.service_is_ready():
+            raise RuntimeError(f'{self.full[node]} has no lifecycle services')
+        answered = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _: answered.set())
+        if not answered.wait(CALL_TIMEOUT) or future.result() is None:
+            client.remove_pending_request(future)
+            raise RuntimeError(f'{self.full[node]} did not answer')
+        return serialize_message(future.result())
+
+
+def build_parser():
+    parser = Parser(prog='foxglove', description='Serve the live NFTSMC loop to the Foxglove '
+                     'app over the Foxglove WebSocket protocol (docs/foxglove.md).')
+    parser.add_argument('--host', default='127.0.0.1',
+                        help='address to listen on (default 127.0.0.1: this machine only)')
+    parser.add_argument('--port', type=model.port_number, default=8765,
+                        help='TCP port (default 8765; 0: any free one)')
+    parser.add_argument('--niceness', type=int, default=10, choices=range(0, 20),
+                        metavar='0-19', help='process niceness (default 10: the loop '
+                        'nodes come first)')
+    return parser
+
+
+def _loopback(host):
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return host == 'localhost'
+
+
+def main(argv=None):
+    argv = sys.argv if argv is None else argv
+    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        os.nice(args.niceness)
+    except OSError:
+        pass                 # keep the niceness we have
+    limit_discovery()
+    try:
+        return asyncio.run(_serve(args, argv))
+    except KeyboardInterrupt:
+        return 0
+
+
+async def _serve(args, argv):
+    loop = asyncio.get_running_loop()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = DashboardNode(loop, samples=False, name='nftsmc_foxglove')
+    spinner = Spinner(node)
+    context = foxglove.Context()
+    bridge = FoxgloveBridge(node, loop, context)
+    try:
+        try:
+            bridge.server = foxglove.start_server(
+                name='nftsmc', host=args.host, port=args.port, context=context,
+                capabilities=[Capability.Parameters, Capability.Services],
+                supported_encodings=[fm.MESSAGE_ENCODING], server_listener=bridge,
+                services=bridge.services())
+        except RuntimeError as exc:
+            reason = str(exc).removeprefix('FoxgloveError: ')
+            print(f'foxglove: error: cannot listen on {args.host}:{args.port}: {reason}',
+                  file=sys.stderr)
+            return 2
+        if not _loopback(args.host):
+            print(f'foxglove: listening on {args.host}, not loopback: any host that reaches '
+                  'this one can read the loop and set its gains', file=sys.stderr, flush=True)
+        host = f'[{args.host}]' if ':' in args.host else args.host
+        print(f'foxglove: ws://{host}:{bridge.server.port}\n'
+              f'foxglove: its layout, for Import layout in the app: {LAYOUT}', flush=True)
+        stop = asyncio.Event()
+        for number in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(number, stop.set)
+        tasks = [asyncio.ensure_future(node.watch()),
+                 asyncio.ensure_future(_every(WATCH_PERIOD, bridge.topics.watch)),
+                 asyncio.ensure_future(_every(1 / TAKE_RATE, bridge.push))]
+        await stop.wait()
+        for task in tasks:
+            task.cancel()
+        return 0
+    finally:
+        if bridge.server is not None:
+            bridge.server.stop()
+        spinner.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+async def _every(period, work):
+    """``work()`` every ``period`` s, on the loop's clock (a late turn does not add up)."""
+    loop = asyncio.get_running_loop()
+    due = loop.time()
+    while True:
+        work()
+        due = max(due + period, loop.time())
+        await asyncio.sleep(due - loop.time())
+
+
+if __name__ == '__main__':
+    sys.exit(main())
