@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # A benchmark of benchmarks/: bootstrap (idempotent), then `python -m benchmarks.NAME ARGS`
 # with the workspace overlay sourced.  NAME: sim, record, loop, soak, loss, alloc, tune,
-# dashboard, profile or starts; --help after NAME lists its options.  Benchmarks print figures, not tests.
+# dashboard, foxglove, profile or starts; --help after NAME lists its options.  Benchmarks print figures, not tests.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-names="sim record loop soak loss alloc tune dashboard profile starts"
+names="sim record loop soak loss alloc tune dashboard foxglove profile starts"
 name=${1:-}
 if [ -z "$name" ] || [[ " $names " != *" $name "* ]]; then
   echo "bench.sh: error: give a benchmark name, one of: $names" >&2
@@ -12,6 +12,7 @@ if [ -z "$name" ] || [[ " $names " != *" $name "* ]]; then
 fi
 shift
 bash "$root/scripts/bootstrap.sh"
+[ "$name" != foxglove ] || bash "$root/scripts/node-client.sh"     # its client, Node.js
 cd "$root"
 set +u                      # the overlay's setup.sh reads unset variables
 . "$root/ros2_ws/install/setup.sh"

@@ -29,6 +29,10 @@ if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
   }
 fi
 
+# The Foxglove client tests (tests/foxglove_bridge/test_client.py) drive the protocol's own
+# client under Node.js: its packages from their lockfile, installed once.
+bash "$root/scripts/node-client.sh"
+
 run_pytest() {            # [nice -n N] pytest arguments
   local prefix=()
   if [ "${1:-}" = nice ]; then prefix=(nice -n "$3"); shift 3; fi

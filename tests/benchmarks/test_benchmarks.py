@@ -72,7 +72,7 @@ def test_bench_sh_without_a_known_name_is_an_error():
     result = subprocess.run(['bash', 'scripts/bench.sh', 'fast'], capture_output=True,
                             text=True)
     assert result.returncode == 2
-    assert 'one of: sim record loop soak loss alloc tune dashboard profile starts' in result.stderr
+    assert 'one of: sim record loop soak loss alloc tune dashboard foxglove profile starts' in result.stderr
 
 
 def start_document(gap=1.5, unanswered=2, fallbacks=0, settle=4.58, offline=4.58):
