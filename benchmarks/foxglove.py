@@ -3,12 +3,13 @@
     bash scripts/bench.sh foxglove [--rate HZ] [--duration S] [--runs N] [--sets N]
 
 Runs ``nftsmc run --foxglove 0`` (recorder, plant, observer, controller and the bridge as
-processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the protocol's own
-client, ``@foxglove/ws-protocol`` under Node.js, tests/foxglove_bridge/client) subscribed to every
-channel, and prints per run: the share of the bag's ``state`` samples (between the first
-and the last the client got) that reached the client, decoded; the plant's unanswered
-share; the bridge's CPU share of one core over the run (``nftsmc run``'s own figure); and
-the round trip of ``--sets`` parameter sets of ``/controller.kappa`` (client -> node ->
+processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the protocol's
+own client, ``@foxglove/ws-protocol`` under Node.js, tests/foxglove_bridge/client)
+subscribed to every channel, and prints per run: the share of the bag's ``state`` samples
+(between the first and the last the client got) that reached the client, decoded; the
+plant's unanswered share; the bridge's CPU share of one core over the run (``nftsmc
+run``'s own figure) and the client's (it decodes every message, as the app would); and the
+round trip of ``--sets`` parameter sets of ``/controller.kappa`` (client -> node ->
 client) p50 / p95.  Figures for docs/benchmarks.md, not a test.
 """
 import json
@@ -25,7 +26,7 @@ import time
 from rosbags.highlevel import AnyReader
 
 from nftsmc_bringup.api.loop import REALTIME_RATE_HZ
-from nftsmc_bringup.api.processes import executable_argv
+from nftsmc_bringup.api.processes import cpu_seconds, executable_argv
 from nftsmc_ros import interface
 
 from .common import add_duration, add_rate, bench_environment, machine, parser, positive_int, run
@@ -57,6 +58,23 @@ class Probe:
         self.seen = []            # every event so far, in order
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
+        self.cpu = []             # (monotonic s, CPU s of the client) twice a second
+        threading.Thread(target=self._read_cpu, daemon=True).start()
+
+    def _read_cpu(self):
+        while self.process.poll() is None:
+            seconds = cpu_seconds(self.process.pid)
+            if seconds is not None:
+                self.cpu.append((time.monotonic(), seconds))
+            time.sleep(0.5)
+
+    def cpu_share(self, since=0.0):
+        """The client's CPU share of one core from monotonic time ``since`` on."""
+        kept = [reading for reading in self.cpu if reading[0] >= since]
+        if len(kept) < 2:
+            return float('nan')
+        (t0, c0), (t1, c1) = kept[0], kept[-1]
+        return (c1 - c0) / (t1 - t0)
 
     def _read(self):
         for line in self.process.stdout:
@@ -148,6 +166,7 @@ def _one_run(args, env, out):
         probe.send('subscribe', stamps=[STATE])
         probe.wait(lambda e: e['event'] == 'subscribed' and e['topic'] == STATE)
         probe.wait(lambda e: e['event'] == 'advertiseService', what='the services')
+        subscribed = time.monotonic()
         for i in range(args.sets):    # kappa between 1.0 and 1.5: within its range
             request_id = f'kappa-{i}'
             sent = time.monotonic()
@@ -168,7 +187,8 @@ def _one_run(args, env, out):
     got = sorted({int(s) for s in report['topics'][STATE]['stamps']})
     recorded = [s for s in bag_stamps(os.path.join(out, 'bag')) if got and got[0] <= s <= got[-1]]
     reached = len(set(recorded) & set(got)) / len(recorded) if recorded else float('nan')
-    return {'reached': reached, 'failures': sum(t['failures'] for t in report['topics'].values()),
+    return {'reached': reached, 'client_cpu': probe.cpu_share(subscribed),
+            'failures': sum(t['failures'] for t in report['topics'].values()),
             'unanswered': start_figures(document)['unanswered'],
             'bridge_cpu': document['cpu']['foxglove']['share_of_one_core_during_run'],
             'trip_p50': _percentile(trips, 0.5), 'trip_p95': _percentile(trips, 0.95)}
@@ -179,13 +199,13 @@ def _bench(args):
     print(f'nftsmc run --foxglove 0 --rate {args.rate:g} --duration {args.duration:g} '
           f'(Example 1, realtime), one client subscribed to every channel. {machine()}.\n')
     print('| run | state samples that reached the client | undecodable | unanswered '
-          '| bridge CPU of one core | set round trip p50 / p95 ms |')
-    print('|---:|---:|---:|---:|---:|---:|')
+          '| bridge CPU of one core | client CPU | set round trip p50 / p95 ms |')
+    print('|---:|---:|---:|---:|---:|---:|---:|')
     with tempfile.TemporaryDirectory() as work:
         for i in range(1, args.runs + 1):
             f = _one_run(args, env, os.path.join(work, f'run-{i}'))
             print(f'| {i} | {f["reached"]:.2%} | {f["failures"]} | {f["unanswered"]:.2%} | '
-                  f'{f["bridge_cpu"]:.1%} | {1e3 * f["trip_p50"]:.1f} / '
+                  f'{f["bridge_cpu"]:.1%} | {f["client_cpu"]:.1%} | {1e3 * f["trip_p50"]:.1f} / '
                   f'{1e3 * f["trip_p95"]:.1f} |', flush=True)
     return 0
 

@@ -194,14 +194,16 @@ VOLATILE, LATCHED = DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL
 
 def test_topics_with_a_writer_and_a_known_type_become_channels_read_only_while_subscribed(
         tmp_path):
+    """(but a skipped one: ``command``, in any namespace)"""
     graph = FakeGraph({'/state': (['geometry_msgs/msg/Vector3Stamped'], [VOLATILE]),
                        '/config': (['std_msgs/msg/String'], [LATCHED, LATCHED]),
                        '/no_writer': (['std_msgs/msg/String'], []),
                        '/unknown': (['no_such_msgs/msg/Thing'], [VOLATILE]),
                        '/two_types': (['std_msgs/msg/String', 'std_msgs/msg/Float64'],
-                                      [VOLATILE])})
+                                      [VOLATILE]),
+                       '/rig1/command': (['std_msgs/msg/Float64'], [VOLATILE])})
     sampler, context = FakeSampler(), foxglove.Context()
-    topics = TopicChannels(graph, sampler, context)
+    topics = TopicChannels(graph, sampler, context, skip=('command',))
     topics.watch()
     by_topic = {b.topic: (i, b) for i, b in topics.by_id.items()}
     assert set(by_topic) == {'/state', '/config'}

@@ -1,12 +1,14 @@
 """``ros2 run nftsmc_dashboard foxglove`` (and ``nftsmc foxglove``): the live loop in the
 Foxglove app, over the Foxglove WebSocket protocol (Foxglove's own ``foxglove-sdk``).
 
-    foxglove [--host 127.0.0.1] [--port 8765] [--niceness 10] [--ros-args ...]
+    foxglove [--host 127.0.0.1] [--port 8765] [--niceness 10] [--all-topics]
+             [--ros-args ...]
 
 What foxglove_bridge serves on a stock install, for the pip path too (docs/foxglove.md):
 
-* every topic of the graph whose type has a definition here, as a channel under its ROS
-  name (message encoding ``cdr``, schema ``ros2msg`` with its dependencies), advertised
+* every topic of the graph whose type has a definition here (but ``command``, the bare u
+  the controller publishes only while something reads it: ``--all-topics``), as a
+  channel under its ROS name (message encoding ``cdr``, schema ``ros2msg`` with its dependencies), advertised
   when it appears; the raw CDR bytes pass through, stamped with their receive time.  A
   topic is read only while a client subscribes to it (best effort, or reliable and
   transient-local where every writer latches: a late client gets each node's last
@@ -41,7 +43,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from nftsmc_ros import qos
+from nftsmc_ros import interface, qos
 from nftsmc_ros.node_main import Spinner, limit_discovery
 
 from . import foxglove_model as fm
@@ -79,17 +81,22 @@ class _Bridged:
 
 class TopicChannels:
     """The graph's topics as channels of ``context``, read through ``sampler`` (a node no
-    executor spins) while a client subscribes.  Called in one thread only."""
+    executor spins) while a client subscribes; none whose last name is in ``skip``.  Called
+    in one thread only."""
 
-    def __init__(self, graph, sampler, context):
+    def __init__(self, graph, sampler, context, skip=()):
         self.graph, self.sampler, self.context = graph, sampler, context
+        self.skip = set(skip)
         self.by_id = {}           # channel id -> _Bridged
-        self._seen = set()        # topics advertised, or of a type without a definition
+        self._seen = set()        # topics advertised, skipped or without a definition
 
     def watch(self):
         """Advertise every topic that has a writer and a known type and is new."""
         for topic, types in self.graph.get_topic_names_and_types():
             if topic in self._seen or len(types) != 1:
+                continue
+            if topic.rsplit('/', 1)[-1] in self.skip:
+                self._seen.add(topic)
                 continue
             writers = self.graph.get_publishers_info_by_topic(topic)
             if not writers:
@@ -148,9 +155,9 @@ class FoxgloveBridge(ServerListener):
     methods on its own thread, which wait for ``loop`` up to :data:`CALL_TIMEOUT`.
     """
 
-    def __init__(self, node, loop, context):
+    def __init__(self, node, loop, context, skip=()):
         self.node, self.loop = node, loop
-        self.topics = TopicChannels(node, node.sampler, context)
+        self.topics = TopicChannels(node, node.sampler, context, skip)
         self.server = None        # the SDK's server, once started
         namespace = node.get_namespace().rstrip('/')
         self.full = {short: f'{namespace}/{short}' for short in model.NODES}
@@ -325,6 +332,10 @@ def build_parser():
     parser.add_argument('--niceness', type=int, default=10, choices=range(0, 20),
                         metavar='0-19', help='process niceness (default 10: the loop '
                         'nodes come first)')
+    parser.add_argument('--all-topics', action='store_true',
+                        help=f'bridge `{interface.COMMAND}` too (default: not; the '
+                        'controller publishes it only while something reads it, and '
+                        '`controller_state` carries the same u)')
     return parser
 
 
@@ -355,7 +366,8 @@ async def _serve(args, argv):
     node = DashboardNode(loop, samples=False, name='nftsmc_foxglove')
     spinner = Spinner(node)
     context = foxglove.Context()
-    bridge = FoxgloveBridge(node, loop, context)
+    bridge = FoxgloveBridge(node, loop, context,
+                            skip=() if args.all_topics else (interface.COMMAND,))
     try:
         try:
             bridge.server = foxglove.start_server(
