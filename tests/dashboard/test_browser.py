@@ -18,7 +18,6 @@ from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
 from selenium.webdriver.support.ui import WebDriverWait
 
-from nftsmc_bringup.api.parameters import ParameterTool
 from nftsmc_bringup.api.processes import stop_processes
 
 from integration.harness import ROOT, Loop, wait_for
@@ -87,20 +86,6 @@ def alert(browser, node):
     return browser.find_element(By.CSS_SELECTOR, f'form[data-node="{node}"] [role="alert"]')
 
 
-def remote(loop, node, names):
-    tool = ParameterTool(node, 10.0, context=loop.context)
-    try:
-        return tool.get(names)
-    finally:
-        tool.close()
-
-
-def set_remote(loop, node, values):
-    tool = ParameterTool(node, 10.0, context=loop.context)
-    try:
-        return tool.set(values)
-    finally:
-        tool.close()
 
 
 def forms_ready(browser):
@@ -151,7 +136,7 @@ def test_the_page_loads_with_a_form_per_node_and_the_plots_move(setup):
     # for the picture, a run the dashboard sees whole (it may have matched the controller's
     # and observer's topics a little after the plant's): Example 1's x0 again
     runs = plots(browser)['runs']
-    assert set_remote(loop, 'plant', {'x0': [-1.0, 1.5, 1.0]}) == (True, '')
+    assert loop.set_parameters('plant', {'x0': [-1.0, 1.5, 1.0]}) == (True, '')
     until(browser, lambda: plots(browser)['runs'] > runs, 'a new run')
     until(browser, lambda: plots(browser)['last_t'] > 2.0, 'two seconds of the run')
     path = SCREENSHOT if os.environ.get('NFTSMC_UPDATE_SCREENSHOTS') == '1' else \
@@ -180,7 +165,7 @@ def test_kappa_set_in_the_page_reaches_the_controller(setup):
     loop, _, browser = setup
     forms_ready(browser)
     type_and_enter(browser, 'controller', 'kappa', '2.5')
-    wait_for(lambda: remote(loop, 'controller', ['kappa'])['kappa'] == 2.5, WAIT,
+    wait_for(lambda: loop.get_parameters('controller', ['kappa'])['kappa'] == 2.5, WAIT,
              'kappa = 2.5 at the controller')
     assert alert(browser, 'controller').text == ''
     until(browser, lambda: field(browser, 'controller', 'kappa').get_attribute('value') == '2.5',
@@ -190,22 +175,22 @@ def test_kappa_set_in_the_page_reaches_the_controller(setup):
 def test_a_bad_eta_shows_the_nodes_reason_and_changes_nothing(setup):
     loop, _, browser = setup
     forms_ready(browser)
-    before = remote(loop, 'controller', ['eta'])['eta']
+    before = loop.get_parameters('controller', ['eta'])['eta']
     type_and_enter(browser, 'controller', 'eta', '1.2')
     until(browser, lambda: alert(browser, 'controller').text != '', 'the refusal')
     text = alert(browser, 'controller').text
     # the controller's own reason, as its parameter service gave it
-    _, reason = set_remote(loop, 'controller', {'eta': 1.2})
+    _, reason = loop.set_parameters('controller', {'eta': 1.2})
     assert reason and reason in text, (text, reason)
     until(browser, lambda: field(browser, 'controller', 'eta').get_attribute('value') ==
           str(before), 'the field to return to the node value')
-    assert remote(loop, 'controller', ['eta'])['eta'] == before
+    assert loop.get_parameters('controller', ['eta'])['eta'] == before
 
 
 def test_a_change_through_the_parameter_service_shows_in_the_page(setup):
     loop, _, browser = setup
     forms_ready(browser)
-    assert set_remote(loop, 'observer', {'beta': 1.7}) == (True, '')
+    assert loop.set_parameters('observer', {'beta': 1.7}) == (True, '')
     until(browser, lambda: field(browser, 'observer', 'beta').get_attribute('value') == '1.7',
           'beta = 1.7 in the page')
 
@@ -219,7 +204,7 @@ def test_staged_gains_are_applied_together_as_one_atomic_set(setup):
         element.send_keys(text)
     assert 'staged' in field(browser, 'controller', 'gamma').get_attribute('class')
     browser.find_element(By.ID, 'apply-together').click()
-    wait_for(lambda: remote(loop, 'controller', ['kappa', 'gamma']) ==
+    wait_for(lambda: loop.get_parameters('controller', ['kappa', 'gamma']) ==
              {'kappa': 3.0, 'gamma': 4.0}, WAIT, 'kappa and gamma at the controller')
     # one atomic request that fails changes neither: gamma fine, eta out of range
     for name, text in (('gamma', '5'), ('eta', '0.2')):
@@ -228,7 +213,7 @@ def test_staged_gains_are_applied_together_as_one_atomic_set(setup):
         element.send_keys(text)
     browser.find_element(By.ID, 'apply-together').click()
     until(browser, lambda: alert(browser, 'controller').text != '', 'the refusal')
-    assert remote(loop, 'controller', ['gamma', 'eta']) == {'gamma': 4.0, 'eta': 0.6}
+    assert loop.get_parameters('controller', ['gamma', 'eta']) == {'gamma': 4.0, 'eta': 0.6}
     until(browser, lambda: field(browser, 'controller', 'gamma').get_attribute('value') == '4',
           'gamma back to the node value')
 
@@ -240,7 +225,7 @@ def test_x0_set_in_the_page_starts_a_run_from_it(setup):
           'a run under way')
     runs = plots(browser)['runs']
     type_and_enter(browser, 'plant', 'x0', '0.5, -0.5, 0.25')
-    wait_for(lambda: remote(loop, 'plant', ['x0'])['x0'] == [0.5, -0.5, 0.25], WAIT,
+    wait_for(lambda: loop.get_parameters('plant', ['x0'])['x0'] == [0.5, -0.5, 0.25], WAIT,
              'x0 at the plant')
     until(browser, lambda: plots(browser)['runs'] > runs, 'the plots to start a new run')
     until(browser, lambda: plots(browser)['run_first_x'] == [0.5, -0.5, 0.25],
@@ -265,7 +250,7 @@ def test_a_setpoint_typed_in_the_page_is_tracked_and_drawn(setup):
         text = browser.find_element(By.ID, 'plots').get_attribute('data-last-r')
         return float(text) if text else None
     assert last_r() is None                      # a regulator draws no r
-    assert set_remote(loop, 'controller', {'reference': 'topic'})[0]
+    assert loop.set_parameters('controller', {'reference': 'topic'})[0]
     entry = browser.find_element(By.ID, 'setpoint')
     entry.clear()
     entry.send_keys('0.5', Keys.ENTER)
@@ -273,7 +258,7 @@ def test_a_setpoint_typed_in_the_page_is_tracked_and_drawn(setup):
     # climbs through the filter toward the setpoint (half of it about 1.8 s after)
     until(browser, lambda: (last_r() or 0.0) > 0.25, 'r drawn climbing to the setpoint')
     assert alert(browser, 'controller').text == ''
-    assert set_remote(loop, 'controller', {'reference': 'none'})[0]
+    assert loop.set_parameters('controller', {'reference': 'none'})[0]
     until(browser, lambda: last_r() is None, 'r gone once the controller tracks none')
 
 

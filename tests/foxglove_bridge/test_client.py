@@ -11,7 +11,6 @@ from geometry_msgs.msg import Vector3Stamped
 
 from benchmarks.foxglove import Probe
 from nftsmc_bringup.api.lifecycle import LifecycleTool
-from nftsmc_bringup.api.parameters import ParameterTool
 from nftsmc_bringup.api.processes import stop_processes
 from nftsmc_ros import interface, qos
 
@@ -63,13 +62,6 @@ def answer(probe, request_id):
     return probe.wait(lambda e: e['event'] == 'parameterValues' and e.get('id') == request_id,
                       WAIT, f'the answer {request_id}')
 
-
-def remote(loop, node, names):
-    tool = ParameterTool(node, 10.0, context=loop.context)
-    try:
-        return tool.get(names)
-    finally:
-        tool.close()
 
 
 def test_the_server_speaks_the_sdk_protocol_with_parameters_and_services(setup):
@@ -127,9 +119,9 @@ def test_state_decodes_with_the_advertised_schema_to_what_ros_readers_get(setup)
 
 def test_kappa_is_got_and_set_through_the_node_under_foxglove_bridges_name(setup):
     loop, probe = setup
-    wait_for(lambda: remote(loop, 'controller', ['kappa'])['kappa'] is not None, WAIT,
+    wait_for(lambda: loop.get_parameters('controller', ['kappa'])['kappa'] is not None, WAIT,
              'the controller')
-    before = remote(loop, 'controller', ['kappa'])['kappa']
+    before = loop.get_parameters('controller', ['kappa'])['kappa']
     probe.send('get', names=['/controller.kappa'], id='get-1')
     # (the bridge may not have found the node yet: ask again until it answers)
     got = answer(probe, 'get-1')['parameters']
@@ -143,14 +135,14 @@ def test_kappa_is_got_and_set_through_the_node_under_foxglove_bridges_name(setup
                                    'type': 'float64'}], id='set-1')
     assert answer(probe, 'set-1')['parameters'] == [
         {'name': '/controller.kappa', 'type': 'float64', 'value': new}]
-    assert remote(loop, 'controller', ['kappa'])['kappa'] == new
+    assert loop.get_parameters('controller', ['kappa'])['kappa'] == new
 
 
 def test_a_refused_eta_leaves_the_node_as_it_was_and_says_the_nodes_reason(setup):
     loop, probe = setup
-    wait_for(lambda: remote(loop, 'controller', ['eta'])['eta'] is not None, WAIT,
+    wait_for(lambda: loop.get_parameters('controller', ['eta'])['eta'] is not None, WAIT,
              'the controller')
-    before = remote(loop, 'controller', ['eta'])['eta']
+    before = loop.get_parameters('controller', ['eta'])['eta']
     probe.send('set', parameters=[{'name': '/controller.eta', 'value': 1.2,
                                    'type': 'float64'}], id='set-eta')
     got = answer(probe, 'set-eta')['parameters']
@@ -159,19 +151,15 @@ def test_a_refused_eta_leaves_the_node_as_it_was_and_says_the_nodes_reason(setup
         'parameter not set: /controller: '), WAIT, "the node's reason")
     assert 'eta' in status['message'] and '1.2' in status['message']    # the node's words
     assert status['level'] == 1                                         # a warning
-    assert remote(loop, 'controller', ['eta'])['eta'] == before
+    assert loop.get_parameters('controller', ['eta'])['eta'] == before
 
 
 def test_a_change_made_elsewhere_reaches_a_subscribed_client(setup):
     loop, probe = setup
     probe.send('subscribeParameters', names=['/observer.beta'])
-    tool = ParameterTool('observer', 10.0, context=loop.context)
-    try:
-        before = tool.get(['beta'])['beta']
-        new = 1.5 if before != 1.5 else 1.25
-        assert tool.set({'beta': new})[0]
-    finally:
-        tool.close()
+    before = loop.get_parameters('observer', ['beta'])['beta']
+    new = 1.5 if before != 1.5 else 1.25
+    assert loop.set_parameters('observer', {'beta': new})[0]
     update = probe.wait(lambda e: e['event'] == 'parameterValues' and e.get('id') is None
                         and {'name': '/observer.beta', 'type': 'float64', 'value': new}
                         in e['parameters'], WAIT, 'the update of /observer.beta')

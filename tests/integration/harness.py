@@ -17,6 +17,7 @@ import rclpy
 
 from nftsmc_bringup.api.loop import LoopProcesses
 from nftsmc_bringup.api.monitor import Monitor
+from nftsmc_bringup.api.parameters import ParameterTool
 from nftsmc_ros import interface, qos
 from nftsmc_ros.discovery import discovery_settings
 from nftsmc_ros.node_main import Spinner
@@ -201,6 +202,22 @@ class Loop:
 
     def log(self, name):
         return self.nodes.log(name)
+
+    def get_parameters(self, node, names):
+        """{name: value} ``node`` holds now, through its parameter services."""
+        tool = ParameterTool(node, 10.0, context=self.context)
+        try:
+            return tool.get(names)
+        finally:
+            tool.close()
+
+    def set_parameters(self, node, values):
+        """Set {name: value} on ``node`` in one atomic request: (successful, reason)."""
+        tool = ParameterTool(node, 10.0, context=self.context)
+        try:
+            return tool.set(values)
+        finally:
+            tool.close()
 
     def close(self):
         self.nodes.stop(timeout=5.0)

@@ -16,7 +16,8 @@
     nftsmc dashboard [--host H] [--port P] ...  (live plots and gain controls in a browser)
     nftsmc foxglove [--host H] [--port P] ...   (the live loop in the Foxglove app)
 
-Each verb is a module of :mod:`nftsmc_bringup.verb`.  Bad input prints one line
+Each verb is a module of :mod:`nftsmc_bringup.verb` (dashboard and foxglove: objects of
+:mod:`nftsmc_bringup.verb.executables`).  Bad input prints one line
 ``nftsmc: error: ...`` on stderr and exits with 2.
 """
 import argparse
@@ -26,8 +27,9 @@ from nftsmc_analysis import RecordingError
 
 from .api import CliError
 from .api.arguments import Parser
-from .verb import (analyze, compare, compare_laws, dashboard, foxglove, lifecycle, param,
-                   record, reindex, run, setpoint, simulate, tables, tune)
+from .verb import (analyze, compare, compare_laws, lifecycle, param, record, reindex, run,
+                   setpoint, simulate, tables, tune)
+from .verb.executables import dashboard, foxglove
 
 __all__ = ['main', 'build_parser', 'VERBS']
 

@@ -25,7 +25,6 @@ The SDK calls the listener on its own thread; the ROS side is the dashboard's no
 thread, and this module's asyncio loop in the main thread does the rest.  A bad port or
 host prints one line ``foxglove: error: ...`` and exits 2.
 """
-import argparse
 import asyncio
 import importlib
 import ipaddress
@@ -41,15 +40,14 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 
 from nftsmc_ros import interface, qos
-from nftsmc_ros.node_main import Spinner, limit_discovery
+from nftsmc_ros.node_main import Spinner
 
 from . import foxglove_model as fm
 from . import model
 from .bridge import SAMPLE_QOS, DashboardNode, take_serialized
-from .main import Parser
+from .main import serve_main, server_parser
 
 __all__ = ['main', 'build_parser', 'FoxgloveBridge', 'TopicChannels', 'TAKE_RATE', 'LAYOUT']
 
@@ -323,15 +321,8 @@ class FoxgloveBridge(ServerListener):
 
 
 def build_parser():
-    parser = Parser(prog='foxglove', description='Serve the live NFTSMC loop to the Foxglove '
-                     'app over the Foxglove WebSocket protocol (docs/foxglove.md).')
-    parser.add_argument('--host', default='127.0.0.1',
-                        help='address to listen on (default 127.0.0.1: this machine only)')
-    parser.add_argument('--port', type=model.port_number, default=8765,
-                        help='TCP port (default 8765; 0: any free one)')
-    parser.add_argument('--niceness', type=int, default=10, choices=range(0, 20),
-                        metavar='0-19', help='process niceness (default 10: the loop '
-                        'nodes come first)')
+    parser = server_parser('foxglove', 'Serve the live NFTSMC loop to the Foxglove app over '
+                           'the Foxglove WebSocket protocol (docs/foxglove.md).', 8765)
     parser.add_argument('--all-topics', action='store_true',
                         help=f'bridge `{interface.COMMAND}` too (default: not; the '
                         'controller publishes it only while something reads it, and '
@@ -347,17 +338,7 @@ def _loopback(host):
 
 
 def main(argv=None):
-    argv = sys.argv if argv is None else argv
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
-    try:
-        os.nice(args.niceness)
-    except OSError:
-        pass                 # keep the niceness we have
-    limit_discovery()
-    try:
-        return asyncio.run(_serve(args, argv))
-    except KeyboardInterrupt:
-        return 0
+    return serve_main(build_parser(), _serve, argv)
 
 
 async def _serve(args, argv):

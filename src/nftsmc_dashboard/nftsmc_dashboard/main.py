@@ -23,7 +23,7 @@ from . import model
 from .bridge import DashboardNode
 from .server import ORIGINS, PUSH_RATE, make_app
 
-__all__ = ['main', 'build_parser', 'Parser']
+__all__ = ['main', 'build_parser', 'Parser', 'server_parser', 'serve_main']
 
 
 class Parser(argparse.ArgumentParser):
@@ -49,13 +49,23 @@ def _origin(text):
     return text
 
 
-def build_parser():
-    parser = Parser(prog='dashboard', description='Web dashboard of the live NFTSMC loop: '
-                     'live plots and gain controls (docs/dashboard.md).')
+def server_parser(prog, description, port):
+    """A :class:`Parser` with the options of a process serving the loop: ``--host``,
+    ``--port`` (default ``port``) and ``--niceness``."""
+    parser = Parser(prog=prog, description=description)
     parser.add_argument('--host', default='127.0.0.1',
                         help='address to listen on (default 127.0.0.1: this machine only)')
-    parser.add_argument('--port', type=model.port_number, default=8080,
-                        help='TCP port (default 8080; 0: any free one)')
+    parser.add_argument('--port', type=model.port_number, default=port,
+                        help=f'TCP port (default {port}; 0: any free one)')
+    parser.add_argument('--niceness', type=int, default=10, choices=range(0, 20),
+                        metavar='0-19', help='process niceness (default 10: the loop '
+                        'nodes come first)')
+    return parser
+
+
+def build_parser():
+    parser = server_parser('dashboard', 'Web dashboard of the live NFTSMC loop: live plots '
+                           'and gain controls (docs/dashboard.md).', 8080)
     parser.add_argument('--window', type=_positive, default=10.0,
                         help='seconds of model time the plots keep (default 10)')
     parser.add_argument('--max-rate', type=_positive, default=250.0,
@@ -63,22 +73,26 @@ def build_parser():
     parser.add_argument('--origin', type=_origin, action='append', default=[],
                         help='another Origin a page may connect from (e.g. the name you '
                              'reach a --host 0.0.0.0 dashboard by); repeatable')
-    parser.add_argument('--niceness', type=int, default=10, choices=range(0, 20),
-                        metavar='0-19', help='process niceness (default 10: the loop '
-                        'nodes come first)')
     return parser
 
 
 def main(argv=None):
+    return serve_main(build_parser(), _serve, argv)
+
+
+def serve_main(parser, serve, argv=None):
+    """The main of an executable that serves the loop from an asyncio loop: ``argv`` (the
+    ROS arguments aside) parsed by ``parser``, its ``--niceness`` taken, DDS kept on this
+    host, then ``await serve(args, argv)``; its exit status (0 on Ctrl-C)."""
     argv = sys.argv if argv is None else argv
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    args = parser.parse_args(remove_ros_args(argv)[1:])
     try:
         os.nice(args.niceness)
     except OSError:
         pass                 # keep the niceness we have
     limit_discovery()
     try:
-        return asyncio.run(_serve(args, argv))
+        return asyncio.run(serve(args, argv))
     except KeyboardInterrupt:
         return 0
 
