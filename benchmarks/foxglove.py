@@ -2,7 +2,7 @@
 
     bash scripts/bench.sh foxglove [--rate HZ] [--duration S] [--runs N] [--sets N]
 
-Runs ``nftsmc run --foxglove 0`` (recorder, plant, observer, controller and the bridge as
+Runs ``nftsmc run --foxglove --foxglove-port 0`` (recorder, plant, observer, controller and the bridge as
 processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the protocol's
 own client, ``@foxglove/ws-protocol`` under Node.js, tests/foxglove_bridge/client)
 subscribed to every channel, and prints per run: the share of the bag's ``state`` samples
@@ -149,8 +149,8 @@ def _percentile(values, share):
 
 def _one_run(args, env, out):
     nftsmc = executable_argv('nftsmc_bringup', 'nftsmc')
-    job = subprocess.Popen([*nftsmc, 'run', '--foxglove', '0', '--out', out, '--rate',
-                            f'{args.rate:g}', '--duration', f'{args.duration:g}'],
+    job = subprocess.Popen([*nftsmc, 'run', '--foxglove', '--foxglove-port', '0', '--out', out,
+                            '--rate', f'{args.rate:g}', '--duration', f'{args.duration:g}'],
                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     probe, lines, trips = None, [], []
     try:
@@ -196,7 +196,7 @@ def _one_run(args, env, out):
 
 def _bench(args):
     env = bench_environment()
-    print(f'nftsmc run --foxglove 0 --rate {args.rate:g} --duration {args.duration:g} '
+    print(f'nftsmc run --foxglove --foxglove-port 0 --rate {args.rate:g} --duration {args.duration:g} '
           f'(Example 1, realtime), one client subscribed to every channel. {machine()}.\n')
     print('| run | state samples that reached the client | undecodable | unanswered '
           '| bridge CPU of one core | client CPU | set round trip p50 / p95 ms |')

@@ -14,7 +14,9 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from benchmarks.foxglove import CLIENT_DIR
-from nftsmc_recorder.bag import BagWriter
+from nftsmc_recorder.bag import BagWriter, reindex
+
+from integration.harness import run_main_job
 
 
 def read_with_foxglove(path):
@@ -57,10 +59,40 @@ def test_foxglove_reads_every_message_of_a_recorded_bag_and_finds_every_crc_righ
                    'read': 600, 'decoded': 600},
         '/config': {'schemaName': 'std_msgs/msg/String', 'encoding': 'cdr',
                     'read': 1, 'decoded': 1}}
+    assert_every_crc(result)
     assert result['chunks'] >= 3
+
+
+def assert_every_crc(result):
+    """Every chunk, data-section and summary CRC present (a reader skips a 0) and right."""
+    assert len(result['chunkCrcs']) == result['chunks'] and all(result['chunkCrcs'])
     assert result['summaryCrc'] != 0                     # checked as the reader opened it
     assert result['dataSectionCrc'] != 0
     assert result['dataSectionCrc'] == result['dataSectionCrcComputed']
+
+
+def test_a_bag_rebuilt_by_reindex_reads_in_foxglove_with_every_crc(bag):
+    (bag.parent / 'metadata.yaml').unlink()              # as a killed recorder leaves it
+    assert reindex(bag.parent)['messages'] == 601
+    status, result = read_with_foxglove(bag)
+    assert status == 0, result
+    assert {t: v['decoded'] for t, v in result['topics'].items()} == {'/state': 600,
+                                                                      '/config': 1}
+    assert_every_crc(result)
+
+
+@pytest.mark.integration
+def test_the_main_jobs_bag_reads_in_foxglove_every_message_decoded_every_crc_right(tmp_path):
+    out, _ = run_main_job(tmp_path, '--duration', '2')
+    (path,) = (out / 'bag').glob('*.mcap')
+    status, result = read_with_foxglove(path)
+    assert status == 0, result
+    topics = result['topics']
+    for topic in ('/state', '/disturbance', '/estimate', '/controller_state', '/config',
+                  '/lifecycle', '/plant_status', '/diagnostics'):
+        assert topics[topic]['read'] > 0, topic
+    assert all(t['decoded'] == t['read'] for t in topics.values()), topics
+    assert_every_crc(result)
 
 
 def test_foxglove_refuses_a_copy_with_one_flipped_byte_in_a_chunk(bag, tmp_path):

@@ -108,7 +108,7 @@ def test_a_refused_set_answers_the_nodes_value_and_a_status_with_its_reason(brid
     assert bridge.node.values['controller']['eta'] == 0.6
     [(message, level)] = bridge.server.statuses
     assert message == 'parameter not set: /controller: eta out of range [0.5, 1.0]: 1.2'
-    assert level == foxglove.StatusLevel.Warning
+    assert level == foxglove.StatusLevel.Error
 
 
 def test_a_value_of_the_wrong_type_never_reaches_the_node(bridge):
@@ -243,3 +243,61 @@ def test_topics_with_a_writer_and_a_known_type_become_channels_read_only_while_s
     topics.unsubscribe(2, state_id)
     assert sampler.destroyed == [reader]
     assert topics.take() == 0
+
+
+def test_a_second_client_of_a_latched_topic_gets_a_new_reader_so_it_gets_the_last_messages():
+    graph = FakeGraph({'/config': (['std_msgs/msg/String'], [LATCHED]),
+                       '/state': (['geometry_msgs/msg/Vector3Stamped'], [VOLATILE])})
+    sampler = FakeSampler()
+    topics = TopicChannels(graph, sampler, foxglove.Context())
+    topics.watch()
+    ids = {b.topic: i for i, b in topics.by_id.items()}
+    topics.subscribe(1, ids['/config'])
+    topics.subscribe(2, ids['/config'])
+    first, second = sampler.made
+    assert sampler.destroyed == [first] and topics.by_id[ids['/config']].subscription is second
+    topics.subscribe(2, ids['/config'])                  # the same client again: no new reader
+    topics.subscribe(1, ids['/state'])
+    topics.subscribe(2, ids['/state'])                   # not latched: one reader for both
+    assert len(sampler.made) == 3 and sampler.destroyed == [first]
+
+
+def change_state_call(transition_id=0, label=''):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+    from rclpy.serialization import serialize_message
+    request = ChangeState.Request(transition=Transition(id=transition_id, label=label))
+    return SimpleNamespace(payload=serialize_message(request))
+
+
+@pytest.mark.parametrize('transition_id, label', [(0, 'shutdown'), (0, 'cleanup'), (2, ''),
+                                                  (7, ''), (0, 'destroy')])
+def test_only_the_lifecycle_switch_is_forwarded(bridge, transition_id, label):
+    with pytest.raises(ValueError, match='only activate and deactivate'):
+        bridge.change_state('controller', change_state_call(transition_id, label))
+
+
+def test_a_change_state_of_bad_bytes_is_a_failure_naming_the_type(bridge):
+    with pytest.raises(ValueError, match='not a CDR lifecycle_msgs/srv/ChangeState request'):
+        bridge.change_state('controller', SimpleNamespace(payload=b'\x00\x01\x00\x00\xff'))
+
+
+def test_a_bug_in_a_request_becomes_a_status_not_an_exception_in_the_sdks_thread(bridge):
+    async def broken(names):
+        raise KeyError('boom')
+    bridge.get_parameters = broken
+    assert bridge.on_get_parameters(CLIENT, ['/controller.kappa']) == []
+    [(message, level)] = bridge.server.statuses
+    assert 'boom' in message and level == foxglove.StatusLevel.Error
+
+
+def test_a_node_that_does_not_answer_leaves_out_its_own_parameters_only(bridge):
+    answered = FakeNode.get
+
+    async def observer_gone(node, names):
+        if node == 'observer':
+            raise asyncio.TimeoutError()
+        return await answered(bridge.node, node, names)
+    bridge.node.get = observer_gone
+    got = values_of(bridge.on_get_parameters(CLIENT, []))
+    assert set(got) == {'/controller.kappa', '/controller.eta', '/controller.law'}

@@ -5,6 +5,7 @@ scripts/test.sh) decoding with ``@foxglove/rosmsg2-serialization`` from the sche
 bridge advertises, as the Foxglove app does.  This process reads back through the nodes'
 own services.  Every wait is on a condition with a deadline; nothing judges speed."""
 import math
+import time
 
 import pytest
 from geometry_msgs.msg import Vector3Stamped
@@ -122,13 +123,14 @@ def test_kappa_is_got_and_set_through_the_node_under_foxglove_bridges_name(setup
     wait_for(lambda: loop.get_parameters('controller', ['kappa'])['kappa'] is not None, WAIT,
              'the controller')
     before = loop.get_parameters('controller', ['kappa'])['kappa']
-    probe.send('get', names=['/controller.kappa'], id='get-1')
-    # (the bridge may not have found the node yet: ask again until it answers)
-    got = answer(probe, 'get-1')['parameters']
-    while not got:
-        probe.take(lambda e: e.get('id') == 'get-1')
+    # (the bridge may not have described the node yet: ask again until it answers)
+    deadline = time.monotonic() + WAIT
+    while True:
         probe.send('get', names=['/controller.kappa'], id='get-1')
         got = answer(probe, 'get-1')['parameters']
+        if got or time.monotonic() > deadline:
+            break
+        probe.take(lambda e: e.get('id') == 'get-1')
     assert got == [{'name': '/controller.kappa', 'type': 'float64', 'value': before}]
     new = 1.25 if before != 1.25 else 1.5
     probe.send('set', parameters=[{'name': '/controller.kappa', 'value': new,
@@ -150,13 +152,15 @@ def test_a_refused_eta_leaves_the_node_as_it_was_and_says_the_nodes_reason(setup
     status = probe.wait(lambda e: e['event'] == 'status' and e['message'].startswith(
         'parameter not set: /controller: '), WAIT, "the node's reason")
     assert 'eta' in status['message'] and '1.2' in status['message']    # the node's words
-    assert status['level'] == 1                                         # a warning
+    assert status['level'] == 2                                         # an error
     assert loop.get_parameters('controller', ['eta'])['eta'] == before
 
 
 def test_a_change_made_elsewhere_reaches_a_subscribed_client(setup):
     loop, probe = setup
     probe.send('subscribeParameters', names=['/observer.beta'])
+    probe.send('get', names=['/observer.beta'], id='subscribed')   # answered after the
+    answer(probe, 'subscribed')                                    # subscription: in order
     before = loop.get_parameters('observer', ['beta'])['beta']
     new = 1.5 if before != 1.5 else 1.25
     assert loop.set_parameters('observer', {'beta': new})[0]
@@ -181,6 +185,13 @@ def test_the_controllers_lifecycle_switches_through_its_service(setup):
                                   and e['callId'] == call_id, WAIT, f'the {transition}')
             assert response['response'] == {'success': True}
             assert lifecycle.state() == state
+        # the switch only: a shutdown is the SDK's failure answer, and the node stays
+        probe.send('call', service='/controller/change_state', callId=3,
+                   request={'transition': {'id': 0, 'label': 'shutdown'}})
+        failure = probe.wait(lambda e: e['event'] == 'serviceCallFailure' and e['callId'] == 3,
+                             WAIT, 'the refused shutdown')
+        assert 'only activate and deactivate' in failure['message']
+        assert lifecycle.state() == 'active'
     finally:
         lifecycle.close()
 

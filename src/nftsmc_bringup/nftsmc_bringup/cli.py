@@ -1,6 +1,6 @@
 """The ``nftsmc`` command: one entry point for the verbs of the project.
 
-    nftsmc run      [--mode realtime|lockstep] [--duration S] [--composed] [--foxglove [PORT]]
+    nftsmc run      [--mode realtime|lockstep] [--duration S] [--composed] [--foxglove]
                     + the scenario
     nftsmc simulate [--example N | --plant MODULE:ATTR] [--law LAW] [--rate HZ]
                     [--duration S] [--params FILE] [--out DIR] [NAME=VALUE ...]

@@ -53,12 +53,14 @@ class DashboardNode(Node):
     publishes the page's setpoints on ``reference``.
 
     The backend methods (:attr:`catalogue`, :meth:`initial_messages`, :meth:`drain`,
-    :meth:`set`, :meth:`transition`, :meth:`setpoint`, :meth:`watch`) are called in the
-    asyncio ``loop``'s thread.
+    :meth:`set`, :meth:`get`, :meth:`transition`, :meth:`setpoint`, :meth:`watch`) are
+    called in the asyncio ``loop``'s thread; a node's service has ``call_timeout`` s to
+    answer.  ``page=False`` leaves out what only the page uses (the sample readers and the
+    setpoint writer): a backend of parameters and lifecycle, as the Foxglove bridge uses it.
     """
 
     def __init__(self, loop, window=10.0, max_rate=250.0, push_rate=25.0, context=None,
-                 samples=True, name='nftsmc_dashboard'):
+                 page=True, name='nftsmc_dashboard', call_timeout=CALL_TIMEOUT):
         super().__init__(name, context=context, start_parameter_services=False)
         self.loop = loop
         self.window, self.max_rate, self.push_rate = window, max_rate, push_rate
@@ -75,7 +77,7 @@ class DashboardNode(Node):
                             start_parameter_services=False)
         self._samples = [(topic, self.sampler.create_subscription(
             kind, topic, lambda data: None, SAMPLE_QOS, raw=True))
-            for topic, (kind, _) in interface.FIELDS.items()] if samples else []
+            for topic, (kind, _) in interface.FIELDS.items()] if page else []
         self.create_subscription(interface.String, interface.PLANT_STATUS, self._on_status,
                                  qos.CONFIG_QOS)
         self._health = {}            # node -> its last diagnostics message
@@ -91,7 +93,9 @@ class DashboardNode(Node):
         self.change_state_clients = {node: self.create_client(ChangeState, f'{node}/change_state')
                                      for node in model.NODES}
         # setpoints for x1, as `ros2 topic pub` sends them (the ROS default QoS)
-        self.setpoints = self.create_publisher(interface.Float64, interface.REFERENCE, 10)
+        self.setpoints = self.create_publisher(interface.Float64, interface.REFERENCE, 10) \
+            if page else None
+        self.call_timeout = call_timeout
 
     def destroy_node(self):
         self.sampler.destroy_node()
@@ -264,7 +268,7 @@ class DashboardNode(Node):
                 bounds, None, descriptor.additional_constraints)
         return catalogue
 
-    def _call(self, future, timeout=CALL_TIMEOUT):
+    def _call(self, future, timeout=None):
         """An awaitable of an rclpy future (done in the executor's thread)."""
         result = self.loop.create_future()
 
@@ -278,7 +282,7 @@ class DashboardNode(Node):
             else:
                 result.set_result(done.result())
         future.add_done_callback(lambda done: self.loop.call_soon_threadsafe(settle, done))
-        return asyncio.wait_for(result, timeout)
+        return asyncio.wait_for(result, self.call_timeout if timeout is None else timeout)
 
 
 def take_serialized(subscription):

@@ -18,7 +18,8 @@ What foxglove_bridge serves on a stock install, for the pip path too (docs/foxgl
   own parameter service: a refused value leaves the node as it was, the client gets the
   node's value back and a status message with the node's reason) and subscribe (a change
   made anywhere reaches subscribed clients, from ``/parameter_events``);
-* each loop node's ``change_state`` service (lifecycle_msgs/srv/ChangeState, CDR).
+* each loop node's ``change_state`` service (lifecycle_msgs/srv/ChangeState, CDR), for
+  activate and deactivate only.
 
 The SDK calls the listener on its own thread; the ROS side is the dashboard's node
 (nftsmc_dashboard.bridge.DashboardNode, without its sample readers) on an executor
@@ -36,6 +37,7 @@ import threading
 import foxglove
 import rclpy
 from foxglove.websocket import Capability, ServerListener
+from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -53,8 +55,14 @@ __all__ = ['main', 'build_parser', 'FoxgloveBridge', 'TopicChannels', 'TAKE_RATE
 
 TAKE_RATE = 50.0          # batches a second from each subscribed topic to the clients
 WATCH_PERIOD = 0.5        # s between looks at the graph for new topics
-CALL_TIMEOUT = 2.0        # s for a node to answer a client's request (the SDK waits)
+CALL_TIMEOUT = 2.0        # s the SDK's thread waits for an answer to a client's request
+NODE_TIMEOUT = 1.5        # s for each node's service to answer (the nodes asked at once)
 CHANGE_STATE = 'lifecycle_msgs/srv/ChangeState'
+#: The transitions a client may ask of a loop node: the switch, as the dashboard has it (a
+#: shutdown or cleanup from any page a browser holds open would end or empty the loop).
+ALLOWED = model.TRANSITIONS
+TRANSITION_LABELS = {Transition.TRANSITION_ACTIVATE: 'activate',
+                     Transition.TRANSITION_DEACTIVATE: 'deactivate'}
 #: The Foxglove layout of the loop (Foxglove's Import layout): states, u, d against its
 #: estimate, the parameters and the diagnostics panels.
 LAYOUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'layouts', 'nftsmc.json')
@@ -118,7 +126,14 @@ class TopicChannels:
         bridged = self.by_id.get(channel_id)
         if bridged is None:
             return
+        new_client = client_id not in bridged.clients
         bridged.clients.add(client_id)
+        latched = bridged.profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        if bridged.subscription is not None and latched and new_client:
+            # a new reader, so the writers send their last messages again: the new client
+            # gets each node's latest (the clients there before get them once more)
+            self.sampler.destroy_subscription(bridged.subscription)
+            bridged.subscription = None
         if bridged.subscription is None:
             bridged.subscription = self.sampler.create_subscription(
                 bridged.msg_class, bridged.topic, lambda data: None, bridged.profile,
@@ -189,11 +204,14 @@ class FoxgloveBridge(ServerListener):
             future.cancel()
             if on_timeout:
                 self._status(on_timeout)
-            return default
+        except Exception as exc:          # a bug must not reach the SDK's thread
+            self._status(f'the bridge failed on this request: {exc!r}')
+        return default
 
     def _status(self, message):
+        """An error status to the clients (the SDK has none for one client alone)."""
         if self.server is not None:
-            self.server.publish_status(message, foxglove.StatusLevel.Warning)
+            self.server.publish_status(message, foxglove.StatusLevel.Error)
 
     def _parameter(self, node, name, value):
         """The SDK's Parameter of ``node``'s ``name``: a double stays a double on the wire."""
@@ -223,12 +241,17 @@ class FoxgloveBridge(ServerListener):
             found = self._short(full_name)
             if found is not None:
                 wanted.setdefault(found[0], []).append(found[1])
+        # all nodes at once, each within NODE_TIMEOUT: one that does not answer (gone, not
+        # yet noticed) leaves out its own parameters only
+        answers = await asyncio.gather(*(self.node.get(node, node_names)
+                                         for node, node_names in wanted.items()),
+                                       return_exceptions=True)
         parameters = []
-        for node, node_names in wanted.items():
-            try:
-                values = await self.node.get(node, node_names)
-            except (asyncio.TimeoutError, ConnectionError):
-                continue            # gone meanwhile: nothing to tell of it
+        for node, values in zip(wanted, answers):
+            if isinstance(values, (asyncio.TimeoutError, ConnectionError)):
+                continue
+            if isinstance(values, BaseException):
+                raise values
             parameters += [self._parameter(node, name, value) for name, value in values.items()]
         return parameters
 
@@ -302,12 +325,18 @@ class FoxgloveBridge(ServerListener):
                 for node, full in self.full.items()]
 
     def change_state(self, node, call):
-        """Forward a client's CDR ChangeState request to ``node``; its CDR response.  An
-        exception is the SDK's failure answer, with its text."""
+        """Forward a client's CDR ChangeState request to ``node`` if it asks for one of
+        :data:`ALLOWED` (by label or id); the node's CDR response.  An exception is the
+        SDK's failure answer, with its text."""
         try:
             request = deserialize_message(bytes(call.payload), ChangeState.Request)
         except Exception:        # rclpy raises a bare RuntimeError on bad CDR
             raise ValueError(f'not a CDR {CHANGE_STATE} request') from None
+        label = request.transition.label or TRANSITION_LABELS.get(request.transition.id, '')
+        if label not in ALLOWED:
+            raise ValueError(f'{label or request.transition.id!r} is not served here: only '
+                             f'{" and ".join(ALLOWED)} (the lifecycle switch)')
+        request.transition.label = label
         client = self.node.change_state_clients[node]
         if not client.service_is_ready():
             raise RuntimeError(f'{self.full[node]} has no lifecycle services')
@@ -344,7 +373,7 @@ def main(argv=None):
 async def _serve(args, argv):
     loop = asyncio.get_running_loop()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = DashboardNode(loop, samples=False, name='nftsmc_foxglove')
+    node = DashboardNode(loop, page=False, name='nftsmc_foxglove', call_timeout=NODE_TIMEOUT)
     spinner = Spinner(node)
     context = foxglove.Context()
     bridge = FoxgloveBridge(node, loop, context,
@@ -370,9 +399,10 @@ async def _serve(args, argv):
         stop = asyncio.Event()
         for number in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(number, stop.set)
+        logger = node.get_logger()
         tasks = [asyncio.ensure_future(node.watch()),
-                 asyncio.ensure_future(_every(WATCH_PERIOD, bridge.topics.watch)),
-                 asyncio.ensure_future(_every(1 / TAKE_RATE, bridge.push))]
+                 asyncio.ensure_future(_every(WATCH_PERIOD, bridge.topics.watch, logger)),
+                 asyncio.ensure_future(_every(1 / TAKE_RATE, bridge.push, logger))]
         await stop.wait()
         for task in tasks:
             task.cancel()
@@ -385,12 +415,20 @@ async def _serve(args, argv):
         rclpy.try_shutdown()
 
 
-async def _every(period, work):
-    """``work()`` every ``period`` s, on the loop's clock (a late turn does not add up)."""
+async def _every(period, work, logger):
+    """``work()`` every ``period`` s, on the loop's clock (a late turn does not add up).
+    An error is logged, once for each kind, and the next turn comes as due: one bad
+    message or graph query must not end what the bridge serves."""
     loop = asyncio.get_running_loop()
     due = loop.time()
+    told = set()
     while True:
-        work()
+        try:
+            work()
+        except Exception as exc:
+            if repr(exc) not in told:
+                told.add(repr(exc))
+                logger.error(f'{getattr(work, "__name__", work)} failed: {exc!r}')
         due = max(due + period, loop.time())
         await asyncio.sleep(due - loop.time())
 

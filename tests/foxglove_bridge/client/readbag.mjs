@@ -1,13 +1,14 @@
 // A bag read as the Foxglove app reads one: @mcap/core's indexed reader (the summary CRC
 // checked as it opens, every chunk's CRC as it is read), each message decoded with
 // @foxglove/rosmsg2-serialization from its channel's schema, and the data section's CRC
-// computed with @foxglove/crc against the one the bag carries.
+// computed with @foxglove/crc against the one the bag carries; and each chunk's own CRC as
+// written (@mcap/core's stream reader), which a reader checks only where it is not 0.
 //
 //   node readbag.mjs BAG.mcap
 //
 // Prints one JSON object: per topic the messages read and decoded, and the CRCs; or
 // {"error": ...} and exit status 1 where the reader refuses the file.
-import { McapIndexedReader } from "@mcap/core";
+import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { crc32Final, crc32Init, crc32Update } from "@foxglove/crc";
 import rosmsg from "@foxglove/rosmsg";
 import serialization from "@foxglove/rosmsg2-serialization";
@@ -50,9 +51,16 @@ async function main(path) {
       const left = reader.dataEndOffset - offset;
       crc = crc32Update(crc, await readable.read(offset, left < block ? left : BigInt(block)));
     }
+    const chunkCrcs = [];
+    const stream = new McapStreamReader({ includeChunks: true, validateCrcs: true });
+    stream.append(await readable.read(0n, await readable.size()));
+    for (let record; (record = stream.nextRecord()) !== undefined;) {
+      if (record.type === "Chunk") chunkCrcs.push(record.uncompressedCrc);
+    }
     return {
       topics,
       chunks: reader.chunkIndexes.length,
+      chunkCrcs,
       dataSectionCrc: reader.dataSectionCrc,
       dataSectionCrcComputed: crc32Final(crc),
       summaryCrc: reader.footer.summaryCrc,

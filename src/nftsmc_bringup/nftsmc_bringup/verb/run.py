@@ -36,16 +36,19 @@ def add_arguments(cmd):
                           'many on the wall clock); default 10')
     cmd.add_argument('--composed', action='store_true',
                      help='the three nodes in one process on one executor (composed mode)')
-    cmd.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None,
-                     metavar='PORT', help='serve the loop to the Foxglove app on '
-                     'ws://127.0.0.1:PORT (default 8765; 0: any free port) while it runs')
+    cmd.add_argument('--foxglove', action='store_true',
+                     help='serve the loop to the Foxglove app while it runs '
+                     '(ws://127.0.0.1:8765, docs/foxglove.md)')
+    cmd.add_argument('--foxglove-port', type=int, default=8765, metavar='PORT',
+                     help="the Foxglove bridge's port (default 8765; 0: any free one)")
 
 
 def main(args):
     if not (args.duration > 0 and args.duration < float('inf')):
         raise CliError(f'--duration must be a finite number > 0, got {args.duration}')
-    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
-        raise CliError(f'--foxglove: a port is 0-65535 (0: any free one), got {args.foxglove}')
+    if not 0 <= args.foxglove_port <= 65535:
+        raise CliError(f'--foxglove-port must be 0-65535 (0: any free one), got '
+                       f'{args.foxglove_port}')
     overrides = [f'mode={args.mode}'] if args.mode else []
     overrides += [f'duration={args.duration!r}',     # it records: the recorder too
                   *(f'{k}={v}' for k, v in plant_parameters(record=True).items())]
@@ -58,7 +61,7 @@ def main(args):
     env = ros_environment()
     os.environ.update(env)                 # the monitor in this process discovers alike
     return main_job(values, params_file, out, env, args.duration, args.composed,
-                    args.foxglove)
+                    args.foxglove_port if args.foxglove else None)
 
 
 def main_job(values, params_file, out, env, duration, composed=False, foxglove=None):
@@ -95,7 +98,7 @@ def main_job(values, params_file, out, env, duration, composed=False, foxglove=N
             recorder_args += ['-p', f'{name}:={value}']
         if foxglove is not None:      # first: it has found every node when the run starts
             loop.start('foxglove', args=['--port', str(foxglove)])
-            print(loop.wait_for_line('foxglove', r'foxglove: (ws://\S+)').group(0),
+            print(loop.wait_for_line('foxglove', r'foxglove: ws://\S+\n.*layout.*').group(0),
                   flush=True)
         loop.start('recorder', *recorder_args)
         # the plant's wait_for_subscribers counts the recorder: the run starts once it and
