@@ -1,6 +1,7 @@
-"""The dashboard executable and ``nftsmc dashboard`` from the colcon install: they print the
-URL, refuse a bad port or host and a port in use with one line and status 2, and serve the
-page (with its bundled assets) and nothing a foreign Origin may use.  No loop runs here and
+"""The dashboard executable and ``nftsmc dashboard`` from the colcon install (and, for its
+arguments, the Foxglove bridge's): they print the URL, refuse a bad port or host and a port
+in use with one line and status 2, and serve the page (with its bundled assets) and nothing
+a foreign Origin may use.  No loop runs here and
 nothing is timed, so these run with the deterministic tests, beside others."""
 import re
 import socket
@@ -20,34 +21,43 @@ def run(argv, timeout=60):
                           timeout=timeout)
 
 
-@pytest.mark.parametrize('args, message', [
-    (['--port', '99999'], 'port must be 0-65535'),
-    (['--port', 'http'], 'not a port number'),
-    (['--host', 'no-such-host.invalid'], 'cannot listen on no-such-host.invalid'),
-    (['--host', '192.0.2.1'], 'cannot listen on 192.0.2.1'),     # not an address of this host
-    (['--window', '-1'], 'must be > 0'),
-    (['--window', '1e7'], 'must be > 0 and < 1e6'),
-    (['--max-rate', '0'], 'argument --max-rate'),     # the verb hands every option over
-    (['--niceness', '25'], 'argument --niceness'),
+@pytest.mark.parametrize('name, args, message', [
+    *(('dashboard', args, message) for args, message in [
+        (['--window', '-1'], 'must be > 0'),
+        (['--window', '1e7'], 'must be > 0 and < 1e6'),
+        (['--max-rate', '0'], 'argument --max-rate'),     # the verb hands every option over
+    ]),
+    ('foxglove', ['--topics', 'x'], 'unrecognized arguments: --topics x'),
+    *((name, args, message) for name in ('dashboard', 'foxglove') for args, message in [
+        (['--port', '99999'], 'port must be 0-65535'),
+        (['--port', 'http'], 'not a port number'),
+        (['--host', 'no-such-host.invalid'], 'cannot listen on no-such-host.invalid'),
+        (['--host', '192.0.2.1'], 'cannot listen on 192.0.2.1'),  # not an address of this host
+        (['--niceness', '25'], 'argument --niceness'),
+    ]),
 ])
-def test_bad_arguments_are_one_line_and_status_2(args, message):
-    for argv in ([executable('nftsmc_dashboard', 'dashboard')],
-                 [executable('nftsmc_bringup', 'nftsmc'), 'dashboard']):
+def test_bad_arguments_are_one_line_and_status_2(name, args, message):
+    """(the dashboard and the Foxglove bridge, executables of this package alike)"""
+    for argv in ([executable('nftsmc_dashboard', name)],
+                 [executable('nftsmc_bringup', 'nftsmc'), name]):
         result = run(argv + args)
         assert result.returncode == 2, result.stderr
         lines = result.stderr.strip().splitlines()
         assert len(lines) == 1 and message in lines[0], result.stderr
 
 
-def test_a_port_in_use_is_one_line_and_status_2():
+@pytest.mark.parametrize('name', ['dashboard', 'foxglove'])
+def test_a_port_in_use_is_one_line_and_status_2(name):
     with socket.socket() as taken:
         taken.bind(('127.0.0.1', 0))
         taken.listen()
         port = taken.getsockname()[1]
-        result = run([executable('nftsmc_dashboard', 'dashboard'), '--port', str(port)])
+        result = run([executable('nftsmc_dashboard', name), '--port', str(port)])
     assert result.returncode == 2
-    assert result.stderr.strip() == (f'dashboard: error: cannot listen on 127.0.0.1:{port}: '
-                                     'Address already in use')
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith(f'{name}: error: cannot listen on 127.0.0.1:{port}: ')
+    assert 'Address already in use' in lines[0]
 
 
 def test_nftsmc_dashboard_prints_the_url_and_serves_the_page_offline(tmp_path):
