@@ -3,18 +3,12 @@ loopback unless told, and says so in one line when told otherwise (its bad argum
 port in use: tests/dashboard/test_executable.py).  No loop runs here and nothing is timed."""
 import re
 import socket
-import subprocess
 
 import pytest
 
 from nftsmc_bringup.api.processes import start_process, stop_processes
 
 from integration.harness import executable, job_environment, wait_for
-
-
-def run(argv, timeout=60):
-    return subprocess.run(argv, env=job_environment(), capture_output=True, text=True,
-                          timeout=timeout)
 
 
 @pytest.mark.parametrize('host, warned', [(None, False), ('0.0.0.0', True)])
