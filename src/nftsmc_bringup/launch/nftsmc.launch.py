@@ -76,7 +76,7 @@ def _processes(context):
         # first, as the recorder: it has found the nodes when they start.  No name=: a
         # __node remap would rename both nodes of its process
         processes.append(Node(package='nftsmc_dashboard', executable='foxglove',
-                              arguments=['--port', str(int(argument('foxglove_port')))],
+                              arguments=['--port', argument('foxglove_port')],  # it checks
                               output='screen', emulate_tty=True))
     if record:
         recorder = {'output': argument('bag'),
