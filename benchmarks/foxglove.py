@@ -2,8 +2,8 @@
 
     bash scripts/bench.sh foxglove [--rate HZ] [--duration S] [--runs N] [--sets N]
 
-Runs ``nftsmc run --foxglove --foxglove-port 0`` (recorder, plant, observer, controller and the bridge as
-processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the protocol's
+Runs ``nftsmc run --foxglove --foxglove-port 0`` (recorder, plant, observer, controller
+and the bridge as processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the protocol's
 own client, ``@foxglove/ws-protocol`` under Node.js, tests/foxglove_bridge/client)
 subscribed to every channel, and prints per run: the share of the bag's ``state`` samples
 (between the first and the last the client got) that reached the client, decoded; the
@@ -196,8 +196,9 @@ def _one_run(args, env, out):
 
 def _bench(args):
     env = bench_environment()
-    print(f'nftsmc run --foxglove --foxglove-port 0 --rate {args.rate:g} --duration {args.duration:g} '
-          f'(Example 1, realtime), one client subscribed to every channel. {machine()}.\n')
+    print(f'nftsmc run --foxglove --foxglove-port 0 --rate {args.rate:g} '
+          f'--duration {args.duration:g} (Example 1, realtime), one client subscribed to '
+          f'every channel. {machine()}.\n')
     print('| run | state samples that reached the client | undecodable | unanswered '
           '| bridge CPU of one core | client CPU | set round trip p50 / p95 ms |')
     print('|---:|---:|---:|---:|---:|---:|---:|')

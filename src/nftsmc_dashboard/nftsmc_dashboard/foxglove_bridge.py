@@ -4,14 +4,15 @@ Foxglove app, over the Foxglove WebSocket protocol (Foxglove's own ``foxglove-sd
     foxglove [--host 127.0.0.1] [--port 8765] [--niceness 10] [--all-topics]
              [--ros-args ...]
 
-What foxglove_bridge serves on a stock install, for the pip path too (docs/foxglove.md):
+Part of what foxglove_bridge serves on a stock install, in the same form, for the pip
+path too (docs/foxglove.md):
 
 * every topic of the graph whose type has a definition here (but ``command``, the bare u
-  the controller publishes only while something reads it: ``--all-topics``), as a
-  channel under its ROS name (message encoding ``cdr``, schema ``ros2msg`` with its dependencies), advertised
-  when it appears; the raw CDR bytes pass through, stamped with their receive time.  A
-  topic is read only while a client subscribes to it (best effort, or reliable and
-  transient-local where every writer latches: a late client gets each node's last
+  the controller publishes only while something reads it: ``--all-topics``), as a channel
+  under its ROS name (message encoding ``cdr``, schema ``ros2msg`` with its dependencies),
+  advertised when it appears; the raw CDR bytes pass through, stamped with their receive
+  time.  A topic is read only while a client subscribes to it (best effort, or reliable
+  and transient-local where every writer latches: a new client gets each node's last
   ``config``), taken in a batch :data:`TAKE_RATE` times a second as the dashboard takes
   its samples;
 * the loop nodes' parameters, named ``/controller.kappa``: get, set (through the node's
@@ -22,7 +23,7 @@ What foxglove_bridge serves on a stock install, for the pip path too (docs/foxgl
   activate and deactivate only.
 
 The SDK calls the listener on its own thread; the ROS side is the dashboard's node
-(nftsmc_dashboard.bridge.DashboardNode, without its sample readers) on an executor
+(nftsmc_dashboard.bridge.DashboardNode, ``page=False``) on an executor
 thread, and this module's asyncio loop in the main thread does the rest.  A bad port or
 host prints one line ``foxglove: error: ...`` and exits 2.
 """
