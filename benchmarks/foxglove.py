@@ -2,15 +2,15 @@
 
     bash scripts/bench.sh foxglove [--rate HZ] [--duration S] [--runs N] [--sets N]
 
-Runs ``nftsmc run --foxglove --foxglove-port 0`` (recorder, plant, observer, controller
-and the bridge as processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the protocol's
-own client, ``@foxglove/ws-protocol`` under Node.js, tests/foxglove_bridge/client)
-subscribed to every channel, and prints per run: the share of the bag's ``state`` samples
-(between the first and the last the client got) that reached the client, decoded; the
-plant's unanswered share; the bridge's CPU share of one core over the run (``nftsmc
-run``'s own figure) and the client's (it decodes every message, as the app would); and the
-round trip of ``--sets`` parameter sets of ``/controller.kappa`` (client -> node ->
-client) p50 / p95.  Figures for docs/benchmarks.md, not a test.
+Runs ``nftsmc run --foxglove --foxglove-port 0`` (recorder, plant, observer, controller and
+the bridge as processes, Example 1) with one Foxglove WebSocket client (:class:`Probe`: the
+protocol's own client, ``@foxglove/ws-protocol`` under Node.js,
+tests/foxglove_bridge/client) subscribed to every channel, and prints per run: the share of
+the bag's ``state`` samples (between the first and the last the client got) that reached the
+client, decoded; the plant's unanswered share; the bridge's CPU share of one core over the
+run (``nftsmc run``'s own figure) and the client's (it decodes every message, as the app
+would); and the round trip of ``--sets`` parameter sets of ``/controller.kappa`` (client ->
+node -> client) p50 / p95. Figures for docs/benchmarks.md, not a test.
 """
 import json
 import os
