@@ -6,6 +6,7 @@ every message decodes, every CRC is present and right, and one flipped byte is r
 import json
 import pathlib
 import shutil
+import struct
 import subprocess
 
 import pytest
@@ -97,8 +98,11 @@ def test_the_main_jobs_bag_reads_in_foxglove_every_message_decoded_every_crc_rig
 
 def test_foxglove_refuses_a_copy_with_one_flipped_byte_in_a_chunk(bag, tmp_path):
     data = bytearray(bag.read_bytes())
-    last = data.rfind(state(599))                        # in the last chunk's records
-    data[last + 40] ^= 0x01
+    # the last state's x, y, z as they are in its record (its whole CDR is not searched:
+    # the serializer leaves its alignment padding as it finds it)
+    last = data.rfind(struct.pack('<3d', 599 / 7, -599 / 3, 0.5))
+    assert last > 0, 'the last state is not in the bag'
+    data[last + 5] ^= 0x01
     copy = tmp_path / 'flipped.mcap'
     copy.write_bytes(bytes(data))
     status, result = read_with_foxglove(copy)
