@@ -53,7 +53,8 @@ class DashboardNode(Node):
     publishes the page's setpoints on ``reference``.
 
     The backend methods (:attr:`catalogue`, :meth:`initial_messages`, :meth:`drain`,
-    :meth:`set`, :meth:`get`, :meth:`transition`, :meth:`setpoint`, :meth:`watch`) are
+    :meth:`set`, :meth:`get`, :meth:`transition`, :meth:`change_state`, :meth:`setpoint`,
+    :meth:`watch`) are
     called in the asyncio ``loop``'s thread; a node's service has ``call_timeout`` s to
     answer.  ``page=False`` leaves out what only the page uses (the sample readers and the
     setpoint writer): a backend of parameters and lifecycle, as the Foxglove bridge uses it.
@@ -206,19 +207,26 @@ class DashboardNode(Node):
         return {name: parameter_value_to_python(value) for name, value in zip(names, values)
                 if value.type != 0}          # NOT_SET: not declared
 
-    async def transition(self, request):
-        """Ask the node for the checked lifecycle ``request`` through its change_state service;
-        the result message (why not, if it refused)."""
-        client = self.change_state_clients[request.node]
+    async def change_state(self, node, label):
+        """Ask ``node`` for the lifecycle transition ``label`` through its change_state
+        service: whether it made it.  ConnectionError, with the reason, if it has no such
+        service or did not answer."""
+        client = self.change_state_clients[node]
         if not client.service_is_ready():
-            return model.result_message(request.id, request.node, (), False,
-                                        f'{request.node} has no lifecycle services')
-        call = ChangeState.Request(transition=Transition(label=request.transition))
+            raise ConnectionError(f'{node} has no lifecycle services')
+        call = ChangeState.Request(transition=Transition(label=label))
         try:
-            successful = (await self._call(client.call_async(call))).success
+            return (await self._call(client.call_async(call))).success
         except (asyncio.TimeoutError, ConnectionError) as exc:
-            return model.result_message(request.id, request.node, (), False,
-                                        f'{request.node} did not answer ({exc or "timeout"})')
+            raise ConnectionError(f'{node} did not answer ({exc or "timeout"})') from None
+
+    async def transition(self, request):
+        """Ask the node for the checked lifecycle ``request`` (:meth:`change_state`); the
+        result message (why not, if it refused)."""
+        try:
+            successful = await self.change_state(request.node, request.transition)
+        except ConnectionError as exc:
+            return model.result_message(request.id, request.node, (), False, str(exc))
         state = self._lifecycle.get(request.node, {}).get('state', 'unknown')
         return model.result_message(request.id, request.node, (), successful, '' if successful
                                     else f'{request.transition} refused (it is {state})')

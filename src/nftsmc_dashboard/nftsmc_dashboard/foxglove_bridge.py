@@ -29,11 +29,9 @@ host prints one line ``foxglove: error: ...`` and exits 2.
 """
 import asyncio
 import importlib
-import ipaddress
 import os
 import signal
 import sys
-import threading
 
 import foxglove
 import rclpy
@@ -173,8 +171,7 @@ class FoxgloveBridge(ServerListener):
         self.node, self.loop = node, loop
         self.topics = TopicChannels(node, node.sampler, context, skip)
         self.server = None        # the SDK's server, once started
-        namespace = node.get_namespace().rstrip('/')
-        self.full = {short: f'{namespace}/{short}' for short in model.NODES}
+        self.full = {short: full for full, short in node.full_names.items()}
 
     # --- channels -------------------------------------------------------------------------
     def on_subscribe(self, client, channel):
@@ -326,9 +323,10 @@ class FoxgloveBridge(ServerListener):
                 for node, full in self.full.items()]
 
     def change_state(self, node, call):
-        """Forward a client's CDR ChangeState request to ``node`` if it asks for one of
-        :data:`ALLOWED` (by label or id); the node's CDR response.  An exception is the
-        SDK's failure answer, with its text."""
+        """Ask ``node`` for the transition a client's CDR ChangeState request names, if one
+        of :data:`ALLOWED` (by label or id), through the node's own service
+        (DashboardNode.change_state); the CDR response.  An exception is the SDK's failure
+        answer, with its text."""
         try:
             request = deserialize_message(bytes(call.payload), ChangeState.Request)
         except Exception:        # rclpy raises a bare RuntimeError on bad CDR
@@ -337,17 +335,16 @@ class FoxgloveBridge(ServerListener):
         if label not in ALLOWED:
             raise ValueError(f'{label or request.transition.id!r} is not served here: only '
                              f'{" and ".join(ALLOWED)} (the lifecycle switch)')
-        request.transition.label = label
-        client = self.node.change_state_clients[node]
-        if not client.service_is_ready():
-            raise RuntimeError(f'{self.full[node]} has no lifecycle services')
-        answered = threading.Event()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _: answered.set())
-        if not answered.wait(CALL_TIMEOUT) or future.result() is None:
-            client.remove_pending_request(future)
-            raise RuntimeError(f'{self.full[node]} did not answer')
-        return serialize_message(future.result())
+        future = asyncio.run_coroutine_threadsafe(self.node.change_state(node, label),
+                                                  self.loop)
+        try:
+            success = future.result(CALL_TIMEOUT)
+        except TimeoutError:
+            future.cancel()
+            raise RuntimeError(f'{self.full[node]} did not answer') from None
+        except ConnectionError as exc:
+            raise RuntimeError(str(exc)) from None
+        return serialize_message(ChangeState.Response(success=success))
 
 
 def build_parser():
@@ -358,13 +355,6 @@ def build_parser():
                         'controller publishes it only while something reads it, and '
                         '`controller_state` carries the same u)')
     return parser
-
-
-def _loopback(host):
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return host == 'localhost'
 
 
 def main(argv=None):
@@ -391,7 +381,7 @@ async def _serve(args, argv):
             print(f'foxglove: error: cannot listen on {args.host}:{args.port}: {reason}',
                   file=sys.stderr)
             return 2
-        if not _loopback(args.host):
+        if not model.is_loopback(args.host):
             print(f'foxglove: listening on {args.host}, not loopback: any host that reaches '
                   'this one can read the loop and set its gains', file=sys.stderr, flush=True)
         host = f'[{args.host}]' if ':' in args.host else args.host

@@ -24,7 +24,7 @@ __all__ = ['SIGNALS', 'NODES', 'TYPES', 'SampleJoiner', 'History', 'RequestError
            'parameter_info', 'choices_of', 'parse_request', 'allowed_origins', 'dumps',
            'samples_message', 'parameters_message', 'changed_message', 'result_message',
            'hello_message', 'MAX_REQUEST_BYTES', 'SetpointRequest', 'typed_value',
-           'port_number']
+           'port_number', 'is_loopback']
 
 #: The columns of a sample row: the plant's model time, then what the page plots; r is the
 #: reference x1 tracks (None while the controller tracks none).
@@ -408,16 +408,21 @@ def _url_host(host):
         return host
 
 
+def is_loopback(host, wildcard=False):
+    """Whether ``host`` (an address or ``localhost``) is a loopback address; with
+    ``wildcard``, whether it is the any-address (0.0.0.0, ::) instead."""
+    try:
+        address = ipaddress.ip_address(host)
+    except ValueError:
+        return host == 'localhost' and not wildcard
+    return address.is_unspecified if wildcard else address.is_loopback
+
+
 def allowed_origins(host, port, extra=()):
     """The Origins a websocket may come from: the page's own, ``http://HOST:PORT``; for a
     loopback or wildcard address also the loopback names of it; and ``extra``."""
     origins = {f'http://{_url_host(host)}:{port}'}
-    try:
-        address = ipaddress.ip_address(host)
-        loopback = address.is_loopback or address.is_unspecified
-    except ValueError:
-        loopback = host == 'localhost'
-    if loopback:
+    if is_loopback(host) or is_loopback(host, wildcard=True):
         origins |= {f'http://{name}:{port}' for name in ('localhost', '127.0.0.1', '[::1]')}
     return origins | {origin.rstrip('/') for origin in extra}
 
