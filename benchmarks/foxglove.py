@@ -14,7 +14,6 @@ node -> client) p50 / p95. Figures for docs/benchmarks.md, not a test.
 """
 import json
 import os
-import pathlib
 import queue
 import re
 import shutil
@@ -23,10 +22,9 @@ import tempfile
 import threading
 import time
 
-from rosbags.highlevel import AnyReader
-
 from nftsmc_bringup.api.loop import REALTIME_RATE_HZ
 from nftsmc_bringup.api.processes import cpu_seconds, executable_argv
+from nftsmc_recorder.bag import open_bag
 from nftsmc_ros import interface
 
 from .common import add_duration, add_rate, bench_environment, machine, parser, positive_int, run
@@ -126,10 +124,13 @@ class Probe:
 
 def bag_stamps(bag, topic=STATE):
     """The header stamps (ns) of ``topic``'s messages in ``bag``."""
-    with AnyReader([pathlib.Path(bag)]) as reader:
+    reader = open_bag(bag)
+    try:
         connections = [c for c in reader.connections if c.topic == topic]
         return [interface.decode(raw)[0]
                 for _, _, raw in reader.messages(connections=connections)]
+    finally:
+        reader.close()
 
 
 def main(argv=None):
