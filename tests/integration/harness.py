@@ -6,6 +6,7 @@ parallel runs never see each other; the processes start as the product starts th
 (nftsmc_bringup.api.loop.LoopProcesses), and every one a test starts is killed at its
 end (and dies with the test process through PR_SET_PDEATHSIG).
 """
+from contextlib import closing
 import itertools
 import os
 import pathlib
@@ -205,19 +206,13 @@ class Loop:
 
     def get_parameters(self, node, names):
         """{name: value} ``node`` holds now, through its parameter services."""
-        tool = ParameterTool(node, 10.0, context=self.context)
-        try:
+        with closing(ParameterTool(node, 10.0, context=self.context)) as tool:
             return tool.get(names)
-        finally:
-            tool.close()
 
     def set_parameters(self, node, values):
         """Set {name: value} on ``node`` in one atomic request: (successful, reason)."""
-        tool = ParameterTool(node, 10.0, context=self.context)
-        try:
+        with closing(ParameterTool(node, 10.0, context=self.context)) as tool:
             return tool.set(values)
-        finally:
-            tool.close()
 
     def close(self):
         self.nodes.stop(timeout=5.0)
